@@ -1,0 +1,8 @@
+"""Constraints of the whole-body QP: rows on ``x = (q̈, λ)``."""
+
+from .contact_wrench_cone import ContactWrenchCone
+from .energy_tank import EnergyTank
+from .normal_force import NormalForceLimits
+from .torque_limits import TorqueLimits
+
+__all__ = ["ContactWrenchCone", "EnergyTank", "NormalForceLimits", "TorqueLimits"]

@@ -1,0 +1,167 @@
+r"""Energy tank that keeps the controller passive (seed 000, "virtual energy tanks").
+
+Storage ``H = ½ vᵀ M v + V + T``: kinetic energy, the energy ``V`` of the
+tasks' virtual springs, and the tank ``T``. The tank pays for every joule the
+controller injects beyond gravity compensation and the springs,
+
+.. math::
+
+    \dot T = -\left(v_a^T \tau - v^T g(q) + \dot V\right),
+
+so that ``Ḣ = v_objᵀ F_ext``: the closed loop is passive at the interaction
+port as long as ``T ≥ T_min``. ``T`` is capped at ``T_max`` (the excess is
+dissipated). Each cycle adds the row (zero-order hold, ``δ`` covers its error)
+
+.. math::
+
+    \Delta t\, v_a^T \tau \le \Delta t\,(v^T g - \dot V) + T_k - T_{min} - \delta,
+
+linear in ``x`` through ``τ = T_x x + t₀``. A passive impedance law meets it
+with margin, so it binds only on non-passive actions. Changes that no decision
+variable affects (a spring's stiffness raised, its reference moved) are gated
+instead: each spring asks :meth:`EnergyTank.gate` before injecting energy, and
+gets only what the tank holds, so the row can never make the QP infeasible.
+
+The tank is updated after every step from the measured motion, exactly for a
+torque held over the step: ``ΔT = −(τᵀ Δq_a − ΔU + ΔV)``, with ``U`` the
+gravitational potential energy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from wbc.constraint import Constraint, Inequality
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+
+
+class Spring(Protocol):
+    """A task with a virtual spring whose energy the tank accounts for."""
+
+    energy_gate: object
+
+    def potential_energy(self, ctx: Context) -> float: ...
+
+    def error(self, ctx: Context) -> np.ndarray: ...
+
+    def error_rate(self, ctx: Context) -> np.ndarray: ...
+
+
+class EnergyTank(Constraint):
+    """Energy tank constraint and its state.
+
+    Args:
+        springs: Tasks with a virtual spring (``potential_energy``, ``error``,
+            ``error_rate`` and stiffness ``K``), e.g. :class:`wbc.tasks.ObjectImpedance`.
+
+    Keyword Args:
+        initial: ``T(0)`` [J].
+        minimum: ``T_min`` [J].
+        maximum: ``T_max`` [J].
+        margin: ``δ`` [J], the zero-order-hold allowance of the row.
+        enabled: With ``False`` the tank only keeps its books (no row, no
+            gating): the energy the controller injects then shows as ``T``
+            falling below ``T_min``.
+    """
+
+    name = "energy_tank"
+
+    def __init__(
+        self,
+        springs: Sequence[Spring],
+        *,
+        initial: float = 1.0,
+        minimum: float = 0.1,
+        maximum: float = 2.0,
+        margin: float = 1e-3,
+        enabled: bool = True,
+    ) -> None:
+        values = {"initial": initial, "minimum": minimum, "maximum": maximum, "margin": margin}
+        for key, value in values.items():
+            if not np.isfinite(value):
+                raise ConfigurationError(f"tank {key} must be finite, got {value!r}")
+        if not 0 <= minimum < initial <= maximum:
+            raise ConfigurationError(
+                f"tank needs 0 <= minimum < initial <= maximum, got minimum={minimum!r}, "
+                f"initial={initial!r}, maximum={maximum!r}"
+            )
+        if margin < 0:
+            raise ConfigurationError(f"tank margin must be >= 0, got {margin!r}")
+        self.springs = list(springs)
+        self.initial, self.minimum, self.maximum = float(initial), float(minimum), float(maximum)
+        self.margin = float(margin)
+        self.enabled = bool(enabled)
+        self.energy = self.initial
+        self.dissipated = 0.0  # [J] spilled at the cap
+        self._granted = 0.0
+        self._last: tuple[np.ndarray, float] | None = None  # (q_a, U) at the last compute
+        self._V = 0.0
+        for spring in self.springs:
+            spring.energy_gate = self.gate if self.enabled else None
+
+    # ------------------------------------------------------------ books
+
+    def spring_energy(self, ctx: Context) -> float:
+        """``V`` [J]: sum of the springs' energies."""
+        return float(sum(s.potential_energy(ctx) for s in self.springs))
+
+    def spring_power(self, ctx: Context) -> float:
+        """``V̇ ≈ Σ eᵀ K ė`` [W] at the current velocity."""
+        return float(
+            sum(s.error(ctx) @ s.K @ s.error_rate(ctx) for s in self.springs)  # type: ignore[attr-defined]
+        )
+
+    def _book(self, delta: float) -> None:
+        self.energy += delta
+        if self.energy > self.maximum:
+            self.dissipated += self.energy - self.maximum
+            self.energy = self.maximum
+
+    def reset(self, ctx: Context) -> None:
+        self.energy = self.initial
+        self.dissipated = 0.0
+        self._last = None
+        self._V = self.spring_energy(ctx)
+
+    def gate(self, energy: float) -> float:
+        """Fraction ``∈ [0, 1]`` of a requested spring-energy increase [J] the tank can pay."""
+        if energy <= 0:
+            return 1.0
+        available = self.energy - self._granted - self.minimum - 2 * self.margin
+        fraction = float(np.clip(available / energy, 0.0, 1.0))
+        self._granted += fraction * energy
+        return fraction
+
+    def after_step(self, ctx: Context, info: object) -> None:
+        """Book the energy of the step just taken (measured motion, applied torque)."""
+        if self._last is None:
+            return
+        q_a, U = self._last
+        tau = np.asarray(info.tau)  # type: ignore[attr-defined]
+        state = ctx.state
+        work = float(tau @ (state.q_actuated - q_a)) - (state.potential_energy - U)
+        V = self.spring_energy(ctx)
+        self._book(-(work + V - self._V))
+        self._V = V
+
+    # ------------------------------------------------------------ row
+
+    def compute(self, ctx: Context) -> Inequality:
+        state = ctx.state
+        # spring energy changed since the last booking by stiffness or reference updates
+        V = self.spring_energy(ctx)
+        self._book(-(V - self._V))
+        self._V = V
+        self._granted = 0.0
+        self._last = (state.q_actuated.copy(), state.potential_energy)
+        if not self.enabled:
+            return Inequality.empty(ctx.layout.n)
+        v_a = state.v_actuated
+        row = (v_a @ ctx.tau_matrix)[None, :]
+        budget = (self.energy - self.minimum - self.margin) / ctx.dt
+        rhs = float(state.v @ state.g) - self.spring_power(ctx) + budget - float(v_a @ ctx.tau_offset)
+        return Inequality.upper(row, np.array([rhs]))

@@ -1,0 +1,41 @@
+"""Bounds on the normal force of each grasp contact: ``f_min ≤ f_z,i ≤ f_max``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wbc.constraint import Constraint, Inequality
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+from wbc.wrench_cone import FZ
+
+
+class NormalForceLimits(Constraint):
+    """Unilateral contact with a minimum (and optional maximum) normal force.
+
+    Args:
+        minimum: ``f_min ≥ 0`` [N].
+
+    Keyword Args:
+        maximum: ``f_max > f_min`` [N] (``inf`` for none).
+    """
+
+    name = "normal_force"
+
+    def __init__(self, minimum: float = 1.0, *, maximum: float = np.inf) -> None:
+        if not np.isfinite(minimum) or minimum < 0:
+            raise ConfigurationError(f"minimum normal force must be >= 0, got {minimum!r}")
+        if not maximum > minimum:
+            raise ConfigurationError(
+                f"maximum normal force {maximum!r} must exceed the minimum {minimum!r}"
+            )
+        self.minimum = float(minimum)
+        self.maximum = float(maximum)
+
+    def compute(self, ctx: Context) -> Inequality:
+        layout = ctx.layout
+        k = layout.n_contacts
+        C = np.zeros((k, layout.n))
+        for i in range(k):
+            C[i, layout.wrench(i).start + FZ] = 1.0
+        return Inequality(C, np.full(k, self.minimum), np.full(k, self.maximum))

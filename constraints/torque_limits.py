@@ -1,0 +1,45 @@
+r"""Actuator torque limits, ``−τ_max ≤ τ(x) ≤ τ_max``.
+
+With ``τ`` eliminated from the decision vector, ``τ = T x + t₀``
+(:class:`wbc.layout.Context`), the limits become rows
+``−τ_max − t₀ ≤ T x ≤ τ_max − t₀``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wbc.constraint import Constraint, Inequality
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+
+
+class TorqueLimits(Constraint):
+    """Torque limits of the actuated joints.
+
+    Keyword Args:
+        scale: Fraction ``∈ (0, 1]`` of the model's limits that the QP may use
+            (a margin for the torque computed from the solution's rounding).
+        limits: Explicit limits ``(na,)`` [N·m]; default: the MJCF ``ctrlrange``.
+    """
+
+    name = "torque_limits"
+
+    def __init__(self, *, scale: float = 0.99, limits: np.ndarray | None = None) -> None:
+        if not 0 < scale <= 1:
+            raise ConfigurationError(f"torque limit scale must be in (0, 1], got {scale!r}")
+        self.scale = float(scale)
+        self.limits = None if limits is None else np.asarray(limits, dtype=float)
+        if self.limits is not None and (
+            not np.all(np.isfinite(self.limits)) or np.any(self.limits <= 0)
+        ):
+            raise ConfigurationError(f"torque limits must be finite and > 0, got {self.limits}")
+
+    def compute(self, ctx: Context) -> Inequality:
+        limits = ctx.state.robot.torque_limit if self.limits is None else self.limits
+        if limits.shape != ctx.tau_offset.shape:
+            raise ConfigurationError(
+                f"torque limits have shape {limits.shape}, expected {ctx.tau_offset.shape}"
+            )
+        bound = self.scale * limits
+        return Inequality(ctx.tau_matrix, -bound - ctx.tau_offset, bound - ctx.tau_offset)

@@ -1,0 +1,261 @@
+"""Shared setup, logging and metrics of the dual-arm box scenarios.
+
+Two Panda-like arms hold a box between their pads (``assets/dual_panda.xml``).
+The controller is the QP stack of ``wbc``: object impedance, squeeze
+regulation, null-space posture and regularisation; contact wrench cones,
+minimum normal force, torque limits and an energy tank.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
+from wbc.controller import Controller, QPController
+from wbc.exceptions import ConfigurationError
+from wbc.grasp import minimum_squeeze
+from wbc.ik import solve_pad_poses
+from wbc.log import Log
+from wbc.metrics import Metric, at_least, at_most, masked_max, masked_min
+from wbc.model import RobotModel
+from wbc.scenario import Parameter, Scenario
+from wbc.state import State
+from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
+from wbc.world import MujocoWorld
+from wbc.wrench_cone import cone_margins, contact_wrench_cone, inner_friction_coefficient
+
+ASSET = Path(__file__).resolve().parent / "assets" / "dual_panda.xml"
+
+#: Initial guess of each arm's joints for the grasp IK [rad] (a multi-start IK
+#: solution for the default box, far from the joint limits; mirror images).
+ARM_GUESS = {
+    "left": np.array([0.97, 0.7, -1.38, -2.23, -1.36, 2.31, 0.08]),
+    "right": np.array([-0.98, 0.73, 1.4, -2.23, 1.34, 2.33, -0.07]),
+}
+#: World direction of each pad's x axis at the grasp (its z axis faces the box).
+PAD_X_AXIS = {"left": np.array([0.0, 0.0, -1.0]), "right": np.array([1.0, 0.0, 0.0])}
+
+COMMON_PARAMETERS = (
+    Parameter("object_mass", 1.0, "kg", "mass of the box", minimum=0.01, maximum=20.0),
+    Parameter("object_friction", 0.8, "-", "friction coefficient of the box (pads and table)",
+              minimum=1e-9, maximum=3.0),
+    Parameter("object_half_width", 0.1, "m", "box half-size between the pads (y)",
+              minimum=0.05, maximum=0.16),
+    Parameter("squeeze", 20.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0),
+    Parameter("stiffness_translational", 1000.0, "N/m", "object impedance stiffness, translation",
+              minimum=1e-6),
+    Parameter("stiffness_rotational", 30.0, "N·m/rad", "object impedance stiffness, rotation",
+              minimum=1e-6),
+    Parameter("damping_ratio", 1.0, "-", "modal damping ratio of the object impedance",
+              minimum=0.0, maximum=10.0),
+    Parameter("control_rate", 1000.0, "Hz", "control rate (a divisor of the 1 kHz simulation)",
+              minimum=10.0, maximum=1000.0),
+    Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
+    Parameter("tank_initial", 1.0, "J", "initial tank energy", minimum=0.0),
+    Parameter("tank_minimum", 0.1, "J", "tank floor T_min", minimum=0.0),
+    Parameter("friction_safety", 0.9, "-", "safety factor on the inscribed friction pyramid",
+              minimum=0.1, maximum=1.0),
+    Parameter("posture_stiffness", 25.0, "1/s²", "null-space posture gain", minimum=0.0),
+)
+
+
+def min_jerk(s: float) -> tuple[float, float, float]:
+    """Minimum-jerk profile on ``s ∈ [0, 1]``: value, first and second derivative (per unit s)."""
+    s = min(max(s, 0.0), 1.0)
+    return (
+        10 * s**3 - 15 * s**4 + 6 * s**5,
+        30 * s**2 - 60 * s**3 + 30 * s**4,
+        60 * s - 180 * s**2 + 120 * s**3,
+    )
+
+
+class GraspScenario(Scenario):
+    """Base of the box scenarios: builds the scene, the stack and the grasp log."""
+
+    parameters = COMMON_PARAMETERS
+    #: Phases in which the grasp is "holding" (metrics windows), set by subclasses.
+    hold_start: float = 0.5
+
+    def check(self) -> None:
+        p = self.params
+        mu_tilde = inner_friction_coefficient(
+            p["object_friction"], n_facets=4, safety=p["friction_safety"]
+        )
+        s_min = minimum_squeeze(p["object_mass"], mu_tilde)
+        if p["squeeze"] < s_min:
+            raise ConfigurationError(
+                f"squeeze = {p['squeeze']:.3g} N cannot hold the box: with mass "
+                f"{p['object_mass']:.3g} kg and inner friction {mu_tilde:.3g} it needs at least "
+                f"{s_min:.3g} N per pad"
+            )
+        if p["tank_minimum"] >= p["tank_initial"]:
+            raise ConfigurationError(
+                f"tank_minimum = {p['tank_minimum']!r} J must be below tank_initial = "
+                f"{p['tank_initial']!r} J"
+            )
+        steps = 1000.0 / p["control_rate"]
+        if abs(steps - round(steps)) > 1e-9:
+            raise ConfigurationError(
+                f"control_rate = {p['control_rate']!r} Hz must divide the 1000 Hz simulation rate"
+            )
+
+    # ------------------------------------------------------------ building
+
+    def edit_model(self, spec: mujoco.MjSpec) -> None:
+        """Apply the object parameters to the MJCF."""
+        p = self.params
+        geom = spec.geom("box")
+        size = np.array(geom.size)
+        size[1] = p["object_half_width"]
+        geom.size = size
+        geom.mass = p["object_mass"]
+        friction = np.array(geom.friction)
+        friction[0] = p["object_friction"]
+        geom.friction = friction
+
+    def build_robot(self) -> RobotModel:
+        return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
+
+    def initial_configuration(self, robot: RobotModel) -> np.ndarray:
+        """Pads on the box's ±y faces (0.5 mm inside), box resting on the table."""
+        q0 = robot.neutral()
+        cm = robot.coordinates
+        for k, name in enumerate(("left", "right")):
+            q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
+        m = robot.mj_model
+        box = m.body(robot.object_body)
+        centre = m.body_pos[box.id].copy()
+        half = m.geom_size[m.geom("box").id]
+        targets = {}
+        for name, side in (("left", 1.0), ("right", -1.0)):
+            z_axis = np.array([0.0, -side, 0.0])
+            x_axis = PAD_X_AXIS[name]
+            R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+            p = centre + np.array([0.0, side * (half[1] - 5e-4), 0.0])
+            targets[name] = pin.SE3(R, p)
+        return solve_pad_poses(robot, targets, q0)
+
+    def build_stack(self, robot: RobotModel, *, solver: str) -> QPController:
+        p = self.params
+        self.impedance = ObjectImpedance(
+            p["stiffness_translational"],
+            p["stiffness_rotational"],
+            damping_ratio=p["damping_ratio"],
+        )
+        self.internal = InternalForce(0.0)
+        posture = Posture(p["posture_stiffness"], null_space_of=[self.impedance])
+        self.tank = EnergyTank(
+            [self.impedance],
+            initial=p["tank_initial"],
+            minimum=p["tank_minimum"],
+            maximum=max(2.0, 2 * p["tank_initial"]),
+            enabled=p["tank"],
+        )
+        self.cone = ContactWrenchCone(p["object_friction"], friction_safety=p["friction_safety"])
+        return QPController(
+            robot,
+            [self.impedance, self.internal, posture, Regularization()],
+            [self.cone, NormalForceLimits(1.0), TorqueLimits(), self.tank],
+            solver=solver,
+            dt=1.0 / p["control_rate"],
+        )
+
+    def setup(self, *, solver: str, seed: int) -> tuple[MujocoWorld, State, Controller]:
+        self.rng = np.random.default_rng(seed)
+        robot = self.build_robot()
+        q0 = self.initial_configuration(robot)
+        world = MujocoWorld(robot, control_dt=1.0 / self.params["control_rate"])
+        world.reset(q0)
+        state = State(robot)
+        q, v = world.read()
+        state.update(q, v, 0.0)
+        state.set_grasp()
+        controller = self.build_stack(robot, solver=solver)
+        self.initial_object = state.T_world_object.copy()  # type: ignore[union-attr]
+        self.impedance.set_target(self.initial_object)
+        self._U_measured = contact_wrench_cone(
+            inner_friction_coefficient(self.params["object_friction"]),
+            robot.pads[0].half_length,
+            robot.pads[0].half_width,
+        )
+        self._external = np.zeros(6)
+        return world, state, controller
+
+    # ------------------------------------------------------------ schedule helpers
+
+    def squeeze_setpoint(self, t: float, ramp: float = 0.5) -> float:
+        """Squeeze ramps smoothly from 0 to its setpoint over ``ramp`` seconds."""
+        return self.params["squeeze"] * min_jerk(t / ramp)[0]
+
+    def push(self, world: MujocoWorld, force: np.ndarray, torque: np.ndarray) -> None:
+        self._external = np.concatenate([force, torque])
+        world.set_object_wrench(force, torque)
+
+    # ------------------------------------------------------------ logging
+
+    def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
+        T_object = world.object_pose()
+        target = self.impedance.requested_target
+        assert target is not None
+        measured = world.contact_wrenches(state)
+        slip, normal = [], []
+        for k, contact in enumerate(state.grasp):
+            T_pad = world.pad_pose(k)
+            offset = T_pad.actInv(T_object * contact.T_object_contact).translation
+            slip.append(float(np.hypot(offset[0], offset[1])))
+            normal.append(float(offset[2]))
+        return dict(
+            object_position=T_object.translation,
+            object_rotation=T_object.rotation,
+            target_position=target.translation,
+            target_rotation=target.rotation,
+            wrench_measured=measured,
+            wrench_qp=controller.info.wrenches if controller.info.wrenches.size else np.zeros((2, 6)),
+            cone_margin=cone_margins(self._U_measured, measured),
+            squeeze_measured=float(np.mean(measured[:, 2])),
+            squeeze_setpoint=self.internal.squeeze,
+            slip=np.array(slip),
+            normal_offset=np.array(normal),
+            tank=self.tank.energy,
+            spring_energy=self.tank._V,
+            kinetic_energy=world.kinetic_energy(),
+            external=self._external.copy(),
+        )
+
+    # ------------------------------------------------------------ metrics
+
+    def grasp_metrics(self, log: Log, hold: np.ndarray) -> list[Metric]:
+        """Metrics every box scenario shares (``hold``: mask of the holding cycles)."""
+        squeeze_error = np.abs(log["squeeze_measured"] - log["squeeze_setpoint"]) / np.maximum(
+            log["squeeze_setpoint"], 1e-9
+        )
+        return [
+            at_most("slip_max", 1e3 * float(log["slip"].max()), 1.0, "mm",
+                    "largest tangential hand-box displacement since grasp (MuJoCo poses)"),
+            at_least("cone_margin_min", masked_min(log["cone_margin"].min(axis=1), hold), 0.2, "-",
+                     "smallest contact wrench cone margin while holding (MuJoCo contact forces, "
+                     "true friction, full pad)"),
+            at_most("squeeze_error_max", 100.0 * masked_max(squeeze_error, hold), 10.0, "%",
+                    "largest squeeze error while holding (MuJoCo normal forces)"),
+            at_most("torque_ratio_max", float(log["tau_ratio"].max()), 1.0, "-",
+                    "largest |tau| / tau_max sent"),
+            at_most("torque_limit_excess", float(log["clipped"].max()), 0.0, "N·m",
+                    "largest amount a law's torque exceeded a limit (before clipping)"),
+            at_least("qp_solved", 100.0 * float(np.mean(log["success"])), 100.0, "%",
+                     "share of cycles whose QP solved"),
+            at_most("fallback_cycles", float(np.sum(log["fallback"])), 0.0, "-",
+                    "cycles that sent the safe torque"),
+            at_least("tank_min", float(log["tank"].min()), self.params["tank_minimum"]
+                     if self.params["tank"] else -np.inf, "J", "lowest tank energy"),
+            at_most("nan_count", float(np.sum(~np.isfinite(log["tau"]))), 0.0, "-",
+                    "non-finite torques sent"),
+        ]
+
+
+def params_summary(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in params.items())

@@ -1,0 +1,94 @@
+"""Lift: squeeze the box, lift it 0.15 m, carry it around a 5 cm circle, hold.
+
+Run: ``python scenarios/lift.py`` or ``wbc run lift``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from _grasp import GraspScenario, min_jerk
+
+from wbc.log import Log
+from wbc.metrics import Metric, at_most, masked_max
+from wbc.scenario import Parameter
+from wbc.state import State
+from wbc.world import MujocoWorld
+
+
+class Lift(GraspScenario):
+    name = "lift"
+    description = "squeeze, lift 0.15 m, carry along a horizontal circle (one turn), hold"
+    parameters = GraspScenario.parameters + (
+        Parameter("lift_height", 0.15, "m", "lift height", minimum=0.0, maximum=0.3),
+        Parameter("circle_radius", 0.05, "m", "radius of the horizontal circle",
+                  minimum=0.0, maximum=0.1),
+        Parameter("lift_time", 1.5, "s", "duration of the lift", minimum=0.2),
+        Parameter("circle_time", 4.0, "s", "duration of the circle", minimum=0.5),
+    )
+    squeeze_time = 0.5
+    settle_time = 0.3
+    hold_time = 1.0
+
+    @property
+    def phases(self) -> dict[str, float]:
+        """Start time of each phase [s]."""
+        p = self.params
+        lift = self.squeeze_time
+        circle = lift + p["lift_time"] + self.settle_time
+        hold = circle + p["circle_time"]
+        return {"lift": lift, "circle": circle, "hold": hold, "end": hold + self.hold_time}
+
+    @property
+    def default_duration(self) -> float:  # type: ignore[override]
+        return self.phases["end"]
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Box position, velocity and acceleration targets at ``t`` (world)."""
+        p, ph = self.params, self.phases
+        p0 = self.initial_object.translation
+        pos, vel, acc = p0.copy(), np.zeros(3), np.zeros(3)
+        s, ds, dds = min_jerk((t - ph["lift"]) / p["lift_time"])
+        pos[2] += p["lift_height"] * s
+        vel[2] = p["lift_height"] * ds / p["lift_time"]
+        acc[2] = p["lift_height"] * dds / p["lift_time"] ** 2
+        T = p["circle_time"]
+        s, ds, dds = min_jerk((t - ph["circle"]) / T)
+        theta, dtheta, ddtheta = 2 * np.pi * s, 2 * np.pi * ds / T, 2 * np.pi * dds / T**2
+        r = p["circle_radius"]
+        # circle through the start point: centre at p0 - (r, 0)
+        pos[0] += r * (np.cos(theta) - 1.0)
+        pos[1] += r * np.sin(theta)
+        vel[0] = -r * np.sin(theta) * dtheta
+        vel[1] = r * np.cos(theta) * dtheta
+        acc[0] = -r * (np.cos(theta) * dtheta**2 + np.sin(theta) * ddtheta)
+        acc[1] = r * (-np.sin(theta) * dtheta**2 + np.cos(theta) * ddtheta)
+        return pos, vel, acc
+
+    def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:
+        self.internal.set_squeeze(self.squeeze_setpoint(t, self.squeeze_time))
+        pos, vel, acc = self.reference(t)
+        target = pin.SE3(self.initial_object.rotation, pos)
+        self.impedance.set_target(target, np.r_[vel, 0, 0, 0], np.r_[acc, 0, 0, 0])
+
+    def metrics(self, log: Log) -> list[Metric]:
+        t = log["t"]
+        ph = self.phases
+        hold = t >= ph["lift"] + self.params["lift_time"]
+        height_error = np.abs(log["object_position"][:, 2] - log["target_position"][:, 2])
+        tracking = np.linalg.norm(log["object_position"] - log["target_position"], axis=1)
+        return [
+            at_most("height_error_max", 1e3 * masked_max(height_error, hold), 2.0, "mm",
+                    "largest |z_box - z_target| after the lift (MuJoCo box pose)"),
+            at_most("tracking_error_max", 1e3 * masked_max(tracking, hold), 5.0, "mm",
+                    "largest box position error after the lift, circle included (MuJoCo)"),
+            *self.grasp_metrics(log, t >= self.squeeze_time),
+        ]
+
+
+SCENARIO = Lift
+
+if __name__ == "__main__":
+    from wbc.cli import main
+
+    raise SystemExit(main(["run", __file__, *__import__("sys").argv[1:]]))

@@ -1,0 +1,8 @@
+"""Tasks of the whole-body QP: weighted least-squares terms on ``x = (q̈, λ)``."""
+
+from .internal_force import InternalForce
+from .object_impedance import ObjectImpedance, pose_error
+from .posture import Posture
+from .regularization import Regularization
+
+__all__ = ["InternalForce", "ObjectImpedance", "Posture", "Regularization", "pose_error"]

@@ -1,0 +1,67 @@
+r"""Internal (squeeze) force regulation through the grasp map's null space.
+
+With ``G`` the grasp map (``w_object = G λ``) and ``[ŝ, E_r]`` an orthonormal
+basis of ``null(G)`` (:func:`wbc.grasp.internal_wrench_basis`), the task asks
+for
+
+.. math::
+
+    \hat s^T \lambda = s_d\, \hat s^T n, \qquad E_r^T \lambda = 0,
+
+where ``n`` has a unit normal force at every contact: the squeeze
+``s = (1/k) Σ f_{z,i}`` is regulated to ``s_d`` and the other internal
+wrenches (for two hands: 2 shears, 3 opposing moments) to zero. Minimising
+``‖λ‖`` alone would be wrong: ``G⁺`` gives zero normal force and the object
+drops.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wbc.exceptions import ConfigurationError
+from wbc.grasp import internal_wrench_basis
+from wbc.layout import Context
+from wbc.task import Objective, Task
+
+
+class InternalForce(Task):
+    """Squeeze setpoint and zero for the other internal wrenches.
+
+    Args:
+        squeeze: Desired squeeze ``s_d`` [N] (mean normal force per contact).
+
+    Keyword Args:
+        weight: Weight [1/N²] of the squeeze row.
+        rest_weight: Weight of the other internal wrench rows.
+    """
+
+    name = "internal_force"
+
+    def __init__(self, squeeze: float, *, weight: float = 1e-2, rest_weight: float = 1e-3) -> None:
+        super().__init__(weight=weight)
+        self.rest_weight = float(rest_weight)
+        self.squeeze = 0.0
+        self.set_squeeze(squeeze)
+
+    def set_squeeze(self, squeeze: float) -> None:
+        """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
+        if not np.isfinite(squeeze) or squeeze < 0:
+            raise ConfigurationError(f"squeeze must be finite and >= 0, got {squeeze!r}")
+        self.squeeze = float(squeeze)
+
+    def compute(self, ctx: Context) -> Objective:
+        layout = ctx.layout
+        if layout.n_contacts < 2:
+            return Objective.empty(layout.n)
+        basis = internal_wrench_basis(ctx.state.G)
+        normal = np.zeros(6 * layout.n_contacts)
+        normal[2::6] = 1.0
+        rows = np.vstack([basis.squeeze, basis.rest.T])
+        A = np.zeros((rows.shape[0], layout.n))
+        A[:, layout.wrenches] = rows
+        b = np.zeros(rows.shape[0])
+        b[0] = self.squeeze * float(basis.squeeze @ normal)
+        w = np.full(rows.shape[0], self.rest_weight)
+        w[0] = self.weight
+        return Objective(A, b, w)

@@ -1,0 +1,201 @@
+r"""Impedance of the grasped object's pose (seed 000, "controller without inertia shaping").
+
+The task asks for the object acceleration
+
+.. math::
+
+    \dot\nu_{des} = \dot\nu_d - \Lambda_c^{-1} (K e + D \dot e),
+    \qquad e = \begin{pmatrix} p - p_d \\ \log(R R_d^T) \end{pmatrix},
+    \quad \dot e = \nu - \nu_d,
+
+with ``ν`` the object twist (linear velocity of its origin and angular
+velocity, world frame) and ``Λ_c`` the closed-chain apparent inertia of the
+object (:attr:`wbc.state.State.object_inertia`). With an external wrench
+``F_ext`` at the object, the closed loop is
+
+.. math::
+
+    \Lambda_c \ddot e + D \dot e + K e = F_{ext},
+
+a passive mass-spring-damper that needs no force sensor, because the desired
+inertia is the apparent one. ``D`` follows from a damping ratio by double
+diagonalisation of ``K`` and ``Λ_c`` (seed 003).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.damping import damping_from_ratio
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+from wbc.task import AccelerationTask
+
+
+def _stiffness_block(value: float | np.ndarray, name: str) -> np.ndarray:
+    K = np.asarray(value, dtype=float)
+    if K.ndim == 0:
+        K = K * np.eye(3)
+    elif K.shape == (3,):
+        K = np.diag(K)
+    if K.shape != (3, 3):
+        raise ConfigurationError(f"{name} must be a scalar, (3,) or (3, 3), got shape {K.shape}")
+    if not np.all(np.isfinite(K)) or not np.allclose(K, K.T):
+        raise ConfigurationError(f"{name} must be finite and symmetric, got {K.tolist()}")
+    if np.linalg.eigvalsh(K)[0] <= 0:
+        raise ConfigurationError(
+            f"{name} must be positive definite, got eigenvalues {np.linalg.eigvalsh(K).tolist()}"
+        )
+    return K
+
+
+def pose_error(T_world_object: pin.SE3, T_world_target: pin.SE3) -> np.ndarray:
+    """``(p − p_d, log(R R_dᵀ))`` in the world frame, shape ``(6,)`` [m, rad]."""
+    e = np.empty(6)
+    e[:3] = T_world_object.translation - T_world_target.translation
+    e[3:] = pin.log3(T_world_object.rotation @ T_world_target.rotation.T)
+    return e
+
+
+class ObjectImpedance(AccelerationTask):
+    """Cartesian impedance of the object held by the hands.
+
+    Args:
+        translational_stiffness: ``K_t`` [N/m], scalar, ``(3,)`` or ``(3, 3)`` SPD.
+        rotational_stiffness: ``K_r`` [N·m/rad], scalar, ``(3,)`` or ``(3, 3)`` SPD.
+
+    Keyword Args:
+        damping_ratio: Modal damping ratio ``ζ ≥ 0`` [-].
+        weight: Task weight.
+        stiffness_rate: Largest rate at which :meth:`set_stiffness` moves the
+            stiffness toward a new value [N/m/s and N·m/rad/s, applied per
+            entry]; ``inf`` jumps at once.
+    """
+
+    name = "object_impedance"
+
+    def __init__(
+        self,
+        translational_stiffness: float | np.ndarray = 1000.0,
+        rotational_stiffness: float | np.ndarray = 30.0,
+        *,
+        damping_ratio: float = 1.0,
+        weight: float = 1.0,
+        stiffness_rate: float = np.inf,
+    ) -> None:
+        super().__init__(weight=weight)
+        if not np.isfinite(damping_ratio) or damping_ratio < 0:
+            raise ConfigurationError(f"damping_ratio must be finite and >= 0, got {damping_ratio!r}")
+        if not stiffness_rate > 0:
+            raise ConfigurationError(f"stiffness_rate must be > 0, got {stiffness_rate!r}")
+        self.damping_ratio = float(damping_ratio)
+        self.stiffness_rate = float(stiffness_rate)
+        self.K = np.zeros((6, 6))
+        self.K[:3, :3] = _stiffness_block(translational_stiffness, "translational_stiffness")
+        self.K[3:, 3:] = _stiffness_block(rotational_stiffness, "rotational_stiffness")
+        self.K_target = self.K.copy()
+        self.target: pin.SE3 | None = None  # reference in force (after tank gating)
+        self.requested_target: pin.SE3 | None = None  # reference asked for by set_target
+        self.target_velocity = np.zeros(6)
+        self.target_acceleration = np.zeros(6)
+        self.energy_gate = None  # set by wbc.constraints.EnergyTank
+        self.D = np.zeros((6, 6))
+
+    # ------------------------------------------------------------ reference
+
+    def set_target(
+        self,
+        T_world_target: pin.SE3,
+        velocity: np.ndarray | None = None,
+        acceleration: np.ndarray | None = None,
+    ) -> None:
+        """Set the desired pose, twist ``(6,)`` and twist derivative ``(6,)`` (world frame)."""
+        if not isinstance(T_world_target, pin.SE3):
+            raise ConfigurationError(f"target must be a pinocchio.SE3, got {type(T_world_target)}")
+        self.requested_target = T_world_target.copy()
+        if self.target is None or self.energy_gate is None:
+            self.target = T_world_target.copy()
+        for name, value in (("velocity", velocity), ("acceleration", acceleration)):
+            arr = np.zeros(6) if value is None else np.asarray(value, dtype=float)
+            if arr.shape != (6,) or not np.all(np.isfinite(arr)):
+                raise ConfigurationError(f"target {name} must be finite with shape (6,), got {arr}")
+            setattr(self, f"target_{name}", arr)
+
+    def set_stiffness(
+        self,
+        translational: float | np.ndarray | None = None,
+        rotational: float | np.ndarray | None = None,
+    ) -> None:
+        """Request a new stiffness; it is reached at :attr:`stiffness_rate`, gated by the tank."""
+        if translational is not None:
+            self.K_target[:3, :3] = _stiffness_block(translational, "translational_stiffness")
+        if rotational is not None:
+            self.K_target[3:, 3:] = _stiffness_block(rotational, "rotational_stiffness")
+
+    def reset(self, ctx: Context) -> None:
+        if self.target is None:
+            T = ctx.state.T_world_object
+            if T is None:
+                raise ConfigurationError("ObjectImpedance needs a model with an object")
+            self.set_target(T)
+
+    # ------------------------------------------------------------ energy
+
+    def error(self, ctx: Context) -> np.ndarray:
+        """Pose error ``e`` ``(6,)`` [m, rad]."""
+        if self.target is None:
+            self.reset(ctx)
+        assert self.target is not None and ctx.state.T_world_object is not None
+        return pose_error(ctx.state.T_world_object, self.target)
+
+    def error_rate(self, ctx: Context) -> np.ndarray:
+        """``ė = ν − ν_d`` ``(6,)``."""
+        return ctx.state.v_object - self.target_velocity
+
+    def potential_energy(self, ctx: Context) -> float:
+        """Energy of the virtual spring ``½ eᵀ K e`` [J]."""
+        e = self.error(ctx)
+        return 0.5 * float(e @ self.K @ e)
+
+    def _advance_target(self, ctx: Context) -> None:
+        """Move the reference to the requested one, as far as the tank pays for it."""
+        if self.energy_gate is None or self.requested_target is None or self.target is None:
+            return
+        if self.requested_target.isApprox(self.target, 1e-12):
+            return
+        e_old = self.error(ctx)
+        step = pin.log6(self.target.actInv(self.requested_target))
+        assert ctx.state.T_world_object is not None
+        e_new = pose_error(ctx.state.T_world_object, self.requested_target)
+        dV = 0.5 * float(e_new @ self.K @ e_new - e_old @ self.K @ e_old)
+        fraction = self.energy_gate(dV)
+        self.target = self.target * pin.exp6(fraction * step)
+
+    def _advance_stiffness(self, ctx: Context) -> None:
+        if np.array_equal(self.K, self.K_target):
+            return
+        step = self.stiffness_rate * ctx.dt
+        K_new = self.K + np.clip(self.K_target - self.K, -step, step)
+        if self.energy_gate is not None:
+            e = self.error(ctx)
+            dV = 0.5 * float(e @ (K_new - self.K) @ e)
+            fraction = self.energy_gate(dV)
+            K_new = self.K + fraction * (K_new - self.K)
+        self.K = 0.5 * (K_new + K_new.T)
+
+    # ------------------------------------------------------------ task
+
+    def jacobian(self, ctx: Context) -> np.ndarray:
+        return ctx.state.J_object
+
+    def drift(self, ctx: Context) -> np.ndarray:
+        return ctx.state.a_object_drift
+
+    def desired_acceleration(self, ctx: Context) -> np.ndarray:
+        self._advance_target(ctx)
+        self._advance_stiffness(ctx)
+        Lambda = ctx.state.object_inertia
+        self.D = damping_from_ratio(self.K, Lambda, self.damping_ratio)
+        wrench = self.K @ self.error(ctx) + self.D @ self.error_rate(ctx)
+        return self.target_acceleration - np.linalg.solve(Lambda, wrench)

@@ -1,0 +1,103 @@
+r"""Joint posture of the actuated joints, in the null space of higher tasks.
+
+.. math::
+
+    \ddot q_{des} = K_n (q_0 - q) - D_n \dot q, \qquad D_n = 2 \zeta \sqrt{K_n}
+
+The cost ``‖N (q̈ − q̈_des)‖²`` uses the projector ``N = I − J⁺ J`` onto the
+null space of the stacked grasp-contact Jacobians and of the Jacobians of the
+tasks given in ``null_space_of``, so the posture only uses the redundancy
+(the arms' self-motion) and cannot pull on the object or the contacts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+from wbc.task import AccelerationTask, Objective, Task
+
+
+class Posture(Task):
+    """Joint posture task.
+
+    Args:
+        stiffness: ``K_n`` [1/s²] (acceleration gain), scalar or per actuated joint.
+
+    Keyword Args:
+        damping_ratio: ``ζ`` [-].
+        target: Posture ``q₀`` of the actuated joints ``(na,)`` [rad]; default:
+            the configuration at :meth:`reset`.
+        null_space_of: Acceleration tasks whose Jacobians the posture must not
+            disturb (the grasp contacts are always included).
+        weight: Task weight.
+    """
+
+    name = "posture"
+
+    def __init__(
+        self,
+        stiffness: float | np.ndarray = 25.0,
+        *,
+        damping_ratio: float = 1.0,
+        target: np.ndarray | None = None,
+        null_space_of: Sequence[AccelerationTask] = (),
+        weight: float = 1e-2,
+    ) -> None:
+        super().__init__(weight=weight)
+        k = np.asarray(stiffness, dtype=float)
+        if not np.all(np.isfinite(k)) or np.any(k < 0):
+            raise ConfigurationError(f"posture stiffness must be >= 0, got {stiffness!r}")
+        if not np.isfinite(damping_ratio) or damping_ratio < 0:
+            raise ConfigurationError(f"damping_ratio must be >= 0, got {damping_ratio!r}")
+        self.stiffness = k
+        self.damping_ratio = float(damping_ratio)
+        self.target = None if target is None else np.asarray(target, dtype=float).copy()
+        self.null_space_of = list(null_space_of)
+
+    def reset(self, ctx: Context) -> None:
+        na = ctx.state.robot.na
+        if self.target is None:
+            self.target = ctx.state.q_actuated.copy()
+        if self.target.shape != (na,):
+            raise ConfigurationError(f"posture target has shape {self.target.shape}, expected ({na},)")
+        if self.stiffness.ndim and self.stiffness.shape != (na,):
+            raise ConfigurationError(
+                f"posture stiffness has shape {self.stiffness.shape}, expected () or ({na},)"
+            )
+
+    def error(self, ctx: Context) -> np.ndarray:
+        """``q − q₀`` of the actuated joints ``(na,)`` [rad]."""
+        if self.target is None:
+            self.reset(ctx)
+        assert self.target is not None
+        return ctx.state.q_actuated - self.target
+
+    def potential_energy(self, ctx: Context) -> float:
+        """``½ Δqᵀ K_n Δq`` with ``K_n`` read as a joint stiffness per unit inertia [J per kg·m²]."""
+        e = self.error(ctx)
+        return 0.5 * float(np.sum(self.stiffness * e * e))
+
+    def projector(self, ctx: Context) -> np.ndarray:
+        """``N = I − J⁺J``, shape ``(nv, nv)``."""
+        state = ctx.state
+        blocks = [state.J_contacts] + [t.jacobian(ctx) for t in self.null_space_of]
+        J = np.vstack(blocks)
+        nv = state.model.nv
+        if J.shape[0] == 0:
+            return np.eye(nv)
+        return np.eye(nv) - np.linalg.pinv(J, rcond=1e-8) @ J
+
+    def compute(self, ctx: Context) -> Objective:
+        state = ctx.state
+        act = state.robot.actuated_v
+        qdd_des = np.zeros(state.model.nv)
+        damping = 2.0 * self.damping_ratio * np.sqrt(self.stiffness)
+        qdd_des[act] = -self.stiffness * self.error(ctx) - damping * state.v[act]
+        N = self.projector(ctx)
+        A = np.zeros((N.shape[0], ctx.layout.n))
+        A[:, ctx.layout.qdd] = N
+        return Objective(A, N @ qdd_des, self.weight)

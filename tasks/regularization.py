@@ -1,0 +1,40 @@
+"""Small Tikhonov terms on accelerations, wrenches and torques."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+from wbc.task import Objective, Task
+
+
+class Regularization(Task):
+    """``½ (w_q ‖q̈‖² + w_λ ‖λ‖² + w_τ ‖τ‖²)``.
+
+    Keyword Args:
+        acceleration: ``w_q`` [s⁴/rad²].
+        wrench: ``w_λ`` [1/N²].
+        torque: ``w_τ`` [1/(N·m)²].
+    """
+
+    name = "regularization"
+
+    def __init__(
+        self, *, acceleration: float = 1e-6, wrench: float = 1e-6, torque: float = 1e-6
+    ) -> None:
+        super().__init__(weight=1.0)
+        for key, value in (("acceleration", acceleration), ("wrench", wrench), ("torque", torque)):
+            if not np.isfinite(value) or value < 0:
+                raise ConfigurationError(f"regularization {key} weight must be >= 0, got {value!r}")
+        self.weights = (float(acceleration), float(wrench), float(torque))
+
+    def compute(self, ctx: Context) -> Objective:
+        layout = ctx.layout
+        w_q, w_l, w_t = self.weights
+        n, na = layout.n, ctx.tau_matrix.shape[0]
+        A = np.vstack([np.eye(n), ctx.tau_matrix])
+        b = np.concatenate([np.zeros(n), -ctx.tau_offset])
+        w = np.concatenate([np.full(n, w_q), np.full(na, w_t)])
+        w[layout.wrenches] = w_l
+        return Objective(A, b, w)

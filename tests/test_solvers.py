@@ -1,0 +1,381 @@
+"""Tests of wbc.solvers: every backend against ProxSuite, warm starts, failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wbc.exceptions import ConfigurationError
+from wbc.qp import QuadraticProgram
+from wbc.solvers import (
+    SOLVED,
+    Solver,
+    SolverResult,
+    available_solvers,
+    kkt_residuals,
+    make_solver,
+)
+
+pytest.importorskip("proxsuite")  # the reference backend
+
+ALL_BACKENDS = ["proxsuite", "osqp", "clarabel", "daqp", "highs", "piqp", "proxqp", "quadprog"]
+PERSISTENT = ["proxsuite", "osqp"]
+# Tight tolerances for the qpsolvers backends, so that they can be compared at 1e-6.
+OPTIONS: dict[str, dict] = {
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "piqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    "highs": {"qp_regularization_value": 1e-12},  # default 1e-7 leaves dual residuals ~1e-6
+}
+
+
+def backend(name: str, **options) -> Solver:
+    """``make_solver`` or skip if ``name`` is not installed."""
+    if name not in available_solvers():
+        pytest.skip(f"QP backend {name!r} is not installed")
+    return make_solver(name, **{**OPTIONS.get(name, {}), **options})
+
+
+def random_qp(
+    seed: int, n: int = 12, n_eq: int = 4, n_in: int = 16, *, density: float = 1.0
+) -> QuadraticProgram:
+    """Strictly convex, feasible QP with two-sided, upper-only, lower-only and free rows.
+
+    The unconstrained minimiser lies far outside the feasible set, so several
+    inequality rows are active at the solution. With ``density < 1`` the
+    off-diagonal of ``H`` is zero and ``A``, ``C`` keep only that fraction of
+    their entries (row 3 of ``C`` is all zero); the same seed gives the same
+    nonzero values and the same interior point ``x0`` for every density.
+    """
+    rng = np.random.default_rng(seed)
+    M = rng.standard_normal((n, n))
+    H = M @ M.T / n + 0.1 * np.eye(n)
+    x0 = rng.standard_normal(n)
+    A = rng.standard_normal((n_eq, n))
+    C = rng.standard_normal((n_in, n))
+    margin_l = rng.uniform(0.1, 1.0, n_in)
+    margin_u = rng.uniform(0.1, 1.0, n_in)
+    noise = 10.0 * rng.standard_normal(n)
+    if density < 1.0:
+        H = np.diag(np.diag(H))
+        A = A * (rng.uniform(size=A.shape) < density)
+        C = C * (rng.uniform(size=C.shape) < density)
+        if n_in > 3:
+            C[3] = 0.0
+    Cx0 = C @ x0
+    l = Cx0 - margin_l
+    u = Cx0 + margin_u
+    k = n_in // 4
+    u[k : 2 * k] = np.inf  # lower-only rows
+    l[2 * k : 3 * k] = -np.inf  # upper-only rows
+    if n_in > 4:
+        l[-1], u[-1] = -np.inf, np.inf  # a free row
+    g = -H @ x0 + noise
+    return QuadraticProgram(H, g, A, A @ x0, C, l, u)
+
+
+def perturbed(qp: QuadraticProgram, seed: int, size: float = 1e-2) -> QuadraticProgram:
+    rng = np.random.default_rng(seed)
+    dH = size * rng.standard_normal(qp.H.shape)
+    return QuadraticProgram(
+        qp.H + dH @ dH.T,
+        qp.g + size * 10 * rng.standard_normal(qp.n),
+        qp.A + size * rng.standard_normal(qp.A.shape),
+        qp.b + size * rng.standard_normal(qp.n_eq),
+        qp.C + size * rng.standard_normal(qp.C.shape),
+        qp.l,
+        qp.u,
+    )
+
+
+def reference(qp: QuadraticProgram) -> SolverResult:
+    result = make_solver("proxsuite").solve(qp)
+    assert result.success, result.status
+    return result
+
+
+def assert_close(x: np.ndarray, x_ref: np.ndarray, rtol: float = 1e-6) -> None:
+    err = np.max(np.abs(x - x_ref))
+    assert err <= rtol * (1.0 + np.max(np.abs(x_ref))), f"max |x - x_ref| = {err:.2e}"
+
+
+def assert_solved(result: SolverResult, tol: float = 1e-6) -> None:
+    assert result.success, f"status {result.status!r}, primal {result.primal_residual:.1e}"
+    assert result.status == SOLVED
+    assert result.primal_residual <= tol
+    assert result.dual_residual <= tol
+    assert result.solve_time > 0.0
+
+
+def hand_qp(lower_form: bool) -> QuadraticProgram:
+    """``min ½‖x‖² − 2 x₀  s.t.  x₁ = 0.5,  x₀ ≤ 1`` (or ``−x₀ ≥ −1``).
+
+    Solution ``x = (1, 0.5)``, ``y = −0.5``, ``z = +1`` (upper form) or ``z = −1``
+    (lower form).
+    """
+    C = np.array([[-1.0, 0.0]]) if lower_form else np.array([[1.0, 0.0]])
+    l = np.array([-1.0]) if lower_form else np.array([-np.inf])
+    u = np.array([np.inf]) if lower_form else np.array([1.0])
+    return QuadraticProgram(
+        np.eye(2), np.array([-2.0, 0.0]), np.array([[0.0, 1.0]]), np.array([0.5]), C, l, u
+    )
+
+
+# -- KKT residuals --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("lower_form", [False, True])
+def test_kkt_residuals_vanish_at_the_optimum_only(lower_form: bool) -> None:
+    qp = hand_qp(lower_form)
+    x, y, z = np.array([1.0, 0.5]), np.array([-0.5]), np.array([-1.0 if lower_form else 1.0])
+    assert kkt_residuals(qp, x, y, z) == pytest.approx((0.0, 0.0, 0.0), abs=1e-15)
+
+    primal, dual, _ = kkt_residuals(qp, x + np.array([0.25, 0.0]), y, z)
+    assert primal == pytest.approx(0.25)  # x₀ = 1.25 violates x₀ ≤ 1 by 0.25
+    assert dual == pytest.approx(0.25)
+    _, dual, gap = kkt_residuals(qp, x, y, -z)  # wrong sign: multiplier on the infinite bound
+    assert dual == pytest.approx(2.0)
+    assert gap == pytest.approx(1.0)  # the infinite bound drops out: |1.25 - 2 - 0.25|
+    primal, _, _ = kkt_residuals(qp, np.array([1.0, 0.7]), y, z)
+    assert primal == pytest.approx(0.2)  # equality residual
+    assert all(np.isnan(kkt_residuals(qp, np.array([np.nan, 0.5]), y, z)))
+
+
+class _FixedSolver(Solver):
+    """Returns a given point, to test the success rule shared by all backends."""
+
+    name = "fixed"
+
+    def __init__(self, x: np.ndarray, status: str) -> None:
+        super().__init__(feasibility_tol=1e-6)
+        self.x, self.status = x, status
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        return self._result(qp, self.x, np.array([-0.5]), np.array([1.0]), self.status, 3, 1e-6)
+
+    def reset(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize(
+    ("x", "status", "success"),
+    [
+        ([1.0, 0.5], "solved", True),
+        ([1.0, 0.5 + 1.5e-6], "solved", True),  # within 1e-6 · (1 + max|b, u|) = 2e-6
+        ([1.0, 0.5 + 5e-6], "solved", False),  # primal residual too large
+        ([1.0, 0.5], "solved_inaccurate", False),
+        ([1.0, 0.5], "max_iter", False),
+        ([np.nan, 0.5], "solved", False),
+        ([np.inf, 0.5], "solved", False),
+    ],
+)
+def test_success_requires_clean_status_finite_x_and_small_primal_residual(
+    x: list, status: str, success: bool
+) -> None:
+    result = _FixedSolver(np.array(x), status).solve(hand_qp(lower_form=False))
+    assert result.success is success
+    assert result.status == status
+    assert result.iterations == 3
+
+
+# -- every backend against ProxSuite ----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+@pytest.mark.parametrize("lower_form", [False, True])
+def test_multiplier_sign_convention(name: str, lower_form: bool) -> None:
+    result = backend(name).solve(hand_qp(lower_form))
+    assert_solved(result)
+    np.testing.assert_allclose(result.x, [1.0, 0.5], atol=1e-6)
+    np.testing.assert_allclose(result.y, [-0.5], atol=1e-6)
+    np.testing.assert_allclose(result.z, [-1.0 if lower_form else 1.0], atol=1e-6)
+    assert result.duality_gap <= 1e-6
+
+
+def test_reference_problems_have_active_upper_and_lower_rows() -> None:
+    for seed in range(4):
+        qp = random_qp(seed)
+        ref = reference(qp)
+        assert ref.primal_residual <= 1e-8 and ref.dual_residual <= 1e-8
+        assert ref.duality_gap <= 1e-6
+        assert np.count_nonzero(ref.z > 1e-6) >= 1, "no active upper bound"
+        assert np.count_nonzero(ref.z < -1e-6) >= 1, "no active lower bound"
+        assert np.all(ref.z[np.isinf(qp.u)] <= 1e-9) and np.all(ref.z[np.isinf(qp.l)] >= -1e-9)
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+def test_backend_matches_proxsuite(name: str) -> None:
+    for seed in range(4):
+        qp = random_qp(seed)
+        result = backend(name).solve(qp)
+        assert_solved(result)
+        assert_close(result.x, reference(qp).x)
+        assert result.x.shape == (qp.n,)
+        assert result.y.shape == (qp.n_eq,)
+        assert result.z.shape == (qp.n_in,)
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+def test_repeated_solves_of_perturbed_problems_match_cold_solves(name: str) -> None:
+    solver = backend(name)
+    qp = random_qp(10)
+    warm_iterations, cold_iterations = 0, 0
+    for k in range(15):
+        qp = perturbed(qp, seed=k, size=1e-3)  # a slowly drifting problem, as in control
+        warm = solver.solve(qp)
+        cold = backend(name).solve(qp)
+        assert_solved(warm)
+        assert_solved(cold)
+        assert_close(warm.x, cold.x)
+        warm_iterations += warm.iterations
+        cold_iterations += cold.iterations
+    if name in PERSISTENT:
+        assert warm_iterations < cold_iterations, "warm start did not save iterations"
+
+
+@pytest.mark.parametrize("name", PERSISTENT)
+def test_entries_that_were_zero_may_become_nonzero(name: str) -> None:
+    solver = backend(name)
+    sparse = random_qp(20, density=0.3)
+    dense = random_qp(20)
+    assert np.count_nonzero(sparse.C == 0) > sparse.C.size // 2
+    first = solver.solve(sparse)
+    assert_solved(first)
+    assert_close(first.x, reference(sparse).x)
+    persistent = getattr(solver, "_solver", None) or getattr(solver, "_qp", None)
+    assert persistent is not None
+    second = solver.solve(dense)
+    assert_solved(second)
+    assert_close(second.x, reference(dense).x)
+    third = solver.solve(sparse)  # and back
+    assert_solved(third)
+    assert_close(third.x, first.x)
+    # The same backend object served all three problems: updated, not rebuilt.
+    assert (getattr(solver, "_solver", None) or getattr(solver, "_qp", None)) is persistent
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+def test_dimension_change_rebuilds(name: str) -> None:
+    solver = backend(name)
+    for n, n_eq, n_in in [(12, 4, 16), (8, 2, 10), (12, 4, 16), (10, 0, 8), (6, 3, 0)]:
+        qp = random_qp(n + 3 * n_eq + n_in, n, n_eq, n_in)
+        result = solver.solve(qp)
+        assert_solved(result)
+        assert_close(result.x, reference(qp).x)
+        assert result.z.shape == (n_in,)
+        assert result.y.shape == (n_eq,)
+
+
+# -- failures -------------------------------------------------------------------------
+
+
+def infeasible_equality_vs_inequality() -> QuadraticProgram:
+    """``x₀ = 1`` and ``x₀ + x₁ ≤ 0`` and ``x₁ ≥ 0``: no solution."""
+    return QuadraticProgram(
+        np.eye(3),
+        np.ones(3),
+        np.array([[1.0, 0.0, 0.0]]),
+        np.array([1.0]),
+        np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]),
+        np.array([-np.inf, 0.0]),
+        np.array([0.0, np.inf]),
+    )
+
+
+def infeasible_inequalities() -> QuadraticProgram:
+    """``x₀ + x₁ ≥ 1`` and ``x₀ + x₁ ≤ 0``: no solution."""
+    C = np.array([[1.0, 1.0], [1.0, 1.0]])
+    return QuadraticProgram(
+        np.eye(2),
+        np.zeros(2),
+        np.zeros((0, 2)),
+        np.zeros(0),
+        C,
+        np.array([1.0, -np.inf]),
+        np.array([np.inf, 0.0]),
+    )
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+@pytest.mark.parametrize("make_qp", [infeasible_equality_vs_inequality, infeasible_inequalities])
+def test_infeasible_problem_is_a_failure_not_an_exception(name: str, make_qp) -> None:
+    solver = backend(name)
+    infeasible = make_qp()
+    # A feasible problem of the same size first, so the infeasible one is a warm update.
+    feasible = random_qp(30, n=infeasible.n, n_eq=infeasible.n_eq, n_in=infeasible.n_in)
+    assert_solved(solver.solve(feasible))
+    result = solver.solve(infeasible)
+    assert result.success is False
+    assert result.status != SOLVED and result.status
+    if name in PERSISTENT and make_qp is infeasible_equality_vs_inequality:
+        assert result.status == "primal_infeasible"
+    recovered = solver.solve(feasible)  # the failure must not poison the warm start
+    assert_solved(recovered)
+    assert_close(recovered.x, reference(feasible).x)
+
+
+@pytest.mark.parametrize("name", PERSISTENT)
+def test_iteration_limit_is_reported(name: str) -> None:
+    result = backend(name, max_iter=1).solve(random_qp(40, n=20, n_eq=6, n_in=30))
+    assert result.success is False
+    assert result.status == "max_iter"
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+@pytest.mark.parametrize("block", ["g", "b", "l", "A", "C"])
+def test_malformed_problem_is_a_configuration_error(name: str, block: str) -> None:
+    qp = random_qp(50)
+    blocks = {k: getattr(qp, k) for k in ("H", "g", "A", "b", "C", "l", "u")}
+    blocks[block] = blocks[block][..., :-1]  # drop the last column / entry
+    with pytest.raises(ConfigurationError, match=f"QP block {block} has shape"):
+        backend(name).solve(QuadraticProgram(**blocks))
+
+
+def test_osqp_solved_inaccurate_is_a_failure() -> None:
+    solver = backend("osqp", eps_abs=1e-12, eps_rel=1e-12, max_iter=50, polishing=False)
+    result = solver.solve(random_qp(60, n=20, n_eq=6, n_in=30))
+    assert result.status in {"solved_inaccurate", "max_iter"}
+    assert result.success is False
+
+
+# -- configuration --------------------------------------------------------------------
+
+
+def test_unknown_solver_name_lists_available_ones() -> None:
+    with pytest.raises(ConfigurationError, match="'no_such_solver'") as info:
+        make_solver("no_such_solver")
+    for name in available_solvers():
+        assert name in str(info.value)
+
+
+def test_available_solvers_lists_persistent_backends_first() -> None:
+    names = available_solvers()
+    assert names[:2] == ["proxsuite", "osqp"] or names[:1] == ["proxsuite"]
+    assert len(names) == len(set(names))
+    for name in names:
+        assert make_solver(name).name == name
+    assert make_solver().name == "proxsuite"
+
+
+@pytest.mark.parametrize("name", PERSISTENT)
+def test_bad_options_are_configuration_errors(name: str) -> None:
+    backend(name)  # skip if missing
+    with pytest.raises(ConfigurationError, match="eps_abs=-1"):
+        make_solver(name, eps_abs=-1.0)
+    with pytest.raises(ConfigurationError, match="max_iter=0"):
+        make_solver(name, max_iter=0)
+    with pytest.raises(ConfigurationError, match="not_a_setting"):
+        make_solver(name, not_a_setting=3)
+    with pytest.raises(ConfigurationError, match="feasibility_tol=0"):
+        make_solver(name, feasibility_tol=0)
+
+
+def test_reset_drops_the_warm_start() -> None:
+    solver = make_solver("proxsuite")
+    qp = random_qp(70)
+    solver.solve(qp)
+    warm = solver.solve(qp)
+    solver.reset()
+    cold = solver.solve(qp)
+    assert warm.iterations < cold.iterations
+    assert_close(warm.x, cold.x)

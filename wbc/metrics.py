@@ -1,0 +1,95 @@
+"""Metrics of a run, each with a physical pass criterion (DESIGN §7)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One number of a run and its pass bound.
+
+    Attributes:
+        name: Identifier (``"slip_max"``).
+        value: Measured value.
+        bound: Pass bound.
+        comparison: ``"<="`` (value must not exceed ``bound``) or ``">="``.
+        unit: Unit of ``value`` and ``bound``.
+        description: What was measured, and from what.
+    """
+
+    name: str
+    value: float
+    bound: float
+    comparison: str
+    unit: str
+    description: str
+
+    @property
+    def ok(self) -> bool:
+        """Whether the value meets its bound (NaN never does)."""
+        if not np.isfinite(self.value) and not (
+            self.comparison == "<=" and self.value == -np.inf
+        ):
+            return False
+        return self.value <= self.bound if self.comparison == "<=" else self.value >= self.bound
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-friendly form."""
+        return {
+            "value": float(self.value),
+            "bound": float(self.bound),
+            "comparison": self.comparison,
+            "unit": self.unit,
+            "ok": bool(self.ok),
+            "description": self.description,
+        }
+
+
+def at_most(name: str, value: float, bound: float, unit: str, description: str) -> Metric:
+    """A metric that passes when ``value <= bound``."""
+    return Metric(name, float(value), float(bound), "<=", unit, description)
+
+
+def at_least(name: str, value: float, bound: float, unit: str, description: str) -> Metric:
+    """A metric that passes when ``value >= bound``."""
+    return Metric(name, float(value), float(bound), ">=", unit, description)
+
+
+def within(
+    name: str, value: float, target: float, rel_tol: float, unit: str, description: str
+) -> Metric:
+    """A metric on the relative error ``|value − target| / |target| ≤ rel_tol`` (reported in %)."""
+    err = abs(value - target) / abs(target) * 100.0 if target else np.inf
+    return Metric(
+        name, float(err), rel_tol * 100.0, "<=", "%", f"{description} (measured {value:.4g} {unit}, "
+        f"commanded {target:.4g} {unit})"
+    )
+
+
+def masked_max(values: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Largest entry of ``values[mask]`` (NaN when the selection is empty)."""
+    sel = np.asarray(values if mask is None else values[mask])
+    return float(np.max(sel)) if sel.size else float("nan")
+
+
+def masked_min(values: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """Smallest entry of ``values[mask]`` (NaN when the selection is empty)."""
+    sel = np.asarray(values if mask is None else values[mask])
+    return float(np.min(sel)) if sel.size else float("nan")
+
+
+def format_table(metrics: Sequence[Metric]) -> str:
+    """Human-readable table of metrics."""
+    lines = [f"{'metric':<28} {'value':>12} {'bound':>14}  {'unit':<8} ok"]
+    for m in metrics:
+        lines.append(
+            f"{m.name:<28} {m.value:>12.4g} {m.comparison + ' ' + format(m.bound, '.4g'):>14}  "
+            f"{m.unit:<8} {'yes' if m.ok else 'NO'}"
+        )
+    passed = sum(m.ok for m in metrics)
+    lines.append(f"{passed}/{len(metrics)} metrics within bounds")
+    return "\n".join(lines)

@@ -1,0 +1,318 @@
+"""Scenarios: a setup, a controller, a schedule and the metrics that judge a run.
+
+A scenario script (``scenarios/NAME.py``) defines a :class:`Scenario`
+subclass and exposes it as ``SCENARIO``. ``wbc run NAME`` finds it in the
+``scenarios/`` folder beside the package (or takes a path to a script).
+"""
+
+from __future__ import annotations
+
+import abc
+import importlib.util
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controller import Controller
+from .exceptions import ConfigurationError, StateError
+from .log import Log
+from .metrics import Metric
+from .state import State
+from .world import MujocoWorld
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A scenario parameter settable with ``--set NAME=VALUE``.
+
+    Attributes:
+        name: Identifier.
+        default: Default value (its type is the parameter's type).
+        unit: Unit (``"-"`` for none).
+        description: One line.
+        minimum: Smallest allowed value (numbers), inclusive.
+        maximum: Largest allowed value (numbers), inclusive.
+        choices: Allowed values (strings).
+    """
+
+    name: str
+    default: float | int | bool | str
+    unit: str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] = ()
+
+    def parse(self, value: Any) -> Any:
+        """Convert and check a value (a string from the command line, or a Python value)."""
+        kind = type(self.default)
+        try:
+            if kind is bool:
+                if isinstance(value, str):
+                    low = value.strip().lower()
+                    if low not in ("1", "0", "true", "false", "on", "off", "yes", "no"):
+                        raise ValueError(value)
+                    parsed: Any = low in ("1", "true", "on", "yes")
+                else:
+                    parsed = bool(value)
+            elif kind is int:
+                parsed = int(value)
+            elif kind is float:
+                parsed = float(value)
+            else:
+                parsed = str(value)
+        except (TypeError, ValueError):
+            raise ConfigurationError(
+                f"parameter {self.name!r}: cannot read {value!r} as {kind.__name__}"
+            ) from None
+        if kind in (int, float):
+            if not np.isfinite(parsed):
+                raise ConfigurationError(f"parameter {self.name!r} must be finite, got {value!r}")
+            if self.minimum is not None and parsed < self.minimum:
+                raise ConfigurationError(
+                    f"parameter {self.name!r} = {parsed!r} is below its minimum {self.minimum!r}"
+                )
+            if self.maximum is not None and parsed > self.maximum:
+                raise ConfigurationError(
+                    f"parameter {self.name!r} = {parsed!r} is above its maximum {self.maximum!r}"
+                )
+        if self.choices and parsed not in self.choices:
+            raise ConfigurationError(
+                f"parameter {self.name!r} = {parsed!r} is not one of {list(self.choices)}"
+            )
+        return parsed
+
+
+@dataclass
+class RunResult:
+    """What a scenario run produced."""
+
+    scenario: str
+    params: dict[str, Any]
+    log: Log
+    metrics: list[Metric]
+    wall_time: float
+    sim_time: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """Whether every metric met its bound."""
+        return all(m.ok for m in self.metrics)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary: parameters, metrics (value, bound, ok) and timing."""
+        return {
+            "scenario": self.scenario,
+            "params": self.params,
+            "ok": self.ok,
+            "sim_time": self.sim_time,
+            "wall_time": self.wall_time,
+            "real_time_factor": self.sim_time / self.wall_time if self.wall_time else None,
+            "metrics": {m.name: m.as_dict() for m in self.metrics},
+            **self.extra,
+        }
+
+
+class Scenario(abc.ABC):
+    """Base class of scenarios.
+
+    Subclasses set :attr:`name`, :attr:`description`, :attr:`parameters`,
+    :attr:`default_duration` and implement :meth:`setup`, :meth:`on_tick`,
+    :meth:`record` and :meth:`metrics`.
+
+    Args:
+        **overrides: Parameter values (names from :attr:`parameters`).
+    """
+
+    name: str = "scenario"
+    description: str = ""
+    parameters: tuple[Parameter, ...] = ()
+    default_duration: float = 1.0
+
+    def __init__(self, **overrides: Any) -> None:
+        known = {p.name: p for p in self.parameters}
+        for key in overrides:
+            if key not in known:
+                raise ConfigurationError(
+                    f"unknown parameter {key!r} for scenario {self.name!r}; "
+                    f"parameters are {sorted(known)}"
+                )
+        self.params: dict[str, Any] = {
+            p.name: p.parse(overrides[p.name]) if p.name in overrides else p.default
+            for p in self.parameters
+        }
+        self.check()
+
+    def check(self) -> None:  # noqa: B027 - optional hook
+        """Cross-parameter checks; raise :class:`ConfigurationError`."""
+
+    @abc.abstractmethod
+    def setup(self, *, solver: str, seed: int) -> tuple[MujocoWorld, State, Controller]:
+        """Build the world (at its initial state), the state and the controller."""
+
+    def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:  # noqa: B027
+        """Update references and external wrenches before the controller step at ``t``."""
+
+    def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
+        """Scenario-specific values to log at this tick (merged with the runner's)."""
+        return {}
+
+    @abc.abstractmethod
+    def metrics(self, log: Log) -> list[Metric]:
+        """Metrics of a finished run."""
+
+    def run(
+        self,
+        *,
+        solver: str = "proxsuite",
+        duration: float | None = None,
+        seed: int = 0,
+        progress: Callable[[float], None] | None = None,
+    ) -> RunResult:
+        """Simulate the scenario and compute its metrics."""
+        duration = self.default_duration if duration is None else float(duration)
+        if not np.isfinite(duration) or duration <= 0:
+            raise ConfigurationError(f"duration must be > 0, got {duration!r}")
+        world, state, controller = self.setup(solver=solver, seed=seed)
+        log = simulate(
+            world,
+            state,
+            controller,
+            duration=duration,
+            on_tick=self.on_tick,
+            record=self.record,
+            progress=progress,
+        )
+        wall = log.wall_time  # type: ignore[attr-defined]
+        return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
+
+
+def simulate(
+    world: MujocoWorld,
+    state: State,
+    controller: Controller,
+    *,
+    duration: float,
+    on_tick: Callable[[float, State, MujocoWorld], None] | None = None,
+    record: Callable[[float, State, MujocoWorld, Controller], dict] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Log:
+    """Closed loop: read, update the state, step the controller, write, advance.
+
+    Logs per cycle: time, torques, fallback flag, solver status, iterations,
+    KKT residuals, and the time spent in the model terms, QP assembly, solve
+    and the whole controller step, plus what ``record`` returns.
+    """
+    log = Log()
+    n = int(round(duration / world.control_dt))
+    limit = controller.robot.torque_limit
+    wall0 = time.perf_counter()
+    for k in range(n):
+        t = world.time
+        t0 = time.perf_counter()
+        q, v = world.read()
+        try:
+            state.update(q, v, t)
+        except StateError as exc:
+            raise StateError(f"simulation state became invalid at t = {t:.4f} s: {exc}") from exc
+        t_model = time.perf_counter() - t0
+        if k == 0:
+            controller.reset(state)
+        else:
+            controller.after_step(state)
+        if on_tick is not None:
+            on_tick(t, state, world)
+        tau = controller.step(state)
+        world.write(tau)
+        info = controller.info
+        row = dict(
+            t=t,
+            tau=tau,
+            tau_ratio=float(np.max(np.abs(tau) / limit)),
+            fallback=info.fallback,
+            success=info.success,
+            iterations=info.iterations,
+            primal_residual=info.primal_residual,
+            dual_residual=info.dual_residual,
+            duality_gap=info.duality_gap,
+            clipped=info.clipped,
+            t_model=t_model,
+            t_assembly=info.t_assembly,
+            t_solve=info.t_solve,
+            t_step=info.t_step,
+        )
+        if record is not None:
+            row.update(record(t, state, world, controller))
+        log.append(**row)
+        world.advance()
+        if progress is not None and k % 500 == 0:
+            progress(t)
+    log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
+    return log
+
+
+# ---------------------------------------------------------------- discovery
+
+
+def scenarios_dir() -> Path:
+    """The ``scenarios/`` folder: ``$WBC_SCENARIOS`` or the one beside the package."""
+    env = os.environ.get("WBC_SCENARIOS")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def available_scenarios() -> list[str]:
+    """Names of the scenario scripts in :func:`scenarios_dir`."""
+    folder = scenarios_dir()
+    if not folder.is_dir():
+        return []
+    return sorted(p.stem for p in folder.glob("*.py") if not p.stem.startswith("_"))
+
+
+def load_scenario(name_or_path: str) -> type[Scenario]:
+    """The :class:`Scenario` class of a scenario name or script path.
+
+    Raises:
+        ConfigurationError: If no such scenario exists or the script defines none.
+    """
+    path = Path(name_or_path)
+    if path.suffix != ".py":
+        path = scenarios_dir() / f"{name_or_path}.py"
+        if not path.is_file():
+            raise ConfigurationError(
+                f"unknown scenario {name_or_path!r}; available: {available_scenarios()}"
+            )
+    elif not path.is_file():
+        raise ConfigurationError(f"scenario script not found: {str(path)!r}")
+    folder = str(path.resolve().parent)
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    module_name = f"wbc_scenario_{path.stem}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module
+    spec.loader.exec_module(module)
+    cls = getattr(module, "SCENARIO", None)
+    if not (isinstance(cls, type) and issubclass(cls, Scenario)):
+        raise ConfigurationError(f"{str(path)!r} defines no SCENARIO (a wbc.scenario.Scenario)")
+    return cls
+
+
+def parse_overrides(items: Sequence[str]) -> Mapping[str, str]:
+    """``["a=1", "b=x"]`` → ``{"a": "1", "b": "x"}``."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigurationError(f"--set expects NAME=VALUE, got {item!r}")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out

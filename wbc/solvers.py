@@ -1,0 +1,759 @@
+r"""QP solver backends with one contract: ``Solver.solve(qp) -> SolverResult``.
+
+Every backend solves the :class:`~wbc.qp.QuadraticProgram`
+
+.. math::
+
+    \min_x \tfrac12 x^T H x + g^T x \quad \text{s.t.}\quad A x = b,\quad l \le C x \le u
+
+and reports its multipliers in one sign convention,
+
+.. math::
+
+    H x + g + A^T y + C^T z = 0, \qquad z_i > 0 \text{ when } C_i x = u_i,
+    \quad z_i < 0 \text{ when } C_i x = l_i,
+
+so that :func:`kkt_residuals` judges every backend alike.
+
+Backends:
+
+- ``"proxsuite"``: ProxSuite dense ProxQP, one persistent ``QP`` object,
+  ``init`` once then ``update`` + warm start from the previous result.
+- ``"osqp"``: OSQP 1.x with a fixed, fully dense sparsity pattern for the
+  upper triangle of ``H`` and for ``[A; C]``, updated in place each cycle.
+- any other name in ``qpsolvers.available_solvers``: a cold solve through
+  ``qpsolvers.solve_problem`` (for comparisons, not for the hot path).
+
+``solve`` never raises on a numerical failure: it returns a result with
+``success=False`` and a descriptive ``status``.
+"""
+
+from __future__ import annotations
+
+import abc
+import importlib.util
+import re
+import time
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ConfigurationError
+from .qp import QuadraticProgram
+
+#: Status string of a clean, accurate solve. Any other status is a failure.
+SOLVED = "solved"
+
+
+@dataclass
+class SolverResult:
+    """Outcome of one QP solve.
+
+    Attributes:
+        x: Primal solution, shape ``(n,)`` (NaN when the backend returned none).
+        y: Equality multipliers, shape ``(n_eq,)``.
+        z: Inequality multipliers, shape ``(n_in,)``, with
+            ``H x + g + Aᵀ y + Cᵀ z = 0`` (``z > 0`` on an active upper bound,
+            ``z < 0`` on an active lower bound).
+        success: True only if ``status == "solved"``, ``x`` is finite and the
+            primal residual is within the solver's ``feasibility_tol`` (scaled,
+            see :meth:`Solver.primal_tolerance`).
+        status: Backend status in snake case, e.g. ``"solved"``, ``"max_iter"``,
+            ``"primal_infeasible"``, ``"solved_inaccurate"``, or
+            ``"error: <exception>"`` if the backend raised.
+        iterations: Iterations reported by the backend, ``-1`` if unknown.
+        solve_time: Wall time of the backend part of :meth:`Solver.solve`:
+            data conversion, ``init``/``update``, ``solve`` and copying the
+            solution out; the residual computation is not included. [s]
+        primal_residual: ``max(‖Ax−b‖∞, ‖max(Cx−u,0)‖∞, ‖max(l−Cx,0)‖∞)``.
+        dual_residual: ``‖Hx + g + Aᵀy + Cᵀz‖∞``.
+        duality_gap: ``|xᵀHx + gᵀx + bᵀy + uᵀ[z]⁺ + lᵀ[z]⁻|``, see
+            :func:`kkt_residuals`.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    primal_residual: float
+    dual_residual: float
+    duality_gap: float
+
+
+def kkt_residuals(
+    qp: QuadraticProgram, x: np.ndarray, y: np.ndarray, z: np.ndarray
+) -> tuple[float, float, float]:
+    r"""Unscaled KKT residuals of a primal-dual point, the same for every backend.
+
+    .. math::
+
+        r_p &= \max\left(\|Ax-b\|_\infty,\ \|[Cx-u]^+\|_\infty,\ \|[l-Cx]^+\|_\infty\right) \\
+        r_d &= \|Hx + g + A^T y + C^T z\|_\infty \\
+        r_g &= \left|x^T H x + g^T x + b^T y + u^T [z]^+ + l^T [z]^-\right|
+
+    with :math:`v^+ = \max(v, 0)` and :math:`v^- = \min(v, 0)`. The gap is the
+    difference between the primal objective and the Lagrange dual objective; it
+    is the same formula as ``qpsolvers.Solution.duality_gap`` once ``l ≤ Cx ≤ u``
+    is split into ``Cx ≤ u`` and ``−Cx ≤ −l``. Infinite bounds contribute
+    nothing to the gap (a correct multiplier is zero there); a multiplier of the
+    wrong sign is not detected by the gap.
+
+    Args:
+        qp: The problem.
+        x: Primal point, shape ``(n,)``.
+        y: Equality multipliers, shape ``(n_eq,)``.
+        z: Inequality multipliers, shape ``(n_in,)``.
+
+    Returns:
+        ``(primal_residual, dual_residual, duality_gap)``, all NaN if ``x`` is
+        not finite.
+    """
+    if not np.isfinite(x).all():
+        return np.nan, np.nan, np.nan
+    Hx = qp.H @ x
+    dual = Hx + qp.g
+    gap = x @ (Hx + qp.g)
+    primal = 0.0
+    if qp.n_eq:
+        primal = np.abs(qp.A @ x - qp.b).max()
+        dual += y @ qp.A
+        gap += qp.b @ y
+    if qp.n_in:
+        l, u = qp.l, qp.u
+        Cx = qp.C @ x
+        primal = max(primal, (Cx - u).max(), (l - Cx).max())
+        dual += z @ qp.C
+        z_upper = np.maximum(z, 0.0)
+        z_lower = z - z_upper
+        finite_u = np.isfinite(u)
+        finite_l = np.isfinite(l)
+        gap += u[finite_u] @ z_upper[finite_u] + l[finite_l] @ z_lower[finite_l]
+    dual_residual = float(np.abs(dual).max()) if qp.n else 0.0
+    return float(primal), dual_residual, abs(float(gap))
+
+
+def _bound_scale(qp: QuadraticProgram) -> float:
+    """Largest magnitude among the finite entries of ``b``, ``l`` and ``u``."""
+    abs_l = np.abs(qp.l)
+    abs_u = np.abs(qp.u)
+    return float(
+        max(
+            np.abs(qp.b).max(initial=0.0),
+            abs_l.max(initial=0.0, where=abs_l < np.inf),
+            abs_u.max(initial=0.0, where=abs_u < np.inf),
+        )
+    )
+
+
+def _check_shapes(qp: QuadraticProgram) -> None:
+    """Raise :class:`ConfigurationError` naming the block whose shape is wrong.
+
+    Only shapes are checked (~1 µs): a wrong shape can crash a C extension,
+    whereas NaN values merely make the solve fail. :meth:`QuadraticProgram.check`
+    also checks values but costs about as much as a warm solve.
+    """
+    n = qp.H.shape[0] if qp.H.ndim == 2 else -1
+    A, C = qp.A.shape, qp.C.shape
+    if (
+        qp.H.shape == (n, n)
+        and qp.g.shape == (n,)
+        and len(A) == 2
+        and A[1] == n
+        and qp.b.shape == (A[0],)
+        and len(C) == 2
+        and C[1] == n
+        and qp.l.shape == (C[0],)
+        and qp.u.shape == (C[0],)
+    ):
+        return
+    qp.check()
+    raise ConfigurationError(  # pragma: no cover - qp.check() raises first
+        f"QP blocks have inconsistent shapes: H {qp.H.shape}, g {qp.g.shape}, A {A}, "
+        f"b {qp.b.shape}, C {C}, l {qp.l.shape}, u {qp.u.shape}"
+    )
+
+
+def _snake(status: str) -> str:
+    """``"QPSolverOutput.PROXQP_MAX_ITER"`` / ``"MaxIterations"`` → snake case."""
+    s = status.rsplit(".", 1)[-1]
+    s = re.sub(r"^(PROXQP|OSQP|PIQP)_", "", s)
+    s = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", s)
+    return re.sub(r"[\s\-]+", "_", s.strip()).lower()
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+        raise ConfigurationError(f"Solver option {name}={value!r} must be a positive number")
+
+
+def _check_positive_int(name: str, value: int) -> None:
+    if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value > 0):
+        raise ConfigurationError(f"Solver option {name}={value!r} must be a positive integer")
+
+
+class Solver(abc.ABC):
+    """A QP backend with a persistent, warm-started state.
+
+    Attributes:
+        name: Backend name, as accepted by :func:`make_solver`.
+        feasibility_tol: Acceptance tolerance on the primal residual (before
+            scaling, see :meth:`primal_tolerance`).
+    """
+
+    name: str
+
+    def __init__(self, *, feasibility_tol: float = 1e-6) -> None:
+        _check_positive("feasibility_tol", feasibility_tol)
+        self.feasibility_tol = float(feasibility_tol)
+
+    @abc.abstractmethod
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp``, warm-started from the previous solve when possible.
+
+        Never raises on a numerical failure (NaN data, infeasibility,
+        iteration limit, an exception inside the backend); check
+        ``result.success``. Only block shapes are validated here; values are
+        not (call :meth:`QuadraticProgram.check` when assembling the problem).
+
+        Raises:
+            ConfigurationError: If the block shapes of ``qp`` disagree.
+        """
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Drop the warm start and every persistent structure."""
+
+    def primal_tolerance(self, qp: QuadraticProgram) -> float:
+        """Largest primal residual accepted as success.
+
+        ``feasibility_tol · (1 + max |finite entries of b, l, u|)``: absolute for
+        small right-hand sides, relative for large ones, so that a problem in
+        newtons and one in kilonewtons are judged alike.
+        """
+        return self.feasibility_tol * (1.0 + _bound_scale(qp))
+
+    def _result(
+        self,
+        qp: QuadraticProgram,
+        x: np.ndarray,
+        y: np.ndarray,
+        z: np.ndarray,
+        status: str,
+        iterations: int,
+        solve_time: float,
+    ) -> SolverResult:
+        primal, dual, gap = kkt_residuals(qp, x, y, z)
+        success = (
+            status == SOLVED
+            and bool(np.all(np.isfinite(x)))
+            and primal <= self.primal_tolerance(qp)
+        )
+        return SolverResult(
+            x=x,
+            y=y,
+            z=z,
+            success=success,
+            status=status,
+            iterations=int(iterations),
+            solve_time=solve_time,
+            primal_residual=primal,
+            dual_residual=dual,
+            duality_gap=gap,
+        )
+
+    def _failure(self, qp: QuadraticProgram, exc: Exception, t0: float) -> SolverResult:
+        nan = np.full(qp.n, np.nan)
+        return self._result(
+            qp,
+            nan,
+            np.zeros(qp.n_eq),
+            np.zeros(qp.n_in),
+            f"error: {type(exc).__name__}: {exc}",
+            -1,
+            time.perf_counter() - t0,
+        )
+
+
+class ProxSuiteSolver(Solver):
+    """ProxSuite dense ProxQP, built once and warm-started with ``update``.
+
+    The ``proxsuite.proxqp.dense.QP`` object is built on the first solve and
+    rebuilt only when ``(n, n_eq, n_in)`` changes or after a failed solve (so a
+    diverged iterate never seeds the next one). Later solves call
+    ``update(H, g, A, b, C, l, u, update_preconditioner=...)`` and start from
+    the previous result (``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT``),
+    which also keeps the previous proximal parameters: 2 iterations when the
+    problem barely changed. ProxSuite 0.8 accepts ``±inf`` in ``l``/``u``
+    directly (same iterates as with ``±1e20``).
+
+    ProxSuite 0.8 sometimes declares a feasible problem primal infeasible,
+    mostly after such a warm start (measured on random 32/18/60 problems whose
+    solution is a vertex: 31 % of warm solves with its default
+    ``eps_primal_inf = 1e-4``, 7 % with ``1e-8``, 0.7 % of cold solves). Hence
+    the default ``eps_primal_inf = 1e-8`` and, with ``retry_cold``, one cold
+    retry (fresh object, ``init``) in the same call when a warm-started solve
+    does not end in ``"solved"``; the reported iterations are the sum of both.
+
+    Args:
+        eps_abs: ProxQP absolute stopping tolerance.
+        eps_rel: ProxQP relative stopping tolerance.
+        eps_primal_inf: ProxQP primal infeasibility detection tolerance.
+        max_iter: ProxQP limit on outer iterations (each may run up to
+            ``max_iter_in`` = 1500 inner ones; ProxSuite's own default of 10000
+            took 5-15 s on a small infeasible problem, 1000 takes ~8 ms).
+        update_preconditioner: Recompute the Ruiz equilibration on every
+            ``update`` (slower; the first scaling stays a valid preconditioner).
+        retry_cold: Retry a failed warm-started solve once from scratch.
+        verbose: Let ProxQP print its iterations.
+        feasibility_tol: See :class:`Solver`.
+        **settings: Further ``proxsuite.proxqp.Settings`` attributes.
+
+    Raises:
+        ConfigurationError: On a bad option value or unknown setting name.
+    """
+
+    name = "proxsuite"
+
+    _STATUS = {
+        "PROXQP_SOLVED": SOLVED,
+        "PROXQP_MAX_ITER_REACHED": "max_iter",
+        "PROXQP_PRIMAL_INFEASIBLE": "primal_infeasible",
+        "PROXQP_DUAL_INFEASIBLE": "dual_infeasible",
+        "PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE": "solved_closest_primal_feasible",
+        "PROXQP_NOT_RUN": "not_run",
+    }
+
+    def __init__(
+        self,
+        *,
+        eps_abs: float = 1e-9,
+        eps_rel: float = 0.0,
+        eps_primal_inf: float = 1e-8,
+        max_iter: int = 1000,
+        update_preconditioner: bool = False,
+        retry_cold: bool = True,
+        verbose: bool = False,
+        feasibility_tol: float = 1e-6,
+        **settings: Any,
+    ) -> None:
+        super().__init__(feasibility_tol=feasibility_tol)
+        from proxsuite import proxqp
+
+        _check_positive("eps_abs", eps_abs)
+        if not (isinstance(eps_rel, (int, float)) and eps_rel >= 0):
+            raise ConfigurationError(f"Solver option eps_rel={eps_rel!r} must be >= 0")
+        _check_positive("eps_primal_inf", eps_primal_inf)
+        _check_positive_int("max_iter", max_iter)
+        known = {k for k in dir(proxqp.Settings) if not k.startswith("_")}
+        unknown = sorted(set(settings) - known)
+        if unknown:
+            raise ConfigurationError(
+                f"Unknown ProxSuite settings {unknown}; known: {sorted(known)}"
+            )
+        self._proxqp = proxqp
+        self.eps_abs = float(eps_abs)
+        self.eps_rel = float(eps_rel)
+        self.eps_primal_inf = float(eps_primal_inf)
+        self.max_iter = int(max_iter)
+        self.update_preconditioner = bool(update_preconditioner)
+        self.retry_cold = bool(retry_cold)
+        self.verbose = bool(verbose)
+        self.settings = dict(settings)
+        self._qp: Any = None
+        self._dims: tuple[int, int, int] | None = None
+
+    def reset(self) -> None:
+        """Drop the ProxQP object; the next solve builds, initialises and cold-starts."""
+        self._qp = None
+        self._dims = None
+
+    def _cold_solve(self, qp: QuadraticProgram) -> None:
+        """Build a fresh ProxQP object, ``init`` it with ``qp`` and solve."""
+        dims = (qp.n, qp.n_eq, qp.n_in)
+        solver = self._proxqp.dense.QP(*dims)
+        s = solver.settings
+        s.eps_abs = self.eps_abs
+        s.eps_rel = self.eps_rel
+        s.eps_primal_inf = self.eps_primal_inf
+        s.max_iter = self.max_iter
+        s.verbose = self.verbose
+        s.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        for key, value in self.settings.items():
+            setattr(s, key, value)
+        self._qp, self._dims = solver, dims
+        solver.init(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
+        solver.solve()
+
+    def _status(self) -> str:
+        raw = self._qp.results.info.status.name
+        status = self._STATUS.get(raw)
+        return _snake(raw) if status is None else status
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp`` (see :meth:`Solver.solve`)."""
+        _check_shapes(qp)
+        t0 = time.perf_counter()
+        try:
+            if self._qp is None or (qp.n, qp.n_eq, qp.n_in) != self._dims:
+                self._cold_solve(qp)
+                status = self._status()
+                iterations = self._qp.results.info.iter
+            else:
+                self._qp.update(
+                    qp.H,
+                    qp.g,
+                    qp.A,
+                    qp.b,
+                    qp.C,
+                    qp.l,
+                    qp.u,
+                    update_preconditioner=self.update_preconditioner,
+                )
+                self._qp.solve()
+                status = self._status()
+                iterations = self._qp.results.info.iter
+                if status != SOLVED and self.retry_cold:
+                    self._cold_solve(qp)
+                    status = self._status()
+                    iterations += self._qp.results.info.iter
+            res = self._qp.results
+            x = np.array(res.x)
+            y = np.array(res.y)
+            z = np.array(res.z)
+        except Exception as exc:  # backend failure must not escape solve()
+            self.reset()
+            return self._failure(qp, exc, t0)
+        result = self._result(qp, x, y, z, status, iterations, time.perf_counter() - t0)
+        if not result.success:
+            self.reset()
+        return result
+
+
+class OSQPSolver(Solver):
+    """OSQP 1.x with a fixed, fully dense sparsity pattern.
+
+    On the first solve (and whenever ``(n, n_eq, n_in)`` changes) the solver is
+    set up with every entry of the upper triangle of ``H`` and of ``[A; C]``
+    stored explicitly in CSC, zeros included, so that entries that are
+    structurally zero now may become nonzero later. Later solves copy the new
+    values into preallocated buffers in the same order and call
+    ``update(q=, l=, u=, Px=, Ax=)``; no sparse matrix is built again. Equality
+    rows are ``b ≤ A x ≤ b``. OSQP warm-starts from its previous iterate
+    (``warm_starting=True``); after a failed solve the iterate is reset to zero.
+    ``±inf`` bounds are fine (the wrapper clips them to ``±OSQP_INFTY = 1e30``).
+    ``H`` is assumed symmetric (only its upper triangle is read).
+
+    Args:
+        eps_abs: OSQP absolute tolerance.
+        eps_rel: OSQP relative tolerance.
+        max_iter: OSQP iteration limit.
+        polishing: Run OSQP's solution polishing.
+        adaptive_rho: Adapt the ADMM step size.
+        verbose: Let OSQP print its iterations.
+        feasibility_tol: See :class:`Solver`.
+        **settings: Further OSQP settings (``rho``, ``sigma``, ``scaling``,
+            ``time_limit``, ...).
+
+    Raises:
+        ConfigurationError: On a bad option value or unknown setting name.
+    """
+
+    name = "osqp"
+
+    def __init__(
+        self,
+        *,
+        eps_abs: float = 1e-7,
+        eps_rel: float = 1e-7,
+        max_iter: int = 20000,
+        polishing: bool = True,
+        adaptive_rho: bool = True,
+        verbose: bool = False,
+        feasibility_tol: float = 1e-6,
+        **settings: Any,
+    ) -> None:
+        super().__init__(feasibility_tol=feasibility_tol)
+        import osqp
+
+        _check_positive("eps_abs", eps_abs)
+        if not (isinstance(eps_rel, (int, float)) and eps_rel >= 0):
+            raise ConfigurationError(f"Solver option eps_rel={eps_rel!r} must be >= 0")
+        _check_positive_int("max_iter", max_iter)
+        ext = osqp.OSQP().ext
+        known = {k for k in ext.OSQPSettings.__dict__ if not k.startswith("_")}
+        known |= {"solver_type", "cg_preconditioner"}
+        unknown = sorted(set(settings) - known)
+        if unknown:
+            raise ConfigurationError(f"Unknown OSQP settings {unknown}; known: {sorted(known)}")
+        self._osqp_module = osqp
+        self.settings: dict[str, Any] = {
+            "eps_abs": float(eps_abs),
+            "eps_rel": float(eps_rel),
+            "max_iter": int(max_iter),
+            "polishing": bool(polishing),
+            "adaptive_rho": bool(adaptive_rho),
+            "verbose": bool(verbose),
+            "warm_starting": True,
+            **settings,
+        }
+        self._status = {
+            int(v): self._status_name(k) for k, v in osqp.SolverStatus.__members__.items()
+        }
+        self._solver: Any = None
+        self._dims: tuple[int, int, int] | None = None
+        self._reset_iterate = False
+
+    @staticmethod
+    def _status_name(member: str) -> str:
+        special = {
+            "OSQP_MAX_ITER_REACHED": "max_iter",
+            "OSQP_TIME_LIMIT_REACHED": "time_limit",
+            "OSQP_NON_CVX": "non_convex",
+            "OSQP_SIGINT": "interrupted",
+        }
+        return special.get(member, member.removeprefix("OSQP_").lower())
+
+    def reset(self) -> None:
+        """Drop the OSQP workspace; the next solve sets it up again."""
+        self._solver = None
+        self._dims = None
+        self._reset_iterate = False
+
+    def _fill(self, qp: QuadraticProgram) -> None:
+        """Copy ``qp`` into the preallocated OSQP data buffers (pattern order)."""
+        n_eq = qp.n_eq
+        np.take(qp.H, self._P_take, out=self._Px)
+        self._Ax2d[:, :n_eq] = qp.A.T
+        self._Ax2d[:, n_eq:] = qp.C.T
+        self._l[:n_eq] = qp.b
+        self._l[n_eq:] = qp.l
+        self._u[:n_eq] = qp.b
+        self._u[n_eq:] = qp.u
+
+    def _setup(self, qp: QuadraticProgram) -> None:
+        import scipy.sparse as spa
+
+        n, m = qp.n, qp.n_eq + qp.n_in
+        # Upper triangle of H, column-major: column j holds rows 0..j.
+        P_rows = np.concatenate([np.arange(j + 1) for j in range(n)]) if n else np.zeros(0, int)
+        P_cols = np.repeat(np.arange(n), np.arange(1, n + 1))
+        P_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
+        self._P_take = P_rows * n + P_cols  # flat (row-major) index into H
+        self._Px = np.empty(P_rows.size)
+        # [A; C] fully dense, column-major: column j holds rows 0..m-1.
+        self._Ax2d = np.empty((n, m))  # row j of the buffer is column j of [A; C]
+        self._Ax = self._Ax2d.reshape(-1)  # a view, same memory
+        A_indices = np.tile(np.arange(m), n)
+        A_indptr = np.arange(n + 1) * m
+        self._l = np.empty(m)
+        self._u = np.empty(m)
+        self._fill(qp)
+        P = spa.csc_matrix((self._Px.copy(), P_rows, P_indptr), shape=(n, n))
+        Amat = spa.csc_matrix((self._Ax.copy(), A_indices, A_indptr), shape=(m, n))
+        if P.nnz != P_rows.size or Amat.nnz != m * n:  # pragma: no cover - scipy guard
+            raise RuntimeError("scipy dropped explicit zeros from the OSQP pattern")
+        solver = self._osqp_module.OSQP()
+        solver.setup(P, qp.g.copy(), Amat, self._l.copy(), self._u.copy(), **self.settings)
+        self._solver = solver
+        self._dims = (n, qp.n_eq, qp.n_in)
+        self._reset_iterate = False
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp`` (see :meth:`Solver.solve`)."""
+        _check_shapes(qp)
+        t0 = time.perf_counter()
+        n_eq = qp.n_eq
+        try:
+            if self._solver is None or (qp.n, n_eq, qp.n_in) != self._dims:
+                self._setup(qp)
+            else:
+                self._fill(qp)
+                self._solver.update(q=qp.g, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
+                if self._reset_iterate:
+                    m = n_eq + qp.n_in
+                    self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
+                    self._reset_iterate = False
+            out = self._solver.solve(raise_error=False)
+            x = np.array(out.x)
+            y_all = np.array(out.y)
+            status = self._status.get(int(out.info.status_val))
+            if status is None:
+                status = _snake(str(out.info.status))
+            iterations = out.info.iter
+        except Exception as exc:  # backend failure must not escape solve()
+            self.reset()
+            return self._failure(qp, exc, t0)
+        elapsed = time.perf_counter() - t0
+        result = self._result(qp, x, y_all[:n_eq], y_all[n_eq:], status, iterations, elapsed)
+        if not result.success:
+            self._reset_iterate = True
+        return result
+
+
+class QpsolversSolver(Solver):
+    """Any backend of ``qpsolvers``, called cold through ``solve_problem``.
+
+    The problem is converted with :meth:`QuadraticProgram.to_qpsolvers` (rows
+    with a finite ``u`` as ``C x ≤ u``, then rows with a finite ``l`` as
+    ``−C x ≤ −l``) and the ``G``-row multipliers are mapped back to the rows of
+    ``C`` as ``z = z_upper − z_lower``. The status is ``"solved"`` when
+    ``solution.found``, otherwise the backend's own status if ``extras`` carries
+    one (in snake case), else ``"not_found"``.
+
+    Args:
+        name: A name in ``qpsolvers.available_solvers``.
+        warm_start: Pass the previous ``x`` as ``initvals`` (some backends
+            ignore it with a warning).
+        feasibility_tol: See :class:`Solver`.
+        **options: Forwarded to ``qpsolvers.solve_problem``.
+
+    Raises:
+        ConfigurationError: If ``name`` is not an installed qpsolvers backend.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        warm_start: bool = False,
+        feasibility_tol: float = 1e-6,
+        **options: Any,
+    ) -> None:
+        super().__init__(feasibility_tol=feasibility_tol)
+        import qpsolvers
+
+        if name not in qpsolvers.available_solvers:
+            raise ConfigurationError(
+                f"Unknown QP solver {name!r}; available: {', '.join(available_solvers())}"
+            )
+        self._qpsolvers = qpsolvers
+        self.name = name
+        self.warm_start = bool(warm_start)
+        self.options = dict(options)
+        self._x_prev: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the previous solution (used as ``initvals`` if ``warm_start``)."""
+        self._x_prev = None
+
+    @staticmethod
+    def _extras_status(extras: dict) -> str | None:
+        info = extras.get("info")
+        raw = getattr(info, "status", None) if info is not None else extras.get("status")
+        return None if raw is None else _snake(str(raw))
+
+    @staticmethod
+    def _extras_iterations(extras: dict) -> int:
+        info = extras.get("info")
+        if info is not None and hasattr(info, "iter"):
+            return int(info.iter)
+        its = extras.get("iterations")  # quadprog: [iterations, inactive-set drops]
+        if its is not None:
+            return int(np.ravel(its)[0])
+        return -1
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp`` (see :meth:`Solver.solve`)."""
+        from qpsolvers.warnings import SparseConversionWarning
+
+        _check_shapes(qp)
+        t0 = time.perf_counter()
+        n, n_eq, n_in = qp.n, qp.n_eq, qp.n_in
+        initvals = self._x_prev if self.warm_start else None
+        if initvals is not None and initvals.shape != (n,):
+            initvals = None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SparseConversionWarning)
+                sol = self._qpsolvers.solve_problem(
+                    qp.to_qpsolvers(), solver=self.name, initvals=initvals, **self.options
+                )
+            x = np.full(n, np.nan) if sol.x is None else np.asarray(sol.x, dtype=float)
+            y_raw = np.zeros(0) if sol.y is None else np.asarray(sol.y, dtype=float)
+            z_raw = np.zeros(0) if sol.z is None else np.asarray(sol.z, dtype=float)
+            y = y_raw if y_raw.size == n_eq else np.zeros(n_eq)
+            z = np.zeros(n_in)
+            upper = np.isfinite(qp.u)
+            lower = np.isfinite(qp.l)
+            n_upper = int(np.count_nonzero(upper))
+            n_g = n_upper + int(np.count_nonzero(lower))
+            if z_raw.size == n_g:
+                z[upper] += z_raw[:n_upper]
+                z[lower] -= z_raw[n_upper:]
+            if sol.found:
+                status = SOLVED
+            else:
+                status = self._extras_status(sol.extras) or "not_found"
+                if status == SOLVED:  # backend says solved, qpsolvers disagrees
+                    status = "not_found"
+            iterations = self._extras_iterations(sol.extras)
+        except Exception as exc:  # backend failure must not escape solve()
+            self.reset()
+            return self._failure(qp, exc, t0)
+        result = self._result(qp, x, y, z, status, iterations, time.perf_counter() - t0)
+        self._x_prev = x if result.success else None
+        return result
+
+
+def _installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+def available_solvers() -> list[str]:
+    """Installed backend names: ``"proxsuite"`` and ``"osqp"`` first, then qpsolvers'.
+
+    Returns:
+        Names accepted by :func:`make_solver`.
+    """
+    names = [name for name in ("proxsuite", "osqp") if _installed(name)]
+    if _installed("qpsolvers"):
+        import qpsolvers
+
+        names += [s for s in sorted(qpsolvers.available_solvers) if s not in names]
+    return names
+
+
+def make_solver(name: str = "proxsuite", **options: Any) -> Solver:
+    """Create a QP backend by name.
+
+    Args:
+        name: ``"proxsuite"`` (persistent dense ProxQP), ``"osqp"`` (persistent
+            OSQP) or any other name in :func:`available_solvers` (qpsolvers).
+        **options: Keyword options of :class:`ProxSuiteSolver`,
+            :class:`OSQPSolver` or :class:`QpsolversSolver`.
+
+    Returns:
+        A fresh solver with no warm start.
+
+    Raises:
+        ConfigurationError: If ``name`` is unknown or not installed (the message
+            lists the available names), or an option is invalid.
+    """
+    available = available_solvers()
+    if name not in available:
+        raise ConfigurationError(
+            f"Unknown QP solver {name!r}; available: {', '.join(available) or 'none'}"
+        )
+    if name == "proxsuite":
+        return ProxSuiteSolver(**options)
+    if name == "osqp":
+        return OSQPSolver(**options)
+    return QpsolversSolver(name, **options)
+
+
+__all__ = [
+    "SOLVED",
+    "OSQPSolver",
+    "ProxSuiteSolver",
+    "QpsolversSolver",
+    "Solver",
+    "SolverResult",
+    "available_solvers",
+    "kkt_residuals",
+    "make_solver",
+]

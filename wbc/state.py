@@ -1,0 +1,303 @@
+"""The state of one control tick and every rigid-body term computed from it.
+
+Tasks and constraints read a :class:`State`; they never call Pinocchio again
+for a quantity that is here. Frames: ``T_world_pad`` is the pose of a pad site
+in the world; ``LOCAL`` quantities are expressed in the frame they belong to.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ConfigurationError, StateError
+from .grasp import adjoint_dual, grasp_matrix
+from .model import Pad, RobotModel
+
+_ZERO_MOTION = pin.Motion.Zero()
+
+
+@dataclass(frozen=True)
+class GraspContact:
+    """A pad holding the object, fixed to the object since the grasp.
+
+    Attributes:
+        pad: The pad.
+        T_object_contact: Pose of the contact frame ``C`` in the object frame.
+            At grasp time ``C`` coincides with the pad site frame, so its ``z``
+            axis is the inward normal of the object face.
+    """
+
+    pad: Pad
+    T_object_contact: pin.SE3
+
+
+@dataclass
+class ContactTerms:
+    """Per-tick terms of one grasp contact (all in the contact frame ``C``).
+
+    Attributes:
+        J: Relative Jacobian ``J_c = J_C − Ad(M⁻¹) J_pad``, shape ``(6, nv)``:
+            relative twist of the object's contact frame w.r.t. the pad.
+        drift: Relative acceleration at zero ``q̈`` (``J̇_c v``), shape ``(6,)``.
+        velocity: Relative twist ``J_c v``, shape ``(6,)``.
+        error: Pose drift since grasp ``log6(T_pad⁻¹ T_C)``, shape ``(6,)``.
+        T_world_contact: Current pose of the object's contact frame.
+    """
+
+    J: np.ndarray
+    drift: np.ndarray
+    velocity: np.ndarray
+    error: np.ndarray
+    T_world_contact: pin.SE3
+
+
+class State:
+    """Robot state of one control tick and the rigid-body terms derived from it.
+
+    Call :meth:`update` once per tick; then read the attributes.
+
+    Attributes:
+        robot: The setup.
+        q: Pinocchio configuration ``(nq,)`` (read-only view).
+        v: Pinocchio velocity ``(nv,)`` (read-only view).
+        t: Time [s].
+        M: Joint-space inertia, symmetric, ``(nv, nv)``.
+        h: Nonlinear effects (Coriolis, centrifugal, gravity), ``(nv,)``.
+        g: Generalized gravity ``∂U/∂q``, ``(nv,)``.
+        potential_energy: Gravitational potential energy ``U`` [J].
+        T_world_pad: Pose of each pad site.
+        J_pad: LOCAL Jacobian of each pad site, ``(6, nv)``.
+        v_pad: LOCAL twist of each pad site, ``(6,)``.
+        a_pad_drift: LOCAL spatial acceleration of each pad at ``q̈ = 0``, ``(6,)``.
+        T_world_object: Pose of the object (``None`` without object).
+        v_object: Object twist, linear velocity of its origin and angular
+            velocity, both in the world frame, ``(6,)``.
+        J_object: Jacobian of :attr:`v_object`, ``(6, nv)``.
+        contacts: Grasp contact terms (empty when nothing is grasped).
+        G: Grasp map ``w_object = G λ`` (object wrench in the world-aligned
+            object frame), ``(6, 6 n_contacts)``.
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.grasp: tuple[GraspContact, ...] = ()
+        self.t = 0.0
+        self.q = pin.neutral(self.model)
+        self.v = np.zeros(self.model.nv)
+        self._zero_v = np.zeros(self.model.nv)
+        self.contacts: list[ContactTerms] = []
+        self.G = np.zeros((6, 0))
+        self._cache: dict[str, np.ndarray] = {}
+
+    # ----------------------------------------------------------------- grasp
+
+    def set_grasp(self, pads: Sequence[str] | None = None) -> None:
+        """Fix each pad to the object where it is now (call after :meth:`update`).
+
+        Args:
+            pads: Pad names; all pads when ``None``. An empty sequence releases.
+        """
+        if not self.robot.has_object:
+            raise ConfigurationError("cannot grasp: the model has no object")
+        names = [p.name for p in self.robot.pads] if pads is None else list(pads)
+        T_world_object = self.T_world_object
+        assert T_world_object is not None
+        grasp = []
+        for name in names:
+            pad = self.robot.pad(name)
+            T_world_pad = self.data.oMf[pad.frame_id]
+            grasp.append(GraspContact(pad, T_world_object.actInv(T_world_pad)))
+        self.grasp = tuple(grasp)
+        self._update_contacts()
+        self._cache = {}
+
+    # ---------------------------------------------------------------- update
+
+    def update(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
+        """Compute every rigid-body term at ``(q, v)``.
+
+        Raises:
+            StateError: If ``q`` or ``v`` has the wrong shape or is not finite.
+        """
+        model, data = self.model, self.data
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (model.nq,):
+            raise StateError(f"q has shape {q.shape}, expected ({model.nq},)")
+        if v.shape != (model.nv,):
+            raise StateError(f"v has shape {v.shape}, expected ({model.nv},)")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            bad = "q" if not np.all(np.isfinite(q)) else "v"
+            raise StateError(f"{bad} contains NaN or inf: {q if bad == 'q' else v}")
+        self.q = q.copy()
+        self.q.flags.writeable = False
+        self.v = v.copy()
+        self.v.flags.writeable = False
+        self.t = float(t)
+
+        pin.computeAllTerms(model, data, q, v)
+        M = data.M
+        self.M = np.triu(M) + np.triu(M, 1).T
+        self.h = data.nle.copy()
+        self.g = pin.computeGeneralizedGravity(model, data, q).copy()
+        self.potential_energy = float(pin.computePotentialEnergy(model, data, q))
+        # accelerations at zero qdd (drift terms); placements stay those of q
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        pin.updateFramePlacements(model, data)
+
+        self.T_world_pad = []
+        self.J_pad = []
+        self.v_pad = []
+        self.a_pad_drift = []
+        for pad in self.robot.pads:
+            fid = pad.frame_id
+            self.T_world_pad.append(data.oMf[fid].copy())
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            self.J_pad.append(J)
+            self.v_pad.append(J @ v)
+            self.a_pad_drift.append(pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector)
+
+        if self.robot.has_object:
+            cm = self.robot.coordinates
+            i = cm.object_v_pin
+            T = data.oMf[self.robot.object_frame_id].copy()
+            self.T_world_object = T
+            R = T.rotation
+            J = np.zeros((6, model.nv))
+            J[:3, i : i + 3] = R
+            J[3:, i + 3 : i + 6] = R
+            self.J_object = J
+            self.v_object = J @ v
+        else:
+            self.T_world_object = None
+            self.J_object = np.zeros((6, model.nv))
+            self.v_object = np.zeros(6)
+        self._update_contacts()
+        self._cache = {}
+
+    # ------------------------------------------------------ derived (cached)
+
+    @property
+    def M_inv(self) -> np.ndarray:
+        """Inverse joint-space inertia ``(nv, nv)``, computed once per tick."""
+        if "M_inv" not in self._cache:
+            L = np.linalg.cholesky(self.M)
+            L_inv = np.linalg.solve(L, np.eye(L.shape[0]))
+            self._cache["M_inv"] = L_inv.T @ L_inv
+        return self._cache["M_inv"]
+
+    @property
+    def J_contacts(self) -> np.ndarray:
+        """Stacked contact Jacobians ``(6 k, nv)``."""
+        if "J_contacts" not in self._cache:
+            nv = self.model.nv
+            self._cache["J_contacts"] = (
+                np.vstack([c.J for c in self.contacts]) if self.contacts else np.zeros((0, nv))
+            )
+        return self._cache["J_contacts"]
+
+    @property
+    def constrained_mobility(self) -> np.ndarray:
+        """``P = M⁻¹ − M⁻¹J_cᵀ(J_c M⁻¹ J_cᵀ)⁻¹J_c M⁻¹``, ``(nv, nv)``.
+
+        The response ``q̈ = P f`` of the grasped (closed-chain) system to a
+        generalized force ``f`` with the grasp constraints holding.
+        """
+        if "P" not in self._cache:
+            M_inv, Jc = self.M_inv, self.J_contacts
+            if Jc.shape[0] == 0:
+                P = M_inv
+            else:
+                MJt = M_inv @ Jc.T
+                P = M_inv - MJt @ np.linalg.solve(Jc @ MJt, MJt.T)
+            self._cache["P"] = P
+        return self._cache["P"]
+
+    @property
+    def object_inertia(self) -> np.ndarray:
+        """Closed-chain apparent inertia ``Λ_c = (J_o P J_oᵀ)⁻¹`` of the object, ``(6, 6)``.
+
+        The inertia the object shows to an external wrench at its origin
+        (world-aligned) when the hands hold it and the torques are fixed: the
+        object's own inertia plus what the arms add through the grasp.
+        """
+        if "Lambda_c" not in self._cache:
+            Jo = self.J_object
+            L = np.linalg.inv(Jo @ self.constrained_mobility @ Jo.T)
+            self._cache["Lambda_c"] = 0.5 * (L + L.T)
+        return self._cache["Lambda_c"]
+
+    @property
+    def a_object_drift(self) -> np.ndarray:
+        """``J̇_o v`` of :attr:`v_object`: ``(ω × ṗ, 0)``, shape ``(6,)``."""
+        v = self.v_object
+        return np.concatenate([np.cross(v[3:], v[:3]), np.zeros(3)])
+
+    def _update_contacts(self) -> None:
+        self.contacts = []
+        if not self.grasp:
+            self.G = np.zeros((6, 0))
+            return
+        nv = self.model.nv
+        i = self.robot.coordinates.object_v_pin
+        T_world_object = self.T_world_object
+        assert T_world_object is not None
+        v_object_local = self.v[i : i + 6]
+        poses = []
+        for c in self.grasp:
+            k = self.robot.pads.index(c.pad)
+            T_world_contact = T_world_object * c.T_object_contact
+            # M: pose of the object's contact frame in the pad frame
+            M_rel = self.T_world_pad[k].actInv(T_world_contact)
+            Ad_inv = M_rel.inverse().toActionMatrix()
+            # the contact frame is rigidly attached to the object free-flyer
+            Ad_contact_object = c.T_object_contact.inverse().toActionMatrix()
+            J_contact = np.zeros((6, nv))
+            J_contact[:, i : i + 6] = Ad_contact_object
+            J = J_contact - Ad_inv @ self.J_pad[k]
+            v_pad_in_contact = Ad_inv @ self.v_pad[k]
+            velocity = Ad_contact_object @ v_object_local - v_pad_in_contact
+            drift = -Ad_inv @ self.a_pad_drift[k] + pin.Motion(velocity).cross(
+                pin.Motion(v_pad_in_contact)
+            ).vector
+            self.contacts.append(
+                ContactTerms(
+                    J=J,
+                    drift=drift,
+                    velocity=velocity,
+                    error=pin.log6(M_rel).vector,
+                    T_world_contact=T_world_contact,
+                )
+            )
+            # grasp map in the world-aligned object frame
+            R_wo = T_world_object.rotation
+            poses.append((R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation))
+        self.G = grasp_matrix(poses)
+
+    # --------------------------------------------------------------- helpers
+
+    def contact_wrench_to_object(self, k: int) -> np.ndarray:
+        """Dual adjoint ``(6, 6)`` mapping contact ``k``'s wrench to the world-aligned object frame."""
+        c = self.grasp[k]
+        R_wo = self.T_world_object.rotation  # type: ignore[union-attr]
+        return adjoint_dual(R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation)
+
+    @property
+    def q_actuated(self) -> np.ndarray:
+        """Actuated joint positions ``(na,)`` in actuator order."""
+        return self.q[self.robot.coordinates.joint_q_pin][self._act_in_joints()]
+
+    @property
+    def v_actuated(self) -> np.ndarray:
+        """Actuated joint velocities ``(na,)`` in actuator order."""
+        return self.v[self.robot.actuated_v]
+
+    def _act_in_joints(self) -> np.ndarray:
+        order = {v: k for k, v in enumerate(self.robot.coordinates.joint_v_pin)}
+        return np.array([order[v] for v in self.robot.actuated_v], dtype=int)

@@ -1,0 +1,92 @@
+"""Task base classes: a task adds a weighted least-squares term on ``x``.
+
+.. math::
+
+    \tfrac12 \| W^{1/2} (A x - b) \|^2
+
+Two levels, as in mink: :class:`Task` only yields an :class:`Objective`;
+:class:`AccelerationTask` builds it from a Jacobian, its drift and a desired
+acceleration, ``A = J S_qdd``, ``b = a_des − J̇v``.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import NamedTuple
+
+import numpy as np
+
+from .exceptions import ConfigurationError
+from .layout import Context
+
+
+class Objective(NamedTuple):
+    """Least-squares term ``½ ‖A x − b‖²_W``.
+
+    Attributes:
+        A: Shape ``(m, n)``.
+        b: Shape ``(m,)``.
+        weight: Scalar or per-row weights ``(m,)``, non-negative.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    weight: float | np.ndarray = 1.0
+
+    @classmethod
+    def empty(cls, n: int) -> Objective:
+        """An objective with no rows."""
+        return cls(np.zeros((0, n)), np.zeros(0), 1.0)
+
+
+def check_weight(weight: float | np.ndarray, name: str = "weight") -> float | np.ndarray:
+    """Validate a task weight (scalar or vector, finite, non-negative)."""
+    w = np.asarray(weight, dtype=float)
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ConfigurationError(f"{name} must be finite and non-negative, got {weight!r}")
+    return float(w) if w.ndim == 0 else w
+
+
+class Task(abc.ABC):
+    """A least-squares term of the QP.
+
+    Attributes:
+        name: Name used in logs.
+        weight: Scalar or per-row weight.
+    """
+
+    name: str = "task"
+
+    def __init__(self, *, weight: float | np.ndarray = 1.0, name: str | None = None) -> None:
+        self.weight = check_weight(weight)
+        if name is not None:
+            self.name = name
+
+    @abc.abstractmethod
+    def compute(self, ctx: Context) -> Objective:
+        """The task's objective at this tick."""
+
+    def reset(self, ctx: Context) -> None:  # noqa: B027 - optional hook
+        """Called once when the controller starts (e.g. to latch a reference)."""
+
+
+class AccelerationTask(Task):
+    """A task written as ``J q̈ + J̇v = a_des``."""
+
+    @abc.abstractmethod
+    def jacobian(self, ctx: Context) -> np.ndarray:
+        """Task Jacobian ``J`` on ``q̈``, shape ``(m, nv)``."""
+
+    @abc.abstractmethod
+    def drift(self, ctx: Context) -> np.ndarray:
+        """``J̇ v``, shape ``(m,)``."""
+
+    @abc.abstractmethod
+    def desired_acceleration(self, ctx: Context) -> np.ndarray:
+        """``a_des``, shape ``(m,)``."""
+
+    def compute(self, ctx: Context) -> Objective:
+        J = self.jacobian(ctx)
+        A = np.zeros((J.shape[0], ctx.layout.n))
+        A[:, ctx.layout.qdd] = J
+        return Objective(A, self.desired_acceleration(ctx) - self.drift(ctx), self.weight)
