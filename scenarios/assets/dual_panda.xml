@@ -20,9 +20,13 @@
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.92 1"/>
     </default>
+    <!-- Grasp contacts: elliptic cones + noslip (option above) and a stiffer
+         contact (solref time constant 5 ms instead of 20 ms). MuJoCo's soft
+         friction lets a held box creep in proportion to its speed; measured
+         with `wbc run lift`: 1.2 mm total slip at 20 ms, 0.5 mm at 5 ms. -->
     <default class="pad">
       <geom type="box" size="0.03 0.03 0.005" contype="2" conaffinity="1" condim="4"
-            friction="0.8 0.02 0.0001" rgba="0.2 0.2 0.2 1"/>
+            friction="0.8 0.02 0.0001" solref="0.005 1" rgba="0.2 0.2 0.2 1"/>
     </default>
   </default>
   <visual>
@@ -135,7 +139,7 @@
     </body>
     <body name="box" pos="0.5 0 0.325">
       <freejoint name="box"/>
-      <geom name="box" type="box" size="0.075 0.1 0.075" mass="1" condim="4" priority="1"
+      <geom name="box" type="box" size="0.075 0.1 0.075" mass="1" condim="4" priority="1" solref="0.005 1"
             contype="1" conaffinity="1" friction="0.8 0.02 0.0001" rgba="0.2 0.5 0.8 1"/>
     </body>
   </worldbody>
