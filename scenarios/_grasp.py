@@ -46,7 +46,7 @@ COMMON_PARAMETERS = (
               minimum=1e-9, maximum=3.0),
     Parameter("object_half_width", 0.1, "m", "box half-size between the pads (y)",
               minimum=0.05, maximum=0.16),
-    Parameter("squeeze", 20.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0),
+    Parameter("squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0),
     Parameter("stiffness_translational", 1000.0, "N/m", "object impedance stiffness, translation",
               minimum=1e-6),
     Parameter("stiffness_rotational", 30.0, "N·m/rad", "object impedance stiffness, rotation",
@@ -122,7 +122,7 @@ class GraspScenario(Scenario):
         return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
 
     def initial_configuration(self, robot: RobotModel) -> np.ndarray:
-        """Pads on the box's ±y faces (0.5 mm inside), box resting on the table."""
+        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table."""
         q0 = robot.neutral()
         cm = robot.coordinates
         for k, name in enumerate(("left", "right")):
@@ -136,7 +136,7 @@ class GraspScenario(Scenario):
             z_axis = np.array([0.0, -side, 0.0])
             x_axis = PAD_X_AXIS[name]
             R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
-            p = centre + np.array([0.0, side * (half[1] - 5e-4), 0.0])
+            p = centre + np.array([0.0, side * (half[1] - 5e-5), 0.0])
             targets[name] = pin.SE3(R, p)
         return solve_pad_poses(robot, targets, q0)
 

@@ -1,7 +1,7 @@
 <!--
   Two Panda-like 7-DoF arms with flat rectangular pads, a table and a box.
   Arm kinematics, inertials and limits: shared/reference/panda.urdf (Apache-2.0).
-  The fingers are replaced by a rigid pad (half-sizes 0.03 x 0.03 m).
+  The fingers are replaced by a rigid pad (half-sizes 0.05 x 0.05 m).
   Both arms hang under one fixed body ("robot") because Pinocchio's MJCF parser
   reads only the first top-level body tree; the box (free joint) is added to
   the Pinocchio model by wbc.model.
@@ -25,7 +25,7 @@
          friction lets a held box creep in proportion to its speed; measured
          with `wbc run lift`: 1.2 mm total slip at 20 ms, 0.5 mm at 5 ms. -->
     <default class="pad">
-      <geom type="box" size="0.03 0.03 0.005" contype="2" conaffinity="1" condim="4"
+      <geom type="box" size="0.05 0.05 0.005" contype="2" conaffinity="1" condim="4"
             friction="0.8 0.02 0.0001" solref="0.005 1" rgba="0.2 0.2 0.2 1"/>
     </default>
   </default>

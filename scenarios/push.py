@@ -1,0 +1,104 @@
+"""Push: hold the box still in the air, push it with 10 N, then twist it with 0.3 N·m.
+
+The rendered stiffness is the applied force over the steady displacement
+(MuJoCo box pose); it must equal the commanded object stiffness.
+
+Run: ``python scenarios/push.py`` or ``wbc run push``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from _grasp import GraspScenario, min_jerk
+
+from wbc.log import Log
+from wbc.metrics import Metric, within
+from wbc.scenario import Parameter
+from wbc.state import State
+from wbc.world import MujocoWorld
+
+
+class Push(GraspScenario):
+    name = "push"
+    description = "hold the box 0.1 m above the table; 10 N push for 2 s, then 0.3 N·m twist for 2 s"
+    parameters = GraspScenario.parameters + (
+        Parameter("push_force", 10.0, "N", "horizontal force on the box (world x)", minimum=0.0),
+        Parameter("push_torque", 0.3, "N·m", "torque on the box about world z", minimum=0.0),
+        Parameter("push_time", 2.0, "s", "duration of each push", minimum=0.5),
+        Parameter("hold_height", 0.1, "m", "height the box is lifted to first", minimum=0.02,
+                  maximum=0.3),
+    )
+    squeeze_time = 0.5
+    lift_time = 1.0
+    settle_time = 0.5
+    release_time = 1.0
+    #: The steady displacement is averaged over the last part of each push [s].
+    steady_window = 0.5
+
+    @property
+    def phases(self) -> dict[str, float]:
+        p = self.params
+        force = self.squeeze_time + self.lift_time + self.settle_time
+        torque = force + p["push_time"] + self.release_time
+        return {"force": force, "torque": torque, "end": torque + p["push_time"] + self.release_time}
+
+    @property
+    def default_duration(self) -> float:  # type: ignore[override]
+        return self.phases["end"]
+
+    def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:
+        p, ph = self.params, self.phases
+        self.internal.set_squeeze(self.squeeze_setpoint(t, self.squeeze_time))
+        s, ds, dds = min_jerk((t - self.squeeze_time) / self.lift_time)
+        pos = self.initial_object.translation.copy()
+        pos[2] += p["hold_height"] * s
+        vel = np.zeros(6)
+        acc = np.zeros(6)
+        vel[2] = p["hold_height"] * ds / self.lift_time
+        acc[2] = p["hold_height"] * dds / self.lift_time**2
+        self.impedance.set_target(pin.SE3(self.initial_object.rotation, pos), vel, acc)
+        force, torque = np.zeros(3), np.zeros(3)
+        if ph["force"] <= t < ph["force"] + p["push_time"]:
+            force[0] = p["push_force"]
+        if ph["torque"] <= t < ph["torque"] + p["push_time"]:
+            torque[2] = p["push_torque"]
+        self.push(world, force, torque)
+
+    def _windows(self, t: np.ndarray, start: float) -> tuple[np.ndarray, np.ndarray]:
+        """Masks of the steady window before a push and at the end of it."""
+        w, T = self.steady_window, self.params["push_time"]
+        return (t >= start - w) & (t < start), (t >= start + T - w) & (t < start + T)
+
+    def metrics(self, log: Log) -> list[Metric]:
+        p, ph = self.params, self.phases
+        t = log["t"]
+        pos = log["object_position"]
+        rot = log["object_rotation"]
+        metrics = []
+        before, during = self._windows(t, ph["force"])
+        if before.any() and during.any():
+            dx = float(np.mean(pos[during, 0]) - np.mean(pos[before, 0]))
+            k = p["push_force"] / dx if dx else np.inf
+        else:
+            k = np.nan
+        metrics.append(within("stiffness_translational", k, p["stiffness_translational"], 0.05,
+                              "N/m", "push force / steady box displacement (MuJoCo pose)"))
+        before, during = self._windows(t, ph["torque"])
+        if before.any() and during.any():
+            R0 = rot[before][-1]
+            angles = np.array([pin.log3(R0.T @ R)[2] for R in rot[during]])
+            kr = p["push_torque"] / float(np.mean(angles)) if np.mean(angles) else np.inf
+        else:
+            kr = np.nan
+        metrics.append(within("stiffness_rotational", kr, p["stiffness_rotational"], 0.10,
+                              "N·m/rad", "push torque / steady box rotation (MuJoCo pose)"))
+        return metrics + self.grasp_metrics(log, t >= self.squeeze_time)
+
+
+SCENARIO = Push
+
+if __name__ == "__main__":
+    from wbc.cli import main
+
+    raise SystemExit(main(["run", __file__, *__import__("sys").argv[1:]]))
