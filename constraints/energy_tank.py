@@ -162,6 +162,8 @@ class EnergyTank(Constraint):
             return Inequality.empty(ctx.layout.n)
         v_a = state.v_actuated
         row = (v_a @ ctx.tau_matrix)[None, :]
-        budget = (self.energy - self.minimum - self.margin) / ctx.dt
+        # never ask for more than "inject nothing": if the zero-order-hold error
+        # left the tank a hair under its floor, the row stays feasible
+        budget = max(self.energy - self.minimum - self.margin, 0.0) / ctx.dt
         rhs = float(state.v @ state.g) - self.spring_power(ctx) + budget - float(v_a @ ctx.tau_offset)
         return Inequality.upper(row, np.array([rhs]))

@@ -252,9 +252,30 @@ class GraspScenario(Scenario):
                     "cycles that sent the safe torque"),
             at_least("tank_min", float(log["tank"].min()), self.params["tank_minimum"]
                      if self.params["tank"] else -np.inf, "J", "lowest tank energy"),
+            at_most("energy_audit", energy_audit(log, self.params), 1e-2, "J",
+                    "largest energy the controller put into the storage KE + V beyond the tank's "
+                    "budget T(0) - T_min: max_t [dKE (MuJoCo) + dV - W_port] - (T(0) - T_min); "
+                    "with the tank off the budget is still counted (the tank only keeps books)"),
             at_most("nan_count", float(np.sum(~np.isfinite(log["tau"]))), 0.0, "-",
                     "non-finite torques sent"),
         ]
+
+
+def port_work(log: Log) -> np.ndarray:
+    """Cumulative work [J] of the external wrench on the box, from MuJoCo poses."""
+    ext = log["external"]
+    dp = np.diff(log["object_position"], axis=0)
+    R = log["object_rotation"]
+    dtheta = np.array([pin.log3(R[k + 1] @ R[k].T) for k in range(len(R) - 1)])
+    power = np.einsum("ij,ij->i", ext[:-1, :3], dp) + np.einsum("ij,ij->i", ext[:-1, 3:], dtheta)
+    return np.concatenate([[0.0], np.cumsum(power)])
+
+
+def energy_audit(log: Log, params: dict[str, Any]) -> float:
+    """``max_t [ΔKE + ΔV − W_port](t) − (T(0) − T_min)`` [J]: ≤ 0 for a passive controller."""
+    storage = log["kinetic_energy"] + log["spring_energy"]
+    injected = storage - storage[0] - port_work(log)
+    return float(np.max(injected) - (params["tank_initial"] - params["tank_minimum"]))
 
 
 def params_summary(params: dict[str, Any]) -> str:

@@ -28,6 +28,8 @@ class Push(GraspScenario):
         Parameter("push_time", 2.0, "s", "duration of each push", minimum=0.5),
         Parameter("hold_height", 0.1, "m", "height the box is lifted to first", minimum=0.02,
                   maximum=0.3),
+        Parameter("stiffen_to", 0.0, "N/m", "if > 0: raise the translational stiffness to this "
+                  "value 1 s into the push (a non-passive action the tank must gate)", minimum=0.0),
     )
     squeeze_time = 0.5
     lift_time = 1.0
@@ -58,6 +60,8 @@ class Push(GraspScenario):
         vel[2] = p["hold_height"] * ds / self.lift_time
         acc[2] = p["hold_height"] * dds / self.lift_time**2
         self.impedance.set_target(pin.SE3(self.initial_object.rotation, pos), vel, acc)
+        if p["stiffen_to"] > 0 and t >= ph["force"] + 1.0:
+            self.impedance.set_stiffness(translational=p["stiffen_to"])
         force, torque = np.zeros(3), np.zeros(3)
         if ph["force"] <= t < ph["force"] + p["push_time"]:
             force[0] = p["push_force"]
@@ -82,8 +86,9 @@ class Push(GraspScenario):
             k = p["push_force"] / dx if dx else np.inf
         else:
             k = np.nan
-        metrics.append(within("stiffness_translational", k, p["stiffness_translational"], 0.05,
-                              "N/m", "push force / steady box displacement (MuJoCo pose)"))
+        if p["stiffen_to"] == 0:
+            metrics.append(within("stiffness_translational", k, p["stiffness_translational"],
+                                  0.05, "N/m", "push force / steady box displacement (MuJoCo pose)"))
         before, during = self._windows(t, ph["torque"])
         if before.any() and during.any():
             R0 = rot[before][-1]

@@ -99,6 +99,7 @@ class ObjectImpedance(AccelerationTask):
         self.requested_target: pin.SE3 | None = None  # reference asked for by set_target
         self.target_velocity = np.zeros(6)
         self.target_acceleration = np.zeros(6)
+        self.reference_rate = 1.0  # share of the requested reference motion granted by the tank
         self.energy_gate = None  # set by wbc.constraints.EnergyTank
         self.D = np.zeros((6, 6))
 
@@ -150,8 +151,8 @@ class ObjectImpedance(AccelerationTask):
         return pose_error(ctx.state.T_world_object, self.target)
 
     def error_rate(self, ctx: Context) -> np.ndarray:
-        """``ė = ν − ν_d`` ``(6,)``."""
-        return ctx.state.v_object - self.target_velocity
+        """``ė = ν − ν_d`` ``(6,)`` (``ν_d`` scaled by :attr:`reference_rate`)."""
+        return ctx.state.v_object - self.reference_rate * self.target_velocity
 
     def potential_energy(self, ctx: Context) -> float:
         """Energy of the virtual spring ``½ eᵀ K e`` [J]."""
@@ -159,7 +160,13 @@ class ObjectImpedance(AccelerationTask):
         return 0.5 * float(e @ self.K @ e)
 
     def _advance_target(self, ctx: Context) -> None:
-        """Move the reference to the requested one, as far as the tank pays for it."""
+        """Move the reference to the requested one, as far as the tank pays for it.
+
+        The granted share also scales the reference velocity and acceleration
+        (:attr:`reference_rate`), so a reference held back by an empty tank
+        does not keep dragging the object through the feedforward terms.
+        """
+        self.reference_rate = 1.0
         if self.energy_gate is None or self.requested_target is None or self.target is None:
             return
         if self.requested_target.isApprox(self.target, 1e-12):
@@ -171,6 +178,7 @@ class ObjectImpedance(AccelerationTask):
         dV = 0.5 * float(e_new @ self.K @ e_new - e_old @ self.K @ e_old)
         fraction = self.energy_gate(dV)
         self.target = self.target * pin.exp6(fraction * step)
+        self.reference_rate = fraction
 
     def _advance_stiffness(self, ctx: Context) -> None:
         if np.array_equal(self.K, self.K_target):
@@ -198,4 +206,4 @@ class ObjectImpedance(AccelerationTask):
         Lambda = ctx.state.object_inertia
         self.D = damping_from_ratio(self.K, Lambda, self.damping_ratio)
         wrench = self.K @ self.error(ctx) + self.D @ self.error_rate(ctx)
-        return self.target_acceleration - np.linalg.solve(Lambda, wrench)
+        return self.reference_rate * self.target_acceleration - np.linalg.solve(Lambda, wrench)

@@ -100,6 +100,10 @@ class MujocoWorld(World):
     def advance(self) -> None:
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
+        # mj_step leaves the kinematics of the state *before* integration;
+        # refresh poses for the new qpos (contacts and their forces stay those
+        # that acted during the step)
+        mujoco.mj_kinematics(self.model, self.data)
 
     # ------------------------------------------------------------ measurements
 

@@ -1,0 +1,101 @@
+"""Command line: ``wbc list``, ``wbc run``.
+
+Exit status: 0 when every metric met its bound, 1 when one did not, 2 on a
+configuration error (unknown scenario, parameter or solver, bad value).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from .exceptions import WbcError
+from .log import write_json
+from .metrics import format_table
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from .scenario import available_scenarios, load_scenario
+    from .solvers import available_solvers
+
+    names = available_scenarios()
+    if not names:
+        print("no scenarios found (set WBC_SCENARIOS to the scenarios/ folder)")
+        return 2
+    for name in names:
+        cls = load_scenario(name)
+        print(f"{name}: {cls.description}")
+        for p in cls.parameters:
+            default = p.default
+            print(f"    {p.name:<26} {default!s:>10} {p.unit:<8} {p.description}")
+        print()
+    print("solvers:", ", ".join(available_solvers()))
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario, parse_overrides
+
+    cls = load_scenario(args.scenario)
+    scenario = cls(**parse_overrides(args.set or []))
+    duration = args.duration
+    print(
+        f"running {cls.name} with solver {args.solver} for "
+        f"{duration if duration is not None else scenario.default_duration:.3g} s (seed {args.seed})",
+        flush=True,
+    )
+    result = scenario.run(solver=args.solver, duration=duration, seed=args.seed)
+    print(format_table(result.metrics))
+    summary = result.summary()
+    summary["solver"] = args.solver
+    summary["seed"] = args.seed
+    print(
+        f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
+        f"({summary['real_time_factor']:.2f}x real time)"
+    )
+    if args.json:
+        write_json(args.json, summary)
+        print(f"metrics written to {args.json}")
+    if args.log:
+        result.log.save(args.log)
+        print(f"log written to {args.log}")
+    return 0 if result.ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="wbc", description="QP whole-body controller for dual-arm grasping"
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("list", help="list scenarios, their parameters and the solvers")
+    p.set_defaults(func=_cmd_list)
+
+    p = sub.add_parser("run", help="run a scenario and print its metrics")
+    p.add_argument("scenario", help="scenario name (see `wbc list`) or path to a script")
+    p.add_argument("--solver", default="proxsuite", help="QP backend (default: proxsuite)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", help="override a scenario parameter"
+    )
+    p.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
+    p.add_argument("--log", metavar="PATH", help="write the per-cycle log (.npz)")
+    p.set_defaults(func=_cmd_run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``wbc`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except WbcError as exc:
+        print(f"wbc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
