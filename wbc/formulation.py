@@ -1,4 +1,4 @@
-"""Assembly of the whole-body QP from the state, the tasks and the constraints.
+r"""Assembly of the whole-body QP from the state, the tasks and the constraints.
 
 Decision vector ``x = (q̈, λ_1, …, λ_k)`` (:mod:`wbc.layout`). With ``S`` the
 actuated rows and ``u`` the unactuated ones (the object's free-flyer),

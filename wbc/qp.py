@@ -1,4 +1,4 @@
-"""The quadratic program handed to every solver backend.
+r"""The quadratic program handed to every solver backend.
 
 .. math::
 

@@ -1,4 +1,4 @@
-"""Task base classes: a task adds a weighted least-squares term on ``x``.
+r"""Task base classes: a task adds a weighted least-squares term on ``x``.
 
 .. math::
 

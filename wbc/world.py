@@ -22,6 +22,30 @@ class World(abc.ABC):
     """Where the controller's torques go."""
 
     @abc.abstractmethod
+    def reset_keyframe(self, name: str) -> None:
+        """Set ``qpos`` from the MJCF custom numeric ``keyframe_NAME`` (zero velocity).
+
+        MJCF ``<key>`` elements are not used because Pinocchio's parser
+        rejects those that also cover the object.
+        """
+        m = self.model
+        nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, f"keyframe_{name}")
+        if nid < 0:
+            names = [
+                m.numeric(i).name[len("keyframe_") :]
+                for i in range(m.nnumeric)
+                if m.numeric(i).name.startswith("keyframe_")
+            ]
+            raise ConfigurationError(f"unknown keyframe {name!r}; keyframes are {names}")
+        qpos = np.asarray(m.numeric(nid).data, dtype=float)
+        if qpos.shape != (m.nq,):
+            raise ConfigurationError(
+                f"keyframe {name!r} has {qpos.size} values, the model has nq = {m.nq}"
+            )
+        mujoco.mj_resetData(m, self.data)
+        self.data.qpos[:] = qpos
+        mujoco.mj_forward(m, self.data)
+
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Pinocchio ``(q, v)`` of the robot and the object."""
 
@@ -82,6 +106,30 @@ class MujocoWorld(World):
         if v is not None:
             cm.qvel_from_pinocchio(q, v, self.data.qvel)
         mujoco.mj_forward(self.model, self.data)
+
+    def reset_keyframe(self, name: str) -> None:
+        """Set ``qpos`` from the MJCF custom numeric ``keyframe_NAME`` (zero velocity).
+
+        MJCF ``<key>`` elements are not used because Pinocchio's parser
+        rejects those that also cover the object.
+        """
+        m = self.model
+        nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, f"keyframe_{name}")
+        if nid < 0:
+            names = [
+                m.numeric(i).name[len("keyframe_") :]
+                for i in range(m.nnumeric)
+                if m.numeric(i).name.startswith("keyframe_")
+            ]
+            raise ConfigurationError(f"unknown keyframe {name!r}; keyframes are {names}")
+        qpos = np.asarray(m.numeric(nid).data, dtype=float)
+        if qpos.shape != (m.nq,):
+            raise ConfigurationError(
+                f"keyframe {name!r} has {qpos.size} values, the model has nq = {m.nq}"
+            )
+        mujoco.mj_resetData(m, self.data)
+        self.data.qpos[:] = qpos
+        mujoco.mj_forward(m, self.data)
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         cm = self.robot.coordinates

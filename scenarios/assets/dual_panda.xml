@@ -13,6 +13,12 @@
   <size memory="8M"/>
   <custom>
     <!-- joint velocity limits [rad/s], in joint order (not expressible in MJCF) -->
+    <!-- named initial states (MuJoCo qpos): Pinocchio's MJCF parser rejects a
+         <keyframe> whose size covers bodies outside the robot tree, so they
+         live here; MujocoWorld.reset_keyframe("grasp") loads one.
+         grasp: pads 0.05 mm inside the default box's faces, box on the
+         table (from the grasp IK of scenarios/_grasp.py) -->
+    <numeric name="keyframe_grasp" data="0.9693346171 0.70214693 -1.381711206 -2.228512333 -1.361368727 2.307329369 0.07744125956 -0.9777763297 0.7305680392 1.397518588 -2.230051486 1.340229444 2.332169376 -0.07154685143 0.5 0 0.325 1 0 0 0"/>
     <numeric name="velocity_limit" data="2.175 2.175 2.175 2.175 2.61 2.61 2.61 2.175 2.175 2.175 2.175 2.61 2.61 2.61"/>
   </custom>
   <default>

@@ -1,0 +1,92 @@
+"""Shared fixtures: the dual-arm model and the grasp scene of the scenarios.
+
+``scenarios/`` is not a package; its folder goes on ``sys.path`` so that the
+tests build exactly the scene the scenarios run (``_grasp.ASSET``,
+``GraspScenario.setup``).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+if str(SCENARIOS) not in sys.path:
+    sys.path.insert(0, str(SCENARIOS))
+
+import _grasp  # noqa: E402
+
+from wbc.controller import QPController  # noqa: E402
+from wbc.model import RobotModel  # noqa: E402
+from wbc.scenario import load_scenario  # noqa: E402
+from wbc.state import State  # noqa: E402
+from wbc.world import MujocoWorld  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def robot() -> RobotModel:
+    """The dual-arm + box model of the scenarios, straight from the MJCF (no edits)."""
+    return RobotModel.from_mjcf(_grasp.ASSET)
+
+
+@dataclass
+class GraspScene:
+    """The lift scenario at its initial grasp: world, grasped state, QP controller.
+
+    The squeeze setpoint is the scenario's holding value (30 N), not the 0 N
+    at which its ramp starts: with 0 N the friction cones bind and the object
+    impedance task is not satisfiable (the QP lets the box sag onto the table).
+    """
+
+    scenario: _grasp.GraspScenario
+    world: MujocoWorld
+    state: State
+    controller: QPController
+
+    @property
+    def robot(self) -> RobotModel:
+        return self.state.robot
+
+    def run(self, steps: int, controller: QPController | None = None) -> None:
+        """Closed loop for ``steps`` control cycles in MuJoCo (state measured after each)."""
+        controller = self.controller if controller is None else controller
+        for _ in range(steps):
+            tau = controller.step(self.state)
+            assert not controller.info.fallback, controller.info.reason
+            self.world.write(tau)
+            self.world.advance()
+            q, v = self.world.read()
+            self.state.update(q, v, self.world.time)
+            controller.after_step(self.state)
+
+
+def make_grasp_scene() -> GraspScene:
+    scenario = load_scenario("lift")()
+    world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+    scenario.internal.set_squeeze(scenario.params["squeeze"])
+    controller.reset(state)
+    return GraspScene(scenario, world, state, controller)
+
+
+@pytest.fixture
+def new_grasp_scene() -> Callable[[], GraspScene]:
+    """Factory of fresh scenes, for tests that step or otherwise mutate them."""
+    return make_grasp_scene
+
+
+@pytest.fixture(scope="module")
+def grasp_scene() -> GraspScene:
+    """One scene per module; tests must not step it or change its state."""
+    return make_grasp_scene()
+
+
+@pytest.fixture(scope="module")
+def grasp_state(grasp_scene: GraspScene) -> State:
+    """The State at the initial grasp (``v = 0``, both pads grasping); read only."""
+    assert np.all(grasp_scene.state.v == 0.0)
+    return grasp_scene.state

@@ -1,0 +1,60 @@
+"""The command line: listing, running, errors and exit codes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from wbc.cli import main
+
+
+def test_list_shows_scenarios_parameters_and_units(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "lift:" in out and "push:" in out
+    assert "object_mass" in out and "kg" in out
+    assert "squeeze" in out and "stiffness_translational" in out and "N/m" in out
+    assert "proxsuite" in out and "osqp" in out
+
+
+def test_run_writes_json_and_fails_on_a_failed_metric(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 0.3 s is too short to reach the hold phase: the hold metrics are NaN and fail
+    path = tmp_path / "m.json"
+    code = main(["run", "lift", "--duration", "0.3", "--json", str(path)])
+    assert code == 1
+    summary = json.loads(path.read_text())
+    assert summary["scenario"] == "lift" and summary["solver"] == "proxsuite"
+    slip = summary["metrics"]["slip_max"]
+    assert set(slip) >= {"value", "bound", "ok", "unit"}
+    assert slip["ok"] is True
+    assert summary["metrics"]["height_error_max"]["ok"] is False
+    assert "metrics within bounds" in capsys.readouterr().out
+
+
+def test_set_overrides_a_parameter(tmp_path: Path) -> None:
+    path = tmp_path / "m.json"
+    main(["run", "push", "--duration", "0.2", "--set", "object_mass=0.5",
+          "--set", "tank=off", "--json", str(path)])
+    params = json.loads(path.read_text())["params"]
+    assert params["object_mass"] == 0.5 and params["tank"] is False
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "nope"], "unknown scenario 'nope'"),
+        (["run", "lift", "--set", "mass=2"], "unknown parameter 'mass'"),
+        (["run", "lift", "--set", "squeeze"], "NAME=VALUE"),
+        (["run", "lift", "--solver", "gurobo", "--duration", "0.01"], "gurobo"),
+        (["run", "lift", "--duration", "-1"], "duration"),
+    ],
+)
+def test_errors_exit_2_with_a_message(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err

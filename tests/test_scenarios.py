@@ -1,0 +1,97 @@
+"""System level: the scenarios meet their physical metrics in MuJoCo.
+
+Every number judged here comes from MuJoCo (box and pad poses, contact
+forces, kinetic energy), not from the QP's own variables.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from wbc.exceptions import ConfigurationError
+from wbc.scenario import RunResult, load_scenario
+
+
+def failing(result: RunResult) -> list[str]:
+    return [f"{m.name}={m.value:.4g} (bound {m.comparison} {m.bound:.4g})" for m in result.metrics
+            if not m.ok]
+
+
+def metric(result: RunResult, name: str):
+    return next(m for m in result.metrics if m.name == name)
+
+
+@pytest.fixture(scope="module", params=["proxsuite", "osqp"])
+def lift(request: pytest.FixtureRequest) -> RunResult:
+    return load_scenario("lift")().run(solver=request.param)
+
+
+@pytest.fixture(scope="module")
+def push() -> RunResult:
+    return load_scenario("push")().run()
+
+
+def test_lift_meets_every_metric(lift: RunResult) -> None:
+    assert lift.ok, failing(lift)
+    # the box really went up 0.15 m and around the circle (MuJoCo pose)
+    z = lift.log["object_position"][:, 2]
+    assert z[-1] - z[0] == pytest.approx(0.15, abs=2e-3)
+    x = lift.log["object_position"][:, 0]
+    assert x.min() < x[0] - 0.09  # the circle's far side is 2 r = 0.1 m away
+
+
+def test_lift_bounds_are_the_issue_bounds(lift: RunResult) -> None:
+    bounds = {m.name: m.bound for m in lift.metrics}
+    assert bounds["height_error_max"] == 2.0  # mm
+    assert bounds["slip_max"] == 1.0  # mm
+    assert bounds["cone_margin_min"] == 0.2
+    assert bounds["squeeze_error_max"] == 10.0  # %
+    assert bounds["qp_solved"] == 100.0
+
+
+def test_push_renders_the_commanded_stiffness(push: RunResult) -> None:
+    assert push.ok, failing(push)
+    assert metric(push, "stiffness_translational").bound == 5.0
+    assert metric(push, "stiffness_rotational").bound == 10.0
+    # the push really displaced the box by about F / K = 10 mm
+    x = push.log["object_position"][:, 0]
+    assert 0.009 < x.max() - x[0] < 0.0115
+
+
+@pytest.mark.parametrize("tank", [True, False])
+def test_tank_keeps_a_non_passive_action_passive(tank: bool) -> None:
+    # stiffness raised 20x while the box is pushed away from its target:
+    # that injects about 1 J, twice what the tank holds
+    result = load_scenario("push")(
+        stiffen_to=20000.0, tank_initial=0.5, tank=tank
+    ).run(duration=5.0)
+    audit = metric(result, "energy_audit")
+    if tank:
+        assert audit.ok, audit
+        assert result.log["tank"].min() >= 0.1
+        assert metric(result, "qp_solved").ok
+    else:
+        assert audit.value > 0.2  # J injected beyond the budget
+        assert result.log["tank"].min() < 0.1  # the books show the overdraft
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"squeeze": 5.0}, "squeeze = 5 N cannot hold the box"),
+        ({"object_friction": 0.0}, "object_friction"),
+        ({"object_friction": -1.0}, "object_friction"),
+        ({"stiffnes": 1.0}, "unknown parameter 'stiffnes'"),
+        ({"object_mass": "heavy"}, "cannot read 'heavy'"),
+        ({"control_rate": 300.0}, "control_rate"),
+        ({"tank_minimum": 2.0}, "tank_minimum"),
+    ],
+)
+def test_bad_parameters_are_rejected_by_name(overrides: dict, match: str) -> None:
+    with pytest.raises(ConfigurationError, match=match):
+        load_scenario("lift")(**overrides)
+
+
+def test_unknown_scenario() -> None:
+    with pytest.raises(ConfigurationError, match="unknown scenario 'lfit'"):
+        load_scenario("lfit")
