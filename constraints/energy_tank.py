@@ -165,5 +165,7 @@ class EnergyTank(Constraint):
         # never ask for more than "inject nothing": if the zero-order-hold error
         # left the tank a hair under its floor, the row stays feasible
         budget = max(self.energy - self.minimum - self.margin, 0.0) / ctx.dt
-        rhs = float(state.v @ state.g) - self.spring_power(ctx) + budget - float(v_a @ ctx.tau_offset)
+        rhs = (
+            float(state.v @ state.g) - self.spring_power(ctx) + budget - float(v_a @ ctx.tau_offset)
+        )
         return Inequality.upper(row, np.array([rhs]))

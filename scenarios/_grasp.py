@@ -42,24 +42,64 @@ PAD_X_AXIS = {"left": np.array([0.0, 0.0, -1.0]), "right": np.array([1.0, 0.0, 0
 
 COMMON_PARAMETERS = (
     Parameter("object_mass", 1.0, "kg", "mass of the box", minimum=0.01, maximum=20.0),
-    Parameter("object_friction", 0.8, "-", "friction coefficient of the box (pads and table)",
-              minimum=1e-9, maximum=3.0),
-    Parameter("object_half_width", 0.1, "m", "box half-size between the pads (y)",
-              minimum=0.05, maximum=0.16),
+    Parameter(
+        "object_friction",
+        0.8,
+        "-",
+        "friction coefficient of the box (pads and table)",
+        minimum=1e-9,
+        maximum=3.0,
+    ),
+    Parameter(
+        "object_half_width",
+        0.1,
+        "m",
+        "box half-size between the pads (y)",
+        minimum=0.05,
+        maximum=0.16,
+    ),
     Parameter("squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0),
-    Parameter("stiffness_translational", 1000.0, "N/m", "object impedance stiffness, translation",
-              minimum=1e-6),
-    Parameter("stiffness_rotational", 30.0, "N·m/rad", "object impedance stiffness, rotation",
-              minimum=1e-6),
-    Parameter("damping_ratio", 1.0, "-", "modal damping ratio of the object impedance",
-              minimum=0.0, maximum=10.0),
-    Parameter("control_rate", 1000.0, "Hz", "control rate (a divisor of the 1 kHz simulation)",
-              minimum=10.0, maximum=1000.0),
+    Parameter(
+        "stiffness_translational",
+        1000.0,
+        "N/m",
+        "object impedance stiffness, translation",
+        minimum=1e-6,
+    ),
+    Parameter(
+        "stiffness_rotational",
+        30.0,
+        "N·m/rad",
+        "object impedance stiffness, rotation",
+        minimum=1e-6,
+    ),
+    Parameter(
+        "damping_ratio",
+        1.0,
+        "-",
+        "modal damping ratio of the object impedance",
+        minimum=0.0,
+        maximum=10.0,
+    ),
+    Parameter(
+        "control_rate",
+        1000.0,
+        "Hz",
+        "control rate (a divisor of the 1 kHz simulation)",
+        minimum=10.0,
+        maximum=1000.0,
+    ),
     Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
     Parameter("tank_initial", 1.0, "J", "initial tank energy", minimum=0.0),
     Parameter("tank_minimum", 0.1, "J", "tank floor T_min", minimum=0.0),
-    Parameter("friction_safety", 0.9, "-", "safety factor on the inscribed friction pyramid",
-              minimum=0.1, maximum=1.0),
+    Parameter(
+        "friction_safety",
+        0.9,
+        "-",
+        "safety factor on the inscribed friction pyramid",
+        minimum=0.1,
+        maximum=1.0,
+    ),
     Parameter("posture_stiffness", 25.0, "1/s²", "null-space posture gain", minimum=0.0),
 )
 
@@ -215,7 +255,9 @@ class GraspScenario(Scenario):
             target_position=target.translation,
             target_rotation=target.rotation,
             wrench_measured=measured,
-            wrench_qp=controller.info.wrenches if controller.info.wrenches.size else np.zeros((2, 6)),
+            wrench_qp=controller.info.wrenches
+            if controller.info.wrenches.size
+            else np.zeros((2, 6)),
             cone_margin=cone_margins(self._U_measured, measured),
             squeeze_measured=float(np.mean(measured[:, 2])),
             squeeze_setpoint=self.internal.squeeze,
@@ -235,29 +277,79 @@ class GraspScenario(Scenario):
             log["squeeze_setpoint"], 1e-9
         )
         return [
-            at_most("slip_max", 1e3 * float(log["slip"].max()), 1.0, "mm",
-                    "largest tangential hand-box displacement since grasp (MuJoCo poses)"),
-            at_least("cone_margin_min", masked_min(log["cone_margin"].min(axis=1), hold), 0.2, "-",
-                     "smallest contact wrench cone margin while holding (MuJoCo contact forces, "
-                     "true friction, full pad)"),
-            at_most("squeeze_error_max", 100.0 * masked_max(squeeze_error, hold), 10.0, "%",
-                    "largest squeeze error while holding (MuJoCo normal forces)"),
-            at_most("torque_ratio_max", float(log["tau_ratio"].max()), 1.0, "-",
-                    "largest |tau| / tau_max sent"),
-            at_most("torque_limit_excess", float(log["clipped"].max()), 0.0, "N·m",
-                    "largest amount a law's torque exceeded a limit (before clipping)"),
-            at_least("qp_solved", 100.0 * float(np.mean(log["success"])), 100.0, "%",
-                     "share of cycles whose QP solved"),
-            at_most("fallback_cycles", float(np.sum(log["fallback"])), 0.0, "-",
-                    "cycles that sent the safe torque"),
-            at_least("tank_min", float(log["tank"].min()), self.params["tank_minimum"]
-                     if self.params["tank"] else -np.inf, "J", "lowest tank energy"),
-            at_most("energy_audit", energy_audit(log, self.params), 1e-2, "J",
-                    "largest energy the controller put into the storage KE + V beyond the tank's "
-                    "budget T(0) - T_min: max_t [dKE (MuJoCo) + dV - W_port] - (T(0) - T_min); "
-                    "with the tank off the budget is still counted (the tank only keeps books)"),
-            at_most("nan_count", float(np.sum(~np.isfinite(log["tau"]))), 0.0, "-",
-                    "non-finite torques sent"),
+            at_most(
+                "slip_max",
+                1e3 * float(log["slip"].max()),
+                1.0,
+                "mm",
+                "largest tangential hand-box displacement since grasp (MuJoCo poses)",
+            ),
+            at_least(
+                "cone_margin_min",
+                masked_min(log["cone_margin"].min(axis=1), hold),
+                0.2,
+                "-",
+                "smallest contact wrench cone margin while holding (MuJoCo contact forces, "
+                "true friction, full pad)",
+            ),
+            at_most(
+                "squeeze_error_max",
+                100.0 * masked_max(squeeze_error, hold),
+                10.0,
+                "%",
+                "largest squeeze error while holding (MuJoCo normal forces)",
+            ),
+            at_most(
+                "torque_ratio_max",
+                float(log["tau_ratio"].max()),
+                1.0,
+                "-",
+                "largest |tau| / tau_max sent",
+            ),
+            at_most(
+                "torque_limit_excess",
+                float(log["clipped"].max()),
+                0.0,
+                "N·m",
+                "largest amount a law's torque exceeded a limit (before clipping)",
+            ),
+            at_least(
+                "qp_solved",
+                100.0 * float(np.mean(log["success"])),
+                100.0,
+                "%",
+                "share of cycles whose QP solved",
+            ),
+            at_most(
+                "fallback_cycles",
+                float(np.sum(log["fallback"])),
+                0.0,
+                "-",
+                "cycles that sent the safe torque",
+            ),
+            at_least(
+                "tank_min",
+                float(log["tank"].min()),
+                self.params["tank_minimum"] if self.params["tank"] else -np.inf,
+                "J",
+                "lowest tank energy",
+            ),
+            at_most(
+                "energy_audit",
+                energy_audit(log, self.params),
+                1e-2,
+                "J",
+                "largest energy the controller put into the storage KE + V beyond the tank's "
+                "budget T(0) - T_min: max_t [dKE (MuJoCo) + dV - W_port] - (T(0) - T_min); "
+                "with the tank off the budget is still counted (the tank only keeps books)",
+            ),
+            at_most(
+                "nan_count",
+                float(np.sum(~np.isfinite(log["tau"]))),
+                0.0,
+                "-",
+                "non-finite torques sent",
+            ),
         ]
 
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from _grasp import GraspScenario, min_jerk
 
+from _grasp import GraspScenario, min_jerk
 from wbc.log import Log
 from wbc.metrics import Metric, at_most, masked_max
 from wbc.scenario import Parameter
@@ -21,8 +21,9 @@ class Lift(GraspScenario):
     description = "squeeze, lift 0.15 m, carry along a horizontal circle (one turn), hold"
     parameters = GraspScenario.parameters + (
         Parameter("lift_height", 0.15, "m", "lift height", minimum=0.0, maximum=0.3),
-        Parameter("circle_radius", 0.05, "m", "radius of the horizontal circle",
-                  minimum=0.0, maximum=0.1),
+        Parameter(
+            "circle_radius", 0.05, "m", "radius of the horizontal circle", minimum=0.0, maximum=0.1
+        ),
         Parameter("lift_time", 1.5, "s", "duration of the lift", minimum=0.2),
         Parameter("circle_time", 4.0, "s", "duration of the circle", minimum=0.5),
     )
@@ -78,10 +79,20 @@ class Lift(GraspScenario):
         height_error = np.abs(log["object_position"][:, 2] - log["target_position"][:, 2])
         tracking = np.linalg.norm(log["object_position"] - log["target_position"], axis=1)
         return [
-            at_most("height_error_max", 1e3 * masked_max(height_error, hold), 2.0, "mm",
-                    "largest |z_box - z_target| after the lift (MuJoCo box pose)"),
-            at_most("tracking_error_max", 1e3 * masked_max(tracking, hold), 5.0, "mm",
-                    "largest box position error after the lift, circle included (MuJoCo)"),
+            at_most(
+                "height_error_max",
+                1e3 * masked_max(height_error, hold),
+                2.0,
+                "mm",
+                "largest |z_box - z_target| after the lift (MuJoCo box pose)",
+            ),
+            at_most(
+                "tracking_error_max",
+                1e3 * masked_max(tracking, hold),
+                5.0,
+                "mm",
+                "largest box position error after the lift, circle included (MuJoCo)",
+            ),
             *self.grasp_metrics(log, t >= self.squeeze_time),
         ]
 

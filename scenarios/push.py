@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from _grasp import GraspScenario, min_jerk
 
+from _grasp import GraspScenario, min_jerk
 from wbc.log import Log
 from wbc.metrics import Metric, within
 from wbc.scenario import Parameter
@@ -21,15 +21,24 @@ from wbc.world import MujocoWorld
 
 class Push(GraspScenario):
     name = "push"
-    description = "hold the box 0.1 m above the table; 10 N push for 2 s, then 0.3 N·m twist for 2 s"
+    description = (
+        "hold the box 0.1 m above the table; 10 N push for 2 s, then 0.3 N·m twist for 2 s"
+    )
     parameters = GraspScenario.parameters + (
         Parameter("push_force", 10.0, "N", "horizontal force on the box (world x)", minimum=0.0),
         Parameter("push_torque", 0.3, "N·m", "torque on the box about world z", minimum=0.0),
         Parameter("push_time", 2.0, "s", "duration of each push", minimum=0.5),
-        Parameter("hold_height", 0.1, "m", "height the box is lifted to first", minimum=0.02,
-                  maximum=0.3),
-        Parameter("stiffen_to", 0.0, "N/m", "if > 0: raise the translational stiffness to this "
-                  "value 1 s into the push (a non-passive action the tank must gate)", minimum=0.0),
+        Parameter(
+            "hold_height", 0.1, "m", "height the box is lifted to first", minimum=0.02, maximum=0.3
+        ),
+        Parameter(
+            "stiffen_to",
+            0.0,
+            "N/m",
+            "if > 0: raise the translational stiffness to this "
+            "value 1 s into the push (a non-passive action the tank must gate)",
+            minimum=0.0,
+        ),
     )
     squeeze_time = 0.5
     lift_time = 1.0
@@ -43,7 +52,11 @@ class Push(GraspScenario):
         p = self.params
         force = self.squeeze_time + self.lift_time + self.settle_time
         torque = force + p["push_time"] + self.release_time
-        return {"force": force, "torque": torque, "end": torque + p["push_time"] + self.release_time}
+        return {
+            "force": force,
+            "torque": torque,
+            "end": torque + p["push_time"] + self.release_time,
+        }
 
     @property
     def default_duration(self) -> float:  # type: ignore[override]
@@ -87,8 +100,16 @@ class Push(GraspScenario):
         else:
             k = np.nan
         if p["stiffen_to"] == 0:
-            metrics.append(within("stiffness_translational", k, p["stiffness_translational"],
-                                  0.05, "N/m", "push force / steady box displacement (MuJoCo pose)"))
+            metrics.append(
+                within(
+                    "stiffness_translational",
+                    k,
+                    p["stiffness_translational"],
+                    0.05,
+                    "N/m",
+                    "push force / steady box displacement (MuJoCo pose)",
+                )
+            )
         before, during = self._windows(t, ph["torque"])
         if before.any() and during.any():
             R0 = rot[before][-1]
@@ -96,8 +117,16 @@ class Push(GraspScenario):
             kr = p["push_torque"] / float(np.mean(angles)) if np.mean(angles) else np.inf
         else:
             kr = np.nan
-        metrics.append(within("stiffness_rotational", kr, p["stiffness_rotational"], 0.10,
-                              "N·m/rad", "push torque / steady box rotation (MuJoCo pose)"))
+        metrics.append(
+            within(
+                "stiffness_rotational",
+                kr,
+                p["stiffness_rotational"],
+                0.10,
+                "N·m/rad",
+                "push torque / steady box rotation (MuJoCo pose)",
+            )
+        )
         return metrics + self.grasp_metrics(log, t >= self.squeeze_time)
 
 

@@ -86,7 +86,9 @@ class ObjectImpedance(AccelerationTask):
     ) -> None:
         super().__init__(weight=weight)
         if not np.isfinite(damping_ratio) or damping_ratio < 0:
-            raise ConfigurationError(f"damping_ratio must be finite and >= 0, got {damping_ratio!r}")
+            raise ConfigurationError(
+                f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
+            )
         if not stiffness_rate > 0:
             raise ConfigurationError(f"stiffness_rate must be > 0, got {stiffness_rate!r}")
         self.damping_ratio = float(damping_ratio)

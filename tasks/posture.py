@@ -63,7 +63,9 @@ class Posture(Task):
         if self.target is None:
             self.target = ctx.state.q_actuated.copy()
         if self.target.shape != (na,):
-            raise ConfigurationError(f"posture target has shape {self.target.shape}, expected ({na},)")
+            raise ConfigurationError(
+                f"posture target has shape {self.target.shape}, expected ({na},)"
+            )
         if self.stiffness.ndim and self.stiffness.shape != (na,):
             raise ConfigurationError(
                 f"posture stiffness has shape {self.stiffness.shape}, expected () or ({na},)"
@@ -77,7 +79,7 @@ class Posture(Task):
         return ctx.state.q_actuated - self.target
 
     def potential_energy(self, ctx: Context) -> float:
-        """``½ Δqᵀ K_n Δq`` with ``K_n`` read as a joint stiffness per unit inertia [J per kg·m²]."""
+        """``½ Δqᵀ K_n Δq``, ``K_n`` read as a stiffness per unit inertia [J/(kg·m²)]."""
         e = self.error(ctx)
         return 0.5 * float(np.sum(self.stiffness * e * e))
 

@@ -37,8 +37,20 @@ def test_run_writes_json_and_fails_on_a_failed_metric(
 
 def test_set_overrides_a_parameter(tmp_path: Path) -> None:
     path = tmp_path / "m.json"
-    main(["run", "push", "--duration", "0.2", "--set", "object_mass=0.5",
-          "--set", "tank=off", "--json", str(path)])
+    main(
+        [
+            "run",
+            "push",
+            "--duration",
+            "0.2",
+            "--set",
+            "object_mass=0.5",
+            "--set",
+            "tank=off",
+            "--json",
+            str(path),
+        ]
+    )
     params = json.loads(path.read_text())["params"]
     assert params["object_mass"] == 0.5 and params["tank"] is False
 

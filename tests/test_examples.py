@@ -21,7 +21,10 @@ def test_readme_quickstart_is_the_example_file() -> None:
 
 def test_quickstart_lifts_the_box_5cm() -> None:
     out = subprocess.run(
-        [sys.executable, "examples/quickstart.py"], cwd=ROOT, capture_output=True, text=True,
+        [sys.executable, "examples/quickstart.py"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
         check=True,
     ).stdout
     rise = float(re.search(r"box rose (-?[\d.]+) m", out).group(1))  # type: ignore[union-attr]

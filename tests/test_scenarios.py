@@ -13,8 +13,11 @@ from wbc.scenario import RunResult, load_scenario
 
 
 def failing(result: RunResult) -> list[str]:
-    return [f"{m.name}={m.value:.4g} (bound {m.comparison} {m.bound:.4g})" for m in result.metrics
-            if not m.ok]
+    return [
+        f"{m.name}={m.value:.4g} (bound {m.comparison} {m.bound:.4g})"
+        for m in result.metrics
+        if not m.ok
+    ]
 
 
 def metric(result: RunResult, name: str):
@@ -62,9 +65,9 @@ def test_push_renders_the_commanded_stiffness(push: RunResult) -> None:
 def test_tank_keeps_a_non_passive_action_passive(tank: bool) -> None:
     # stiffness raised 20x while the box is pushed away from its target:
     # that injects about 1 J, twice what the tank holds
-    result = load_scenario("push")(
-        stiffen_to=20000.0, tank_initial=0.5, tank=tank
-    ).run(duration=5.0)
+    result = load_scenario("push")(stiffen_to=20000.0, tank_initial=0.5, tank=tank).run(
+        duration=5.0
+    )
     audit = metric(result, "energy_audit")
     if tank:
         assert audit.ok, audit

@@ -40,9 +40,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cls = load_scenario(args.scenario)
     scenario = cls(**parse_overrides(args.set or []))
     duration = args.duration
+    shown = duration if duration is not None else scenario.default_duration
     print(
-        f"running {cls.name} with solver {args.solver} for "
-        f"{duration if duration is not None else scenario.default_duration:.3g} s (seed {args.seed})",
+        f"running {cls.name} with solver {args.solver} for {shown:.3g} s (seed {args.seed})",
         flush=True,
     )
     result = scenario.run(solver=args.solver, duration=duration, seed=args.seed)

@@ -151,8 +151,6 @@ class QPController(Controller):
         fallback_damping: See :class:`Controller`.
     """
 
-    name = "qp"
-
     def __init__(
         self,
         robot: RobotModel,
@@ -184,8 +182,10 @@ class QPController(Controller):
 
     def reset(self, state: State) -> None:
         ctx = self.formulation.context(state, self.dt)
-        for item in (*self.tasks, *self.constraints):
-            item.reset(ctx)
+        for task in self.tasks:
+            task.reset(ctx)
+        for constraint in self.constraints:
+            constraint.reset(ctx)
         self.solver.reset()
 
     def compute(self, state: State) -> np.ndarray:

@@ -50,7 +50,8 @@ class Log:
 
     def save(self, path: str | Path) -> None:
         """Write every column to a compressed ``.npz`` file."""
-        np.savez_compressed(Path(path), **{k: self[k] for k in self._rows})
+        arrays = {k: self[k] for k in self._rows}
+        np.savez_compressed(Path(path), **arrays)  # type: ignore[arg-type]
 
 
 def write_json(path: str | Path, payload: Mapping[str, Any]) -> None:

@@ -31,9 +31,7 @@ class Metric:
     @property
     def ok(self) -> bool:
         """Whether the value meets its bound (NaN never does)."""
-        if not np.isfinite(self.value) and not (
-            self.comparison == "<=" and self.value == -np.inf
-        ):
+        if not np.isfinite(self.value) and not (self.comparison == "<=" and self.value == -np.inf):
             return False
         return self.value <= self.bound if self.comparison == "<=" else self.value >= self.bound
 
@@ -65,8 +63,12 @@ def within(
     """A metric on the relative error ``|value − target| / |target| ≤ rel_tol`` (reported in %)."""
     err = abs(value - target) / abs(target) * 100.0 if target else np.inf
     return Metric(
-        name, float(err), rel_tol * 100.0, "<=", "%", f"{description} (measured {value:.4g} {unit}, "
-        f"commanded {target:.4g} {unit})"
+        name,
+        float(err),
+        rel_tol * 100.0,
+        "<=",
+        "%",
+        f"{description} (measured {value:.4g} {unit}, commanded {target:.4g} {unit})",
     )
 
 

@@ -157,9 +157,9 @@ class RobotModel:
             raise ConfigurationError(
                 f"object body {body!r} must be a top-level body with exactly one free joint"
             )
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, mj_model.body_iquat[body_id])
-        R = R.reshape(3, 3)
+        flat = np.zeros(9)
+        mujoco.mju_quat2Mat(flat, mj_model.body_iquat[body_id])
+        R = flat.reshape(3, 3)
         inertia = pin.Inertia(
             float(mj_model.body_mass[body_id]),
             mj_model.body_ipos[body_id].copy(),
@@ -294,9 +294,7 @@ class RobotModel:
         for p in self.pads:
             if p.name == name:
                 return p
-        raise ConfigurationError(
-            f"unknown pad {name!r}; pads are {[p.name for p in self.pads]}"
-        )
+        raise ConfigurationError(f"unknown pad {name!r}; pads are {[p.name for p in self.pads]}")
 
     def neutral(self) -> np.ndarray:
         """A Pinocchio configuration with joints at zero and the object at its MJCF pose."""

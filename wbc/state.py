@@ -263,9 +263,10 @@ class State:
             J = J_contact - Ad_inv @ self.J_pad[k]
             v_pad_in_contact = Ad_inv @ self.v_pad[k]
             velocity = Ad_contact_object @ v_object_local - v_pad_in_contact
-            drift = -Ad_inv @ self.a_pad_drift[k] + pin.Motion(velocity).cross(
-                pin.Motion(v_pad_in_contact)
-            ).vector
+            drift = (
+                -Ad_inv @ self.a_pad_drift[k]
+                + pin.Motion(velocity).cross(pin.Motion(v_pad_in_contact)).vector
+            )
             self.contacts.append(
                 ContactTerms(
                     J=J,
@@ -277,16 +278,21 @@ class State:
             )
             # grasp map in the world-aligned object frame
             R_wo = T_world_object.rotation
-            poses.append((R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation))
+            poses.append(
+                (R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation)
+            )
         self.G = grasp_matrix(poses)
 
     # --------------------------------------------------------------- helpers
 
     def contact_wrench_to_object(self, k: int) -> np.ndarray:
-        """Dual adjoint ``(6, 6)`` mapping contact ``k``'s wrench to the world-aligned object frame."""
+        """Dual adjoint ``(6, 6)``: contact ``k``'s wrench to the world-aligned object frame."""
         c = self.grasp[k]
-        R_wo = self.T_world_object.rotation  # type: ignore[union-attr]
-        return adjoint_dual(R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation)
+        assert self.T_world_object is not None
+        R_wo = self.T_world_object.rotation
+        return adjoint_dual(
+            R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation
+        )
 
     @property
     def q_actuated(self) -> np.ndarray:

@@ -22,30 +22,6 @@ class World(abc.ABC):
     """Where the controller's torques go."""
 
     @abc.abstractmethod
-    def reset_keyframe(self, name: str) -> None:
-        """Set ``qpos`` from the MJCF custom numeric ``keyframe_NAME`` (zero velocity).
-
-        MJCF ``<key>`` elements are not used because Pinocchio's parser
-        rejects those that also cover the object.
-        """
-        m = self.model
-        nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, f"keyframe_{name}")
-        if nid < 0:
-            names = [
-                m.numeric(i).name[len("keyframe_") :]
-                for i in range(m.nnumeric)
-                if m.numeric(i).name.startswith("keyframe_")
-            ]
-            raise ConfigurationError(f"unknown keyframe {name!r}; keyframes are {names}")
-        qpos = np.asarray(m.numeric(nid).data, dtype=float)
-        if qpos.shape != (m.nq,):
-            raise ConfigurationError(
-                f"keyframe {name!r} has {qpos.size} values, the model has nq = {m.nq}"
-            )
-        mujoco.mj_resetData(m, self.data)
-        self.data.qpos[:] = qpos
-        mujoco.mj_forward(m, self.data)
-
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Pinocchio ``(q, v)`` of the robot and the object."""
 
@@ -168,7 +144,9 @@ class MujocoWorld(World):
     def pad_pose(self, k: int) -> pin.SE3:
         """World pose of pad ``k``'s site from MuJoCo."""
         sid = self.model.site(self.robot.pads[k].site).id
-        return pin.SE3(self.data.site_xmat[sid].reshape(3, 3).copy(), self.data.site_xpos[sid].copy())
+        return pin.SE3(
+            self.data.site_xmat[sid].reshape(3, 3).copy(), self.data.site_xpos[sid].copy()
+        )
 
     def contact_wrenches(self, state: State) -> np.ndarray:
         """Wrench each grasping pad applies to the object, from MuJoCo's contacts.
