@@ -44,6 +44,8 @@ class ContactWrenchCone(Constraint):
     ) -> None:
         if not np.isfinite(friction) or friction <= 0:
             raise ConfigurationError(f"friction must be > 0, got {friction!r}")
+        if not 0 < friction_safety <= 1:
+            raise ConfigurationError(f"friction_safety must be in (0, 1], got {friction_safety!r}")
         if not 0 < pad_shrink <= 1:
             raise ConfigurationError(f"pad_shrink must be in (0, 1], got {pad_shrink!r}")
         if model not in ("wrench_cone", "friction_pyramid"):

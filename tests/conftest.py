@@ -20,7 +20,6 @@ if str(SCENARIOS) not in sys.path:
     sys.path.insert(0, str(SCENARIOS))
 
 import _grasp  # noqa: E402
-
 from wbc.controller import QPController  # noqa: E402
 from wbc.model import RobotModel  # noqa: E402
 from wbc.scenario import load_scenario  # noqa: E402
@@ -73,7 +72,7 @@ def make_grasp_scene() -> GraspScene:
     return GraspScene(scenario, world, state, controller)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def new_grasp_scene() -> Callable[[], GraspScene]:
     """Factory of fresh scenes, for tests that step or otherwise mutate them."""
     return make_grasp_scene

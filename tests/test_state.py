@@ -67,7 +67,9 @@ def test_update_rejects_matrix_shaped_input(grasp_state: State) -> None:
     ("which", "index", "value"),
     [("q", 3, np.nan), ("q", 17, np.inf), ("v", 0, np.nan), ("v", 19, -np.inf)],
 )
-def test_update_rejects_non_finite(grasp_state: State, which: str, index: int, value: float) -> None:
+def test_update_rejects_non_finite(
+    grasp_state: State, which: str, index: int, value: float
+) -> None:
     state = State(grasp_state.robot)
     state.update(grasp_state.q, np.zeros(20))
     q_before = state.q.copy()
@@ -103,7 +105,10 @@ def closed_chain_response(state: State) -> np.ndarray:
 
 
 def object_own_inertia(state: State) -> np.ndarray:
-    """Spatial inertia of the box alone about its centre, world-aligned (MJCF box 0.15×0.2×0.15, 1 kg)."""
+    """Spatial inertia of the box alone about its centre, world-aligned.
+
+    The MJCF box: 0.15 × 0.2 × 0.15 m, 1 kg.
+    """
     h = np.array([0.075, 0.1, 0.075])
     I_body = np.diag([h[1] ** 2 + h[2] ** 2, h[0] ** 2 + h[2] ** 2, h[0] ** 2 + h[1] ** 2]) / 3
     R = state.T_world_object.rotation
@@ -145,7 +150,9 @@ def test_object_jacobian_and_drift(grasp_state: State) -> None:
     model, model_data = state.model, state.model.createData()
     pin.computeJointJacobians(model, model_data, state.q)
     pin.updateFramePlacements(model, model_data)
-    J = pin.getFrameJacobian(model, model_data, state.robot.object_frame_id, pin.LOCAL_WORLD_ALIGNED)
+    J = pin.getFrameJacobian(
+        model, model_data, state.robot.object_frame_id, pin.LOCAL_WORLD_ALIGNED
+    )
     np.testing.assert_allclose(state.J_object, J, atol=1e-12)
     np.testing.assert_allclose(state.v_object, J @ v, atol=1e-12)
     # J̇_o v = d/dt (J_o v) along q ⊕ t v (q̈ = 0)

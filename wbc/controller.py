@@ -98,7 +98,7 @@ class Controller(abc.ABC):
 
     @abc.abstractmethod
     def compute(self, state: State) -> np.ndarray:
-        """The law's torques ``(na,)``; may raise :class:`~wbc.exceptions.WbcError`."""
+        """The law's torques ``(na,)``; any exception it raises triggers the safe torque."""
 
     def after_step(self, state: State) -> None:  # noqa: B027 - optional hook
         """Called with the state measured after the torques were applied."""
@@ -124,11 +124,13 @@ class Controller(abc.ABC):
             if excess > self.clip_tolerance:
                 raise WbcError(f"{self.name} exceeded a torque limit by {excess:.3g} N·m")
             tau = np.clip(tau, -self.robot.torque_limit, self.robot.torque_limit)
-        except WbcError as exc:
+        except Exception as exc:  # noqa: BLE001 - any failure of the law means the safe torque
             tau = self.safe_torque(state)
             self.info.fallback = True
             self.info.success = False
-            self.info.reason = str(exc)
+            self.info.reason = (
+                str(exc) if isinstance(exc, WbcError) else f"{type(exc).__name__}: {exc}"
+            )
         self.info.tau = tau
         self.info.t_step = time.perf_counter() - t0
         return tau

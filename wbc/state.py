@@ -106,6 +106,9 @@ class State:
         if not self.robot.has_object:
             raise ConfigurationError("cannot grasp: the model has no object")
         names = [p.name for p in self.robot.pads] if pads is None else list(pads)
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ConfigurationError(f"pads listed more than once in the grasp: {duplicates}")
         T_world_object = self.T_world_object
         assert T_world_object is not None
         grasp = []
