@@ -41,6 +41,7 @@ class InternalForce(Task):
     def __init__(self, squeeze: float, *, weight: float = 1e-2, rest_weight: float = 1e-3) -> None:
         super().__init__(weight=weight)
         self.rest_weight = float(rest_weight)
+        self._rows: tuple = (None, None, None)  # (grasp, rows, squeeze scale)
         self.squeeze = 0.0
         self.set_squeeze(squeeze)
 
@@ -54,14 +55,20 @@ class InternalForce(Task):
         layout = ctx.layout
         if layout.n_contacts < 2:
             return Objective.empty(layout.n)
-        basis = internal_wrench_basis(ctx.state.G)
-        normal = np.zeros(6 * layout.n_contacts)
-        normal[2::6] = 1.0
-        rows = np.vstack([basis.squeeze, basis.rest.T])
+        # null(G) is fixed in contact coordinates while the grasp lasts (G only
+        # rotates with the object), so the rows are computed once per grasp
+        grasp, rows, scale = self._rows
+        if grasp is not ctx.state.grasp:
+            basis = internal_wrench_basis(ctx.state.G)
+            normal = np.zeros(6 * layout.n_contacts)
+            normal[2::6] = 1.0
+            rows = np.vstack([basis.squeeze, basis.rest.T])
+            scale = float(basis.squeeze @ normal)
+            self._rows = (ctx.state.grasp, rows, scale)
         A = np.zeros((rows.shape[0], layout.n))
         A[:, layout.wrenches] = rows
         b = np.zeros(rows.shape[0])
-        b[0] = self.squeeze * float(basis.squeeze @ normal)
+        b[0] = self.squeeze * scale
         w = np.full(rows.shape[0], self.rest_weight)
         w[0] = self.weight
         return Objective(A, b, w)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from wbc.damping import damping_from_ratio
+from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
 from wbc.task import AccelerationTask
@@ -104,6 +104,7 @@ class ObjectImpedance(AccelerationTask):
         self.reference_rate = 1.0  # share of the requested reference motion granted by the tank
         self.energy_gate = None  # set by wbc.constraints.EnergyTank
         self.D = np.zeros((6, 6))
+        self._error_cache: tuple = (None, -1, None, None)  # (state, tick, target, error)
 
     # ------------------------------------------------------------ reference
 
@@ -149,8 +150,14 @@ class ObjectImpedance(AccelerationTask):
         """Pose error ``e`` ``(6,)`` [m, rad]."""
         if self.target is None:
             self.reset(ctx)
-        assert self.target is not None and ctx.state.T_world_object is not None
-        return pose_error(ctx.state.T_world_object, self.target)
+        state = ctx.state
+        assert self.target is not None and state.T_world_object is not None
+        cached_state, tick, target, e = self._error_cache
+        if cached_state is state and tick == state.tick and target is self.target:
+            return e
+        e = pose_error(state.T_world_object, self.target)
+        self._error_cache = (state, state.tick, self.target, e)
+        return e
 
     def error_rate(self, ctx: Context) -> np.ndarray:
         """``ė = ν − ν_d`` ``(6,)`` (``ν_d`` scaled by :attr:`reference_rate`)."""
@@ -206,6 +213,6 @@ class ObjectImpedance(AccelerationTask):
         self._advance_target(ctx)
         self._advance_stiffness(ctx)
         Lambda = ctx.state.object_inertia
-        self.D = damping_from_ratio(self.K, Lambda, self.damping_ratio)
+        self.D = damping_from_ratio_fast(self.K, Lambda, self.damping_ratio)
         wrench = self.K @ self.error(ctx) + self.D @ self.error_rate(ctx)
         return self.reference_rate * self.target_acceleration - np.linalg.solve(Lambda, wrench)

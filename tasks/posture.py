@@ -18,6 +18,7 @@ import numpy as np
 
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
+from wbc.linalg import spd_solve
 from wbc.task import AccelerationTask, Objective, Task
 
 
@@ -91,7 +92,10 @@ class Posture(Task):
         nv = state.model.nv
         if J.shape[0] == 0:
             return np.eye(nv)
-        return np.eye(nv) - np.linalg.pinv(J, rcond=1e-8) @ J
+        try:  # J has full row rank away from singularities: N = I − Jᵀ(JJᵀ)⁻¹J
+            return np.eye(nv) - J.T @ spd_solve(J @ J.T, J)
+        except np.linalg.LinAlgError:
+            return np.eye(nv) - np.linalg.pinv(J, rcond=1e-8) @ J
 
     def compute(self, ctx: Context) -> Objective:
         state = ctx.state

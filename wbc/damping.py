@@ -19,6 +19,7 @@ import numpy as np
 import scipy.linalg
 
 from .exceptions import ConfigurationError
+from .linalg import cho_factor, sym_eig, tri_solve
 
 _SYMMETRY_RTOL = 1e-9
 """Relative tolerance ``‖A − Aᵀ‖_max ≤ rtol · max(1, ‖A‖_max)`` of the symmetry checks."""
@@ -142,6 +143,30 @@ def damping_from_ratio(K: np.ndarray, Lambda: np.ndarray, zeta: float | np.ndarr
     Lambda = 0.5 * (np.asarray(Lambda, float) + np.asarray(Lambda, float).T)
     LV = Lambda @ V  # = V^{-T}
     D = (LV * (2.0 * z * omega)) @ LV.T
+    return 0.5 * (D + D.T)
+
+
+def damping_from_ratio_fast(K: np.ndarray, Lambda: np.ndarray, zeta: float) -> np.ndarray:
+    r""":func:`damping_from_ratio` for a scalar ``ζ``, without input checks (control loop).
+
+    With ``Λ = L Lᵀ`` (Cholesky) and ``L⁻¹ K L⁻ᵀ = W diag(ω²) Wᵀ``, the modes
+    are ``V = L⁻ᵀ W`` and
+
+    .. math::
+
+        D = \Lambda V \operatorname{diag}(2\zeta\omega) V^T \Lambda
+          = 2 \zeta\, L W \operatorname{diag}(\omega) W^T L^T .
+
+    ``K`` must be symmetric positive semi-definite and ``Λ`` symmetric
+    positive definite; the caller guarantees it (a non-SPD ``Λ`` raises
+    :class:`numpy.linalg.LinAlgError`). About 15 µs for 6×6 instead of ~60 µs.
+    """
+    L = cho_factor(Lambda)
+    Li_K = tri_solve(L, K)
+    K_tilde = tri_solve(L, Li_K.T)
+    omega2, W = sym_eig(0.5 * (K_tilde + K_tilde.T))
+    LW = L @ W
+    D = (LW * (2.0 * zeta * np.sqrt(np.clip(omega2, 0.0, None)))) @ LW.T
     return 0.5 * (D + D.T)
 
 

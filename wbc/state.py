@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
+from .linalg import cho_factor, cho_solve, cross, spd_inverse, spd_solve
 from .model import Pad, RobotModel
 
 _ZERO_MOTION = pin.Motion.Zero()
@@ -78,8 +79,7 @@ class State:
             velocity, both in the world frame, ``(6,)``.
         J_object: Jacobian of :attr:`v_object`, ``(6, nv)``.
         contacts: Grasp contact terms (empty when nothing is grasped).
-        G: Grasp map ``w_object = G λ`` (object wrench in the world-aligned
-            object frame), ``(6, 6 n_contacts)``.
+        tick: Counter of :meth:`update` calls (keys per-tick caches).
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -92,8 +92,8 @@ class State:
         self.v = np.zeros(self.model.nv)
         self._zero_v = np.zeros(self.model.nv)
         self.contacts: list[ContactTerms] = []
-        self.G = np.zeros((6, 0))
         self._cache: dict[str, np.ndarray] = {}
+        self.tick = 0  # incremented by every update(), for per-tick caches of tasks
 
     # ----------------------------------------------------------------- grasp
 
@@ -119,6 +119,7 @@ class State:
         self.grasp = tuple(grasp)
         self._update_contacts()
         self._cache = {}
+        self.tick += 1
 
     # ---------------------------------------------------------------- update
 
@@ -183,16 +184,22 @@ class State:
             self.v_object = np.zeros(6)
         self._update_contacts()
         self._cache = {}
+        self.tick += 1
 
     # ------------------------------------------------------ derived (cached)
+
+    @property
+    def M_cholesky(self) -> np.ndarray:
+        """Lower Cholesky factor of :attr:`M` ``(nv, nv)``, computed once per tick."""
+        if "M_chol" not in self._cache:
+            self._cache["M_chol"] = cho_factor(self.M)
+        return self._cache["M_chol"]
 
     @property
     def M_inv(self) -> np.ndarray:
         """Inverse joint-space inertia ``(nv, nv)``, computed once per tick."""
         if "M_inv" not in self._cache:
-            L = np.linalg.cholesky(self.M)
-            L_inv = np.linalg.solve(L, np.eye(L.shape[0]))
-            self._cache["M_inv"] = L_inv.T @ L_inv
+            self._cache["M_inv"] = cho_solve(self.M_cholesky, np.eye(self.model.nv))
         return self._cache["M_inv"]
 
     @property
@@ -218,7 +225,7 @@ class State:
                 P = M_inv
             else:
                 MJt = M_inv @ Jc.T
-                P = M_inv - MJt @ np.linalg.solve(Jc @ MJt, MJt.T)
+                P = M_inv - MJt @ spd_solve(Jc @ MJt, MJt.T)
             self._cache["P"] = P
         return self._cache["P"]
 
@@ -231,28 +238,53 @@ class State:
         object's own inertia plus what the arms add through the grasp.
         """
         if "Lambda_c" not in self._cache:
-            Jo = self.J_object
-            L = np.linalg.inv(Jo @ self.constrained_mobility @ Jo.T)
+            # (J_o P J_oᵀ)⁻¹ is the object block of (J M⁻¹ Jᵀ)⁻¹ with J = [J_c; J_o]
+            # (inverse of a Schur complement): one solve with M, one 18×18 inverse.
+            J = self.J_contacts_object
+            G = J @ cho_solve(self.M_cholesky, J.T)
+            L = spd_inverse(0.5 * (G + G.T))[-6:, -6:]
             self._cache["Lambda_c"] = 0.5 * (L + L.T)
         return self._cache["Lambda_c"]
+
+    @property
+    def J_contacts_object(self) -> np.ndarray:
+        """Contact Jacobians stacked over the object Jacobian ``(6 k + 6, nv)``."""
+        if "J_co" not in self._cache:
+            self._cache["J_co"] = np.vstack([self.J_contacts, self.J_object])
+        return self._cache["J_co"]
+
+    @property
+    def G(self) -> np.ndarray:
+        """Grasp map ``w_object = G λ`` (world-aligned object frame), ``(6, 6 k)``."""
+        if "G" not in self._cache:
+            if not self.grasp:
+                self._cache["G"] = np.zeros((6, 0))
+            else:
+                assert self.T_world_object is not None
+                R_wo = self.T_world_object.rotation
+                self._cache["G"] = grasp_matrix(
+                    [
+                        (R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation)
+                        for c in self.grasp
+                    ]
+                )
+        return self._cache["G"]
 
     @property
     def a_object_drift(self) -> np.ndarray:
         """``J̇_o v`` of :attr:`v_object`: ``(ω × ṗ, 0)``, shape ``(6,)``."""
         v = self.v_object
-        return np.concatenate([np.cross(v[3:], v[:3]), np.zeros(3)])
+        return np.concatenate([cross(v[3:], v[:3]), np.zeros(3)])
 
     def _update_contacts(self) -> None:
         self.contacts = []
         if not self.grasp:
-            self.G = np.zeros((6, 0))
             return
         nv = self.model.nv
         i = self.robot.coordinates.object_v_pin
         T_world_object = self.T_world_object
         assert T_world_object is not None
         v_object_local = self.v[i : i + 6]
-        poses = []
         for c in self.grasp:
             k = self.robot.pads.index(c.pad)
             T_world_contact = T_world_object * c.T_object_contact
@@ -279,12 +311,6 @@ class State:
                     T_world_contact=T_world_contact,
                 )
             )
-            # grasp map in the world-aligned object frame
-            R_wo = T_world_object.rotation
-            poses.append(
-                (R_wo @ c.T_object_contact.rotation, R_wo @ c.T_object_contact.translation)
-            )
-        self.G = grasp_matrix(poses)
 
     # --------------------------------------------------------------- helpers
 

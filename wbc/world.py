@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
+from .linalg import cross
 from .model import RobotModel
 from .state import State
 
@@ -66,7 +67,8 @@ class MujocoWorld(World):
             if self._object_body >= 0
             else set()
         )
-        self._pad_geoms = [self.model.geom(p.geom).id for p in robot.pads]
+        self._object_geom_ids = np.array(sorted(self._object_geoms), dtype=int)
+        self._pad_geom_ids = {p.name: self.model.geom(p.geom).id for p in robot.pads}
         self._force = np.zeros(6)
 
     @property
@@ -156,28 +158,33 @@ class MujocoWorld(World):
         (same convention as the QP's ``λ``), shape ``(k, 6)`` [N, N·m].
         """
         out = np.zeros((len(state.grasp), 6))
+        ncon = self.data.ncon
+        if ncon == 0:
+            return out
+        contacts = self.data.contact
+        geom1 = contacts.geom1[:ncon]
+        geom2 = contacts.geom2[:ncon]
+        on_object1 = np.isin(geom1, self._object_geom_ids)
+        on_object2 = np.isin(geom2, self._object_geom_ids)
+        frames = contacts.frame[:ncon].reshape(ncon, 3, 3)  # rows: normal, tangent 1, tangent 2
+        positions = contacts.pos[:ncon]
         f6 = np.zeros(6)
         T_object = self.object_pose()
         for k, contact in enumerate(state.grasp):
-            pad_geom = self.model.geom(contact.pad.geom).id
+            pad_geom = self._pad_geom_ids[contact.pad.name]
+            # the normal points from geom1 to geom2: +1 when the pad is geom1
+            sign = np.where((geom1 == pad_geom) & on_object2, 1.0, 0.0) - np.where(
+                (geom2 == pad_geom) & on_object1, 1.0, 0.0
+            )
             T_contact = T_object * contact.T_object_contact
             R, p = T_contact.rotation, T_contact.translation
             force, torque = np.zeros(3), np.zeros(3)
-            for i in range(self.data.ncon):
-                c = self.data.contact[i]
-                g1, g2 = int(c.geom1), int(c.geom2)
-                if g1 == pad_geom and g2 in self._object_geoms:
-                    sign = 1.0  # normal points from geom1 (pad) to geom2 (object)
-                elif g2 == pad_geom and g1 in self._object_geoms:
-                    sign = -1.0
-                else:
-                    continue
-                mujoco.mj_contactForce(self.model, self.data, i, f6)
-                frame = c.frame.reshape(3, 3)  # rows: normal, tangent 1, tangent 2
-                f_world = sign * frame.T @ f6[:3]
-                t_world = sign * frame.T @ f6[3:]
+            for i in np.flatnonzero(sign):
+                mujoco.mj_contactForce(self.model, self.data, int(i), f6)
+                frame = frames[i]
+                f_world = sign[i] * (frame.T @ f6[:3])
                 force += f_world
-                torque += t_world + np.cross(c.pos - p, f_world)
+                torque += sign[i] * (frame.T @ f6[3:]) + cross(positions[i] - p, f_world)
             out[k, :3] = R.T @ force
             out[k, 3:] = R.T @ torque
         return out
