@@ -7,6 +7,13 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 
 from __future__ import annotations
 
+import os
+
+# offscreen rendering (tests/test_cli.py takes a picture): MuJoCo reads
+# MUJOCO_GL at its first import, which may come from any test module
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass

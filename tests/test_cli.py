@@ -70,3 +70,11 @@ def test_errors_exit_2_with_a_message(
 ) -> None:
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_snapshot_writes_a_png(tmp_path: Path) -> None:
+    path = tmp_path / "lift.png"
+    main(["run", "lift", "--duration", "0.05", "--snapshot", str(path)])
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(data) > 10_000  # a rendered scene, not an empty image

@@ -45,7 +45,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"running {cls.name} with solver {args.solver} for {shown:.3g} s (seed {args.seed})",
         flush=True,
     )
-    result = scenario.run(solver=args.solver, duration=duration, seed=args.seed)
+    observer = None
+    if args.snapshot:
+        from .render import snapshot
+
+        at = args.snapshot_at if args.snapshot_at is not None else shown
+
+        def observer(t: float, world) -> None:  # type: ignore[no-untyped-def]
+            if abs(t - at) < 0.5 * world.control_dt:
+                snapshot(world.model, world.data, args.snapshot)
+
+    result = scenario.run(solver=args.solver, duration=duration, seed=args.seed, observer=observer)
     print(format_table(result.metrics))
     summary = result.summary()
     summary["solver"] = args.solver
@@ -60,6 +70,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.log:
         result.log.save(args.log)
         print(f"log written to {args.log}")
+    if args.snapshot:
+        print(f"picture written to {args.snapshot}")
     return 0 if result.ok else 1
 
 
@@ -82,6 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
     p.add_argument("--log", metavar="PATH", help="write the per-cycle log (.npz)")
+    p.add_argument("--snapshot", metavar="PATH", help="write a PNG picture of the scene")
+    p.add_argument(
+        "--snapshot-at", type=float, metavar="S", help="time of the picture [s] (default: end)"
+    )
     p.set_defaults(func=_cmd_run)
     return parser
 

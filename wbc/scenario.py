@@ -175,8 +175,18 @@ class Scenario(abc.ABC):
         duration: float | None = None,
         seed: int = 0,
         progress: Callable[[float], None] | None = None,
+        observer: Callable[[float, MujocoWorld], None] | None = None,
     ) -> RunResult:
-        """Simulate the scenario and compute its metrics."""
+        """Simulate the scenario and compute its metrics.
+
+        Args:
+            solver: QP backend.
+            duration: Simulated time [s] (default: the scenario's).
+            seed: Random seed.
+            progress: Called with the time every 500 cycles.
+            observer: Called with ``(t, world)`` after every cycle's step (e.g. to
+                take a picture).
+        """
         duration = self.default_duration if duration is None else float(duration)
         if not np.isfinite(duration) or duration <= 0:
             raise ConfigurationError(f"duration must be > 0, got {duration!r}")
@@ -189,6 +199,7 @@ class Scenario(abc.ABC):
             on_tick=self.on_tick,
             record=self.record,
             progress=progress,
+            observer=observer,
         )
         wall = log.wall_time  # type: ignore[attr-defined]
         return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
@@ -203,6 +214,7 @@ def simulate(
     on_tick: Callable[[float, State, MujocoWorld], None] | None = None,
     record: Callable[[float, State, MujocoWorld, Controller], dict] | None = None,
     progress: Callable[[float], None] | None = None,
+    observer: Callable[[float, MujocoWorld], None] | None = None,
 ) -> Log:
     """Closed loop: read, update the state, step the controller, write, advance.
 
@@ -252,6 +264,8 @@ def simulate(
             row.update(record(t, state, world, controller))
         log.append(**row)
         world.advance()
+        if observer is not None:
+            observer(world.time, world)
         if progress is not None and k % 500 == 0:
             progress(t)
     log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
