@@ -1,8 +1,16 @@
 """Tasks of the whole-body QP: weighted least-squares terms on ``x = (q̈, λ)``."""
 
+from .frame_pose import PadPose
 from .internal_force import InternalForce
 from .object_impedance import ObjectImpedance, pose_error
 from .posture import Posture
 from .regularization import Regularization
 
-__all__ = ["InternalForce", "ObjectImpedance", "Posture", "Regularization", "pose_error"]
+__all__ = [
+    "InternalForce",
+    "ObjectImpedance",
+    "PadPose",
+    "Posture",
+    "Regularization",
+    "pose_error",
+]

@@ -78,3 +78,28 @@ def test_snapshot_writes_a_png(tmp_path: Path) -> None:
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(data) > 10_000  # a rendered scene, not an empty image
+
+
+def test_bench_reports_timing_per_part(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "bench.json"
+    code = main(
+        [
+            "bench",
+            "--scenario",
+            "lift",
+            "--solver",
+            "proxsuite",
+            "--duration",
+            "0.05",
+            "--no-scaling",
+            "--json",
+            str(path),
+        ]
+    )
+    assert code == 0
+    out = capsys.readouterr().out
+    for part in ("rigid-body terms", "QP assembly", "QP solve", "Controller.step", "median", "p99"):
+        assert part in out
+    assert "computeAllTerms" in out
+    report = json.loads(path.read_text())
+    assert report  # machine-readable copy of the table

@@ -1,7 +1,9 @@
-"""Command line: ``wbc list``, ``wbc run``.
+"""Command line: ``wbc list``, ``wbc run``, ``wbc bench``.
 
-Exit status: 0 when every metric met its bound, 1 when one did not, 2 on a
-configuration error (unknown scenario, parameter or solver, bad value).
+Exit status of ``wbc run``: 0 when every metric met its bound, 1 when one did
+not; of every command: 2 on a configuration error (unknown scenario,
+parameter or solver, bad value). ``wbc bench`` reports its timing targets but
+does not fail on them.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from collections.abc import Sequence
 from .exceptions import WbcError
 from .log import write_json
 from .metrics import format_table
+from .world import MujocoWorld
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -51,7 +54,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         at = args.snapshot_at if args.snapshot_at is not None else shown
 
-        def observer(t: float, world) -> None:  # type: ignore[no-untyped-def]
+        def observer(t: float, world: MujocoWorld) -> None:
             if abs(t - at) < 0.5 * world.control_dt:
                 snapshot(world.model, world.data, args.snapshot)
 
@@ -73,6 +76,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.snapshot:
         print(f"picture written to {args.snapshot}")
     return 0 if result.ok else 1
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import format_bench, run_bench
+
+    report = run_bench(
+        scenarios=args.scenario or ("lift", "push"),
+        solvers=args.solver or ("proxsuite", "osqp"),
+        duration=args.duration,
+        scaling=not args.no_scaling,
+        progress=lambda line: print(line, file=sys.stderr, flush=True),
+    )
+    print(format_bench(report))
+    if args.json:
+        write_json(args.json, report)
+        print(f"bench report written to {args.json}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -99,6 +119,30 @@ def build_parser() -> argparse.ArgumentParser:
         "--snapshot-at", type=float, metavar="S", help="time of the picture [s] (default: end)"
     )
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "bench", help="time the control cycle per scenario and solver (informational targets)"
+    )
+    p.add_argument(
+        "--scenario",
+        action="extend",
+        nargs="+",
+        metavar="NAME",
+        help="scenario(s) to run (default: lift push)",
+    )
+    p.add_argument(
+        "--solver",
+        action="extend",
+        nargs="+",
+        metavar="NAME",
+        help="QP backend(s) (default: proxsuite osqp)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=None, help="simulated time per run [s] (default: 2.5)"
+    )
+    p.add_argument("--json", metavar="PATH", help="write the full report as JSON")
+    p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 

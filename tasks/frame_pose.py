@@ -1,0 +1,206 @@
+r"""Pose of a pad (hand) frame, for scenes where the hand moves freely.
+
+The task asks for the pad's twist derivative in the ``LOCAL_WORLD_ALIGNED``
+frame (origin at the pad site, axes of the world): the classical linear
+acceleration of the site origin and the angular acceleration, both in world
+coordinates,
+
+.. math::
+
+    \begin{pmatrix} \ddot p \\ \dot\omega \end{pmatrix}_{des}
+        = a_d - K e - D \dot e, \qquad
+    e = \begin{pmatrix} p - p_d \\ \log(R R_d^T) \end{pmatrix}, \quad
+    \dot e = \begin{pmatrix} \dot p - \dot p_d \\ \omega - \omega_d \end{pmatrix},
+    \quad D = 2 \zeta \sqrt{K},
+
+with unit-inertia gains (``K`` [1/s²] per axis, no inertia shaping: the
+pad's acceleration itself is prescribed, as in mink's and pink's frame tasks
+written at the acceleration level).
+
+With ``ν = (v, ω)`` the ``LOCAL`` twist of the site (:attr:`wbc.state.State.v_pad`),
+``R`` its orientation and ``(a_v, a_ω)`` its ``LOCAL`` spatial acceleration at
+``q̈ = 0`` (:attr:`wbc.state.State.a_pad_drift`),
+
+.. math::
+
+    J = \begin{pmatrix} R & 0 \\ 0 & R \end{pmatrix} J_{local}, \qquad
+    \dot J v = \begin{pmatrix} R (a_v + \omega \times v) \\ R\, a_\omega \end{pmatrix},
+
+because ``p̈ = d/dt (R v) = R (v̇ + ω × v)`` and ``d/dt (R ω) = R ω̇``
+(the spatial acceleration's linear part ``v̇`` is not the classical one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.exceptions import ConfigurationError
+from wbc.layout import Context
+from wbc.model import RobotModel
+from wbc.task import AccelerationTask
+
+from .object_impedance import pose_error
+
+
+def _gain(value: float | np.ndarray, name: str) -> np.ndarray:
+    """A scalar or per-axis ``(6,)`` non-negative gain, as ``(6,)``."""
+    k = np.asarray(value, dtype=float)
+    if k.ndim == 0:
+        k = np.full(6, float(k))
+    if k.shape != (6,):
+        raise ConfigurationError(f"{name} must be a scalar or shape (6,), got shape {k.shape}")
+    if not np.all(np.isfinite(k)) or np.any(k < 0):
+        raise ConfigurationError(f"{name} must be finite and >= 0, got {k.tolist()}")
+    return k
+
+
+class PadPose(AccelerationTask):
+    """Pose of one pad site, world-aligned (translation of the site origin, rotation).
+
+    Args:
+        pad: Pad name (:attr:`wbc.model.Pad.name`, e.g. ``"hand"``).
+
+    Keyword Args:
+        stiffness: ``K`` [1/s²] (acceleration per unit error), scalar or per
+            axis ``(6,)`` ordered ``(x, y, z, rx, ry, rz)``.
+        damping_ratio: ``ζ ≥ 0`` [-], ``D = 2 ζ √K`` [1/s].
+        weight: Task weight, scalar or ``(6,)``.
+
+    Raises:
+        ConfigurationError: On a bad gain or weight; at :meth:`reset` (or the
+            first tick) if the model has no pad called ``pad``.
+    """
+
+    name = "pad_pose"
+
+    def __init__(
+        self,
+        pad: str,
+        *,
+        stiffness: float | np.ndarray = 100.0,
+        damping_ratio: float = 1.0,
+        weight: float | np.ndarray = 1.0,
+    ) -> None:
+        if not isinstance(pad, str) or not pad:
+            raise ConfigurationError(f"pad must be a non-empty pad name, got {pad!r}")
+        super().__init__(weight=weight, name=f"pad_pose_{pad}")
+        if np.ndim(self.weight) and np.shape(self.weight) != (6,):
+            raise ConfigurationError(
+                f"weight must be a scalar or shape (6,), got shape {np.shape(self.weight)}"
+            )
+        if not np.isfinite(damping_ratio) or damping_ratio < 0:
+            raise ConfigurationError(
+                f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
+            )
+        self.pad = pad
+        self.stiffness = _gain(stiffness, "stiffness")
+        self.damping_ratio = float(damping_ratio)
+        self.damping = 2.0 * self.damping_ratio * np.sqrt(self.stiffness)
+        self.target: pin.SE3 | None = None
+        self.target_velocity = np.zeros(6)
+        self.target_acceleration = np.zeros(6)
+        self._index: int | None = None
+        self._robot: RobotModel | None = None
+
+    # ------------------------------------------------------------ reference
+
+    def set_target(
+        self,
+        T_world_target: pin.SE3,
+        velocity: np.ndarray | None = None,
+        acceleration: np.ndarray | None = None,
+    ) -> None:
+        """Set the desired pad pose, its twist and twist derivative.
+
+        Args:
+            T_world_target: Desired pose of the pad site.
+            velocity: ``(ṗ_d, ω_d)`` ``(6,)`` [m/s, rad/s], world frame (default 0).
+            acceleration: ``(p̈_d, ω̇_d)`` ``(6,)`` [m/s², rad/s²], world frame (default 0).
+        """
+        if not isinstance(T_world_target, pin.SE3):
+            raise ConfigurationError(
+                f"target must be a pinocchio.SE3, got {type(T_world_target).__name__}"
+            )
+        if not (
+            np.all(np.isfinite(T_world_target.translation))
+            and np.all(np.isfinite(T_world_target.rotation))
+        ):
+            raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
+        arrays = {}
+        for name, value in (("velocity", velocity), ("acceleration", acceleration)):
+            arr = np.zeros(6) if value is None else np.asarray(value, dtype=float)
+            if arr.shape != (6,) or not np.all(np.isfinite(arr)):
+                raise ConfigurationError(
+                    f"target {name} must be finite with shape (6,), got {value!r}"
+                )
+            arrays[name] = arr.copy()
+        self.target = T_world_target.copy()
+        self.target_velocity = arrays["velocity"]
+        self.target_acceleration = arrays["acceleration"]
+
+    def reset(self, ctx: Context) -> None:
+        """Check the pad exists; latch the current pad pose as target if none is set."""
+        k = self._pad_index(ctx)
+        if self.target is None:
+            self.set_target(ctx.state.T_world_pad[k])
+
+    def _pad_index(self, ctx: Context) -> int:
+        robot = ctx.state.robot
+        if self._index is None or self._robot is not robot:
+            names = [p.name for p in robot.pads]
+            if self.pad not in names:
+                raise ConfigurationError(
+                    f"PadPose: unknown pad {self.pad!r}; the model's pads are {names}"
+                )
+            self._index, self._robot = names.index(self.pad), robot
+        return self._index
+
+    # ------------------------------------------------------------ errors
+
+    def pose(self, ctx: Context) -> pin.SE3:
+        """Current pose of the pad site."""
+        return ctx.state.T_world_pad[self._pad_index(ctx)]
+
+    def velocity(self, ctx: Context) -> np.ndarray:
+        """World-aligned twist ``(ṗ, ω)`` ``(6,)`` of the pad site [m/s, rad/s]."""
+        k = self._pad_index(ctx)
+        R = ctx.state.T_world_pad[k].rotation
+        v = ctx.state.v_pad[k]
+        return np.concatenate([R @ v[:3], R @ v[3:]])
+
+    def error(self, ctx: Context) -> np.ndarray:
+        """``e = (p − p_d, log(R R_dᵀ))`` ``(6,)`` [m, rad], world frame."""
+        if self.target is None:
+            self.reset(ctx)
+        assert self.target is not None
+        return pose_error(self.pose(ctx), self.target)
+
+    def error_rate(self, ctx: Context) -> np.ndarray:
+        """``ė = (ṗ − ṗ_d, ω − ω_d)`` ``(6,)`` [m/s, rad/s]."""
+        return self.velocity(ctx) - self.target_velocity
+
+    # ------------------------------------------------------------ task
+
+    def jacobian(self, ctx: Context) -> np.ndarray:
+        """World-aligned Jacobian ``(6, nv)`` of the pad site."""
+        k = self._pad_index(ctx)
+        R = ctx.state.T_world_pad[k].rotation
+        J = ctx.state.J_pad[k]
+        return np.vstack([R @ J[:3], R @ J[3:]])
+
+    def drift(self, ctx: Context) -> np.ndarray:
+        """``J̇v = (R (a_v + ω × v), R a_ω)`` ``(6,)`` [m/s², rad/s²]."""
+        k = self._pad_index(ctx)
+        R = ctx.state.T_world_pad[k].rotation
+        a = ctx.state.a_pad_drift[k]
+        v = ctx.state.v_pad[k]
+        return np.concatenate([R @ (a[:3] + np.cross(v[3:], v[:3])), R @ a[3:]])
+
+    def desired_acceleration(self, ctx: Context) -> np.ndarray:
+        """``a_d − K e − D ė`` ``(6,)`` [m/s², rad/s²]."""
+        return (
+            self.target_acceleration
+            - self.stiffness * self.error(ctx)
+            - self.damping * self.error_rate(ctx)
+        )

@@ -1,0 +1,572 @@
+"""``wbc bench``: where the time of a control cycle goes, per scenario and solver.
+
+Each scenario runs closed loop in MuJoCo exactly as ``wbc run`` does (its
+``setup``, ``on_tick`` and ``record`` every cycle), and the per-cycle timing
+columns of the log are split into
+
+* **rigid-body terms** ``t_model``: reading the world and :meth:`State.update`;
+* **QP assembly** ``t_assembly`` and **solve** ``t_solve``;
+* **rest of step** ``t_step − t_assembly − t_solve``: torque map, checks and
+  bookkeeping of :meth:`Controller.step`;
+* **step** ``t_step``, and **cycle** ``t_model + t_step``, the whole controller
+  cycle (the hooks ``on_tick``/``after_step``, the log record and MuJoCo are
+  not in it; they are in the real-time factor).
+
+Statistics are over the warm cycles; the first cycle (solver set-up, cold
+solve) is reported apart. In the same run ``pinocchio.computeAllTerms`` is
+timed on the scenario's model, so ``cycle / computeAllTerms`` is a
+machine-independent figure. A scaling table compares a single arm with a pad
+pose task and no object (7 DoF), the dual-arm grasp of ``lift``, and the same
+grasp with a plain friction pyramid instead of the full contact wrench cone.
+
+The targets of the issue are printed beside the measurements with PASS/MISS:
+they are information, not tests (timing belongs in benchmarks).
+
+This module sits above the tasks and constraints, like the CLI: it imports
+``wbc.tasks``/``wbc.constraints`` lazily, for the single-arm scene and the
+cone switch; the core modules never do.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .controller import Controller
+from .exceptions import ConfigurationError
+from .log import Log
+from .model import RobotModel
+from .scenario import load_scenario, scenarios_dir, simulate
+from .solvers import available_solvers
+from .state import State
+from .world import MujocoWorld
+
+#: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
+#: the lift and, in ``push``, the first 0.5 s of the 10 N push (onset at 2 s).
+DEFAULT_DURATION = 2.5
+#: The default solver of :class:`~wbc.controller.QPController`, which the targets refer to.
+DEFAULT_SOLVER = "proxsuite"
+CONE_MODELS = ("wrench_cone", "friction_pyramid")
+#: Timed parts of a cycle: (key, label).
+PARTS = (
+    ("model", "rigid-body terms (t_model)"),
+    ("assembly", "QP assembly"),
+    ("solve", "QP solve"),
+    ("rest", "rest of Controller.step"),
+    ("step", "Controller.step (t_step)"),
+    ("cycle", "cycle (t_model + t_step)"),
+)
+#: Targets of the issue: cycle of the dual-arm grasp with the default solver [µs],
+#: OSQP vs. default solver, real-time factor.
+TARGET_CYCLE_MEDIAN = 70.0
+TARGET_CYCLE_P99 = 250.0
+TARGET_OSQP_RATIO = 3.0
+TARGET_REAL_TIME = 4.0
+COMPUTE_ALL_TERMS_CALLS = 2000
+#: Parts shown in the scaling table.
+SCALING_PARTS = ("cycle", "model", "assembly", "solve")
+
+#: Environment variables that size the BLAS / OpenMP thread pools.
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+Progress = Callable[[str], None]
+
+
+# ---------------------------------------------------------------- measuring
+
+
+def time_stats(seconds: np.ndarray) -> dict[str, float]:
+    """Median, p90, p99 and max of per-cycle times, in µs."""
+    us = 1e6 * np.asarray(seconds, dtype=float)
+    if us.size == 0:
+        return {k: float("nan") for k in ("median", "p90", "p99", "max")}
+    p50, p90, p99 = np.percentile(us, [50, 90, 99])
+    return {"median": float(p50), "p90": float(p90), "p99": float(p99), "max": float(us.max())}
+
+
+def time_compute_all_terms(
+    model: pin.Model, q: np.ndarray, v: np.ndarray, *, calls: int = COMPUTE_ALL_TERMS_CALLS
+) -> float:
+    """Median wall time [µs] of one ``pinocchio.computeAllTerms(model, data, q, v)``."""
+    data = model.createData()
+    for _ in range(min(100, calls)):  # warm up caches
+        pin.computeAllTerms(model, data, q, v)
+    times = np.empty(calls)
+    clock = time.perf_counter
+    for i in range(calls):
+        t0 = clock()
+        pin.computeAllTerms(model, data, q, v)
+        times[i] = clock() - t0
+    return float(1e6 * np.median(times))
+
+
+def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
+    """Timing, solver and real-time figures of one closed-loop log."""
+    cols = {
+        "model": log["t_model"],
+        "assembly": log["t_assembly"],
+        "solve": log["t_solve"],
+        "step": log["t_step"],
+    }
+    cols["rest"] = cols["step"] - cols["assembly"] - cols["solve"]
+    cols["cycle"] = cols["model"] + cols["step"]
+    times = {}
+    for key, _ in PARTS:
+        stats = time_stats(cols[key][1:])  # warm cycles
+        stats["first"] = float(1e6 * cols[key][0])
+        times[key] = stats
+    iterations = log["iterations"]
+    wall = float(getattr(log, "wall_time", np.nan))
+    return {
+        "cycles": int(log.n),
+        "duration": float(duration),
+        "wall_time": wall,
+        "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
+        "loop_us": float(1e6 * wall / log.n) if log.n else float("nan"),
+        "time_us": times,
+        "iterations": {"median": float(np.median(iterations)), "max": int(iterations.max())},
+        "residuals": {
+            "primal": float(np.nanmax(log["primal_residual"])),
+            "dual": float(np.nanmax(log["dual_residual"])),
+            "gap": float(np.nanmax(log["duality_gap"])),
+        },
+        "solved_share": float(np.mean(log["success"])),
+        "fallback_cycles": int(np.sum(log["fallback"])),
+    }
+
+
+def _qp_dims(controller: Controller) -> dict[str, int] | None:
+    assembly = getattr(controller, "last_assembly", None)
+    if assembly is None:
+        return None
+    qp = assembly.qp
+    return {"n": qp.n, "n_eq": qp.n_eq, "n_in": qp.n_in}
+
+
+def _cone_rows(controller: Controller) -> int | None:
+    """Rows of the contact wrench cone in the last QP (``None`` without one)."""
+    assembly = getattr(controller, "last_assembly", None)
+    if assembly is None:
+        return None
+    rows = [b.rows.stop - b.rows.start for b in assembly.blocks if b.name == "contact_wrench_cone"]
+    return sum(rows) if rows else None
+
+
+def set_cone_model(controller: Controller, model: str) -> int:
+    """Set ``model`` on every :class:`~wbc.constraints.ContactWrenchCone` of ``controller``.
+
+    Returns:
+        The number of cone constraints changed.
+
+    Raises:
+        ConfigurationError: If ``model`` is unknown, or is not the default and
+            the controller has no contact wrench cone.
+    """
+    from wbc.constraints import ContactWrenchCone
+
+    if model not in CONE_MODELS:
+        raise ConfigurationError(f"cone model must be one of {list(CONE_MODELS)}, got {model!r}")
+    cones = [c for c in getattr(controller, "constraints", ()) if isinstance(c, ContactWrenchCone)]
+    if not cones and model != "wrench_cone":
+        raise ConfigurationError(f"cone model {model!r} asked for, but the controller has no cone")
+    for cone in cones:
+        cone.model = model
+    return len(cones)
+
+
+def bench_scenario(
+    name: str, solver: str, *, duration: float, cone: str = "wrench_cone", seed: int = 0
+) -> dict[str, Any]:
+    """One closed-loop run of scenario ``name`` with ``solver``, summarised.
+
+    Same loop as :meth:`wbc.scenario.Scenario.run` (``setup``, then
+    :func:`~wbc.scenario.simulate` with the scenario's ``on_tick`` and
+    ``record``), with the contact wrench cone switched to ``cone`` after
+    ``setup``; the metrics are not computed.
+    """
+    scenario = load_scenario(name)()
+    world, state, controller = scenario.setup(solver=solver, seed=seed)
+    n_cones = set_cone_model(controller, cone)
+    log = simulate(
+        world,
+        state,
+        controller,
+        duration=duration,
+        on_tick=scenario.on_tick,
+        record=scenario.record,
+    )
+    rows = _cone_rows(controller) or 0
+    if cone != "wrench_cone" and n_cones and rows != 4 * len(state.grasp):
+        # the friction pyramid has 4 rows per contact: the switch did not take
+        raise ConfigurationError(
+            f"setting the cone model to {cone!r} left {rows} cone rows in the QP"
+        )
+    return _report(scenario.name, solver, cone, log, duration, state, controller)
+
+
+def _report(
+    name: str,
+    solver: str,
+    cone: str | None,
+    log: Log,
+    duration: float,
+    state: State,
+    controller: Controller,
+) -> dict[str, Any]:
+    """Summary of a run, with ``computeAllTerms`` timed at the run's last ``(q, v)``."""
+    out: dict[str, Any] = {"scenario": name, "solver": solver, "cone": cone}
+    out.update(summarize_log(log, duration=duration))
+    out["nv"] = int(state.robot.nv)
+    out["qp"] = _qp_dims(controller)
+    out["cone_rows"] = _cone_rows(controller)
+    cat = time_compute_all_terms(state.robot.model, state.q, state.v)
+    out["compute_all_terms_us"] = cat
+    out["cycle_over_compute_all_terms"] = out["time_us"]["cycle"]["median"] / cat
+    return out
+
+
+def single_arm_asset() -> str:
+    """Path of the single-arm MJCF (``scenarios/assets/panda.xml``)."""
+    return str(scenarios_dir() / "assets" / "panda.xml")
+
+
+def bench_single_arm(solver: str, *, duration: float) -> dict[str, Any]:
+    """One Panda-like arm, no object: pad pose task along a 5 cm circle, null-space
+    posture, regularisation and torque limits (7 variables, 7 rows)."""
+    from wbc.constraints import TorqueLimits
+    from wbc.controller import QPController
+    from wbc.tasks import PadPose, Posture, Regularization
+
+    robot = RobotModel.from_mjcf(single_arm_asset(), pads=("hand",), object_body=None)
+    world = MujocoWorld(robot)
+    world.reset_keyframe("home")
+    state = State(robot)
+    state.update(*world.read())
+    pad = PadPose("hand", stiffness=100.0, damping_ratio=1.0)
+    controller = QPController(
+        robot,
+        [pad, Posture(25.0, null_space_of=[pad]), Regularization()],
+        [TorqueLimits()],
+        solver=solver,
+    )
+    start = state.T_world_pad[0].copy()
+    radius, omega = 0.05, np.pi  # [m], [rad/s]: one turn in 2 s
+
+    def on_tick(t: float, state: State, world: MujocoWorld) -> None:
+        c, s = np.cos(omega * t), np.sin(omega * t)
+        offset = radius * np.array([c - 1.0, s, 0.0])
+        velocity = radius * omega * np.array([-s, c, 0.0, 0.0, 0.0, 0.0])
+        acceleration = -radius * omega**2 * np.array([c, s, 0.0, 0.0, 0.0, 0.0])
+        target = pin.SE3(start.rotation, start.translation + offset)
+        pad.set_target(target, velocity, acceleration)
+
+    log = simulate(world, state, controller, duration=duration, on_tick=on_tick)
+    return _report("single_arm", solver, None, log, duration, state, controller)
+
+
+# ---------------------------------------------------------------- the bench
+
+
+def _check_inputs(
+    scenarios: Sequence[str], solvers: Sequence[str], duration: float, cone: str
+) -> None:
+    if not scenarios:
+        raise ConfigurationError("no scenario to benchmark")
+    if not solvers:
+        raise ConfigurationError("no solver to benchmark")
+    installed = available_solvers()
+    for s in solvers:
+        if s not in installed:
+            raise ConfigurationError(
+                f"Unknown QP solver {s!r}; available: {', '.join(installed) or 'none'}"
+            )
+    for name in scenarios:
+        load_scenario(name)  # raises ConfigurationError naming it
+    if not np.isfinite(duration) or duration <= 0:
+        raise ConfigurationError(f"duration must be > 0, got {duration!r}")
+    if cone not in CONE_MODELS:
+        raise ConfigurationError(f"cone model must be one of {list(CONE_MODELS)}, got {cone!r}")
+
+
+def machine_info() -> dict[str, Any]:
+    """Platform and library versions, to read the numbers against."""
+    versions: dict[str, str | None] = {}
+    for dist in ("numpy", "pin", "proxsuite", "osqp", "qpsolvers", "mujoco"):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[dist] = None
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "versions": versions,
+        # BLAS thread pools spin on a second core for these small matrices
+        "threads_env": {k: os.environ.get(k) for k in THREAD_VARIABLES if k in os.environ},
+    }
+
+
+def _target(
+    name: str, measured: float, bound: float, comparison: str, unit: str, note: str = ""
+) -> dict[str, Any]:
+    ok = bool(np.isfinite(measured)) and (
+        measured <= bound if comparison == "<=" else measured >= bound
+    )
+    return {
+        "name": name,
+        "measured": float(measured),
+        "bound": float(bound),
+        "comparison": comparison,
+        "unit": unit,
+        "ok": ok,
+        "note": note,
+    }
+
+
+def evaluate_targets(runs: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The issue's targets for each benchmarked scenario that has a default-solver run."""
+    targets = []
+    by_key = {(r["scenario"], r["solver"]): r for r in runs}
+    for scenario in dict.fromkeys(r["scenario"] for r in runs):
+        ref = by_key.get((scenario, DEFAULT_SOLVER))
+        if ref is None:
+            continue
+        cycle = ref["time_us"]["cycle"]
+        cat = ref["compute_all_terms_us"]
+        targets.append(
+            _target(
+                f"{scenario}: cycle median, {DEFAULT_SOLVER}",
+                cycle["median"],
+                TARGET_CYCLE_MEDIAN,
+                "<=",
+                "µs",
+                f"= {cycle['median'] / cat:.1f} x computeAllTerms, {cat:.2f} µs",
+            )
+        )
+        targets.append(
+            _target(
+                f"{scenario}: cycle p99, {DEFAULT_SOLVER}",
+                cycle["p99"],
+                TARGET_CYCLE_P99,
+                "<=",
+                "µs",
+                f"= {cycle['p99'] / cat:.1f} x computeAllTerms",
+            )
+        )
+        osqp = by_key.get((scenario, "osqp"))
+        if osqp is not None:
+            targets.append(
+                _target(
+                    f"{scenario}: osqp / {DEFAULT_SOLVER} cycle median",
+                    osqp["time_us"]["cycle"]["median"] / cycle["median"],
+                    TARGET_OSQP_RATIO,
+                    "<=",
+                    "x",
+                )
+            )
+        targets.append(
+            _target(
+                f"{scenario}: real-time factor, {DEFAULT_SOLVER}",
+                ref["real_time_factor"],
+                TARGET_REAL_TIME,
+                ">=",
+                "x",
+                f"measured over {ref['duration']:.3g} s; the target is for a 10 s run",
+            )
+        )
+    return targets
+
+
+def run_bench(
+    scenarios: Sequence[str] = ("lift", "push"),
+    solvers: Sequence[str] = ("proxsuite", "osqp"),
+    duration: float | None = None,
+    cone: str = "wrench_cone",
+    *,
+    scaling: bool = True,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Benchmark every scenario × solver, then the scaling table.
+
+    Args:
+        scenarios: Scenario names or script paths.
+        solvers: Backend names (:func:`wbc.solvers.available_solvers`).
+        duration: Simulated time per run [s] (default :data:`DEFAULT_DURATION`).
+        cone: Contact wrench cone model of the scenario runs
+            (``"wrench_cone"`` or ``"friction_pyramid"``).
+
+    Keyword Args:
+        scaling: Also build the scaling table (single arm, grasp, grasp with
+            friction pyramid; first solver of ``solvers``).
+        seed: Scenario seed.
+        progress: Called with one line before each run.
+
+    Returns:
+        JSON-friendly report: ``config``, ``machine``, ``runs``, ``scaling``,
+        ``targets`` (see :func:`format_bench`).
+
+    Raises:
+        ConfigurationError: On an unknown scenario, solver or cone model, or a
+            bad duration (before anything runs).
+    """
+    scenarios, solvers = list(scenarios), list(solvers)
+    duration = DEFAULT_DURATION if duration is None else float(duration)
+    _check_inputs(scenarios, solvers, duration, cone)
+    say = progress or (lambda line: None)
+    t0 = time.perf_counter()
+    runs = []
+    for name in scenarios:
+        for solver in solvers:
+            say(f"bench: {name} with {solver} for {duration:.3g} s")
+            runs.append(bench_scenario(name, solver, duration=duration, cone=cone, seed=seed))
+    rows = []
+    if scaling:
+        solver = solvers[0]
+        say(f"bench: scaling, single arm with {solver} for {duration:.3g} s")
+        single = bench_single_arm(solver, duration=duration)
+        rows.append(("single arm, pad pose, no object", single))
+        # run back to back (not reused from above) so the rows share machine conditions
+        for model, label in (
+            ("wrench_cone", "dual-arm grasp (lift), wrench cone"),
+            ("friction_pyramid", "dual-arm grasp (lift), friction pyramid"),
+        ):
+            say(f"bench: scaling, lift ({model}) with {solver} for {duration:.3g} s")
+            rows.append(
+                (label, bench_scenario("lift", solver, duration=duration, cone=model, seed=seed))
+            )
+    table = [
+        {
+            "label": label,
+            "solver": r["solver"],
+            "nv": r["nv"],
+            **(r["qp"] or {"n": None, "n_eq": None, "n_in": None}),
+            **{f"{k}_us": r["time_us"][k]["median"] for k in SCALING_PARTS},
+            "compute_all_terms_us": r["compute_all_terms_us"],
+        }
+        for label, r in rows
+    ]
+    return {
+        "config": {
+            "scenarios": scenarios,
+            "solvers": solvers,
+            "duration": duration,
+            "cone": cone,
+            "seed": seed,
+        },
+        "machine": machine_info(),
+        "runs": runs,
+        "scaling": table,
+        "targets": evaluate_targets(runs),
+        "bench_wall_time": time.perf_counter() - t0,
+    }
+
+
+# ---------------------------------------------------------------- formatting
+
+
+def _fmt_us(value: float) -> str:
+    return f"{value:9.1f}" if np.isfinite(value) else f"{'-':>9}"
+
+
+def _fmt_number(value: float) -> str:
+    if not np.isfinite(value):
+        return str(value)
+    if abs(value) >= 100:
+        return f"{value:.0f}"
+    return f"{value:.3g}"
+
+
+def format_bench(report: dict[str, Any]) -> str:
+    """The report of :func:`run_bench` as plain-text tables."""
+    cfg, mach = report["config"], report["machine"]
+    v = mach["versions"]
+    lines = [
+        f"wbc bench: {cfg['duration']:.3g} s per run, cone model {cfg['cone']}, seed {cfg['seed']}",
+        f"machine: {mach['platform']}, {mach['cpus']} CPUs, Python {mach['python']}; "
+        + ", ".join(f"{k} {v[k]}" for k in v if v[k])
+        + "".join(f"; {k}={val}" for k, val in mach["threads_env"].items()),
+        "",
+        "per-cycle time [µs] over the warm cycles; 'first' is the first (cold) cycle",
+        f"{'scenario':<10} {'solver':<10} {'part':<28} {'median':>9} {'p90':>9} "
+        f"{'p99':>9} {'max':>9} {'first':>9}",
+    ]
+    for r in report["runs"]:
+        for i, (key, label) in enumerate(PARTS):
+            s = r["time_us"][key]
+            head = f"{r['scenario']:<10} {r['solver']:<10}" if i == 0 else " " * 21
+            lines.append(
+                f"{head} {label:<28} {_fmt_us(s['median'])} {_fmt_us(s['p90'])} "
+                f"{_fmt_us(s['p99'])} {_fmt_us(s['max'])} {_fmt_us(s['first'])}"
+            )
+        it, res = r["iterations"], r["residuals"]
+        pad = " " * 22
+        lines += [
+            f"{pad}iterations median {it['median']:.0f}, max {it['max']}; "
+            f"solved {100 * r['solved_share']:.1f} %, fallbacks {r['fallback_cycles']}",
+            f"{pad}worst residuals: primal {res['primal']:.1e}, dual {res['dual']:.1e}, "
+            f"gap {res['gap']:.1e}",
+            f"{pad}real time {r['real_time_factor']:.2f}x ({r['duration']:.3g} s simulated in "
+            f"{r['wall_time']:.3g} s, {r['loop_us']:.0f} µs per loop)",
+            f"{pad}computeAllTerms {r['compute_all_terms_us']:.2f} µs; "
+            f"cycle median / computeAllTerms = {r['cycle_over_compute_all_terms']:.1f}",
+        ]
+    if report["scaling"]:
+        solver = report["scaling"][0]["solver"]
+        lines += [
+            "",
+            f"scaling ({solver}; medians [µs] over the warm cycles)",
+            f"{'problem':<40} {'nv':>3} {'n':>4} {'n_eq':>5} {'n_in':>5} {'cycle':>9} "
+            f"{'assembly':>9} {'solve':>9} {'terms':>9} {'cAT':>6}",
+        ]
+        for row in report["scaling"]:
+            dims = " ".join(
+                f"{'-' if row[k] is None else row[k]:>{w}}"
+                for k, w in (("nv", 3), ("n", 4), ("n_eq", 5), ("n_in", 5))
+            )
+            lines.append(
+                f"{row['label']:<40} {dims} {_fmt_us(row['cycle_us'])} "
+                f"{_fmt_us(row['assembly_us'])} {_fmt_us(row['solve_us'])} "
+                f"{_fmt_us(row['model_us'])} {row['compute_all_terms_us']:6.2f}"
+            )
+        lines.append("(terms: rigid-body terms t_model; cAT: pinocchio.computeAllTerms)")
+    if report["targets"]:
+        lines += [
+            "",
+            "targets (informational; the exit status does not depend on them)",
+            f"{'target':<42} {'measured':>12} {'target':>12}  result",
+        ]
+        for t in report["targets"]:
+            unit = t["unit"]
+            measured = f"{_fmt_number(t['measured'])} {unit}"
+            bound = f"{'≤' if t['comparison'] == '<=' else '≥'} {_fmt_number(t['bound'])} {unit}"
+            note = f"  ({t['note']})" if t["note"] else ""
+            lines.append(
+                f"{t['name']:<42} {measured:>12} {bound:>12}  {'PASS' if t['ok'] else 'MISS'}{note}"
+            )
+    lines.append("")
+    lines.append(f"bench took {report['bench_wall_time']:.1f} s")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "DEFAULT_DURATION",
+    "bench_scenario",
+    "bench_single_arm",
+    "evaluate_targets",
+    "format_bench",
+    "run_bench",
+    "set_cone_model",
+    "summarize_log",
+    "time_compute_all_terms",
+    "time_stats",
+]
