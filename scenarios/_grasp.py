@@ -101,6 +101,13 @@ COMMON_PARAMETERS = (
         maximum=1.0,
     ),
     Parameter("posture_stiffness", 25.0, "1/s²", "null-space posture gain", minimum=0.0),
+    Parameter(
+        "cone_model",
+        "wrench_cone",
+        "-",
+        "pad contact model of the QP: coupled 16-row wrench cone or plain friction pyramid",
+        choices=("wrench_cone", "friction_pyramid"),
+    ),
 )
 
 
@@ -196,7 +203,9 @@ class GraspScenario(Scenario):
             maximum=max(2.0, 2 * p["tank_initial"]),
             enabled=p["tank"],
         )
-        self.cone = ContactWrenchCone(p["object_friction"], friction_safety=p["friction_safety"])
+        self.cone = ContactWrenchCone(
+            p["object_friction"], friction_safety=p["friction_safety"], model=p["cone_model"]
+        )
         return QPController(
             robot,
             [self.impedance, self.internal, posture, Regularization()],

@@ -6,6 +6,7 @@ forces, kinetic energy), not from the QP's own variables.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
@@ -98,3 +99,26 @@ def test_bad_parameters_are_rejected_by_name(overrides: dict, match: str) -> Non
 def test_unknown_scenario() -> None:
     with pytest.raises(ConfigurationError, match="unknown scenario 'lfit'"):
         load_scenario("lfit")
+
+
+def test_reach_tracks_its_circle() -> None:
+    result = load_scenario("reach")().run()
+    assert result.ok, failing(result)
+    pad = result.log["pad_position"]
+    assert np.ptp(pad[:, 1]) > 0.09  # the pad really went around the 5 cm circle
+
+
+def test_cone_model_parameter_switches_the_qp_rows() -> None:
+    rows = {}
+    for model in ("wrench_cone", "friction_pyramid"):
+        _, state, controller = load_scenario("lift")(cone_model=model).setup(
+            solver="proxsuite", seed=0
+        )
+        controller.reset(state)
+        controller.step(state)
+        assert controller.last_assembly is not None
+        block = next(b for b in controller.last_assembly.blocks if b.name == "contact_wrench_cone")
+        rows[model] = block.rows.stop - block.rows.start
+    assert rows == {"wrench_cone": 32, "friction_pyramid": 8}
+    with pytest.raises(ConfigurationError, match="cone_model"):
+        load_scenario("lift")(cone_model="circle")

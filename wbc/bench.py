@@ -15,16 +15,16 @@ columns of the log are split into
 Statistics are over the warm cycles; the first cycle (solver set-up, cold
 solve) is reported apart. In the same run ``pinocchio.computeAllTerms`` is
 timed on the scenario's model, so ``cycle / computeAllTerms`` is a
-machine-independent figure. A scaling table compares a single arm with a pad
-pose task and no object (7 DoF), the dual-arm grasp of ``lift``, and the same
-grasp with a plain friction pyramid instead of the full contact wrench cone.
+machine-independent figure. A scaling table compares the single arm of
+``reach`` (a pad pose task, no object, 7 DoF), the dual-arm grasp of ``lift``,
+and the same grasp with a plain friction pyramid instead of the full contact
+wrench cone (``lift`` with ``cone_model=friction_pyramid``).
 
 The targets of the issue are printed beside the measurements with PASS/MISS:
 they are information, not tests (timing belongs in benchmarks).
 
-This module sits above the tasks and constraints, like the CLI: it imports
-``wbc.tasks``/``wbc.constraints`` lazily, for the single-arm scene and the
-cone switch; the core modules never do.
+Every problem comes from a scenario script, so this module, like the rest of
+the core, never imports a concrete task or constraint.
 """
 
 from __future__ import annotations
@@ -43,11 +43,9 @@ import pinocchio as pin
 from .controller import Controller
 from .exceptions import ConfigurationError
 from .log import Log
-from .model import RobotModel
-from .scenario import load_scenario, scenarios_dir, simulate
+from .scenario import load_scenario, simulate
 from .solvers import available_solvers
 from .state import State
-from .world import MujocoWorld
 
 #: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
 #: the lift and, in ``push``, the first 0.5 s of the 10 N push (onset at 2 s).
@@ -160,41 +158,24 @@ def _cone_rows(controller: Controller) -> int | None:
     return sum(rows) if rows else None
 
 
-def set_cone_model(controller: Controller, model: str) -> int:
-    """Set ``model`` on every :class:`~wbc.constraints.ContactWrenchCone` of ``controller``.
-
-    Returns:
-        The number of cone constraints changed.
-
-    Raises:
-        ConfigurationError: If ``model`` is unknown, or is not the default and
-            the controller has no contact wrench cone.
-    """
-    from wbc.constraints import ContactWrenchCone
-
-    if model not in CONE_MODELS:
-        raise ConfigurationError(f"cone model must be one of {list(CONE_MODELS)}, got {model!r}")
-    cones = [c for c in getattr(controller, "constraints", ()) if isinstance(c, ContactWrenchCone)]
-    if not cones and model != "wrench_cone":
-        raise ConfigurationError(f"cone model {model!r} asked for, but the controller has no cone")
-    for cone in cones:
-        cone.model = model
-    return len(cones)
-
-
 def bench_scenario(
-    name: str, solver: str, *, duration: float, cone: str = "wrench_cone", seed: int = 0
+    name: str,
+    solver: str,
+    *,
+    duration: float,
+    overrides: dict[str, Any] | None = None,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """One closed-loop run of scenario ``name`` with ``solver``, summarised.
 
     Same loop as :meth:`wbc.scenario.Scenario.run` (``setup``, then
     :func:`~wbc.scenario.simulate` with the scenario's ``on_tick`` and
-    ``record``), with the contact wrench cone switched to ``cone`` after
-    ``setup``; the metrics are not computed.
+    ``record``); the metrics are not computed. ``overrides`` are scenario
+    parameters (e.g. ``{"cone_model": "friction_pyramid"}``).
     """
-    scenario = load_scenario(name)()
+    overrides = dict(overrides or {})
+    scenario = load_scenario(name)(**overrides)
     world, state, controller = scenario.setup(solver=solver, seed=seed)
-    n_cones = set_cone_model(controller, cone)
     log = simulate(
         world,
         state,
@@ -203,12 +184,7 @@ def bench_scenario(
         on_tick=scenario.on_tick,
         record=scenario.record,
     )
-    rows = _cone_rows(controller) or 0
-    if cone != "wrench_cone" and n_cones and rows != 4 * len(state.grasp):
-        # the friction pyramid has 4 rows per contact: the switch did not take
-        raise ConfigurationError(
-            f"setting the cone model to {cone!r} left {rows} cone rows in the QP"
-        )
+    cone = scenario.params.get("cone_model")
     return _report(scenario.name, solver, cone, log, duration, state, controller)
 
 
@@ -231,45 +207,6 @@ def _report(
     out["compute_all_terms_us"] = cat
     out["cycle_over_compute_all_terms"] = out["time_us"]["cycle"]["median"] / cat
     return out
-
-
-def single_arm_asset() -> str:
-    """Path of the single-arm MJCF (``scenarios/assets/panda.xml``)."""
-    return str(scenarios_dir() / "assets" / "panda.xml")
-
-
-def bench_single_arm(solver: str, *, duration: float) -> dict[str, Any]:
-    """One Panda-like arm, no object: pad pose task along a 5 cm circle, null-space
-    posture, regularisation and torque limits (7 variables, 7 rows)."""
-    from wbc.constraints import TorqueLimits
-    from wbc.controller import QPController
-    from wbc.tasks import PadPose, Posture, Regularization
-
-    robot = RobotModel.from_mjcf(single_arm_asset(), pads=("hand",), object_body=None)
-    world = MujocoWorld(robot)
-    world.reset_keyframe("home")
-    state = State(robot)
-    state.update(*world.read())
-    pad = PadPose("hand", stiffness=100.0, damping_ratio=1.0)
-    controller = QPController(
-        robot,
-        [pad, Posture(25.0, null_space_of=[pad]), Regularization()],
-        [TorqueLimits()],
-        solver=solver,
-    )
-    start = state.T_world_pad[0].copy()
-    radius, omega = 0.05, np.pi  # [m], [rad/s]: one turn in 2 s
-
-    def on_tick(t: float, state: State, world: MujocoWorld) -> None:
-        c, s = np.cos(omega * t), np.sin(omega * t)
-        offset = radius * np.array([c - 1.0, s, 0.0])
-        velocity = radius * omega * np.array([-s, c, 0.0, 0.0, 0.0, 0.0])
-        acceleration = -radius * omega**2 * np.array([c, s, 0.0, 0.0, 0.0, 0.0])
-        target = pin.SE3(start.rotation, start.translation + offset)
-        pad.set_target(target, velocity, acceleration)
-
-    log = simulate(world, state, controller, duration=duration, on_tick=on_tick)
-    return _report("single_arm", solver, None, log, duration, state, controller)
 
 
 # ---------------------------------------------------------------- the bench
@@ -428,13 +365,16 @@ def run_bench(
     for name in scenarios:
         for solver in solvers:
             say(f"bench: {name} with {solver} for {duration:.3g} s")
-            runs.append(bench_scenario(name, solver, duration=duration, cone=cone, seed=seed))
+            overrides = {"cone_model": cone} if cone != "wrench_cone" else {}
+            runs.append(
+                bench_scenario(name, solver, duration=duration, overrides=overrides, seed=seed)
+            )
     rows = []
     if scaling:
         solver = solvers[0]
-        say(f"bench: scaling, single arm with {solver} for {duration:.3g} s")
-        single = bench_single_arm(solver, duration=duration)
-        rows.append(("single arm, pad pose, no object", single))
+        say(f"bench: scaling, reach (single arm) with {solver} for {duration:.3g} s")
+        single = bench_scenario("reach", solver, duration=duration, seed=seed)
+        rows.append(("single arm (reach), pad pose, no object", single))
         # run back to back (not reused from above) so the rows share machine conditions
         for model, label in (
             ("wrench_cone", "dual-arm grasp (lift), wrench cone"),
@@ -442,7 +382,16 @@ def run_bench(
         ):
             say(f"bench: scaling, lift ({model}) with {solver} for {duration:.3g} s")
             rows.append(
-                (label, bench_scenario("lift", solver, duration=duration, cone=model, seed=seed))
+                (
+                    label,
+                    bench_scenario(
+                        "lift",
+                        solver,
+                        duration=duration,
+                        overrides={"cone_model": model},
+                        seed=seed,
+                    ),
+                )
             )
     table = [
         {
@@ -561,11 +510,9 @@ def format_bench(report: dict[str, Any]) -> str:
 __all__ = [
     "DEFAULT_DURATION",
     "bench_scenario",
-    "bench_single_arm",
     "evaluate_targets",
     "format_bench",
     "run_bench",
-    "set_cone_model",
     "summarize_log",
     "time_compute_all_terms",
     "time_stats",
