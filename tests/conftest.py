@@ -7,12 +7,10 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 
 from __future__ import annotations
 
-import os
+# first: MUJOCO_GL and BLAS threads, as `import wbc` sets them
+import wbc._env  # noqa: F401  # isort: skip
 
-# offscreen rendering (tests/test_cli.py takes a picture): MuJoCo reads
-# MUJOCO_GL at its first import, which may come from any test module
-if not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")
+# isort: split
 
 import sys
 from collections.abc import Callable

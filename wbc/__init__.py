@@ -6,13 +6,7 @@ constraints (:mod:`wbc.constraints`) with the rigid-body terms of one
 and sends the joint torques to a :class:`World` (MuJoCo here).
 """
 
-import os as _os
-
-# Offscreen rendering on machines without a display: MuJoCo reads MUJOCO_GL
-# when it is first imported, so this must come before any mujoco import.
-if not _os.environ.get("DISPLAY"):
-    _os.environ.setdefault("MUJOCO_GL", "egl")
-
+from . import _env  # noqa: F401 - first: sets MUJOCO_GL and BLAS threads
 from .constraint import Constraint, Equality, Inequality
 from .controller import Controller, QPController, StepInfo
 from .exceptions import ConfigurationError, NoSolutionFound, StateError, WbcError
