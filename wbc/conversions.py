@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 
@@ -36,14 +37,9 @@ def quat_xyzw_to_wxyz(quat: np.ndarray) -> np.ndarray:
 
 def rotation_from_wxyz(quat: np.ndarray) -> np.ndarray:
     """Rotation matrix ``(3, 3)`` of a unit quaternion in MuJoCo order ``(w, x, y, z)``."""
-    w, x, y, z = quat / np.linalg.norm(quat)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat / np.linalg.norm(quat))
+    return R.reshape(3, 3)
 
 
 @dataclass(frozen=True)

@@ -79,18 +79,35 @@ class Formulation:
         self.contact_stiffness = float(contact_stiffness)
         self.contact_damping = float(contact_damping)
         self.regularization = float(regularization)
+        self._context: Context | None = None
+        self._context_tick = -1
+        self._layout: Layout | None = None
+        self._layout_grasp: tuple | None = None
 
     # ------------------------------------------------------------------ ctx
 
     def context(self, state: State, dt: float) -> Context:
-        """Layout and torque map of this tick."""
-        layout = Layout(state.model.nv, [c.pad.name for c in state.grasp])
+        """Layout and torque map of this tick (computed once per tick and ``dt``)."""
+        cached = self._context
+        if (
+            cached is not None
+            and cached.state is state
+            and self._context_tick == state.tick
+            and cached.dt == dt
+        ):
+            return cached
+        if self._layout is None or self._layout_grasp is not state.grasp:
+            self._layout = Layout(state.model.nv, [c.pad.name for c in state.grasp])
+            self._layout_grasp = state.grasp
+        layout = self._layout
         act = state.robot.actuated_v
         tau_matrix = np.zeros((act.size, layout.n))
         tau_matrix[:, layout.qdd] = state.M[act, :]
         for k, terms in enumerate(state.contacts):
             tau_matrix[:, layout.wrench(k)] = -terms.J[:, act].T
-        return Context(state, layout, tau_matrix, state.h[act].copy(), float(dt))
+        self._context = Context(state, layout, tau_matrix, state.h[act].copy(), float(dt))
+        self._context_tick = state.tick
+        return self._context
 
     # ------------------------------------------------------------- assembly
 

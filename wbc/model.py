@@ -56,6 +56,7 @@ class RobotModel:
         coordinates: Index maps between the two engines' state vectors.
         actuated_v: Pinocchio velocity indices of the actuated joints, in
             actuator order, shape ``(na,)``.
+        actuated_q: Pinocchio configuration indices of the same joints, ``(na,)``.
         actuator_ids: MuJoCo actuator id of each actuated joint, shape ``(na,)``.
         torque_limit: Symmetric torque limit of each actuated joint [N·m], ``(na,)``.
         velocity_limit: Velocity limit of each actuated joint [rad/s], ``(na,)``
@@ -247,6 +248,9 @@ class RobotModel:
             vel = data[[order[v] for v in actuated_v]]
         self.velocity_limit = vel
         self.unactuated_v = np.setdiff1d(np.arange(model.nv), self.actuated_v)
+        # configuration index of each actuated joint, in actuator order
+        q_of_v = dict(zip(v_pin, q_pin, strict=True))
+        self.actuated_q = np.array([q_of_v[v] for v in actuated_v], dtype=int)
 
     def _make_pad(self, name: str) -> Pad:
         site, geom = f"{name}_pad_site", f"{name}_pad"

@@ -94,6 +94,7 @@ class State:
         self.contacts: list[ContactTerms] = []
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
+        self._lower = np.tril_indices(self.model.nv, -1)
 
     # ----------------------------------------------------------------- grasp
 
@@ -147,7 +148,9 @@ class State:
 
         pin.computeAllTerms(model, data, q, v)
         M = data.M
-        self.M = np.triu(M) + np.triu(M, 1).T
+        M = M.copy()  # Pinocchio fills the upper triangle only
+        M[self._lower] = M.T[self._lower]
+        self.M = M
         self.h = data.nle.copy()
         self.g = pin.computeGeneralizedGravity(model, data, q).copy()
         self.potential_energy = float(pin.computePotentialEnergy(model, data, q))
@@ -326,13 +329,9 @@ class State:
     @property
     def q_actuated(self) -> np.ndarray:
         """Actuated joint positions ``(na,)`` in actuator order."""
-        return self.q[self.robot.coordinates.joint_q_pin][self._act_in_joints()]
+        return self.q[self.robot.actuated_q]
 
     @property
     def v_actuated(self) -> np.ndarray:
         """Actuated joint velocities ``(na,)`` in actuator order."""
         return self.v[self.robot.actuated_v]
-
-    def _act_in_joints(self) -> np.ndarray:
-        order = {v: k for k, v in enumerate(self.robot.coordinates.joint_v_pin)}
-        return np.array([order[v] for v in self.robot.actuated_v], dtype=int)
