@@ -21,7 +21,7 @@ from wbc.exceptions import ConfigurationError
 from wbc.grasp import minimum_squeeze
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
-from wbc.metrics import Metric, at_least, at_most, masked_max, masked_min
+from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.scenario import Parameter, Scenario
 from wbc.state import State
@@ -308,34 +308,6 @@ class GraspScenario(Scenario):
                 "%",
                 "largest squeeze error while holding (MuJoCo normal forces)",
             ),
-            at_most(
-                "torque_ratio_max",
-                float(log["tau_ratio"].max()),
-                1.0,
-                "-",
-                "largest |tau| / tau_max sent",
-            ),
-            at_most(
-                "torque_limit_excess",
-                float(log["clipped"].max()),
-                0.0,
-                "N·m",
-                "largest amount a law's torque exceeded a limit (before clipping)",
-            ),
-            at_least(
-                "qp_solved",
-                100.0 * float(np.mean(log["success"])),
-                100.0,
-                "%",
-                "share of cycles whose QP solved",
-            ),
-            at_most(
-                "fallback_cycles",
-                float(np.sum(log["fallback"])),
-                0.0,
-                "-",
-                "cycles that sent the safe torque",
-            ),
             at_least(
                 "tank_min",
                 float(log["tank"].min()),
@@ -352,13 +324,7 @@ class GraspScenario(Scenario):
                 "budget T(0) - T_min: max_t [dKE (MuJoCo) + dV - W_port] - (T(0) - T_min); "
                 "with the tank off the budget is still counted (the tank only keeps books)",
             ),
-            at_most(
-                "nan_count",
-                float(np.sum(~np.isfinite(log["tau"]))),
-                0.0,
-                "-",
-                "non-finite torques sent",
-            ),
+            *controller_metrics(log),
         ]
 
 

@@ -16,7 +16,7 @@ import pinocchio as pin
 from wbc.constraints import TorqueLimits
 from wbc.controller import Controller, QPController
 from wbc.log import Log
-from wbc.metrics import Metric, at_least, at_most, masked_max
+from wbc.metrics import Metric, at_most, controller_metrics, masked_max
 from wbc.model import RobotModel
 from wbc.scenario import Parameter, Scenario
 from wbc.state import State
@@ -88,27 +88,7 @@ class Reach(Scenario):
                 "mm",
                 "largest pad position error after the first second (MuJoCo site pose)",
             ),
-            at_most(
-                "torque_ratio_max",
-                float(log["tau_ratio"].max()),
-                1.0,
-                "-",
-                "largest |tau| / tau_max sent",
-            ),
-            at_least(
-                "qp_solved",
-                100.0 * float(np.mean(log["success"])),
-                100.0,
-                "%",
-                "share of cycles whose QP solved",
-            ),
-            at_most(
-                "nan_count",
-                float(np.sum(~np.isfinite(log["tau"]))),
-                0.0,
-                "-",
-                "non-finite torques sent",
-            ),
+            *controller_metrics(log),
         ]
 
 

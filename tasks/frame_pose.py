@@ -38,7 +38,7 @@ import pinocchio as pin
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
 from wbc.model import RobotModel
-from wbc.task import AccelerationTask
+from wbc.task import AccelerationTask, check_pose_reference
 
 from .object_impedance import pose_error
 
@@ -118,26 +118,9 @@ class PadPose(AccelerationTask):
             velocity: ``(ṗ_d, ω_d)`` ``(6,)`` [m/s, rad/s], world frame (default 0).
             acceleration: ``(p̈_d, ω̇_d)`` ``(6,)`` [m/s², rad/s²], world frame (default 0).
         """
-        if not isinstance(T_world_target, pin.SE3):
-            raise ConfigurationError(
-                f"target must be a pinocchio.SE3, got {type(T_world_target).__name__}"
-            )
-        if not (
-            np.all(np.isfinite(T_world_target.translation))
-            and np.all(np.isfinite(T_world_target.rotation))
-        ):
-            raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
-        arrays = {}
-        for name, value in (("velocity", velocity), ("acceleration", acceleration)):
-            arr = np.zeros(6) if value is None else np.asarray(value, dtype=float)
-            if arr.shape != (6,) or not np.all(np.isfinite(arr)):
-                raise ConfigurationError(
-                    f"target {name} must be finite with shape (6,), got {value!r}"
-                )
-            arrays[name] = arr.copy()
-        self.target = T_world_target.copy()
-        self.target_velocity = arrays["velocity"]
-        self.target_acceleration = arrays["acceleration"]
+        self.target, self.target_velocity, self.target_acceleration = check_pose_reference(
+            T_world_target, velocity, acceleration
+        )
 
     def reset(self, ctx: Context) -> None:
         """Check the pad exists; latch the current pad pose as target if none is set."""

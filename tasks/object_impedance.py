@@ -30,7 +30,7 @@ import pinocchio as pin
 from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
-from wbc.task import AccelerationTask
+from wbc.task import AccelerationTask, check_pose_reference
 
 
 def _stiffness_block(value: float | np.ndarray, name: str) -> np.ndarray:
@@ -115,16 +115,11 @@ class ObjectImpedance(AccelerationTask):
         acceleration: np.ndarray | None = None,
     ) -> None:
         """Set the desired pose, twist ``(6,)`` and twist derivative ``(6,)`` (world frame)."""
-        if not isinstance(T_world_target, pin.SE3):
-            raise ConfigurationError(f"target must be a pinocchio.SE3, got {type(T_world_target)}")
-        self.requested_target = T_world_target.copy()
+        self.requested_target, self.target_velocity, self.target_acceleration = (
+            check_pose_reference(T_world_target, velocity, acceleration)
+        )
         if self.target is None or self.energy_gate is None:
-            self.target = T_world_target.copy()
-        for name, value in (("velocity", velocity), ("acceleration", acceleration)):
-            arr = np.zeros(6) if value is None else np.asarray(value, dtype=float)
-            if arr.shape != (6,) or not np.all(np.isfinite(arr)):
-                raise ConfigurationError(f"target {name} must be finite with shape (6,), got {arr}")
-            setattr(self, f"target_{name}", arr)
+            self.target = self.requested_target.copy()
 
     def set_stiffness(
         self,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -70,6 +71,51 @@ def within(
         "%",
         f"{description} (measured {value:.4g} {unit}, commanded {target:.4g} {unit})",
     )
+
+
+def controller_metrics(log: Any) -> list[Metric]:
+    """Health of the controller in any run, from the columns :func:`wbc.scenario.simulate` logs.
+
+    Torques against their limits, law failures (the QP's status for the QP
+    controller), fallbacks to the safe torque and non-finite torques.
+    """
+    return [
+        at_most(
+            "torque_ratio_max",
+            float(log["tau_ratio"].max()),
+            1.0,
+            "-",
+            "largest |tau| / tau_max sent",
+        ),
+        at_most(
+            "torque_limit_excess",
+            float(log["clipped"].max()),
+            0.0,
+            "N·m",
+            "largest amount a law's torque exceeded a limit (before clipping)",
+        ),
+        at_least(
+            "qp_solved",
+            100.0 * float(np.mean(log["success"])),
+            100.0,
+            "%",
+            "share of cycles whose law (QP) succeeded",
+        ),
+        at_most(
+            "fallback_cycles",
+            float(np.sum(log["fallback"])),
+            0.0,
+            "-",
+            "cycles that sent the safe torque",
+        ),
+        at_most(
+            "nan_count",
+            float(np.sum(~np.isfinite(log["tau"]))),
+            0.0,
+            "-",
+            "non-finite torques sent",
+        ),
+    ]
 
 
 def masked_max(values: np.ndarray, mask: np.ndarray | None = None) -> float:

@@ -15,6 +15,7 @@ import abc
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from .exceptions import ConfigurationError
 from .layout import Context
@@ -45,6 +46,35 @@ def check_weight(weight: float | np.ndarray, name: str = "weight") -> float | np
     if not np.all(np.isfinite(w)) or np.any(w < 0):
         raise ConfigurationError(f"{name} must be finite and non-negative, got {weight!r}")
     return float(w) if w.ndim == 0 else w
+
+
+def check_pose_reference(
+    T_world_target: pin.SE3,
+    velocity: np.ndarray | None = None,
+    acceleration: np.ndarray | None = None,
+) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
+    """Validated copies of a pose reference: pose, twist ``(6,)``, twist derivative ``(6,)``.
+
+    Raises:
+        ConfigurationError: If the pose is not a finite ``pinocchio.SE3`` or a
+            twist is not finite with shape ``(6,)``; the message names it.
+    """
+    if not isinstance(T_world_target, pin.SE3):
+        raise ConfigurationError(
+            f"target must be a pinocchio.SE3, got {type(T_world_target).__name__}"
+        )
+    if not (
+        np.all(np.isfinite(T_world_target.translation))
+        and np.all(np.isfinite(T_world_target.rotation))
+    ):
+        raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
+    twists = []
+    for name, value in (("velocity", velocity), ("acceleration", acceleration)):
+        arr = np.zeros(6) if value is None else np.array(value, dtype=float)
+        if arr.shape != (6,) or not np.all(np.isfinite(arr)):
+            raise ConfigurationError(f"target {name} must be finite with shape (6,), got {value!r}")
+        twists.append(arr)
+    return T_world_target.copy(), twists[0], twists[1]
 
 
 class Task(abc.ABC):
