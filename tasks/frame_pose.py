@@ -147,10 +147,7 @@ class PadPose(AccelerationTask):
 
     def velocity(self, ctx: Context) -> np.ndarray:
         """World-aligned twist ``(ṗ, ω)`` ``(6,)`` of the pad site [m/s, rad/s]."""
-        k = self._pad_index(ctx)
-        R = ctx.state.T_world_pad[k].rotation
-        v = ctx.state.v_pad[k]
-        return np.concatenate([R @ v[:3], R @ v[3:]])
+        return ctx.state.pad_kinematics(self._pad_index(ctx)).velocity
 
     def error(self, ctx: Context) -> np.ndarray:
         """``e = (p − p_d, log(R R_dᵀ))`` ``(6,)`` [m, rad], world frame."""
@@ -167,18 +164,11 @@ class PadPose(AccelerationTask):
 
     def jacobian(self, ctx: Context) -> np.ndarray:
         """World-aligned Jacobian ``(6, nv)`` of the pad site."""
-        k = self._pad_index(ctx)
-        R = ctx.state.T_world_pad[k].rotation
-        J = ctx.state.J_pad[k]
-        return np.vstack([R @ J[:3], R @ J[3:]])
+        return ctx.state.pad_kinematics(self._pad_index(ctx)).J
 
     def drift(self, ctx: Context) -> np.ndarray:
         """``J̇v = (R (a_v + ω × v), R a_ω)`` ``(6,)`` [m/s², rad/s²]."""
-        k = self._pad_index(ctx)
-        R = ctx.state.T_world_pad[k].rotation
-        a = ctx.state.a_pad_drift[k]
-        v = ctx.state.v_pad[k]
-        return np.concatenate([R @ (a[:3] + np.cross(v[3:], v[:3])), R @ a[3:]])
+        return ctx.state.pad_kinematics(self._pad_index(ctx)).drift
 
     def desired_acceleration(self, ctx: Context) -> np.ndarray:
         """``a_d − K e − D ė`` ``(6,)`` [m/s², rad/s²]."""

@@ -56,6 +56,29 @@ class ContactTerms:
     T_world_contact: pin.SE3
 
 
+@dataclass(frozen=True)
+class PadKinematics:
+    """World-aligned kinematics of a pad site (``LOCAL_WORLD_ALIGNED``).
+
+    With ``(v, ω)`` the LOCAL twist of the site, ``R`` its orientation and
+    ``(a_v, a_ω)`` its LOCAL spatial acceleration at ``q̈ = 0``,
+    ``J = diag(R, R) J_local`` and ``J̇v = (R (a_v + ω × v), R a_ω)``, because
+    ``p̈ = d/dt (R v) = R (v̇ + ω × v)`` (the spatial acceleration's linear part
+    is not the classical one) and ``d/dt (R ω) = R ω̇``.
+
+    Attributes:
+        T_world_pad: Pose of the site.
+        J: Jacobian of ``(ṗ, ω)`` in world coordinates, ``(6, nv)``.
+        velocity: ``(ṗ, ω)`` ``(6,)`` [m/s, rad/s].
+        drift: ``J̇v`` ``(6,)`` [m/s², rad/s²].
+    """
+
+    T_world_pad: pin.SE3
+    J: np.ndarray
+    velocity: np.ndarray
+    drift: np.ndarray
+
+
 class State:
     """Robot state of one control tick and the rigid-body terms derived from it.
 
@@ -272,6 +295,20 @@ class State:
                     ]
                 )
         return self._cache["G"]
+
+    def pad_kinematics(self, k: int) -> PadKinematics:
+        """World-aligned Jacobian, twist and drift of pad ``k`` (computed once per tick)."""
+        key = f"pad{k}"
+        if key not in self._cache:
+            R = self.T_world_pad[k].rotation
+            J, v, a = self.J_pad[k], self.v_pad[k], self.a_pad_drift[k]
+            self._cache[key] = PadKinematics(  # type: ignore[assignment]
+                self.T_world_pad[k],
+                np.vstack([R @ J[:3], R @ J[3:]]),
+                np.concatenate([R @ v[:3], R @ v[3:]]),
+                np.concatenate([R @ (a[:3] + cross(v[3:], v[:3])), R @ a[3:]]),
+            )
+        return self._cache[key]  # type: ignore[return-value]
 
     @property
     def a_object_drift(self) -> np.ndarray:
