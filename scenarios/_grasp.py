@@ -3,7 +3,11 @@
 Two Panda-like arms hold a box between their pads (``assets/dual_panda.xml``).
 The controller is the QP stack of ``wbc``: object impedance, squeeze
 regulation, null-space posture and regularisation; contact wrench cones,
-minimum normal force, torque limits and an energy tank.
+minimum normal force, torque limits and an energy tank. With the parameter
+``controller`` an analytic baseline of :mod:`wbc.baselines` runs instead
+(``constrained_osc``: Mistry–Righetti constrained operational-space control;
+``decentralized_impedance``: one Cartesian impedance per arm), built from the
+same parameters and driven by the same schedule.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
 from wbc.controller import Controller, QPController
 from wbc.exceptions import ConfigurationError
@@ -39,6 +44,10 @@ ARM_GUESS = {
 }
 #: World direction of each pad's x axis at the grasp (its z axis faces the box).
 PAD_X_AXIS = {"left": np.array([0.0, 0.0, -1.0]), "right": np.array([1.0, 0.0, 0.0])}
+
+#: Controllers a box scenario can run (parameter ``controller``): the QP stack,
+#: the constrained operational-space law and the decentralized per-arm impedance.
+CONTROLLERS = ("qp", "constrained_osc", "decentralized_impedance")
 
 COMMON_PARAMETERS = (
     Parameter("object_mass", 1.0, "kg", "mass of the box", minimum=0.01, maximum=20.0),
@@ -107,6 +116,14 @@ COMMON_PARAMETERS = (
         "-",
         "pad contact model of the QP: coupled 16-row wrench cone or plain friction pyramid",
         choices=("wrench_cone", "friction_pyramid"),
+    ),
+    Parameter(
+        "controller",
+        "qp",
+        "-",
+        "controller: the whole-body QP or an analytic baseline (wbc.baselines) built from the "
+        "same parameters",
+        choices=CONTROLLERS,
     ),
 )
 
@@ -187,8 +204,18 @@ class GraspScenario(Scenario):
             targets[name] = pin.SE3(R, p)
         return solve_pad_poses(robot, targets, q0)
 
-    def build_stack(self, robot: RobotModel, *, solver: str) -> QPController:
+    @property
+    def tank_active(self) -> bool:
+        """Whether an energy tank gates the controller (the QP with ``tank`` on).
+
+        The baselines have no passivity row: their tank only keeps the books.
+        """
+        return bool(self.params["tank"]) and self.params["controller"] == "qp"
+
+    def build_stack(self, robot: RobotModel, *, solver: str) -> Controller:
         p = self.params
+        if p["controller"] != "qp":
+            return self.build_baseline(robot)
         self.impedance = ObjectImpedance(
             p["stiffness_translational"],
             p["stiffness_rotational"],
@@ -213,6 +240,39 @@ class GraspScenario(Scenario):
             solver=solver,
             dt=1.0 / p["control_rate"],
         )
+
+    def build_baseline(self, robot: RobotModel) -> Controller:
+        """The analytic baseline named by ``controller``, from the same parameters.
+
+        Its object reference and squeeze setpoint take the places of the QP's
+        tasks (``self.impedance``, ``self.internal``), so ``on_tick`` drives it
+        unchanged; its tank only keeps the books (``enabled=False``), so
+        ``energy_audit`` shows the energy it injects.
+        """
+        p = self.params
+        common = dict(
+            translational_stiffness=p["stiffness_translational"],
+            rotational_stiffness=p["stiffness_rotational"],
+            damping_ratio=p["damping_ratio"],
+            posture_stiffness=p["posture_stiffness"],
+            dt=1.0 / p["control_rate"],
+        )
+        controller: ConstrainedOSC | DecentralizedImpedance
+        if p["controller"] == "constrained_osc":
+            controller = ConstrainedOSC(robot, **common)
+        else:
+            controller = DecentralizedImpedance(robot, **common)
+        self.impedance = controller.impedance
+        self.internal = controller.internal
+        self.tank = EnergyTank(
+            [controller.spring],
+            initial=p["tank_initial"],
+            minimum=p["tank_minimum"],
+            maximum=max(2.0, 2 * p["tank_initial"]),
+            enabled=False,
+        )
+        controller.tank = self.tank
+        return controller
 
     def setup(self, *, solver: str, seed: int) -> tuple[MujocoWorld, State, Controller]:
         self.rng = np.random.default_rng(seed)
@@ -311,7 +371,7 @@ class GraspScenario(Scenario):
             at_least(
                 "tank_min",
                 float(log["tank"].min()),
-                self.params["tank_minimum"] if self.params["tank"] else -np.inf,
+                self.params["tank_minimum"] if self.tank_active else -np.inf,
                 "J",
                 "lowest tank energy",
             ),
@@ -322,7 +382,8 @@ class GraspScenario(Scenario):
                 "J",
                 "largest energy the controller put into the storage KE + V beyond the tank's "
                 "budget T(0) - T_min: max_t [dKE (MuJoCo) + dV - W_port] - (T(0) - T_min); "
-                "with the tank off the budget is still counted (the tank only keeps books)",
+                "with the tank off (or a baseline controller) the budget is still counted "
+                "(the tank only keeps books)",
             ),
             *controller_metrics(log),
         ]

@@ -95,6 +95,25 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare, format_compare
+    from .scenario import parse_overrides
+
+    report = compare(
+        args.scenario,
+        overrides=parse_overrides(args.set or []),
+        duration=args.duration,
+        solver=args.solver,
+        seed=args.seed,
+        progress=lambda line: print(line, file=sys.stderr, flush=True),
+    )
+    print(format_compare(report))
+    if args.json:
+        write_json(args.json, report)
+        print(f"comparison written to {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="wbc", description="QP whole-body controller for dual-arm grasping"
@@ -143,6 +162,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="PATH", help="write the full report as JSON")
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser(
+        "compare",
+        help="run every controller that applies to a scenario and print one table "
+        "(informational, exit 0)",
+    )
+    p.add_argument("scenario", help="scenario name (see `wbc list`) or path to a script")
+    p.add_argument("--duration", type=float, default=None, help="simulated time per run [s]")
+    p.add_argument("--json", metavar="PATH", help="write the full comparison as JSON")
+    p.add_argument("--solver", default="proxsuite", help="QP backend of the QP controller")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", help="override a scenario parameter"
+    )
+    p.set_defaults(func=_cmd_compare)
     return parser
 
 

@@ -1,19 +1,25 @@
 <!--
   The single Panda-like arm of panda.xml (same kinematics, inertials, limits,
-  pad and "home" keyframe) in front of a rigid table whose top is 5 mm below
-  the pad in the "home" pose, for contact tests of the interaction baselines
-  (tests/test_baselines_single_arm.py). The pad faces down (site z = -world z).
-
-  Contact: only the explicit <pair> between the pad and the table top collides
-  (the table geoms have contype = conaffinity = 0), so its parameters are the
-  contact's, with no mixing with the pad class. solref is in MuJoCo's direct
-  form "-k -b", constant impedance solimp d = 0.95 (dmin = dmax) so the
-  static force is linear in the penetration. The k of solref is a reference
-  *acceleration* per metre, not N/m: at rest each contact row gives
-  f = k d / ((1 - d) A) r with A MuJoCo's constant diagonal approximation of
-  the inverse inertia (from body_invweight0). The resulting stiffness in N/m
-  is measured in the tests by pressing with a known force (about 5000 N/m).
+  pad and "home" keyframe) in front of a fixed table whose top (z = 0.485 m)
+  is 5 mm below the pad in the "home" pose, where the pad faces down (site
+  z = -world z): the contact scene of tests/test_baselines_single_arm.py.
   Load with RobotModel.from_mjcf(path, pads=("hand",), object_body=None).
+
+  Contact: only the explicit <pair> pad/table collides (the table geoms have
+  contype = conaffinity = 0), so its parameters are the contact's, with no
+  mixing with the pad class. solref is in the direct form "-k -b" with a
+  constant impedance d = 0.1 (solimp dmin = dmax), so the static force is
+  linear in the penetration r. Measured with MuJoCo 4.0.1 (press with a known
+  force, at d = 0.95 and d = 0.1): the direct k is a reference acceleration
+  scaled by 1/dmax^2, and at rest each contact point carries
+  f = k r / ((1 - d) A), A = body_invweight0 of the hand (translational,
+  0.1136 1/kg, fixed at compile time). The pad lying flat makes 4 corner
+  contacts, so k_e = 4 * 128 / (0.9 * 0.1136) = 5.0e3 N/m (measured
+  4.95e3 to 4.98e3 N/m for 10 to 20 N). The small d makes the contact a
+  spring-damper in force (R = (1 - d)/d A >> A) whose dynamics are those of
+  k_e against the arm's inertia; with d close to 1 the same k_e needs k ~ 7
+  1/s^2, a reference so slow that the pad pushed down with 10 N sinks through
+  the table.
 -->
 <mujoco model="panda_table">
   <compiler angle="radian" autolimits="true"/>
@@ -106,7 +112,7 @@
   <contact>
     <!-- the pad's only contact: k_e measured in tests/test_baselines_single_arm.py -->
     <pair name="pad_table" geom1="hand_pad" geom2="table_top" condim="3"
-          friction="0.8 0.8 0.005 0.0001 0.0001" solref="SOLREF" solimp="0.95 0.95 0.001 0.5 2"/>
+          friction="0.8 0.8 0.005 0.0001 0.0001" solref="-128 -2.5" solimp="0.1 0.1 0.001 0.5 2"/>
   </contact>
   <actuator>
     <motor name="joint1" joint="joint1" ctrlrange="-87 87"/>
