@@ -29,25 +29,9 @@ import pinocchio as pin
 
 from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
+from wbc.gains import gain_matrix
 from wbc.layout import Context
 from wbc.task import AccelerationTask, check_pose_reference
-
-
-def _stiffness_block(value: float | np.ndarray, name: str) -> np.ndarray:
-    K = np.asarray(value, dtype=float)
-    if K.ndim == 0:
-        K = K * np.eye(3)
-    elif K.shape == (3,):
-        K = np.diag(K)
-    if K.shape != (3, 3):
-        raise ConfigurationError(f"{name} must be a scalar, (3,) or (3, 3), got shape {K.shape}")
-    if not np.all(np.isfinite(K)) or not np.allclose(K, K.T):
-        raise ConfigurationError(f"{name} must be finite and symmetric, got {K.tolist()}")
-    if np.linalg.eigvalsh(K)[0] <= 0:
-        raise ConfigurationError(
-            f"{name} must be positive definite, got eigenvalues {np.linalg.eigvalsh(K).tolist()}"
-        )
-    return K
 
 
 def pose_error(T_world_object: pin.SE3, T_world_target: pin.SE3) -> np.ndarray:
@@ -94,8 +78,10 @@ class ObjectImpedance(AccelerationTask):
         self.damping_ratio = float(damping_ratio)
         self.stiffness_rate = float(stiffness_rate)
         self.K = np.zeros((6, 6))
-        self.K[:3, :3] = _stiffness_block(translational_stiffness, "translational_stiffness")
-        self.K[3:, 3:] = _stiffness_block(rotational_stiffness, "rotational_stiffness")
+        self.K[:3, :3] = gain_matrix(
+            translational_stiffness, 3, "translational_stiffness", definite=True
+        )
+        self.K[3:, 3:] = gain_matrix(rotational_stiffness, 3, "rotational_stiffness", definite=True)
         self.K_target = self.K.copy()
         self.target: pin.SE3 | None = None  # reference in force (after tank gating)
         self.requested_target: pin.SE3 | None = None  # reference asked for by set_target
@@ -128,9 +114,13 @@ class ObjectImpedance(AccelerationTask):
     ) -> None:
         """Request a new stiffness; it is reached at :attr:`stiffness_rate`, gated by the tank."""
         if translational is not None:
-            self.K_target[:3, :3] = _stiffness_block(translational, "translational_stiffness")
+            self.K_target[:3, :3] = gain_matrix(
+                translational, 3, "translational_stiffness", definite=True
+            )
         if rotational is not None:
-            self.K_target[3:, 3:] = _stiffness_block(rotational, "rotational_stiffness")
+            self.K_target[3:, 3:] = gain_matrix(
+                rotational, 3, "rotational_stiffness", definite=True
+            )
 
     def reset(self, ctx: Context) -> None:
         if self.target is None:

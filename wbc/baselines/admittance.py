@@ -55,11 +55,11 @@ from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_vector, gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
 from .force import Sensor
-from .joint_pd import _gain_matrix, _vector
 from .operational_space import PadController
 
 
@@ -149,8 +149,8 @@ class Admittance(PadController):
                 f"mass={self.mass.tolist()}, damping={self.virtual_damping.tolist()}, "
                 f"stiffness={self.virtual_stiffness.tolist()}"
             )
-        self.force = np.zeros(3) if force is None else _vector(force, 3, "force")
-        K = _gain_matrix(inner_stiffness, 6, "inner_stiffness", definite=True)
+        self.force = np.zeros(3) if force is None else check_vector(force, 3, "force")
+        K = gain_matrix(inner_stiffness, 6, "inner_stiffness", definite=True)
         if not np.isfinite(inner_damping_ratio) or inner_damping_ratio < 0:
             raise ConfigurationError(
                 f"inner_damping_ratio must be finite and >= 0, got {inner_damping_ratio!r}"

@@ -94,6 +94,7 @@ from wbc.controller import Controller
 from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
+from wbc.gains import gain_matrix
 from wbc.grasp import internal_wrench_basis
 from wbc.layout import Context
 from wbc.linalg import spd_inverse, spd_solve
@@ -116,23 +117,6 @@ class EnergyBooks(Protocol):
     def compute(self, ctx: Context) -> object: ...
 
     def after_step(self, ctx: Context, info: object) -> None: ...
-
-
-def _stiffness_block(value: float | np.ndarray, name: str) -> np.ndarray:
-    K = np.asarray(value, dtype=float)
-    if K.ndim == 0:
-        K = K * np.eye(3)
-    elif K.shape == (3,):
-        K = np.diag(K)
-    if K.shape != (3, 3):
-        raise ConfigurationError(f"{name} must be a scalar, (3,) or (3, 3), got shape {K.shape}")
-    if not np.all(np.isfinite(K)) or not np.allclose(K, K.T):
-        raise ConfigurationError(f"{name} must be finite and symmetric, got {K.tolist()}")
-    if np.linalg.eigvalsh(K)[0] <= 0:
-        raise ConfigurationError(
-            f"{name} must be positive definite, got eigenvalues {np.linalg.eigvalsh(K).tolist()}"
-        )
-    return K
 
 
 class ObjectReference:
@@ -175,8 +159,10 @@ class ObjectReference:
         self.damping_ratio = float(damping_ratio)
         self.stiffness_rate = float(stiffness_rate)
         self.K = np.zeros((6, 6))
-        self.K[:3, :3] = _stiffness_block(translational_stiffness, "translational_stiffness")
-        self.K[3:, 3:] = _stiffness_block(rotational_stiffness, "rotational_stiffness")
+        self.K[:3, :3] = gain_matrix(
+            translational_stiffness, 3, "translational_stiffness", definite=True
+        )
+        self.K[3:, 3:] = gain_matrix(rotational_stiffness, 3, "rotational_stiffness", definite=True)
         self.K_target = self.K.copy()
         self.D = np.zeros((6, 6))
         self.target: pin.SE3 | None = None
@@ -212,9 +198,13 @@ class ObjectReference:
     ) -> None:
         """Request a new stiffness; ``K`` moves toward it at :attr:`stiffness_rate`."""
         if translational is not None:
-            self.K_target[:3, :3] = _stiffness_block(translational, "translational_stiffness")
+            self.K_target[:3, :3] = gain_matrix(
+                translational, 3, "translational_stiffness", definite=True
+            )
         if rotational is not None:
-            self.K_target[3:, 3:] = _stiffness_block(rotational, "rotational_stiffness")
+            self.K_target[3:, 3:] = gain_matrix(
+                rotational, 3, "rotational_stiffness", definite=True
+            )
 
     def reset(self, state: State) -> None:
         """Latch the current object pose as the target if none was set."""

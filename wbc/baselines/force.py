@@ -58,12 +58,12 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_vector, gain_matrix
 from wbc.linalg import cross
 from wbc.model import RobotModel
 from wbc.state import State
 from wbc.world import MujocoWorld
 
-from .joint_pd import _gain_matrix, _vector
 from .operational_space import PadController
 
 Sensor = Callable[[], np.ndarray]
@@ -158,7 +158,7 @@ class ForceIntegrator:
         integral_limit: float = 20.0,
         contact_threshold: float = 0.5,
     ) -> None:
-        self.gain = np.diag(_gain_matrix(integral_gain, n, "integral_gain", definite=False)).copy()
+        self.gain = np.diag(gain_matrix(integral_gain, n, "integral_gain", definite=False)).copy()
         for name, value in (
             ("integral_limit", integral_limit),
             ("contact_threshold", contact_threshold),
@@ -191,7 +191,7 @@ class ForceIntegrator:
 
 
 def _unit(value: ArrayLike, name: str) -> np.ndarray:
-    n = _vector(value, 3, name)
+    n = check_vector(value, 3, name)
     norm = float(np.linalg.norm(n))
     if norm < 1e-9:
         raise ConfigurationError(f"{name} must be a non-zero 3-vector, got {n.tolist()}")
@@ -259,13 +259,13 @@ class ExplicitForce(PadController):
         if not np.isfinite(dt) or dt <= 0:
             raise ConfigurationError(f"dt must be > 0, got {dt!r}")
         self.sensor = sensor
-        self.force = _vector(force, 3, "force")
-        self.force_gain = _gain_matrix(force_gain, 3, "force_gain", definite=False)
-        self.damping = _gain_matrix(damping, 3, "damping", definite=False)
-        self.rotational_stiffness = _gain_matrix(
+        self.force = check_vector(force, 3, "force")
+        self.force_gain = gain_matrix(force_gain, 3, "force_gain", definite=False)
+        self.damping = gain_matrix(damping, 3, "damping", definite=False)
+        self.rotational_stiffness = gain_matrix(
             rotational_stiffness, 3, "rotational_stiffness", definite=False
         )
-        self.rotational_damping = _gain_matrix(
+        self.rotational_damping = gain_matrix(
             rotational_damping, 3, "rotational_damping", definite=False
         )
         self.integrator = ForceIntegrator(
@@ -280,7 +280,7 @@ class ExplicitForce(PadController):
 
     def set_force(self, force: ArrayLike) -> None:
         """Change ``F_d`` ``(3,)`` [N] (force on the environment, world frame)."""
-        self.force = _vector(force, 3, "force")
+        self.force = check_vector(force, 3, "force")
 
     def reset(self, state: State) -> None:
         super().reset(state)

@@ -49,11 +49,11 @@ from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
 from wbc.exceptions import ConfigurationError
+from wbc.gains import gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
 from .force import ForceIntegrator, Sensor, _unit
-from .joint_pd import _gain_matrix
 from .operational_space import PadController
 
 
@@ -136,7 +136,7 @@ class HybridForcePosition(PadController):
         self.sensor = sensor
         self.normal = _unit(np.array([0.0, 0.0, -1.0]) if normal is None else normal, "normal")
         self.force = float(force)
-        self.stiffness = _gain_matrix(stiffness, 6, "stiffness", definite=False)
+        self.stiffness = gain_matrix(stiffness, 6, "stiffness", definite=False)
         self.motion_damping = damping_from_ratio(self.stiffness, np.eye(6), float(damping_ratio))
         self.force_gain = float(force_gain)
         self.damping = float(damping)

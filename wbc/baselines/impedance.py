@@ -38,10 +38,11 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
+from wbc.gains import damping_choice, gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
-from .joint_pd import JointPD, _damping_choice, _gain_matrix
+from .joint_pd import JointPD
 from .operational_space import PadController
 
 __all__ = ["CartesianImpedance", "JointImpedance"]
@@ -120,8 +121,8 @@ class CartesianImpedance(PadController):
             fallback_damping=fallback_damping,
             clip_tolerance=clip_tolerance,
         )
-        self.stiffness = _gain_matrix(stiffness, 6, "stiffness", definite=False)
-        fixed, self.damping_ratio = _damping_choice(damping, damping_ratio, 6)
+        self.stiffness = gain_matrix(stiffness, 6, "stiffness", definite=False)
+        fixed, self.damping_ratio = damping_choice(damping, damping_ratio, 6)
         self.damping = np.zeros((6, 6)) if fixed is None else fixed
         self.start_inertia: np.ndarray | None = None  # Λ used by the damping design
 

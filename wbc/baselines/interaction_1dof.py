@@ -34,10 +34,9 @@ from numpy.typing import ArrayLike
 
 from wbc.controller import Controller
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_vector
 from wbc.model import RobotModel
 from wbc.state import State
-
-from .joint_pd import _vector
 
 
 def _gains(value: ArrayLike, n: int, name: str) -> np.ndarray:
@@ -57,12 +56,14 @@ class _JointLaw(Controller):
         if not np.isfinite(dt) or dt <= 0:
             raise ConfigurationError(f"dt must be > 0, got {dt!r}")
         self.dt = float(dt)
-        self.reference = None if reference is None else _vector(reference, robot.na, "reference")
+        self.reference = (
+            None if reference is None else check_vector(reference, robot.na, "reference")
+        )
 
     def set_reference(self, reference: ArrayLike) -> None:
         """Set ``R`` ``(na,)`` [m or rad]."""
         na = self.robot.na
-        self.reference = _vector(np.broadcast_to(reference, (na,)), na, "reference")
+        self.reference = check_vector(np.broadcast_to(reference, (na,)), na, "reference")
 
     def reset(self, state: State) -> None:
         if self.reference is None:

@@ -48,12 +48,11 @@ from numpy.typing import ArrayLike
 from wbc.controller import Controller
 from wbc.damping import damping_from_ratio
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_vector, damping_choice, gain_matrix
 from wbc.linalg import spd_inverse
 from wbc.model import RobotModel
 from wbc.state import State
 from wbc.tasks.object_impedance import pose_error
-
-from .joint_pd import _damping_choice, _gain_matrix, _vector
 
 __all__ = [
     "OperationalSpace",
@@ -183,16 +182,16 @@ class PadController(Controller):
         self._act = robot.actuated_v
         self._full = bool(np.array_equal(self._act, np.arange(robot.nv)))
         self._q_idx = robot.actuated_q
-        self.posture_stiffness = _gain_matrix(
+        self.posture_stiffness = gain_matrix(
             posture_stiffness, na, "posture_stiffness", definite=False
         )
-        self.posture_damping = _gain_matrix(posture_damping, na, "posture_damping", definite=False)
+        self.posture_damping = gain_matrix(posture_damping, na, "posture_damping", definite=False)
         self.null_space_torque = (
             np.zeros(na)
             if null_space_torque is None
-            else _vector(null_space_torque, na, "null_space_torque")
+            else check_vector(null_space_torque, na, "null_space_torque")
         )
-        self.posture = None if posture is None else _vector(posture, na, "posture")
+        self.posture = None if posture is None else check_vector(posture, na, "posture")
         self.target: pin.SE3 | None = None
         self.target_velocity = np.zeros(6)
         self.target_acceleration = np.zeros(6)
@@ -225,9 +224,11 @@ class PadController(Controller):
             and np.all(np.isfinite(T_world_target.rotation))
         ):
             raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
-        v_d = np.zeros(6) if velocity is None else _vector(velocity, 6, "target velocity")
+        v_d = np.zeros(6) if velocity is None else check_vector(velocity, 6, "target velocity")
         a_d = (
-            np.zeros(6) if acceleration is None else _vector(acceleration, 6, "target acceleration")
+            np.zeros(6)
+            if acceleration is None
+            else check_vector(acceleration, 6, "target acceleration")
         )
         self.target = T_world_target.copy()
         self.target_velocity, self.target_acceleration = v_d, a_d
@@ -348,8 +349,8 @@ class OperationalSpace(PadController):
             fallback_damping=fallback_damping,
             clip_tolerance=clip_tolerance,
         )
-        self.stiffness = _gain_matrix(stiffness, 6, "stiffness", definite=False)
-        fixed, self.damping_ratio = _damping_choice(damping, damping_ratio, 6)
+        self.stiffness = gain_matrix(stiffness, 6, "stiffness", definite=False)
+        fixed, self.damping_ratio = damping_choice(damping, damping_ratio, 6)
         if fixed is None:
             assert self.damping_ratio is not None
             fixed = damping_from_ratio(self.stiffness, np.eye(6), self.damping_ratio)

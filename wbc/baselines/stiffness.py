@@ -30,10 +30,10 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_vector
 from wbc.model import RobotModel
 
 from .impedance import CartesianImpedance
-from .joint_pd import _vector
 
 __all__ = ["StiffnessControl"]
 
@@ -91,7 +91,7 @@ class StiffnessControl(CartesianImpedance):
             raise ConfigurationError(
                 f"contact must be a pinocchio.SE3, got {type(contact).__name__}"
             )
-        n = -contact.rotation[:, 2] if normal is None else _vector(normal, 3, "normal")
+        n = -contact.rotation[:, 2] if normal is None else check_vector(normal, 3, "normal")
         norm = float(np.linalg.norm(n))
         if norm < 1e-9:
             raise ConfigurationError(f"normal must be a non-zero vector, got {normal!r}")
