@@ -1,9 +1,9 @@
-"""Command line: ``wbc list``, ``wbc run``, ``wbc bench``.
+"""Command line: ``wbc list``, ``wbc run``, ``wbc bench``, ``wbc compare``.
 
 Exit status of ``wbc run``: 0 when every metric met its bound, 1 when one did
 not; of every command: 2 on a configuration error (unknown scenario,
-parameter or solver, bad value). ``wbc bench`` reports its timing targets but
-does not fail on them.
+parameter or solver, bad value). ``wbc bench`` and ``wbc compare`` report
+their tables but do not fail on the numbers.
 """
 
 from __future__ import annotations
