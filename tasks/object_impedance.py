@@ -31,15 +31,7 @@ from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
 from wbc.gains import gain_matrix
 from wbc.layout import Context
-from wbc.task import AccelerationTask, check_pose_reference
-
-
-def pose_error(T_world_object: pin.SE3, T_world_target: pin.SE3) -> np.ndarray:
-    """``(p − p_d, log(R R_dᵀ))`` in the world frame, shape ``(6,)`` [m, rad]."""
-    e = np.empty(6)
-    e[:3] = T_world_object.translation - T_world_target.translation
-    e[3:] = pin.log3(T_world_object.rotation @ T_world_target.rotation.T)
-    return e
+from wbc.task import AccelerationTask, check_pose_reference, pose_error
 
 
 class ObjectImpedance(AccelerationTask):

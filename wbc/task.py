@@ -48,6 +48,14 @@ def check_weight(weight: float | np.ndarray, name: str = "weight") -> float | np
     return float(w) if w.ndim == 0 else w
 
 
+def pose_error(T_world_object: pin.SE3, T_world_target: pin.SE3) -> np.ndarray:
+    """``(p − p_d, log(R R_dᵀ))`` in the world frame, shape ``(6,)`` [m, rad]."""
+    e = np.empty(6)
+    e[:3] = T_world_object.translation - T_world_target.translation
+    e[3:] = pin.log3(T_world_object.rotation @ T_world_target.rotation.T)
+    return e
+
+
 def check_pose_reference(
     T_world_target: pin.SE3,
     velocity: np.ndarray | None = None,

@@ -31,6 +31,7 @@ from .stiffness import StiffnessControl
 from .admittance import Admittance, second_order_response
 from .constrained_osc import (
     ConstrainedOSC,
+    GraspLaw,
     ObjectReference,
     SqueezeSetpoint,
     constrained_dynamics,
@@ -65,6 +66,7 @@ __all__ = [
     # --- dual-arm grasp, force control, 1-DoF interaction
     "Admittance",
     "ConstrainedOSC",
+    "GraspLaw",
     "ContactForceSensor",
     "DecentralizedImpedance",
     "ExplicitForce",

@@ -100,7 +100,7 @@ from wbc.layout import Context
 from wbc.linalg import spd_inverse, spd_solve
 from wbc.model import RobotModel
 from wbc.state import State
-from wbc.tasks.object_impedance import pose_error
+from wbc.task import pose_error
 
 
 class EnergyBooks(Protocol):
@@ -341,7 +341,100 @@ def constrained_dynamics(
     return qdd, wrenches.reshape(-1, 6)
 
 
-class ConstrainedOSC(Controller):
+class GraspLaw(Controller):
+    """Base of the analytic grasp laws: object reference, squeeze setpoint, tank books.
+
+    Gives the scenarios' interface (``set_target``, ``set_squeeze``,
+    ``impedance``, ``internal``) to an analytic controller, checks the model and
+    the grasp, latches the posture at :meth:`reset` and keeps the books of an
+    optional energy tank (``enabled=False``) every step.
+
+    Args:
+        robot: A setup with an object and at least ``min_pads`` pads.
+
+    Keyword Args:
+        translational_stiffness, rotational_stiffness, damping_ratio: Of the
+            object spring (:class:`ObjectReference`).
+        squeeze: Initial squeeze setpoint [N].
+        posture_stiffness: ``K_n`` of the null-space posture [1/s²].
+        posture_damping_ratio: ``ζ_n`` of the posture [-].
+        dt: Control period [s].
+        tank: A books-only energy tank whose springs include :attr:`spring`.
+        fallback_damping: See :class:`~wbc.controller.Controller`.
+    """
+
+    #: Fewest pads the law needs.
+    min_pads = 1
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        translational_stiffness: float | np.ndarray = 1000.0,
+        rotational_stiffness: float | np.ndarray = 30.0,
+        damping_ratio: float = 1.0,
+        squeeze: float = 0.0,
+        posture_stiffness: float = 25.0,
+        posture_damping_ratio: float = 1.0,
+        dt: float = 1e-3,
+        tank: EnergyBooks | None = None,
+        fallback_damping: float = 5.0,
+    ) -> None:
+        super().__init__(robot, fallback_damping=fallback_damping)
+        if not robot.has_object:
+            raise ConfigurationError(f"{type(self).__name__} needs a model with an object")
+        if len(robot.pads) < self.min_pads:
+            raise ConfigurationError(
+                f"{type(self).__name__} needs at least {self.min_pads} pads, got {len(robot.pads)}"
+            )
+        if not np.isfinite(dt) or dt <= 0:
+            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+        self.impedance = ObjectReference(
+            translational_stiffness, rotational_stiffness, damping_ratio=damping_ratio
+        )
+        self.internal = SqueezeSetpoint(squeeze)
+        self.spring: Any = self.impedance
+        self.posture_stiffness = _check_gain("posture_stiffness", posture_stiffness)
+        self.posture_damping_ratio = _check_gain("posture_damping_ratio", posture_damping_ratio)
+        self.dt = float(dt)
+        self.tank = _check_books(tank)
+        self._formulation = Formulation()
+        self._q0: np.ndarray | None = None
+
+    def set_target(
+        self,
+        T_world_target: pin.SE3,
+        velocity: np.ndarray | None = None,
+        acceleration: np.ndarray | None = None,
+    ) -> None:
+        """Set the object reference (see :meth:`ObjectReference.set_target`)."""
+        self.impedance.set_target(T_world_target, velocity, acceleration)
+
+    def set_squeeze(self, squeeze: float) -> None:
+        """Set the squeeze setpoint ``s_d`` [N]."""
+        self.internal.set_squeeze(squeeze)
+
+    def reset(self, state: State) -> None:
+        if len(state.grasp) < self.min_pads:
+            raise ConfigurationError(
+                f"{type(self).__name__} needs a grasp with {self.min_pads} pads (set_grasp())"
+            )
+        self.impedance.reset(state)
+        self._q0 = state.q_actuated.copy()
+        if self.tank is not None:
+            self.tank.reset(self._formulation.context(state, self.dt))
+
+    def keep_books(self, state: State) -> None:
+        """Let the books-only tank see this tick (call at the end of ``compute``)."""
+        if self.tank is not None:
+            self.tank.compute(self._formulation.context(state, self.dt))
+
+    def after_step(self, state: State) -> None:
+        if self.tank is not None:
+            self.tank.after_step(self._formulation.context(state, self.dt), self.info)
+
+
+class ConstrainedOSC(GraspLaw):
     """Constrained operational-space control of the grasped object (see the module doc).
 
     Args:
@@ -380,6 +473,7 @@ class ConstrainedOSC(Controller):
     """
 
     name = "constrained_osc"
+    min_pads = 2
 
     def __init__(
         self,
@@ -398,9 +492,18 @@ class ConstrainedOSC(Controller):
         tank: EnergyBooks | None = None,
         fallback_damping: float = 5.0,
     ) -> None:
-        super().__init__(robot, fallback_damping=fallback_damping)
-        if not robot.has_object:
-            raise ConfigurationError("ConstrainedOSC needs a model with an object")
+        super().__init__(
+            robot,
+            translational_stiffness=translational_stiffness,
+            rotational_stiffness=rotational_stiffness,
+            damping_ratio=damping_ratio,
+            squeeze=squeeze,
+            posture_stiffness=posture_stiffness,
+            posture_damping_ratio=posture_damping_ratio,
+            dt=dt,
+            tank=tank,
+            fallback_damping=fallback_damping,
+        )
         if friction_coefficient is not None and not (
             np.isfinite(friction_coefficient) and friction_coefficient > 0
         ):
@@ -411,55 +514,13 @@ class ConstrainedOSC(Controller):
             None if friction_coefficient is None else float(friction_coefficient)
         )
         self.squeeze = 0.0  # squeeze used at the last step [N] (>= the setpoint)
-        if len(robot.pads) < 2:
-            raise ConfigurationError(
-                f"ConstrainedOSC needs at least two pads to squeeze, got {len(robot.pads)}"
-            )
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
-        self.impedance = ObjectReference(
-            translational_stiffness, rotational_stiffness, damping_ratio=damping_ratio
-        )
-        self.internal = SqueezeSetpoint(squeeze)
-        self.spring = self.impedance
-        self.posture_stiffness = _check_gain("posture_stiffness", posture_stiffness)
-        self.posture_damping_ratio = _check_gain("posture_damping_ratio", posture_damping_ratio)
         self.contact_stiffness = _check_gain("contact_stiffness", contact_stiffness)
         self.contact_damping = _check_gain("contact_damping", contact_damping)
-        self.dt = float(dt)
-        self.tank = _check_books(tank)
-        self._formulation = Formulation()
-        self._q0: np.ndarray | None = None
         self._basis: tuple = (None, None, 0.0)  # (grasp, squeeze direction, ŝᵀn)
         self.wrenches = np.zeros((0, 6))
         self.qdd = np.zeros(robot.nv)
         self.object_acceleration = np.zeros(6)
         self.object_inertia = np.eye(6)
-
-    # ------------------------------------------------------------ reference
-
-    def set_target(
-        self,
-        T_world_target: pin.SE3,
-        velocity: np.ndarray | None = None,
-        acceleration: np.ndarray | None = None,
-    ) -> None:
-        """Set the object reference (see :meth:`ObjectReference.set_target`)."""
-        self.impedance.set_target(T_world_target, velocity, acceleration)
-
-    def set_squeeze(self, squeeze: float) -> None:
-        """Set the squeeze setpoint ``s_d`` [N]."""
-        self.internal.set_squeeze(squeeze)
-
-    # ------------------------------------------------------------ law
-
-    def reset(self, state: State) -> None:
-        if not state.grasp or len(state.grasp) < 2:
-            raise ConfigurationError("ConstrainedOSC needs a grasp with two pads (set_grasp())")
-        self.impedance.reset(state)
-        self._q0 = state.q_actuated.copy()
-        if self.tank is not None:
-            self.tank.reset(self._formulation.context(state, self.dt))
 
     def _squeeze_direction(self, state: State) -> tuple[np.ndarray, float]:
         grasp, s_hat, scale = self._basis
@@ -547,13 +608,8 @@ class ConstrainedOSC(Controller):
         self.wrenches = lam.reshape(-1, 6)
         self.info.qdd = qdd.copy()
         self.info.wrenches = self.wrenches.copy()
-        if self.tank is not None:
-            self.tank.compute(self._formulation.context(state, self.dt))
+        self.keep_books(state)
         return tau
-
-    def after_step(self, state: State) -> None:
-        if self.tank is not None:
-            self.tank.after_step(self._formulation.context(state, self.dt), self.info)
 
 
 class _StateOnly:

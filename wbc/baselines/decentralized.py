@@ -45,23 +45,17 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from wbc.controller import Controller
 from wbc.damping import damping_from_ratio_fast
-from wbc.exceptions import ConfigurationError
-from wbc.formulation import Formulation
 from wbc.linalg import cross, spd_inverse
 from wbc.model import RobotModel
 from wbc.state import State
-from wbc.tasks.object_impedance import pose_error
+from wbc.task import pose_error
 
 from .constrained_osc import (
     EnergyBooks,
+    GraspLaw,
     ObjectReference,
-    SqueezeSetpoint,
-    _check_books,
-    _check_gain,
 )
 
 _GRAVITY = 9.81  # [m/s²]
@@ -148,7 +142,7 @@ class PadSprings:
         return 0.5 * float(np.einsum("ij,jk,ik->", e, K, e))
 
 
-class DecentralizedImpedance(Controller):
+class DecentralizedImpedance(GraspLaw):
     """One Cartesian impedance per arm toward the pad targets of the object reference.
 
     See the module docstring for the law and what it renders.
@@ -192,49 +186,25 @@ class DecentralizedImpedance(Controller):
         tank: EnergyBooks | None = None,
         fallback_damping: float = 5.0,
     ) -> None:
-        super().__init__(robot, fallback_damping=fallback_damping)
-        if not robot.has_object or not robot.pads:
-            raise ConfigurationError("DecentralizedImpedance needs a model with an object and pads")
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
-        self.impedance = ObjectReference(
-            translational_stiffness, rotational_stiffness, damping_ratio=damping_ratio
+        super().__init__(
+            robot,
+            translational_stiffness=translational_stiffness,
+            rotational_stiffness=rotational_stiffness,
+            damping_ratio=damping_ratio,
+            squeeze=squeeze,
+            posture_stiffness=posture_stiffness,
+            posture_damping_ratio=posture_damping_ratio,
+            dt=dt,
+            tank=tank,
+            fallback_damping=fallback_damping,
         )
-        self.internal = SqueezeSetpoint(squeeze)
         self.spring = PadSprings(self)
-        self.posture_stiffness = _check_gain("posture_stiffness", posture_stiffness)
-        self.posture_damping_ratio = _check_gain("posture_damping_ratio", posture_damping_ratio)
         self.weight_feedforward = bool(weight_feedforward)
-        self.dt = float(dt)
-        self.tank = _check_books(tank)
-        self._formulation = Formulation()
-        self._q0: np.ndarray | None = None
 
     @property
     def pad_stiffness(self) -> np.ndarray:
         """``K_i = K / k`` of each pad ``(6, 6)``."""
         return self.impedance.K / max(len(self.robot.pads), 1)
-
-    def set_target(
-        self,
-        T_world_target: pin.SE3,
-        velocity: np.ndarray | None = None,
-        acceleration: np.ndarray | None = None,
-    ) -> None:
-        """Set the object reference (acceleration unused: no inertia feedforward)."""
-        self.impedance.set_target(T_world_target, velocity, acceleration)
-
-    def set_squeeze(self, squeeze: float) -> None:
-        """Set the squeeze setpoint ``s_d`` [N]."""
-        self.internal.set_squeeze(squeeze)
-
-    def reset(self, state: State) -> None:
-        if not state.grasp:
-            raise ConfigurationError("DecentralizedImpedance needs a grasp (state.set_grasp())")
-        self.impedance.reset(state)
-        self._q0 = state.q_actuated.copy()
-        if self.tank is not None:
-            self.tank.reset(self._formulation.context(state, self.dt))
 
     def compute(self, state: State) -> np.ndarray:
         if self._q0 is None:
@@ -264,10 +234,5 @@ class DecentralizedImpedance(Controller):
             damping = 2.0 * self.posture_damping_ratio * np.sqrt(self.posture_stiffness)
             qdd0 = self.posture_stiffness * (self._q0 - state.q_actuated) - damping * state.v[act]
             tau += N.T @ (state.M[np.ix_(act, act)] @ qdd0)
-        if self.tank is not None:
-            self.tank.compute(self._formulation.context(state, self.dt))
+        self.keep_books(state)
         return tau
-
-    def after_step(self, state: State) -> None:
-        if self.tank is not None:
-            self.tank.after_step(self._formulation.context(state, self.dt), self.info)

@@ -52,7 +52,7 @@ from wbc.gains import check_vector, damping_choice, gain_matrix
 from wbc.linalg import spd_inverse
 from wbc.model import RobotModel
 from wbc.state import State
-from wbc.tasks.object_impedance import pose_error
+from wbc.task import pose_error
 
 __all__ = [
     "OperationalSpace",
