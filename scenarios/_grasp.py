@@ -404,7 +404,3 @@ def energy_audit(log: Log, params: dict[str, Any]) -> float:
     storage = log["kinetic_energy"] + log["spring_energy"]
     injected = storage - storage[0] - port_work(log)
     return float(np.max(injected) - (params["tank_initial"] - params["tank_minimum"]))
-
-
-def params_summary(params: dict[str, Any]) -> str:
-    return ", ".join(f"{k}={v}" for k, v in params.items())

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
-from .linalg import cho_factor, cho_solve, cross, spd_inverse, spd_solve
+from .linalg import cho_factor, cho_solve, cross, spd_inverse
 from .model import Pad, RobotModel
 
 _ZERO_MOTION = pin.Motion.Zero()
@@ -239,29 +239,14 @@ class State:
         return self._cache["J_contacts"]
 
     @property
-    def constrained_mobility(self) -> np.ndarray:
-        """``P = M⁻¹ − M⁻¹J_cᵀ(J_c M⁻¹ J_cᵀ)⁻¹J_c M⁻¹``, ``(nv, nv)``.
-
-        The response ``q̈ = P f`` of the grasped (closed-chain) system to a
-        generalized force ``f`` with the grasp constraints holding.
-        """
-        if "P" not in self._cache:
-            M_inv, Jc = self.M_inv, self.J_contacts
-            if Jc.shape[0] == 0:
-                P = M_inv
-            else:
-                MJt = M_inv @ Jc.T
-                P = M_inv - MJt @ spd_solve(Jc @ MJt, MJt.T)
-            self._cache["P"] = P
-        return self._cache["P"]
-
-    @property
     def object_inertia(self) -> np.ndarray:
         """Closed-chain apparent inertia ``Λ_c = (J_o P J_oᵀ)⁻¹`` of the object, ``(6, 6)``.
 
         The inertia the object shows to an external wrench at its origin
         (world-aligned) when the hands hold it and the torques are fixed: the
         object's own inertia plus what the arms add through the grasp.
+        ``P = M⁻¹ − M⁻¹J_cᵀ(J_c M⁻¹ J_cᵀ)⁻¹J_c M⁻¹`` is the response ``q̈ = P f``
+        of the grasped system to a generalized force ``f``.
         """
         if "Lambda_c" not in self._cache:
             # (J_o P J_oᵀ)⁻¹ is the object block of (J M⁻¹ Jᵀ)⁻¹ with J = [J_c; J_o]

@@ -59,7 +59,7 @@ from wbc.gains import check_vector, gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
-from .force import Sensor
+from .force import Sensor, check_sensed
 from .operational_space import PadController
 
 
@@ -134,12 +134,7 @@ class Admittance(PadController):
             posture_damping=posture_damping,
             fallback_damping=fallback_damping,
         )
-        if not callable(sensor):
-            raise ConfigurationError(f"sensor must be callable, got {sensor!r}")
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
-        self.sensor = sensor
-        self.dt = float(dt)
+        self.sensor, self.dt = check_sensed(sensor, dt)
         self.mass = _diagonal(mass, "mass")
         self.virtual_damping = _diagonal(damping, "damping")
         self.virtual_stiffness = _diagonal(stiffness, "stiffness")

@@ -190,6 +190,15 @@ class ForceIntegrator:
         return self.gain * self.value
 
 
+def check_sensed(sensor: Sensor, dt: float) -> tuple[Sensor, float]:
+    """The sensor and control period of a force-sensing law, checked."""
+    if not callable(sensor):
+        raise ConfigurationError(f"sensor must be callable, got {sensor!r}")
+    if not np.isfinite(dt) or dt <= 0:
+        raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+    return sensor, float(dt)
+
+
 def _unit(value: ArrayLike, name: str) -> np.ndarray:
     n = check_vector(value, 3, name)
     norm = float(np.linalg.norm(n))
@@ -254,11 +263,7 @@ class ExplicitForce(PadController):
             posture_damping=posture_damping,
             fallback_damping=fallback_damping,
         )
-        if not callable(sensor):
-            raise ConfigurationError(f"sensor must be callable, got {sensor!r}")
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
-        self.sensor = sensor
+        self.sensor, self.dt = check_sensed(sensor, dt)
         self.force = check_vector(force, 3, "force")
         self.force_gain = gain_matrix(force_gain, 3, "force_gain", definite=False)
         self.damping = gain_matrix(damping, 3, "damping", definite=False)
@@ -275,7 +280,6 @@ class ExplicitForce(PadController):
             integral_limit=integral_limit,
             contact_threshold=contact_threshold,
         )
-        self.dt = float(dt)
         self.measured = np.zeros(3)  # F of the last step [N]
 
     def set_force(self, force: ArrayLike) -> None:

@@ -53,7 +53,7 @@ from wbc.gains import gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
-from .force import ForceIntegrator, Sensor, _unit
+from .force import ForceIntegrator, Sensor, _unit, check_sensed
 from .operational_space import PadController
 
 
@@ -122,10 +122,7 @@ class HybridForcePosition(PadController):
             posture_damping=posture_damping,
             fallback_damping=fallback_damping,
         )
-        if not callable(sensor):
-            raise ConfigurationError(f"sensor must be callable, got {sensor!r}")
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+        self.sensor, self.dt = check_sensed(sensor, dt)
         for name, value in (("force", force), ("force_gain", force_gain), ("damping", damping)):
             if not np.isfinite(value) or value < 0:
                 raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
@@ -133,7 +130,6 @@ class HybridForcePosition(PadController):
             raise ConfigurationError(
                 f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
             )
-        self.sensor = sensor
         self.normal = _unit(np.array([0.0, 0.0, -1.0]) if normal is None else normal, "normal")
         self.force = float(force)
         self.stiffness = gain_matrix(stiffness, 6, "stiffness", definite=False)
@@ -147,7 +143,6 @@ class HybridForcePosition(PadController):
             integral_limit=integral_limit,
             contact_threshold=contact_threshold,
         )
-        self.dt = float(dt)
         self.measured = 0.0
         self.selection = np.eye(6)
         self.selection[:3, :3] -= np.outer(self.normal, self.normal)
