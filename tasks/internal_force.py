@@ -41,7 +41,8 @@ class InternalForce(Task):
     def __init__(self, squeeze: float, *, weight: float = 1e-2, rest_weight: float = 1e-3) -> None:
         super().__init__(weight=weight)
         self.rest_weight = float(rest_weight)
-        self._rows: tuple = (None, None, None)  # (grasp, rows, squeeze scale)
+        # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR)
+        self._rows: tuple = (None, None)
         self.squeeze = 0.0
         self.set_squeeze(squeeze)
 
@@ -51,24 +52,39 @@ class InternalForce(Task):
             raise ConfigurationError(f"squeeze must be finite and >= 0, got {squeeze!r}")
         self.squeeze = float(squeeze)
 
+    def _grasp_rows(self, ctx: Context) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+        """Rows ``[ŝᵀ; E_rᵀ]``, squeeze scale ``ŝᵀn``, weights, and ``RᵀWR`` of this grasp."""
+        # null(G) is fixed in contact coordinates while the grasp lasts (G only
+        # rotates with the object), so the rows are computed once per grasp
+        grasp, weights, *cached = self._rows
+        if grasp is not ctx.state.grasp or weights != (self.weight, self.rest_weight):
+            basis = internal_wrench_basis(ctx.state.G)
+            normal = np.zeros(6 * ctx.layout.n_contacts)
+            normal[2::6] = 1.0
+            rows = np.vstack([basis.squeeze, basis.rest.T])
+            w = np.full(rows.shape[0], self.rest_weight)
+            w[0] = self.weight
+            cached = [rows, float(basis.squeeze @ normal), w, rows.T @ (rows * w[:, None])]
+            self._rows = (ctx.state.grasp, (self.weight, self.rest_weight), *cached)
+        return tuple(cached)  # type: ignore[return-value]
+
     def compute(self, ctx: Context) -> Objective:
         layout = ctx.layout
         if layout.n_contacts < 2:
             return Objective.empty(layout.n)
-        # null(G) is fixed in contact coordinates while the grasp lasts (G only
-        # rotates with the object), so the rows are computed once per grasp
-        grasp, rows, scale = self._rows
-        if grasp is not ctx.state.grasp:
-            basis = internal_wrench_basis(ctx.state.G)
-            normal = np.zeros(6 * layout.n_contacts)
-            normal[2::6] = 1.0
-            rows = np.vstack([basis.squeeze, basis.rest.T])
-            scale = float(basis.squeeze @ normal)
-            self._rows = (ctx.state.grasp, rows, scale)
+        rows, scale, w, _ = self._grasp_rows(ctx)
         A = np.zeros((rows.shape[0], layout.n))
         A[:, layout.wrenches] = rows
         b = np.zeros(rows.shape[0])
         b[0] = self.squeeze * scale
-        w = np.full(rows.shape[0], self.rest_weight)
-        w[0] = self.weight
-        return Objective(A, b, w)
+        return Objective(A, b, w.copy())
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        # only the wrench block, with RᵀWR fixed while the grasp lasts
+        layout = ctx.layout
+        if layout.n_contacts < 2:
+            return
+        rows, scale, w, RtWR = self._grasp_rows(ctx)
+        block = layout.wrenches
+        H[block, block] += RtWR
+        g[block] -= (w[0] * self.squeeze * scale) * rows[0]

@@ -97,13 +97,25 @@ class Posture(Task):
         except np.linalg.LinAlgError:
             return np.eye(nv) - np.linalg.pinv(J, rcond=1e-8) @ J
 
-    def compute(self, ctx: Context) -> Objective:
+    def _terms(self, ctx: Context) -> tuple[np.ndarray, np.ndarray]:
+        """Projector ``N`` and desired acceleration ``q̈_des`` ``(nv,)``."""
         state = ctx.state
         act = state.robot.actuated_v
         qdd_des = np.zeros(state.model.nv)
         damping = 2.0 * self.damping_ratio * np.sqrt(self.stiffness)
         qdd_des[act] = -self.stiffness * self.error(ctx) - damping * state.v[act]
-        N = self.projector(ctx)
+        return self.projector(ctx), qdd_des
+
+    def compute(self, ctx: Context) -> Objective:
+        N, qdd_des = self._terms(ctx)
         A = np.zeros((N.shape[0], ctx.layout.n))
         A[:, ctx.layout.qdd] = N
         return Objective(A, N @ qdd_des, self.weight)
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        # N is symmetric and idempotent (NᵀN = N): H_qq += w N, g_q −= w N q̈_des
+        N, qdd_des = self._terms(ctx)
+        nv = N.shape[0]
+        wN = self.weight * N
+        H[:nv, :nv] += wN
+        g[:nv] -= wN @ qdd_des

@@ -38,3 +38,15 @@ class Regularization(Task):
         w = np.concatenate([np.full(n, w_q), np.full(na, w_t)])
         w[layout.wrenches] = w_l
         return Objective(A, b, w)
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        # diagonal on x, plus w_τ ‖T x + t₀‖² through the torque map
+        layout = ctx.layout
+        w_q, w_l, w_t = self.weights
+        diagonal = H.reshape(-1)[:: layout.n + 1]  # a view of H's diagonal
+        diagonal[layout.qdd] += w_q
+        diagonal[layout.wrenches] += w_l
+        if w_t:
+            T = ctx.tau_matrix
+            H += w_t * (T.T @ T)
+            g += w_t * (ctx.tau_offset @ T)

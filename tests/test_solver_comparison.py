@@ -94,12 +94,6 @@ class Recorded:
         return self.tau_matrix @ x + self.tau_offset
 
 
-def _copy(qp: QuadraticProgram) -> QuadraticProgram:
-    # deep copies: the assembly may reuse its buffers from one tick to the next
-    blocks = (qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
-    return QuadraticProgram(*(np.array(block, copy=True) for block in blocks))
-
-
 def record(name: str, start: float, end: float) -> list[Recorded]:
     """Every ``EVERY``-th QP of ``name`` in ``[start, end)`` (closed loop from ``t = 0``)."""
     scenario = load_scenario(name)()
@@ -115,7 +109,7 @@ def record(name: str, start: float, end: float) -> list[Recorded]:
             out.append(
                 Recorded(
                     t,
-                    _copy(assembly.qp),
+                    assembly.qp.copy(),  # the assembly reuses its buffers
                     assembly.ctx.tau_matrix.copy(),
                     assembly.ctx.tau_offset.copy(),
                     result.x.copy(),

@@ -289,3 +289,47 @@ def test_regularization_objective(grasp_state: State) -> None:
 def test_regularization_rejects_negative_weights(key: str, value: float) -> None:
     with pytest.raises(ConfigurationError, match=f"regularization {key} weight must be >= 0"):
         Regularization(**{key: value})
+
+
+# ---------------------------------------------------------------- in-place cost
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ObjectImpedance(800.0, 20.0, damping_ratio=0.7, weight=2.0),
+        lambda: Posture(25.0, weight=0.03),
+        lambda: InternalForce(17.0, weight=0.02, rest_weight=0.004),
+        lambda: Regularization(acceleration=1e-3, wrench=2e-3, torque=3e-3),
+    ],
+    ids=["object_impedance", "posture", "internal_force", "regularization"],
+)
+def test_add_to_adds_the_objective_of_compute(grasp_state: State, make) -> None:
+    """A task's fast ``add_to`` adds exactly ``½‖Ax − b‖²_W`` of its ``compute``."""
+    from wbc.task import add_objective
+
+    rng = np.random.default_rng(3)
+    state = moved_state(grasp_state, 0.1 * rng.normal(size=20))
+    ctx = context(state)
+    task = make()
+    task.reset(ctx)
+    if isinstance(task, ObjectImpedance):
+        task.set_target(offset(task.target, (0.01, -0.02, 0.005), (0.02, 0.0, -0.03)))
+    n = ctx.layout.n
+    H0 = rng.normal(size=(n, n))
+    g0 = rng.normal(size=n)
+    H_fast, g_fast = H0.copy(), g0.copy()
+    task.add_to(ctx, H_fast, g_fast)
+    H_ref, g_ref = H0.copy(), g0.copy()
+    A, b, w = task.compute(ctx)
+    add_objective(H_ref, g_ref, A, b, w)
+    assert not np.allclose(H_fast, H0) and not np.allclose(g_fast, g0)
+    np.testing.assert_allclose(H_fast, H_ref, rtol=0, atol=1e-12 * np.abs(H_ref - H0).max())
+    np.testing.assert_allclose(g_fast, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref - g0).max())
+
+
+def test_add_objective_names_the_task_with_a_bad_shape() -> None:
+    from wbc.task import add_objective
+
+    with pytest.raises(ConfigurationError, match="'bad'.*A \\(2, 3\\)"):
+        add_objective(np.zeros((4, 4)), np.zeros(4), np.zeros((2, 3)), np.zeros(2), 1.0, "bad")

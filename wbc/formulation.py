@@ -83,6 +83,7 @@ class Formulation:
         self._context_tick = -1
         self._layout: Layout | None = None
         self._layout_grasp: tuple | None = None
+        self._buffers: _Buffers | None = None
 
     # ------------------------------------------------------------------ ctx
 
@@ -111,73 +112,139 @@ class Formulation:
 
     # ------------------------------------------------------------- assembly
 
-    def equalities(self, ctx: Context) -> list[tuple[str, Equality]]:
-        """Dynamics of the unactuated coordinates and the no-slip rows."""
+    def _dynamics_rows(self, state: State) -> int:
+        return int(state.robot.unactuated_v.size) + 6 * len(state.contacts)
+
+    def _write_equalities(self, ctx: Context, A: np.ndarray, b: np.ndarray) -> None:
+        """Write the dynamics and no-slip rows into ``A``, ``b`` (zeroed by the caller)."""
         state, layout = ctx.state, ctx.layout
-        rows: list[tuple[str, Equality]] = []
         un = state.robot.unactuated_v
-        if un.size:
-            A = np.zeros((un.size, layout.n))
-            A[:, layout.qdd] = state.M[un, :]
+        m = un.size
+        if m:
+            A[:m, layout.qdd] = state.M[un, :]
+            b[:m] = -state.h[un]
             for k, terms in enumerate(state.contacts):
-                A[:, layout.wrench(k)] = -terms.J[:, un].T
-            rows.append(("dynamics", Equality(A, -state.h[un])))
+                A[:m, layout.wrench(k)] = -terms.J[:, un].T
         for k, terms in enumerate(state.contacts):
-            A = np.zeros((6, layout.n))
-            A[:, layout.qdd] = terms.J
-            b = (
+            rows = slice(m + 6 * k, m + 6 * k + 6)
+            A[rows, layout.qdd] = terms.J
+            b[rows] = (
                 -terms.drift
                 - self.contact_damping * terms.velocity
                 - self.contact_stiffness * terms.error
             )
-            rows.append((f"grasp_{layout.contact_names[k]}", Equality(A, b)))
+
+    def equalities(self, ctx: Context) -> list[tuple[str, Equality]]:
+        """Dynamics of the unactuated coordinates and the no-slip rows."""
+        state, layout = ctx.state, ctx.layout
+        m = self._dynamics_rows(state)
+        A, b = np.zeros((m, layout.n)), np.zeros(m)
+        self._write_equalities(ctx, A, b)
+        rows: list[tuple[str, Equality]] = []
+        un = state.robot.unactuated_v.size
+        if un:
+            rows.append(("dynamics", Equality(A[:un], b[:un])))
+        for k in range(len(state.contacts)):
+            r = slice(un + 6 * k, un + 6 * k + 6)
+            rows.append((f"grasp_{layout.contact_names[k]}", Equality(A[r], b[r])))
         return rows
+
+    def _row_names(self, ctx: Context) -> list[tuple[str, int]]:
+        un = ctx.state.robot.unactuated_v.size
+        names = [("dynamics", int(un))] if un else []
+        return names + [(f"grasp_{name}", 6) for name in ctx.layout.contact_names]
 
     def assemble(
         self, ctx: Context, tasks: Sequence[Task], constraints: Sequence[Constraint]
     ) -> Assembly:
-        """The QP of this tick."""
-        n = ctx.layout.n
-        H = self.regularization * np.eye(n)
-        g = np.zeros(n)
-        for task in tasks:
-            A, b, w = task.compute(ctx)
-            if A.shape[0] == 0:
-                continue
-            if A.shape[1] != n or b.shape != (A.shape[0],):
-                raise ConfigurationError(
-                    f"task {task.name!r} returned A {A.shape}, b {b.shape} for n = {n}"
-                )
-            WA = A * w if np.ndim(w) == 0 else A * np.asarray(w)[:, None]
-            H += A.T @ WA
-            g -= WA.T @ b
+        """The QP of this tick.
 
-        eqs: list[tuple[str, Equality]] = self.equalities(ctx)
+        The arrays of the returned :class:`QuadraticProgram` are buffers that
+        the next call overwrites (no allocation per tick); keep
+        :meth:`QuadraticProgram.copy` of a problem that must outlive its tick.
+
+        Raises:
+            ConfigurationError: If a task's or constraint's rows do not fit ``x``.
+        """
+        n = ctx.layout.n
+        buffers = self._buffers
+        if buffers is None or buffers.H.shape[0] != n:
+            buffers = self._buffers = _Buffers(n, self.regularization)
+        H, g = buffers.H, buffers.g
+        np.copyto(H, buffers.H0)
+        g.fill(0.0)
+        for task in tasks:
+            task.add_to(ctx, H, g)
+
+        m_own = self._dynamics_rows(ctx.state)
+        eqs: list[tuple[str, Equality]] = []
         ins: list[tuple[str, Inequality]] = []
         for constraint in constraints:
             rows = constraint.compute(ctx)
             if isinstance(rows, Equality):
+                if rows.A.shape != (rows.b.shape[0], n):
+                    raise ConfigurationError(
+                        f"constraint {constraint.name!r} returned A {rows.A.shape}, "
+                        f"b {rows.b.shape} for n = {n}"
+                    )
                 eqs.append((constraint.name, rows))
             else:
+                m = rows.C.shape[0]
+                if rows.C.shape != (m, n) or rows.l.shape != (m,) or rows.u.shape != (m,):
+                    raise ConfigurationError(
+                        f"constraint {constraint.name!r} returned C {rows.C.shape}, "
+                        f"l {rows.l.shape}, u {rows.u.shape} for n = {n}"
+                    )
                 ins.append((constraint.name, rows))
-
-        blocks: list[RowBlock] = []
-        start = 0
-        for name, e in eqs:
-            blocks.append(RowBlock(name, "eq", slice(start, start + e.A.shape[0])))
-            start += e.A.shape[0]
-        start = 0
-        for name, i in ins:
-            blocks.append(RowBlock(name, "in", slice(start, start + i.C.shape[0])))
-            start += i.C.shape[0]
-
-        qp = QuadraticProgram(
-            H=H,
-            g=g,
-            A=np.vstack([e.A for _, e in eqs]) if eqs else np.zeros((0, n)),
-            b=np.concatenate([e.b for _, e in eqs]) if eqs else np.zeros(0),
-            C=np.vstack([i.C for _, i in ins]) if ins else np.zeros((0, n)),
-            l=np.concatenate([i.l for _, i in ins]) if ins else np.zeros(0),
-            u=np.concatenate([i.u for _, i in ins]) if ins else np.zeros(0),
+        key = (
+            m_own,
+            ctx.layout.contact_names,
+            tuple((name, e.A.shape[0]) for name, e in eqs),
+            tuple((name, i.C.shape[0]) for name, i in ins),
         )
-        return Assembly(qp, ctx, blocks)
+        if buffers.rows_key != key:
+            buffers.set_rows(key, self._row_names(ctx))
+        A, b, C, l, u = buffers.A, buffers.b, buffers.C, buffers.l, buffers.u
+        A[:m_own].fill(0.0)
+        self._write_equalities(ctx, A, b)
+        start = m_own
+        for _, e in eqs:
+            stop = start + e.A.shape[0]
+            A[start:stop] = e.A
+            b[start:stop] = e.b
+            start = stop
+        start = 0
+        for _, i in ins:
+            stop = start + i.C.shape[0]
+            C[start:stop] = i.C
+            l[start:stop] = i.l
+            u[start:stop] = i.u
+            start = stop
+        return Assembly(buffers.qp, ctx, buffers.blocks)
+
+
+class _Buffers:
+    """Preallocated arrays of the assembled QP, reused every tick while its shape holds."""
+
+    def __init__(self, n: int, regularization: float) -> None:
+        self.H0 = regularization * np.eye(n)
+        self.H = self.H0.copy()
+        self.g = np.zeros(n)
+        self.rows_key: tuple | None = None
+        self.set_rows(None, [])
+
+    def set_rows(self, key: tuple | None, own: list[tuple[str, int]]) -> None:
+        n = self.H.shape[0]
+        _, _, eqs, ins = key if key is not None else (0, (), (), ())
+        m_eq = sum(m for _, m in own) + sum(m for _, m in eqs)
+        m_in = sum(m for _, m in ins)
+        self.A, self.b = np.zeros((m_eq, n)), np.zeros(m_eq)
+        self.C, self.l, self.u = np.zeros((m_in, n)), np.zeros(m_in), np.zeros(m_in)
+        self.qp = QuadraticProgram(self.H, self.g, self.A, self.b, self.C, self.l, self.u)
+        self.blocks: list[RowBlock] = []
+        for kind, items in (("eq", [*own, *eqs]), ("in", ins)):
+            start = 0
+            for name, m in items:
+                self.blocks.append(RowBlock(name, kind, slice(start, start + m)))
+                start += m
+        self.rows_key = key

@@ -55,6 +55,18 @@ class QuadraticProgram:
         """Number of inequality rows."""
         return int(self.C.shape[0])
 
+    def copy(self) -> QuadraticProgram:
+        """A deep copy (an assembled problem's arrays are reused by the next tick)."""
+        return QuadraticProgram(
+            self.H.copy(),
+            self.g.copy(),
+            self.A.copy(),
+            self.b.copy(),
+            self.C.copy(),
+            self.l.copy(),
+            self.u.copy(),
+        )
+
     def check(self) -> None:
         """Raise :class:`ConfigurationError` if shapes disagree or values are not finite."""
         n = self.n

@@ -115,39 +115,33 @@ def kkt_residuals(
     """
     if not np.isfinite(x).all():
         return np.nan, np.nan, np.nan
-    Hx = qp.H @ x
-    dual = Hx + qp.g
-    gap = x @ (Hx + qp.g)
+    dual = qp.H @ x
+    dual += qp.g
+    gap = float(x @ dual)
     primal = 0.0
     if qp.n_eq:
-        primal = np.abs(qp.A @ x - qp.b).max()
+        r = qp.A @ x
+        r -= qp.b
+        primal = float(np.abs(r).max())
         dual += y @ qp.A
-        gap += qp.b @ y
+        gap += float(qp.b @ y)
     if qp.n_in:
         l, u = qp.l, qp.u
         Cx = qp.C @ x
-        primal = max(primal, (Cx - u).max(), (l - Cx).max())
+        primal = max(primal, float((Cx - u).max()), float((l - Cx).max()))
         dual += z @ qp.C
-        z_upper = np.maximum(z, 0.0)
-        z_lower = z - z_upper
-        finite_u = np.isfinite(u)
-        finite_l = np.isfinite(l)
-        gap += u[finite_u] @ z_upper[finite_u] + l[finite_l] @ z_lower[finite_l]
+        # u·[z]⁺ + l·[z]⁻ over finite bounds: the bound each multiplier's sign selects
+        bound = np.where(z > 0.0, u, l)
+        bound[~np.isfinite(bound)] = 0.0
+        gap += float(bound @ z)
     dual_residual = float(np.abs(dual).max()) if qp.n else 0.0
-    return float(primal), dual_residual, abs(float(gap))
+    return primal, dual_residual, abs(gap)
 
 
 def _bound_scale(qp: QuadraticProgram) -> float:
     """Largest magnitude among the finite entries of ``b``, ``l`` and ``u``."""
-    abs_l = np.abs(qp.l)
-    abs_u = np.abs(qp.u)
-    return float(
-        max(
-            np.abs(qp.b).max(initial=0.0),
-            abs_l.max(initial=0.0, where=abs_l < np.inf),
-            abs_u.max(initial=0.0, where=abs_u < np.inf),
-        )
-    )
+    bounds = np.abs(np.concatenate((qp.b, qp.l, qp.u)))
+    return float(bounds.max(initial=0.0, where=bounds < np.inf))
 
 
 def _check_shapes(qp: QuadraticProgram) -> None:

@@ -7,6 +7,13 @@ r"""Task base classes: a task adds a weighted least-squares term on ``x``.
 Two levels, as in mink: :class:`Task` only yields an :class:`Objective`;
 :class:`AccelerationTask` builds it from a Jacobian, its drift and a desired
 acceleration, ``A = J S_qdd``, ``b = a_des − J̇v``.
+
+The formulation adds each task to the QP's cost with :meth:`Task.add_to`,
+``H += AᵀWA`` and ``g −= AᵀWb`` in place. The default goes through
+:meth:`Task.compute`, so a new task only has to write ``compute``; a task
+with structure (a block of ``x`` only, rows that are fixed while the grasp
+lasts) overrides ``add_to`` to skip the full-width ``A`` (same sum, fewer
+operations: the control cycle is paid in Python calls).
 """
 
 from __future__ import annotations
@@ -85,6 +92,30 @@ def check_pose_reference(
     return T_world_target.copy(), twists[0], twists[1]
 
 
+def add_objective(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    weight: float | np.ndarray,
+    name: str = "task",
+) -> None:
+    """Add ``½‖A x − b‖²_W`` to the cost ``½xᵀHx + gᵀx``, in place.
+
+    Raises:
+        ConfigurationError: If ``A`` or ``b`` does not fit ``H``; the message
+            names the task.
+    """
+    if A.shape[0] == 0:
+        return
+    n = H.shape[0]
+    if A.ndim != 2 or A.shape[1] != n or b.shape != (A.shape[0],):
+        raise ConfigurationError(f"task {name!r} returned A {A.shape}, b {b.shape} for n = {n}")
+    WA = A * weight if np.ndim(weight) == 0 else A * np.asarray(weight)[:, None]
+    H += A.T @ WA
+    g -= WA.T @ b
+
+
 class Task(abc.ABC):
     """A least-squares term of the QP.
 
@@ -103,6 +134,16 @@ class Task(abc.ABC):
     @abc.abstractmethod
     def compute(self, ctx: Context) -> Objective:
         """The task's objective at this tick."""
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        """Add this tick's objective to the cost, ``H += AᵀWA``, ``g −= AᵀWb``.
+
+        Called once per tick by the formulation instead of :meth:`compute`
+        (so a task's per-tick side effects happen once). Overrides must add
+        the same sum as the default.
+        """
+        A, b, w = self.compute(ctx)
+        add_objective(H, g, A, b, w, self.name)
 
     def reset(self, ctx: Context) -> None:  # noqa: B027 - optional hook
         """Called once when the controller starts (e.g. to latch a reference)."""
@@ -128,3 +169,17 @@ class AccelerationTask(Task):
         A = np.zeros((J.shape[0], ctx.layout.n))
         A[:, ctx.layout.qdd] = J
         return Objective(A, self.desired_acceleration(ctx) - self.drift(ctx), self.weight)
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        # only the q̈ block: H_qq += JᵀWJ, g_q −= JᵀW(a_des − J̇v)
+        J = self.jacobian(ctx)
+        r = self.desired_acceleration(ctx) - self.drift(ctx)
+        nv = ctx.layout.nv
+        if J.ndim != 2 or J.shape[1] != nv or r.shape != (J.shape[0],):
+            raise ConfigurationError(
+                f"task {self.name!r} returned J {J.shape}, J̇v/a_des {r.shape} for nv = {nv}"
+            )
+        w = self.weight
+        WJ = J * w if np.ndim(w) == 0 else J * np.asarray(w)[:, None]
+        H[:nv, :nv] += J.T @ WJ
+        g[:nv] -= WJ.T @ r
