@@ -27,9 +27,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
 from wbc.gains import gain_matrix
+from wbc.kernels import impedance_terms
 from wbc.layout import Context
 from wbc.task import AccelerationTask, check_pose_reference, pose_error
 
@@ -75,6 +75,7 @@ class ObjectImpedance(AccelerationTask):
         )
         self.K[3:, 3:] = gain_matrix(rotational_stiffness, 3, "rotational_stiffness", definite=True)
         self.K_target = self.K.copy()
+        self._stiffness_reached = True  # K == K_target (skips the check every tick)
         self.target: pin.SE3 | None = None  # reference in force (after tank gating)
         self.requested_target: pin.SE3 | None = None  # reference asked for by set_target
         self.target_velocity = np.zeros(6)
@@ -113,6 +114,7 @@ class ObjectImpedance(AccelerationTask):
             self.K_target[3:, 3:] = gain_matrix(
                 rotational, 3, "rotational_stiffness", definite=True
             )
+        self._stiffness_reached = False
 
     def reset(self, ctx: Context) -> None:
         if self.target is None:
@@ -167,7 +169,10 @@ class ObjectImpedance(AccelerationTask):
         self.reference_rate = fraction
 
     def _advance_stiffness(self, ctx: Context) -> None:
+        if self._stiffness_reached:
+            return
         if np.array_equal(self.K, self.K_target):
+            self._stiffness_reached = True
             return
         step = self.stiffness_rate * ctx.dt
         K_new = self.K + np.clip(self.K_target - self.K, -step, step)
@@ -189,7 +194,12 @@ class ObjectImpedance(AccelerationTask):
     def desired_acceleration(self, ctx: Context) -> np.ndarray:
         self._advance_target(ctx)
         self._advance_stiffness(ctx)
-        Lambda = ctx.state.object_inertia
-        self.D = damping_from_ratio_fast(self.K, Lambda, self.damping_ratio)
-        wrench = self.K @ self.error(ctx) + self.D @ self.error_rate(ctx)
-        return self.reference_rate * self.target_acceleration - np.linalg.solve(Lambda, wrench)
+        # D of the damping ratio and Λ_c⁻¹ (K e + D ė), in one compiled call
+        self.D, acceleration = impedance_terms(
+            self.K,
+            ctx.state.object_inertia,
+            self.damping_ratio,
+            self.error(ctx),
+            self.error_rate(ctx),
+        )
+        return self.reference_rate * self.target_acceleration - acceleration

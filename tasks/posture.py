@@ -17,8 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from wbc.exceptions import ConfigurationError
+from wbc.kernels import null_space_projector
 from wbc.layout import Context
-from wbc.linalg import spd_solve
 from wbc.task import AccelerationTask, Objective, Task
 
 
@@ -93,7 +93,7 @@ class Posture(Task):
         if J.shape[0] == 0:
             return np.eye(nv)
         try:  # J has full row rank away from singularities: N = I − Jᵀ(JJᵀ)⁻¹J
-            return np.eye(nv) - J.T @ spd_solve(J @ J.T, J)
+            return null_space_projector(J)
         except np.linalg.LinAlgError:
             return np.eye(nv) - np.linalg.pinv(J, rcond=1e-8) @ J
 

@@ -41,6 +41,8 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .kernels import bound_scale
+from .kernels import kkt_residuals as kkt_residuals_kernel
 from .qp import QuadraticProgram
 
 #: Status string of a clean, accurate solve. Any other status is a failure.
@@ -113,35 +115,13 @@ def kkt_residuals(
         ``(primal_residual, dual_residual, duality_gap)``, all NaN if ``x`` is
         not finite.
     """
-    if not np.isfinite(x).all():
-        return np.nan, np.nan, np.nan
-    dual = qp.H @ x
-    dual += qp.g
-    gap = float(x @ dual)
-    primal = 0.0
-    if qp.n_eq:
-        r = qp.A @ x
-        r -= qp.b
-        primal = float(np.abs(r).max())
-        dual += y @ qp.A
-        gap += float(qp.b @ y)
-    if qp.n_in:
-        l, u = qp.l, qp.u
-        Cx = qp.C @ x
-        primal = max(primal, float((Cx - u).max()), float((l - Cx).max()))
-        dual += z @ qp.C
-        # u·[z]⁺ + l·[z]⁻ over finite bounds: the bound each multiplier's sign selects
-        bound = np.where(z > 0.0, u, l)
-        bound[~np.isfinite(bound)] = 0.0
-        gap += float(bound @ z)
-    dual_residual = float(np.abs(dual).max()) if qp.n else 0.0
-    return primal, dual_residual, abs(gap)
+    # one compiled call: in NumPy this is ~15 calls, ~20 µs per solve
+    return kkt_residuals_kernel(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
 
 
 def _bound_scale(qp: QuadraticProgram) -> float:
     """Largest magnitude among the finite entries of ``b``, ``l`` and ``u``."""
-    bounds = np.abs(np.concatenate((qp.b, qp.l, qp.u)))
-    return float(bounds.max(initial=0.0, where=bounds < np.inf))
+    return bound_scale(qp.b, qp.l, qp.u)
 
 
 def _check_shapes(qp: QuadraticProgram) -> None:

@@ -15,10 +15,9 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
-from .linalg import cho_factor, cho_solve, cross, spd_inverse
+from .kernels import closed_chain_inertia, contact_terms, symmetric_from_upper
+from .linalg import cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
-
-_ZERO_MOTION = pin.Motion.Zero()
 
 
 @dataclass(frozen=True)
@@ -113,11 +112,10 @@ class State:
         self.t = 0.0
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.model.nv)
-        self._zero_v = np.zeros(self.model.nv)
+        self._grasp_cache: tuple = ((), [])  # (grasp, _grasp_constants())
         self.contacts: list[ContactTerms] = []
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
-        self._lower = np.tril_indices(self.model.nv, -1)
 
     # ----------------------------------------------------------------- grasp
 
@@ -169,17 +167,14 @@ class State:
         self.v.flags.writeable = False
         self.t = float(t)
 
+        # one pass: M (upper triangle), nle, g, both energies, the joint
+        # Jacobians, and the spatial accelerations at q̈ = 0 (the drift terms)
         pin.computeAllTerms(model, data, q, v)
-        M = data.M
-        M = M.copy()  # Pinocchio fills the upper triangle only
-        M[self._lower] = M.T[self._lower]
-        self.M = M
-        self.h = data.nle.copy()
-        self.g = pin.computeGeneralizedGravity(model, data, q).copy()
-        self.potential_energy = float(pin.computePotentialEnergy(model, data, q))
-        # accelerations at zero qdd (drift terms); placements stay those of q
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.updateFramePlacements(model, data)
+        self.M = symmetric_from_upper(data.M)  # Pinocchio fills the upper triangle only
+        self.h = data.nle.copy()
+        self.g = data.g.copy()
+        self.potential_energy = float(data.potential_energy)
 
         self.T_world_pad = []
         self.J_pad = []
@@ -251,10 +246,7 @@ class State:
         if "Lambda_c" not in self._cache:
             # (J_o P J_oᵀ)⁻¹ is the object block of (J M⁻¹ Jᵀ)⁻¹ with J = [J_c; J_o]
             # (inverse of a Schur complement): one solve with M, one 18×18 inverse.
-            J = self.J_contacts_object
-            G = J @ cho_solve(self.M_cholesky, J.T)
-            L = spd_inverse(0.5 * (G + G.T))[-6:, -6:]
-            self._cache["Lambda_c"] = 0.5 * (L + L.T)
+            self._cache["Lambda_c"] = closed_chain_inertia(self.M, self.J_contacts_object)
         return self._cache["Lambda_c"]
 
     @property
@@ -301,31 +293,45 @@ class State:
         v = self.v_object
         return np.concatenate([cross(v[3:], v[:3]), np.zeros(3)])
 
+    def _grasp_constants(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Per grasp contact: pad index, ``Ad(T_object_contact⁻¹)`` and the contact
+        frame's own Jacobian ``(6, nv)``; fixed while the grasp lasts."""
+        grasp, constants = self._grasp_cache
+        if grasp is not self.grasp:
+            i = self.robot.coordinates.object_v_pin
+            constants = []
+            for c in self.grasp:
+                # the contact frame is rigidly attached to the object free-flyer
+                Ad_contact_object = c.T_object_contact.toActionMatrixInverse()
+                J_contact = np.zeros((6, self.model.nv))
+                J_contact[:, i : i + 6] = Ad_contact_object
+                constants.append((self.robot.pads.index(c.pad), Ad_contact_object, J_contact))
+            self._grasp_cache = (self.grasp, constants)
+        return constants
+
     def _update_contacts(self) -> None:
         self.contacts = []
         if not self.grasp:
             return
-        nv = self.model.nv
         i = self.robot.coordinates.object_v_pin
         T_world_object = self.T_world_object
         assert T_world_object is not None
         v_object_local = self.v[i : i + 6]
-        for c in self.grasp:
-            k = self.robot.pads.index(c.pad)
+        for c, (k, Ad_contact_object, J_contact) in zip(
+            self.grasp, self._grasp_constants(), strict=True
+        ):
             T_world_contact = T_world_object * c.T_object_contact
             # M: pose of the object's contact frame in the pad frame
             M_rel = self.T_world_pad[k].actInv(T_world_contact)
-            Ad_inv = M_rel.inverse().toActionMatrix()
-            # the contact frame is rigidly attached to the object free-flyer
-            Ad_contact_object = c.T_object_contact.inverse().toActionMatrix()
-            J_contact = np.zeros((6, nv))
-            J_contact[:, i : i + 6] = Ad_contact_object
-            J = J_contact - Ad_inv @ self.J_pad[k]
-            v_pad_in_contact = Ad_inv @ self.v_pad[k]
-            velocity = Ad_contact_object @ v_object_local - v_pad_in_contact
-            drift = (
-                -Ad_inv @ self.a_pad_drift[k]
-                + pin.Motion(velocity).cross(pin.Motion(v_pad_in_contact)).vector
+            Ad_inv = M_rel.toActionMatrixInverse()
+            J, velocity, drift = contact_terms(
+                Ad_inv,
+                Ad_contact_object,
+                J_contact,
+                self.J_pad[k],
+                self.v_pad[k],
+                self.a_pad_drift[k],
+                v_object_local,
             )
             self.contacts.append(
                 ContactTerms(

@@ -1,0 +1,109 @@
+"""The compiled kernels of wbc.kernels against their NumPy definitions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wbc import kernels
+from wbc.damping import damping_from_ratio
+from wbc.qp import QuadraticProgram
+from wbc.solvers import kkt_residuals
+
+
+def spd(rng: np.random.Generator, n: int, floor: float = 0.1) -> np.ndarray:
+    X = rng.normal(size=(n, n))
+    return X @ X.T + floor * np.eye(n)
+
+
+def test_closed_chain_inertia_is_the_object_block_of_the_inverse() -> None:
+    rng = np.random.default_rng(0)
+    M = spd(rng, 20)
+    J = rng.normal(size=(18, 20))
+    expected = np.linalg.inv(J @ np.linalg.solve(M, J.T))[-6:, -6:]
+    np.testing.assert_allclose(kernels.closed_chain_inertia(M, J), expected, rtol=1e-9)
+
+
+def test_closed_chain_inertia_rejects_an_indefinite_inertia() -> None:
+    M = -np.eye(8)
+    with pytest.raises(np.linalg.LinAlgError):
+        kernels.closed_chain_inertia(M, np.eye(8)[:6])
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.3, 1.0])
+def test_impedance_terms_match_the_damping_design(zeta: float) -> None:
+    rng = np.random.default_rng(1)
+    K = np.diag([1000.0, 800.0, 1200.0, 30.0, 25.0, 40.0])
+    Lambda = spd(rng, 6, 1.0)
+    e, e_dot = rng.normal(size=6), rng.normal(size=6)
+    D, acc = kernels.impedance_terms(K, Lambda, zeta, e, e_dot)
+    D_ref = damping_from_ratio(K, Lambda, zeta)
+    np.testing.assert_allclose(D, D_ref, rtol=0, atol=1e-9 * np.abs(K).max())
+    np.testing.assert_allclose(acc, np.linalg.solve(Lambda, K @ e + D_ref @ e_dot), rtol=1e-8)
+
+
+def test_null_space_projector() -> None:
+    rng = np.random.default_rng(2)
+    J = rng.normal(size=(12, 20))
+    N = kernels.null_space_projector(J)
+    np.testing.assert_allclose(N, np.eye(20) - np.linalg.pinv(J) @ J, atol=1e-12)
+    np.testing.assert_allclose(J @ N, 0.0, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        kernels.null_space_projector(np.vstack([J, J[:1]]))  # rank deficient
+
+
+def test_kkt_residuals_kernel_matches_the_formula() -> None:
+    """Random primal-dual point, with infinite bounds and multipliers of both signs."""
+    rng = np.random.default_rng(3)
+    n, m_eq, m_in = 12, 4, 9
+    qp = QuadraticProgram(
+        spd(rng, n),
+        rng.normal(size=n),
+        rng.normal(size=(m_eq, n)),
+        rng.normal(size=m_eq),
+        rng.normal(size=(m_in, n)),
+        np.r_[-np.inf, -np.inf, -rng.random(m_in - 2)],
+        np.r_[np.inf, rng.random(m_in - 1)],
+    )
+    x, y, z = rng.normal(size=n), rng.normal(size=m_eq), rng.normal(size=m_in)
+    z[0], z[1] = 0.0, -1.0  # l = -inf under a negative multiplier adds nothing
+    Cx = qp.C @ x
+    z_up, z_low = np.maximum(z, 0), np.minimum(z, 0)
+    fu, fl = np.isfinite(qp.u), np.isfinite(qp.l)
+    expected = (
+        max(np.abs(qp.A @ x - qp.b).max(), (Cx - qp.u).max(), (qp.l - Cx).max(), 0.0),
+        np.abs(qp.H @ x + qp.g + qp.A.T @ y + qp.C.T @ z).max(),
+        abs(x @ qp.H @ x + qp.g @ x + qp.b @ y + qp.u[fu] @ z_up[fu] + qp.l[fl] @ z_low[fl]),
+    )
+    got = kernels.kkt_residuals(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+    np.testing.assert_allclose(kkt_residuals(qp, x, y, z), expected, rtol=1e-12)
+    x[3] = np.nan
+    assert np.isnan(kernels.kkt_residuals(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)).all()
+
+
+def test_contact_terms_match_pinocchio_algebra() -> None:
+    import pinocchio as pin
+
+    rng = np.random.default_rng(4)
+    M_rel, T_oc = pin.SE3.Random(), pin.SE3.Random()
+    Ad_inv, Ad_co = M_rel.toActionMatrixInverse(), T_oc.toActionMatrixInverse()
+    J_contact, J_pad = rng.normal(size=(6, 20)), rng.normal(size=(6, 20))
+    v_pad, a_pad, v_obj = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6)
+    J, velocity, drift = kernels.contact_terms(Ad_inv, Ad_co, J_contact, J_pad, v_pad, a_pad, v_obj)
+    v_p = Ad_inv @ v_pad
+    nu = Ad_co @ v_obj - v_p
+    np.testing.assert_allclose(J, J_contact - Ad_inv @ J_pad, rtol=1e-14)
+    np.testing.assert_allclose(velocity, nu, rtol=1e-14)
+    expected = pin.Motion(nu).cross(pin.Motion(v_p)).vector - Ad_inv @ a_pad
+    np.testing.assert_allclose(drift, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_symmetric_from_upper_and_bound_scale() -> None:
+    rng = np.random.default_rng(5)
+    S = spd(rng, 7)
+    U = np.triu(S) + np.tril(rng.normal(size=(7, 7)), -1)  # garbage below the diagonal
+    np.testing.assert_array_equal(kernels.symmetric_from_upper(U), S)
+    b, l, u = np.array([1.0, -3.0]), np.array([-np.inf, -7.0]), np.array([np.inf, 2.0])
+    assert kernels.bound_scale(b, l, u) == 7.0
+    assert kernels.bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0

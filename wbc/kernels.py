@@ -1,0 +1,254 @@
+r"""Compiled kernels of the control cycle (Numba).
+
+A control cycle is paid in Python calls: a NumPy or LAPACK call on these
+matrix sizes (6 to 50) costs 1 to 3 µs, nearly all of it call overhead, and a
+cycle written in NumPy makes a few hundred of them. Each kernel here fuses one
+chain of such calls into a single compiled call (about 0.2 µs of dispatch plus
+the arithmetic). They are the hot parts of quantities defined and documented
+where they are used:
+
+* :func:`closed_chain_inertia`: :attr:`wbc.state.State.object_inertia`;
+* :func:`impedance_terms`: the damping design of
+  :func:`wbc.damping.damping_from_ratio` and the acceleration of
+  :class:`wbc.tasks.ObjectImpedance`;
+* :func:`null_space_projector`: :meth:`wbc.tasks.Posture.projector`;
+* :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`.
+
+``tests/test_kernels.py`` checks each against its NumPy definition. The
+kernels take and return float64 arrays and do no input checking: their
+callers validate what users pass. A matrix that should be positive definite
+and is not raises :class:`numpy.linalg.LinAlgError`, as NumPy would.
+
+Compiled code is cached on disk (``cache=True``, in ``__pycache__`` beside
+this file), so only the first run on a machine pays the compilation (a few
+seconds).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_jit = njit(cache=True, nogil=True)
+
+
+@_jit
+def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
+    n, m = B.shape
+    X = B.copy()
+    for i in range(n):  # L Y = B, row by row (contiguous rows, no temporaries)
+        for k in range(i):
+            a = L[i, k]
+            for c in range(m):
+                X[i, c] -= a * X[k, c]
+        d = 1.0 / L[i, i]
+        for c in range(m):
+            X[i, c] *= d
+    for i in range(n - 1, -1, -1):  # Lᵀ X = Y
+        for k in range(i + 1, n):
+            a = L[k, i]
+            for c in range(m):
+                X[i, c] -= a * X[k, c]
+        d = 1.0 / L[i, i]
+        for c in range(m):
+            X[i, c] *= d
+    return X
+
+
+@_jit
+def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Object block of ``(J M⁻¹ Jᵀ)⁻¹`` for ``J = [J_c; J_o]`` (``J_o`` its last 6 rows).
+
+    That block is ``(J_o P J_oᵀ)⁻¹`` (inverse of a Schur complement), the
+    closed-chain apparent inertia ``Λ_c`` of :attr:`wbc.state.State.object_inertia`.
+
+    Args:
+        M: Joint-space inertia, symmetric positive definite, ``(nv, nv)``.
+        J: Contact Jacobians over the object Jacobian, ``(m, nv)``, ``m ≥ 6``.
+
+    Returns:
+        ``Λ_c``, symmetric, ``(6, 6)``.
+    """
+    Y = _cholesky_solve(np.linalg.cholesky(M), J.T.copy())
+    G = J @ Y
+    G = 0.5 * (G + G.T)
+    m = G.shape[0]
+    # only the last 6 columns of G⁻¹ are needed
+    Gi = _cholesky_solve(np.linalg.cholesky(G), np.eye(m)[:, m - 6 :].copy())
+    L = Gi[m - 6 :]
+    return 0.5 * (L + L.T)
+
+
+@_jit
+def impedance_terms(
+    K: np.ndarray, Lambda: np.ndarray, zeta: float, e: np.ndarray, e_dot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Damping of ratio ``ζ`` and the acceleration ``Λ⁻¹ (K e + D ė)``.
+
+    With ``Λ = L Lᵀ`` and ``L⁻¹ K L⁻ᵀ = W diag(ω²) Wᵀ``,
+    ``D = 2 ζ L W diag(ω) Wᵀ Lᵀ`` (double diagonalisation,
+    :func:`wbc.damping.damping_from_ratio`).
+
+    Args:
+        K: Stiffness, symmetric positive semi-definite, ``(n, n)``.
+        Lambda: Inertia, symmetric positive definite, ``(n, n)``.
+        zeta: Damping ratio ``ζ ≥ 0``.
+        e: Error ``(n,)``.
+        e_dot: Error rate ``(n,)``.
+
+    Returns:
+        ``(D, Λ⁻¹ (K e + D ė))``.
+    """
+    n = K.shape[0]
+    L = np.linalg.cholesky(Lambda)
+    Li = np.zeros((n, n))  # L⁻¹ by forward substitution (L is lower triangular)
+    for c in range(n):
+        for i in range(n):
+            s = 1.0 if i == c else 0.0
+            for k in range(i):
+                s -= L[i, k] * Li[k, c]
+            Li[i, c] = s / L[i, i]
+    K_tilde = Li @ K @ Li.T
+    omega2, W = np.linalg.eigh(0.5 * (K_tilde + K_tilde.T))
+    LW = L @ W
+    scale = 2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0))
+    D = (LW * scale) @ LW.T
+    D = 0.5 * (D + D.T)
+    wrench = K @ e + D @ e_dot
+    return D, Li.T @ (Li @ wrench)
+
+
+@_jit
+def null_space_projector(J: np.ndarray) -> np.ndarray:
+    """``N = I − Jᵀ (J Jᵀ)⁻¹ J`` for a ``J`` of full row rank, ``(nv, nv)``.
+
+    Raises:
+        numpy.linalg.LinAlgError: If ``J Jᵀ`` is not positive definite (rank loss).
+    """
+    nv = J.shape[1]
+    JJt = J @ J.T
+    X = _cholesky_solve(np.linalg.cholesky(JJt), J.copy())
+    N = np.eye(nv) - J.T @ X
+    return 0.5 * (N + N.T)
+
+
+@_jit
+def kkt_residuals(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+) -> tuple[float, float, float]:
+    """Primal residual, dual residual and duality gap (:func:`wbc.solvers.kkt_residuals`).
+
+    All three are NaN if ``x`` is not finite.
+    """
+    n = x.shape[0]
+    for j in range(n):
+        if not np.isfinite(x[j]):
+            return np.nan, np.nan, np.nan
+    dual = H @ x + g
+    gap = 0.0
+    for j in range(n):
+        gap += x[j] * dual[j]
+    primal = 0.0
+    for i in range(A.shape[0]):
+        r = -b[i]
+        for j in range(n):
+            r += A[i, j] * x[j]
+            dual[j] += A[i, j] * y[i]
+        primal = max(primal, abs(r))
+        gap += b[i] * y[i]
+    for i in range(C.shape[0]):
+        r = 0.0
+        for j in range(n):
+            r += C[i, j] * x[j]
+            dual[j] += C[i, j] * z[i]
+        primal = max(primal, r - u[i], l[i] - r)
+        # u·[z]⁺ + l·[z]⁻ over finite bounds
+        if z[i] > 0.0 and np.isfinite(u[i]):
+            gap += u[i] * z[i]
+        elif z[i] < 0.0 and np.isfinite(l[i]):
+            gap += l[i] * z[i]
+    dual_residual = 0.0
+    for j in range(n):
+        dual_residual = max(dual_residual, abs(dual[j]))
+    return primal, dual_residual, abs(gap)
+
+
+@_jit
+def symmetric_from_upper(U: np.ndarray) -> np.ndarray:
+    """Symmetric copy of a matrix whose upper triangle only is valid (Pinocchio's ``M``)."""
+    S = U.copy()
+    n = S.shape[0]
+    for i in range(n):
+        for j in range(i):
+            S[i, j] = S[j, i]
+    return S
+
+
+@_jit
+def contact_terms(
+    Ad_inv: np.ndarray,
+    Ad_contact_object: np.ndarray,
+    J_contact: np.ndarray,
+    J_pad: np.ndarray,
+    v_pad: np.ndarray,
+    a_pad: np.ndarray,
+    v_object: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Relative Jacobian, twist and drift of a grasp contact (:class:`wbc.state.ContactTerms`).
+
+    With ``Ad = Ad(M⁻¹)`` mapping pad twists into the contact frame,
+    ``v_p = Ad v_pad`` and ``ν = Ad_co v_obj − v_p``:
+
+    .. math::
+
+        J = J_C − Ad\,J_{pad}, \qquad
+        \dot J v = ν \times v_p − Ad\, a_{pad}
+
+    (``×`` the motion cross product, twists linear part first).
+
+    Args:
+        Ad_inv: ``Ad(M⁻¹)`` ``(6, 6)``, ``M`` the contact frame in the pad frame.
+        Ad_contact_object: ``Ad(T_object_contact⁻¹)`` ``(6, 6)``.
+        J_contact: Jacobian of the contact frame on the object ``(6, nv)``.
+        J_pad: Pad Jacobian (local frame) ``(6, nv)``.
+        v_pad: Pad twist (local frame) ``(6,)``.
+        a_pad: Pad spatial acceleration at ``q̈ = 0`` (local frame) ``(6,)``.
+        v_object: Object free-flyer twist (local frame) ``(6,)``.
+
+    Returns:
+        ``(J, velocity, drift)``.
+    """
+    v_p = Ad_inv @ v_pad
+    nu = Ad_contact_object @ v_object - v_p
+    drift = -(Ad_inv @ a_pad)
+    # ν × v_p = (ω_ν × v_p,lin + v_ν × ω_p, ω_ν × ω_p)
+    v1, w1, v2, w2 = nu[:3], nu[3:], v_p[:3], v_p[3:]
+    drift[0] += w1[1] * v2[2] - w1[2] * v2[1] + v1[1] * w2[2] - v1[2] * w2[1]
+    drift[1] += w1[2] * v2[0] - w1[0] * v2[2] + v1[2] * w2[0] - v1[0] * w2[2]
+    drift[2] += w1[0] * v2[1] - w1[1] * v2[0] + v1[0] * w2[1] - v1[1] * w2[0]
+    drift[3] += w1[1] * w2[2] - w1[2] * w2[1]
+    drift[4] += w1[2] * w2[0] - w1[0] * w2[2]
+    drift[5] += w1[0] * w2[1] - w1[1] * w2[0]
+    return J_contact - Ad_inv @ J_pad, nu, drift
+
+
+@_jit
+def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
+    """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
+    scale = 0.0
+    for v in (b, l, u):
+        for i in range(v.shape[0]):
+            a = abs(v[i])
+            if a < np.inf and a > scale:
+                scale = a
+    return scale
