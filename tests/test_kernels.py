@@ -107,3 +107,11 @@ def test_symmetric_from_upper_and_bound_scale() -> None:
     b, l, u = np.array([1.0, -3.0]), np.array([-np.inf, -7.0]), np.array([np.inf, 2.0])
     assert kernels.bound_scale(b, l, u) == 7.0
     assert kernels.bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0
+
+
+def test_all_finite() -> None:
+    q, v = np.zeros(7), np.ones(6)
+    assert kernels.all_finite(q, v)
+    for bad in (np.nan, np.inf, -np.inf):
+        v[2] = bad
+        assert not kernels.all_finite(q, v) and not kernels.all_finite(v, q)

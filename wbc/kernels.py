@@ -245,10 +245,28 @@ def contact_terms(
 @_jit
 def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
     """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
+    return max(_finite_max_abs(b), _finite_max_abs(l), _finite_max_abs(u))
+
+
+@_jit
+def _finite_max_abs(v: np.ndarray) -> float:
     scale = 0.0
-    for v in (b, l, u):
-        for i in range(v.shape[0]):
-            a = abs(v[i])
-            if a < np.inf and a > scale:
-                scale = a
+    for i in range(v.shape[0]):
+        a = abs(v[i])
+        if a < np.inf and a > scale:
+            scale = a
     return scale
+
+
+@_jit
+def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether every entry of both vectors is finite (one call for ``q`` and ``v``)."""
+    return _finite(a) and _finite(b)
+
+
+@_jit
+def _finite(v: np.ndarray) -> bool:
+    for i in range(v.shape[0]):  # noqa: SIM110 - a generator does not compile in nopython mode
+        if not np.isfinite(v[i]):
+            return False
+    return True

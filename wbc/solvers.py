@@ -222,11 +222,8 @@ class Solver(abc.ABC):
         solve_time: float,
     ) -> SolverResult:
         primal, dual, gap = kkt_residuals(qp, x, y, z)
-        success = (
-            status == SOLVED
-            and bool(np.all(np.isfinite(x)))
-            and primal <= self.primal_tolerance(qp)
-        )
+        # a non-finite x has NaN residuals, and NaN <= tol is False
+        success = status == SOLVED and primal <= self.primal_tolerance(qp)
         return SolverResult(
             x=x,
             y=y,

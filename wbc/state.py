@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
-from .kernels import closed_chain_inertia, contact_terms, symmetric_from_upper
+from .kernels import all_finite, closed_chain_inertia, contact_terms, symmetric_from_upper
 from .linalg import cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
 
@@ -158,7 +158,7 @@ class State:
             raise StateError(f"q has shape {q.shape}, expected ({model.nq},)")
         if v.shape != (model.nv,):
             raise StateError(f"v has shape {v.shape}, expected ({model.nv},)")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not all_finite(q, v):
             bad = "q" if not np.all(np.isfinite(q)) else "v"
             raise StateError(f"{bad} contains NaN or inf: {q if bad == 'q' else v}")
         self.q = q.copy()
