@@ -159,13 +159,18 @@ class ObjectImpedance(AccelerationTask):
             return
         if self.requested_target.isApprox(self.target, 1e-12):
             return
+        state = ctx.state
+        assert state.T_world_object is not None
         e_old = self.error(ctx)
-        step = pin.log6(self.target.actInv(self.requested_target))
-        assert ctx.state.T_world_object is not None
-        e_new = pose_error(ctx.state.T_world_object, self.requested_target)
+        e_new = pose_error(state.T_world_object, self.requested_target)
         dV = 0.5 * float(e_new @ self.K @ e_new - e_old @ self.K @ e_old)
         fraction = self.energy_gate(dV)
-        self.target = self.target * pin.exp6(fraction * step)
+        if fraction == 1.0:  # the whole step is paid for
+            self.target = self.requested_target.copy()
+            self._error_cache = (state, state.tick, self.target, e_new)
+        else:
+            step = pin.log6(self.target.actInv(self.requested_target))
+            self.target = self.target * pin.exp6(fraction * step)
         self.reference_rate = fraction
 
     def _advance_stiffness(self, ctx: Context) -> None:

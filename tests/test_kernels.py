@@ -90,7 +90,8 @@ def test_contact_terms_match_pinocchio_algebra() -> None:
     Ad_inv, Ad_co = M_rel.toActionMatrixInverse(), T_oc.toActionMatrixInverse()
     J_contact, J_pad = rng.normal(size=(6, 20)), rng.normal(size=(6, 20))
     v_pad, a_pad, v_obj = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6)
-    J, velocity, drift = kernels.contact_terms(Ad_inv, Ad_co, J_contact, J_pad, v_pad, a_pad, v_obj)
+    J, velocity, drift = np.empty((6, 20)), np.empty(6), np.empty(6)
+    kernels.contact_terms(Ad_inv, Ad_co, J_contact, J_pad, v_pad, a_pad, v_obj, J, velocity, drift)
     v_p = Ad_inv @ v_pad
     nu = Ad_co @ v_obj - v_p
     np.testing.assert_allclose(J, J_contact - Ad_inv @ J_pad, rtol=1e-14)
@@ -115,3 +116,15 @@ def test_all_finite() -> None:
     for bad in (np.nan, np.inf, -np.inf):
         v[2] = bad
         assert not kernels.all_finite(q, v) and not kernels.all_finite(v, q)
+
+
+def test_dynamics_rows() -> None:
+    rng = np.random.default_rng(6)
+    M, h, J = rng.normal(size=(20, 20)), rng.normal(size=20), rng.normal(size=(12, 20))
+    rows = np.array([3, 0, 19])
+    out, offset = np.full((4, 32), 7.0), np.full(4, 7.0)
+    kernels.dynamics_rows(M, h, J, rows, -1.0, out, offset)
+    np.testing.assert_array_equal(out[:3, :20], M[rows])
+    np.testing.assert_array_equal(out[:3, 20:], -J[:, rows].T)
+    np.testing.assert_array_equal(offset[:3], -h[rows])
+    np.testing.assert_array_equal(out[3], 7.0)  # rows past len(rows) untouched

@@ -27,6 +27,7 @@ import numpy as np
 
 from .constraint import Constraint, Equality, Inequality
 from .exceptions import ConfigurationError
+from .kernels import dynamics_rows
 from .layout import Context, Layout
 from .qp import QuadraticProgram
 from .state import State
@@ -101,12 +102,12 @@ class Formulation:
             self._layout = Layout(state.model.nv, [c.pad.name for c in state.grasp])
             self._layout_grasp = state.grasp
         layout = self._layout
-        act = state.robot.actuated_v
-        tau_matrix = np.zeros((act.size, layout.n))
-        tau_matrix[:, layout.qdd] = state.M[act, :]
-        for k, terms in enumerate(state.contacts):
-            tau_matrix[:, layout.wrench(k)] = -terms.J[:, act].T
-        self._context = Context(state, layout, tau_matrix, state.h[act].copy(), float(dt))
+        robot = state.robot
+        tau_matrix, tau_offset = np.empty((robot.na, layout.n)), np.empty(robot.na)
+        dynamics_rows(
+            state.M, state.h, state.J_contacts, robot.actuated_v, 1.0, tau_matrix, tau_offset
+        )
+        self._context = Context(state, layout, tau_matrix, tau_offset, float(dt))
         self._context_tick = state.tick
         return self._context
 
@@ -117,22 +118,17 @@ class Formulation:
 
     def _write_equalities(self, ctx: Context, A: np.ndarray, b: np.ndarray) -> None:
         """Write the dynamics and no-slip rows into ``A``, ``b`` (zeroed by the caller)."""
-        state, layout = ctx.state, ctx.layout
+        state = ctx.state
         un = state.robot.unactuated_v
         m = un.size
-        if m:
-            A[:m, layout.qdd] = state.M[un, :]
-            b[:m] = -state.h[un]
-            for k, terms in enumerate(state.contacts):
-                A[:m, layout.wrench(k)] = -terms.J[:, un].T
-        for k, terms in enumerate(state.contacts):
-            rows = slice(m + 6 * k, m + 6 * k + 6)
-            A[rows, layout.qdd] = terms.J
-            b[rows] = (
-                -terms.drift
-                - self.contact_damping * terms.velocity
-                - self.contact_stiffness * terms.error
-            )
+        dynamics_rows(state.M, state.h, state.J_contacts, un, -1.0, A, b)
+        k = len(state.contacts)
+        A[m : m + 6 * k, ctx.layout.qdd] = state.J_contacts
+        b[m : m + 6 * k] = (
+            -state.contact_drift
+            - self.contact_damping * state.contact_velocity
+            - self.contact_stiffness * state.contact_error
+        )
 
     def equalities(self, ctx: Context) -> list[tuple[str, Equality]]:
         """Dynamics of the unactuated coordinates and the no-slip rows."""

@@ -203,7 +203,10 @@ def contact_terms(
     v_pad: np.ndarray,
     a_pad: np.ndarray,
     v_object: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    J_out: np.ndarray,
+    velocity_out: np.ndarray,
+    drift_out: np.ndarray,
+) -> None:
     r"""Relative Jacobian, twist and drift of a grasp contact (:class:`wbc.state.ContactTerms`).
 
     With ``Ad = Ad(M⁻¹)`` mapping pad twists into the contact frame,
@@ -224,9 +227,9 @@ def contact_terms(
         v_pad: Pad twist (local frame) ``(6,)``.
         a_pad: Pad spatial acceleration at ``q̈ = 0`` (local frame) ``(6,)``.
         v_object: Object free-flyer twist (local frame) ``(6,)``.
-
-    Returns:
-        ``(J, velocity, drift)``.
+        J_out: Written with ``J`` ``(6, nv)``.
+        velocity_out: Written with ``ν`` ``(6,)``.
+        drift_out: Written with ``J̇ v`` ``(6,)``.
     """
     v_p = Ad_inv @ v_pad
     nu = Ad_contact_object @ v_object - v_p
@@ -239,7 +242,9 @@ def contact_terms(
     drift[3] += w1[1] * w2[2] - w1[2] * w2[1]
     drift[4] += w1[2] * w2[0] - w1[0] * w2[2]
     drift[5] += w1[0] * w2[1] - w1[1] * w2[0]
-    return J_contact - Ad_inv @ J_pad, nu, drift
+    J_out[:] = J_contact - Ad_inv @ J_pad
+    velocity_out[:] = nu
+    drift_out[:] = drift
 
 
 @_jit
@@ -270,3 +275,39 @@ def _finite(v: np.ndarray) -> bool:
         if not np.isfinite(v[i]):
             return False
     return True
+
+
+@_jit
+def dynamics_rows(
+    M: np.ndarray,
+    h: np.ndarray,
+    J_contacts: np.ndarray,
+    rows: np.ndarray,
+    sign: float,
+    out: np.ndarray,
+    offset: np.ndarray,
+) -> None:
+    """Rows ``i`` of ``M q̈ + h − J_cᵀ λ``, affine in ``x = (q̈, λ)`` (:mod:`wbc.formulation`).
+
+    Row ``r`` of ``out`` is ``[M_i, −(J_cᵀ)_i]`` and ``offset[r] = sign · h_i``
+    for ``i = rows[r]``: with ``sign = 1`` the torque map of the actuated rows
+    (``τ = out x + offset``), with ``sign = −1`` the unactuated rows
+    ``out x = offset``.
+
+    Args:
+        M: Joint-space inertia ``(nv, nv)``.
+        h: Nonlinear effects ``(nv,)``.
+        J_contacts: Stacked contact Jacobians ``(6 k, nv)``.
+        rows: Velocity indices ``(m,)``.
+        sign: ``±1``.
+        out: Written, first ``m`` rows of ``(≥ m, nv + 6 k)``.
+        offset: Written, first ``m`` entries.
+    """
+    nv, m = M.shape[0], J_contacts.shape[0]
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        for j in range(nv):
+            out[r, j] = M[i, j]
+        for j in range(m):
+            out[r, nv + j] = -J_contacts[j, i]
+        offset[r] = sign * h[i]

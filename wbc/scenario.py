@@ -247,7 +247,7 @@ def simulate(
         row = dict(
             t=t,
             tau=tau,
-            tau_ratio=float(np.max(np.abs(tau) / limit)),
+            tau_ratio=float((np.abs(tau) / limit).max()),
             fallback=info.fallback,
             success=info.success,
             iterations=info.iterations,

@@ -101,6 +101,9 @@ class State:
             velocity, both in the world frame, ``(6,)``.
         J_object: Jacobian of :attr:`v_object`, ``(6, nv)``.
         contacts: Grasp contact terms (empty when nothing is grasped).
+        contact_velocity: Relative twists of all contacts, stacked ``(6 k,)``.
+        contact_drift: Their ``J̇_c v``, stacked ``(6 k,)``.
+        contact_error: Their pose drifts since grasp, stacked ``(6 k,)``.
         tick: Counter of :meth:`update` calls (keys per-tick caches).
     """
 
@@ -114,6 +117,9 @@ class State:
         self.v = np.zeros(self.model.nv)
         self._grasp_cache: tuple = ((), [])  # (grasp, _grasp_constants())
         self.contacts: list[ContactTerms] = []
+        self.J_object = np.zeros((6, self.model.nv))
+        self._J_contacts_object = self.J_object
+        self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
 
@@ -225,13 +231,8 @@ class State:
 
     @property
     def J_contacts(self) -> np.ndarray:
-        """Stacked contact Jacobians ``(6 k, nv)``."""
-        if "J_contacts" not in self._cache:
-            nv = self.model.nv
-            self._cache["J_contacts"] = (
-                np.vstack([c.J for c in self.contacts]) if self.contacts else np.zeros((0, nv))
-            )
-        return self._cache["J_contacts"]
+        """Stacked contact Jacobians ``(6 k, nv)`` (the ``J`` of :attr:`contacts` are views)."""
+        return self._J_contacts_object[: 6 * len(self.contacts)]
 
     @property
     def object_inertia(self) -> np.ndarray:
@@ -252,9 +253,7 @@ class State:
     @property
     def J_contacts_object(self) -> np.ndarray:
         """Contact Jacobians stacked over the object Jacobian ``(6 k + 6, nv)``."""
-        if "J_co" not in self._cache:
-            self._cache["J_co"] = np.vstack([self.J_contacts, self.J_object])
-        return self._cache["J_co"]
+        return self._J_contacts_object
 
     @property
     def G(self) -> np.ndarray:
@@ -310,6 +309,14 @@ class State:
         return constants
 
     def _update_contacts(self) -> None:
+        """Contact terms, stacked: :attr:`J_contacts_object`, :attr:`contact_velocity`,
+        :attr:`contact_drift`, :attr:`contact_error`; each :class:`ContactTerms` holds views."""
+        k = len(self.grasp)
+        J_co = np.empty((6 * k + 6, self.model.nv))
+        J_co[6 * k :] = self.J_object
+        stacked = np.empty((3, 6 * k))
+        self._J_contacts_object = J_co
+        self.contact_velocity, self.contact_drift, self.contact_error = stacked
         self.contacts = []
         if not self.grasp:
             return
@@ -317,28 +324,32 @@ class State:
         T_world_object = self.T_world_object
         assert T_world_object is not None
         v_object_local = self.v[i : i + 6]
-        for c, (k, Ad_contact_object, J_contact) in zip(
-            self.grasp, self._grasp_constants(), strict=True
+        for j, (c, (pad, Ad_contact_object, J_contact)) in enumerate(
+            zip(self.grasp, self._grasp_constants(), strict=True)
         ):
+            rows = slice(6 * j, 6 * j + 6)
             T_world_contact = T_world_object * c.T_object_contact
             # M: pose of the object's contact frame in the pad frame
-            M_rel = self.T_world_pad[k].actInv(T_world_contact)
-            Ad_inv = M_rel.toActionMatrixInverse()
-            J, velocity, drift = contact_terms(
-                Ad_inv,
+            M_rel = self.T_world_pad[pad].actInv(T_world_contact)
+            contact_terms(
+                M_rel.toActionMatrixInverse(),
                 Ad_contact_object,
                 J_contact,
-                self.J_pad[k],
-                self.v_pad[k],
-                self.a_pad_drift[k],
+                self.J_pad[pad],
+                self.v_pad[pad],
+                self.a_pad_drift[pad],
                 v_object_local,
+                J_co[rows],
+                self.contact_velocity[rows],
+                self.contact_drift[rows],
             )
+            self.contact_error[rows] = pin.log6(M_rel).vector
             self.contacts.append(
                 ContactTerms(
-                    J=J,
-                    drift=drift,
-                    velocity=velocity,
-                    error=pin.log6(M_rel).vector,
+                    J=J_co[rows],
+                    drift=self.contact_drift[rows],
+                    velocity=self.contact_velocity[rows],
+                    error=self.contact_error[rows],
                     T_world_contact=T_world_contact,
                 )
             )
