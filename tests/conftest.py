@@ -7,8 +7,15 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 
 from __future__ import annotations
 
+import os
+
+# Compiled kernels index without bounds checks in production; the tests turn
+# the checks on (before numba is imported), so an out-of-bounds write raises
+# IndexError instead of corrupting the heap.
+os.environ.setdefault("NUMBA_BOUNDSCHECK", "1")
+
 # first: MUJOCO_GL and BLAS threads, as `import wbc` sets them
-import wbc._env  # noqa: F401  # isort: skip
+import wbc._env  # noqa: F401, E402  # isort: skip
 
 # isort: split
 

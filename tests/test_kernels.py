@@ -128,3 +128,36 @@ def test_dynamics_rows() -> None:
     np.testing.assert_array_equal(out[:3, 20:], -J[:, rows].T)
     np.testing.assert_array_equal(offset[:3], -h[rows])
     np.testing.assert_array_equal(out[3], 7.0)  # rows past len(rows) untouched
+
+
+WARM_UP_PROBE = """
+import json
+from wbc import kernels
+from wbc.scenario import load_scenario, simulate
+
+scenario = load_scenario("lift")()
+world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+names = [n for n in dir(kernels) if hasattr(getattr(kernels, n), "signatures")]
+def signatures():
+    return {n: [str(s) for s in getattr(kernels, n).signatures] for n in names}
+before = signatures()
+simulate(world, state, controller, duration=0.05, on_tick=scenario.on_tick,
+         record=scenario.record)
+after = signatures()
+print(json.dumps({n: after[n] for n in names if after[n] != before[n]}))
+"""
+
+
+def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
+    """After construction no cycle loads or compiles a kernel (tens of ms each).
+
+    In a fresh interpreter (in this one, earlier tests have loaded them all).
+    """
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-c", WARM_UP_PROBE], capture_output=True, text=True, check=True
+    )
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {}

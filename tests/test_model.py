@@ -260,3 +260,14 @@ def test_unknown_pad_name(robot: RobotModel) -> None:
     ):
         robot.pad("middle")
     assert robot.pad("right").site == "right_pad_site"
+
+
+def test_compiled_state_conversion_matches_the_reference(robot: RobotModel) -> None:
+    """``CoordinateMap.state_from_mujoco`` equals ``q_from_mujoco`` and ``v_from_mujoco``."""
+    cm = robot.coordinates
+    for d, _, _ in states(robot):
+        d.qpos[robot.coordinates.object_qpos_mj + 3 :][:4] *= 1.3  # not normalised
+        q_ref, v_ref = cm.q_from_mujoco(d.qpos), cm.v_from_mujoco(d.qpos, d.qvel)
+        q_fast, v_fast = cm.state_from_mujoco(d.qpos, d.qvel)
+        np.testing.assert_array_equal(q_fast, q_ref)
+        np.testing.assert_allclose(v_fast, v_ref, rtol=0, atol=1e-14)

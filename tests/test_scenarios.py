@@ -11,6 +11,7 @@ import pytest
 
 from wbc.exceptions import ConfigurationError
 from wbc.scenario import RunResult, load_scenario
+from wbc.solvers import available_solvers
 
 
 def failing(result: RunResult) -> list[str]:
@@ -25,8 +26,10 @@ def metric(result: RunResult, name: str):
     return next(m for m in result.metrics if m.name == name)
 
 
-@pytest.fixture(scope="module", params=["proxsuite", "osqp"])
+@pytest.fixture(scope="module", params=["proxsuite", "osqp", "daqp"])
 def lift(request: pytest.FixtureRequest) -> RunResult:
+    if request.param not in available_solvers():
+        pytest.skip(f"QP backend {request.param!r} is not installed")
     return load_scenario("lift")().run(solver=request.param)
 
 

@@ -19,7 +19,10 @@ from wbc.solvers import (
 pytest.importorskip("proxsuite")  # the reference backend
 
 ALL_BACKENDS = ["proxsuite", "osqp", "clarabel", "daqp", "highs", "piqp", "proxqp", "quadprog"]
-PERSISTENT = ["proxsuite", "osqp"]
+PERSISTENT = ["proxsuite", "osqp", "daqp"]
+# Each persistent backend's names for its tolerance and iteration-limit options.
+TOLERANCE_OPTION = {"proxsuite": "eps_abs", "osqp": "eps_abs", "daqp": "primal_tol"}
+ITERATION_OPTION = {"proxsuite": "max_iter", "osqp": "max_iter", "daqp": "iter_limit"}
 # Tight tolerances for the qpsolvers backends, so that they can be compared at 1e-6.
 OPTIONS: dict[str, dict] = {
     "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
@@ -242,7 +245,9 @@ def test_entries_that_were_zero_may_become_nonzero(name: str) -> None:
     first = solver.solve(sparse)
     assert_solved(first)
     assert_close(first.x, reference(sparse).x)
-    persistent = getattr(solver, "_solver", None) or getattr(solver, "_qp", None)
+    persistent = next(
+        getattr(solver, a) for a in ("_solver", "_qp", "_model") if hasattr(solver, a)
+    )
     assert persistent is not None
     second = solver.solve(dense)
     assert_solved(second)
@@ -251,7 +256,7 @@ def test_entries_that_were_zero_may_become_nonzero(name: str) -> None:
     assert_solved(third)
     assert_close(third.x, first.x)
     # The same backend object served all three problems: updated, not rebuilt.
-    assert (getattr(solver, "_solver", None) or getattr(solver, "_qp", None)) is persistent
+    assert persistent in (getattr(solver, a, None) for a in ("_solver", "_qp", "_model"))
 
 
 @pytest.mark.parametrize("name", ALL_BACKENDS)
@@ -316,7 +321,8 @@ def test_infeasible_problem_is_a_failure_not_an_exception(name: str, make_qp) ->
 
 @pytest.mark.parametrize("name", PERSISTENT)
 def test_iteration_limit_is_reported(name: str) -> None:
-    result = backend(name, max_iter=1).solve(random_qp(40, n=20, n_eq=6, n_in=30))
+    limit = {ITERATION_OPTION[name]: 1}
+    result = backend(name, **limit).solve(random_qp(40, n=20, n_eq=6, n_in=30))
     assert result.success is False
     assert result.status == "max_iter"
 
@@ -360,10 +366,11 @@ def test_available_solvers_lists_persistent_backends_first() -> None:
 @pytest.mark.parametrize("name", PERSISTENT)
 def test_bad_options_are_configuration_errors(name: str) -> None:
     backend(name)  # skip if missing
-    with pytest.raises(ConfigurationError, match="eps_abs=-1"):
-        make_solver(name, eps_abs=-1.0)
-    with pytest.raises(ConfigurationError, match="max_iter=0"):
-        make_solver(name, max_iter=0)
+    tolerance, iterations = TOLERANCE_OPTION[name], ITERATION_OPTION[name]
+    with pytest.raises(ConfigurationError, match=f"{tolerance}=-1"):
+        make_solver(name, **{tolerance: -1.0})
+    with pytest.raises(ConfigurationError, match=f"{iterations}=0"):
+        make_solver(name, **{iterations: 0})
     with pytest.raises(ConfigurationError, match="not_a_setting"):
         make_solver(name, not_a_setting=3)
     with pytest.raises(ConfigurationError, match="feasibility_tol=0"):

@@ -20,6 +20,7 @@ import numpy as np
 from .constraint import Constraint
 from .exceptions import ConfigurationError, NoSolutionFound, WbcError
 from .formulation import Assembly, Formulation
+from .kernels import warm_up
 from .model import RobotModel
 from .solvers import Solver, SolverResult, make_solver
 from .state import State
@@ -177,6 +178,7 @@ class QPController(Controller):
         )
         self.last_assembly: Assembly | None = None
         self.last_result: SolverResult | None = None
+        warm_up()  # no control cycle loads a compiled kernel
 
     @property
     def name(self) -> str:  # type: ignore[override]

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .kernels import state_from_mujoco
+
 
 def quat_wxyz_to_xyzw(quat: np.ndarray) -> np.ndarray:
     """Reorder a MuJoCo quaternion ``(w, x, y, z)`` to Pinocchio ``(x, y, z, w)``."""
@@ -76,6 +78,31 @@ class CoordinateMap:
     def has_object(self) -> bool:
         """Whether the model has a free-floating object."""
         return self.object_qpos_mj >= 0
+
+    def state_from_mujoco(
+        self, qpos: np.ndarray, qvel: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio ``(q, v)`` from MuJoCo ``qpos``, ``qvel`` in one compiled call.
+
+        The same as :meth:`q_from_mujoco` and :meth:`v_from_mujoco` (the
+        quaternion's norm is not stored, it is normalised for ``R`` only).
+        """
+        q, v = np.empty(self.nq_pin), np.empty(self.nv_pin)
+        state_from_mujoco(
+            qpos,
+            qvel,
+            self.joint_qpos_mj,
+            self.joint_dof_mj,
+            self.joint_q_pin,
+            self.joint_v_pin,
+            self.object_qpos_mj,
+            self.object_dof_mj,
+            self.object_q_pin,
+            self.object_v_pin,
+            q,
+            v,
+        )
+        return q, v
 
     def q_from_mujoco(self, qpos: np.ndarray) -> np.ndarray:
         """Pinocchio configuration ``(nq_pin,)`` from MuJoCo ``qpos``."""

@@ -266,11 +266,12 @@ def _finite_max_abs(v: np.ndarray) -> float:
 @_jit
 def all_finite(a: np.ndarray, b: np.ndarray) -> bool:
     """Whether every entry of both vectors is finite (one call for ``q`` and ``v``)."""
-    return _finite(a) and _finite(b)
+    return finite(a) and finite(b)
 
 
 @_jit
-def _finite(v: np.ndarray) -> bool:
+def finite(v: np.ndarray) -> bool:
+    """Whether every entry of a vector is finite."""
     for i in range(v.shape[0]):  # noqa: SIM110 - a generator does not compile in nopython mode
         if not np.isfinite(v[i]):
             return False
@@ -311,3 +312,95 @@ def dynamics_rows(
         for j in range(m):
             out[r, nv + j] = -J_contacts[j, i]
         offset[r] = sign * h[i]
+
+
+@_jit
+def state_from_mujoco(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    joint_qpos_mj: np.ndarray,
+    joint_dof_mj: np.ndarray,
+    joint_q_pin: np.ndarray,
+    joint_v_pin: np.ndarray,
+    object_qpos_mj: int,
+    object_dof_mj: int,
+    object_q_pin: int,
+    object_v_pin: int,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> None:
+    """Pinocchio ``q``, ``v`` from MuJoCo ``qpos``, ``qvel`` (see :mod:`wbc.conversions`).
+
+    The object's quaternion goes from ``(w, x, y, z)`` to ``(x, y, z, w)`` and
+    its linear velocity from the world frame to the body frame
+    (``v_pin = Rᵀ v_mj``); its angular velocity is in the body frame in both.
+    No object when ``object_qpos_mj < 0``.
+    """
+    for k in range(joint_qpos_mj.shape[0]):
+        q[joint_q_pin[k]] = qpos[joint_qpos_mj[k]]
+        v[joint_v_pin[k]] = qvel[joint_dof_mj[k]]
+    if object_qpos_mj < 0:
+        return
+    a, i = object_qpos_mj, object_q_pin
+    w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    for j in range(3):
+        q[i + j] = qpos[a + j]
+    q[i + 3], q[i + 4], q[i + 5], q[i + 6] = qpos[a + 4], qpos[a + 5], qpos[a + 6], qpos[a + 3]
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    d, i = object_dof_mj, object_v_pin
+    for r in range(3):
+        v[i + r] = R[0, r] * qvel[d] + R[1, r] * qvel[d + 1] + R[2, r] * qvel[d + 2]
+        v[i + 3 + r] = qvel[d + 3 + r]
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile) every kernel for the argument types of the control cycle.
+
+    Numba loads a kernel's machine code at its first call with a new argument
+    type, tens of ms each; :class:`wbc.state.State` and
+    :class:`wbc.controller.QPController` call this at construction so that no
+    control cycle pays it. The dummy arguments have the layouts of the hot
+    path (C-ordered float64, Pinocchio's Fortran-ordered ``M``, the read-only
+    ``State.v``, int64 index arrays). Later calls return at once.
+    """
+    global _warm
+    if _warm:
+        return
+    z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
+    frozen = np.zeros(6)
+    frozen.flags.writeable = False
+    index = np.arange(6, dtype=np.int64)
+    all_finite(z1, z1)
+    finite(z1)
+    bound_scale(z1, z1, z1)
+    symmetric_from_upper(np.asfortranarray(e))
+    closed_chain_inertia(e, e)
+    impedance_terms(e, e, 1.0, z1, z1)
+    null_space_projector(e[:3].copy())
+    contact_terms(e, e, z2, z2, z1, z1, frozen, z2.copy(), z1.copy(), z1.copy())
+    dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
+    kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
+    qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
+    state_from_mujoco(
+        qpos,
+        z1,
+        index[:0],
+        index[:0],
+        index[:0],
+        index[:0],
+        0,
+        0,
+        0,
+        0,
+        np.zeros(7),
+        z1.copy(),
+    )
+    _warm = True

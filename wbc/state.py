@@ -15,7 +15,13 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
-from .kernels import all_finite, closed_chain_inertia, contact_terms, symmetric_from_upper
+from .kernels import (
+    all_finite,
+    closed_chain_inertia,
+    contact_terms,
+    symmetric_from_upper,
+    warm_up,
+)
 from .linalg import cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
 
@@ -108,6 +114,7 @@ class State:
     """
 
     def __init__(self, robot: RobotModel) -> None:
+        warm_up()  # no control cycle loads a compiled kernel
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()

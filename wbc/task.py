@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
+from .kernels import finite
 from .layout import Context
 
 
@@ -78,15 +79,12 @@ def check_pose_reference(
         raise ConfigurationError(
             f"target must be a pinocchio.SE3, got {type(T_world_target).__name__}"
         )
-    if not (
-        np.all(np.isfinite(T_world_target.translation))
-        and np.all(np.isfinite(T_world_target.rotation))
-    ):
+    if not np.isfinite(T_world_target.homogeneous).all():
         raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
     twists = []
     for name, value in (("velocity", velocity), ("acceleration", acceleration)):
         arr = np.zeros(6) if value is None else np.array(value, dtype=float)
-        if arr.shape != (6,) or not np.all(np.isfinite(arr)):
+        if arr.shape != (6,) or not finite(arr):
             raise ConfigurationError(f"target {name} must be finite with shape (6,), got {value!r}")
         twists.append(arr)
     return T_world_target.copy(), twists[0], twists[1]
