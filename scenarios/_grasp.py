@@ -32,7 +32,7 @@ from wbc.scenario import Parameter, Scenario
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
 from wbc.world import MujocoWorld
-from wbc.wrench_cone import cone_margins, contact_wrench_cone, inner_friction_coefficient
+from wbc.wrench_cone import ConeMargins, contact_wrench_cone, inner_friction_coefficient
 
 ASSET = Path(__file__).resolve().parent / "assets" / "dual_panda.xml"
 
@@ -287,10 +287,12 @@ class GraspScenario(Scenario):
         controller = self.build_stack(robot, solver=solver)
         self.initial_object = state.T_world_object.copy()  # type: ignore[union-attr]
         self.impedance.set_target(self.initial_object)
-        self._U_measured = contact_wrench_cone(
-            inner_friction_coefficient(self.params["object_friction"]),
-            robot.pads[0].half_length,
-            robot.pads[0].half_width,
+        self._cone_margins = ConeMargins(
+            contact_wrench_cone(
+                inner_friction_coefficient(self.params["object_friction"]),
+                robot.pads[0].half_length,
+                robot.pads[0].half_width,
+            )
         )
         self._external = np.zeros(6)
         return world, state, controller
@@ -308,30 +310,29 @@ class GraspScenario(Scenario):
     # ------------------------------------------------------------ logging
 
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
-        T_object = world.object_pose()
+        R_object, p_object = world.object_frame()
         target = self.impedance.requested_target
         assert target is not None
         measured = world.contact_wrenches(state)
-        slip, normal = [], []
-        for k, contact in enumerate(state.grasp):
-            T_pad = world.pad_pose(k)
-            offset = T_pad.actInv(T_object * contact.T_object_contact).translation
-            slip.append(float(np.hypot(offset[0], offset[1])))
-            normal.append(float(offset[2]))
+        # each contact frame's origin in its pad's site frame (zero at grasp time):
+        # tangential slip and normal offset of the pad on the box [m]
+        _, p_contact = world.contact_frames(state)
+        R_pad, p_pad = world.pad_frames(state)
+        offset = (R_pad.transpose(0, 2, 1) @ (p_contact - p_pad)[:, :, None])[:, :, 0]
         return dict(
-            object_position=T_object.translation,
-            object_rotation=T_object.rotation,
+            object_position=p_object,
+            object_rotation=R_object,
             target_position=target.translation,
             target_rotation=target.rotation,
             wrench_measured=measured,
             wrench_qp=controller.info.wrenches
             if controller.info.wrenches.size
             else np.zeros((2, 6)),
-            cone_margin=cone_margins(self._U_measured, measured),
-            squeeze_measured=float(np.mean(measured[:, 2])),
+            cone_margin=self._cone_margins(measured),
+            squeeze_measured=float(measured[:, 2].mean()),
             squeeze_setpoint=self.internal.squeeze,
-            slip=np.array(slip),
-            normal_offset=np.array(normal),
+            slip=np.hypot(offset[:, 0], offset[:, 1]),
+            normal_offset=offset[:, 2],
             tank=self.tank.energy,
             spring_energy=self.tank._V,
             kinetic_energy=world.kinetic_energy(),

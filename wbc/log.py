@@ -11,6 +11,10 @@ import numpy as np
 
 from .exceptions import ConfigurationError
 
+#: Types stored as they are: immutable scalars that ``numpy.array`` turns into
+#: the same column (``float64``, ``int64``, ``bool``) as their 0-d array copies.
+_SCALARS = frozenset({float, int, bool, np.float64, np.int64, np.bool_})
+
 
 class Log:
     """Columns of per-cycle values.
@@ -25,14 +29,20 @@ class Log:
         self.n = 0
 
     def append(self, **values: Any) -> None:
-        """Add one row."""
-        if self.n and values.keys() != self._rows.keys():
-            missing = set(self._rows) ^ set(values)
+        """Add one row (arrays are copied: later changes to them are not logged)."""
+        rows = self._rows
+        if not self.n:
+            rows.update((key, []) for key in values)
+        elif values.keys() != rows.keys():
+            missing = set(rows) ^ set(values)
             raise ConfigurationError(f"log row keys differ from the first row's: {sorted(missing)}")
         for key, value in values.items():
-            self._rows.setdefault(key, []).append(np.array(value, copy=True))
+            if type(value) not in _SCALARS:
+                value = value.copy() if type(value) is np.ndarray else np.array(value, copy=True)
+            rows[key].append(value)
         self.n += 1
-        self._arrays.clear()
+        if self._arrays:
+            self._arrays.clear()
 
     def __getitem__(self, key: str) -> np.ndarray:
         if key not in self._rows:

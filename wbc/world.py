@@ -8,15 +8,15 @@ implement the same three methods.
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
-from .linalg import cross
 from .model import RobotModel
-from .state import State
+from .state import GraspContact, State
 
 
 class World(abc.ABC):
@@ -62,14 +62,15 @@ class MujocoWorld(World):
         self._object_body = (
             self.model.body(robot.object_body).id if robot.object_body is not None else -1
         )
-        self._object_geoms = (
-            set(np.flatnonzero(self.model.geom_bodyid == self._object_body).tolist())
+        self._object_geoms = frozenset(
+            np.flatnonzero(self.model.geom_bodyid == self._object_body).tolist()
             if self._object_body >= 0
-            else set()
+            else ()
         )
-        self._object_geom_ids = np.array(sorted(self._object_geoms), dtype=int)
         self._pad_geom_ids = {p.name: self.model.geom(p.geom).id for p in robot.pads}
-        self._force = np.zeros(6)
+        self._pad_site_ids = {p.name: self.model.site(p.site).id for p in robot.pads}
+        self._grasp: tuple[GraspContact, ...] = ()
+        self._grasp_geometry = _GraspGeometry.of((), self._pad_geom_ids, self._pad_site_ids)
 
     @property
     def time(self) -> float:
@@ -140,15 +141,43 @@ class MujocoWorld(World):
 
     def object_pose(self) -> pin.SE3:
         """World pose of the object body from MuJoCo."""
+        return pin.SE3(*self.object_frame())
+
+    def object_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """World rotation ``(3, 3)`` and position ``(3,)`` [m] of the object body (copies)."""
         b = self._object_body
-        return pin.SE3(self.data.xmat[b].reshape(3, 3).copy(), self.data.xpos[b].copy())
+        return self.data.xmat[b].reshape(3, 3).copy(), self.data.xpos[b].copy()
 
     def pad_pose(self, k: int) -> pin.SE3:
         """World pose of pad ``k``'s site from MuJoCo."""
-        sid = self.model.site(self.robot.pads[k].site).id
+        sid = self._pad_site_ids[self.robot.pads[k].name]
         return pin.SE3(
             self.data.site_xmat[sid].reshape(3, 3).copy(), self.data.site_xpos[sid].copy()
         )
+
+    def pad_frames(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations ``(k, 3, 3)`` and positions ``(k, 3)`` [m] of the grasping pads' sites.
+
+        One per contact of ``state.grasp``, in its order, from MuJoCo (copies).
+        """
+        sites = self._geometry(state.grasp).site_ids
+        return (
+            self.data.site_xmat.take(sites, axis=0).reshape(-1, 3, 3),
+            self.data.site_xpos.take(sites, axis=0),
+        )
+
+    def contact_frames(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations ``(k, 3, 3)`` and origins ``(k, 3)`` [m] of the grasp contact frames.
+
+        The frames ``C`` of ``state.grasp`` (fixed to the object since the
+        grasp), placed by MuJoCo's object pose: ``R = R_o R_oc``,
+        ``p = R_o p_oc + p_o``.
+        """
+        geometry = self._geometry(state.grasp)
+        b = self._object_body
+        R_object = self.data.xmat[b].reshape(3, 3)
+        p = (R_object @ geometry.translations[:, :, None])[:, :, 0] + self.data.xpos[b]
+        return R_object @ geometry.rotations, p
 
     def contact_wrenches(self, state: State) -> np.ndarray:
         """Wrench each grasping pad applies to the object, from MuJoCo's contacts.
@@ -157,34 +186,95 @@ class MujocoWorld(World):
         geoms, about the origin of the grasp contact frame and expressed in it
         (same convention as the QP's ``λ``), shape ``(k, 6)`` [N, N·m].
         """
-        out = np.zeros((len(state.grasp), 6))
+        n_grasp = len(state.grasp)
         ncon = self.data.ncon
-        if ncon == 0:
-            return out
+        if ncon == 0 or n_grasp == 0:
+            return np.zeros((n_grasp, 6))
+        slots = self._geometry(state.grasp).slots
         contacts = self.data.contact
-        geom1 = contacts.geom1[:ncon]
-        geom2 = contacts.geom2[:ncon]
-        on_object1 = np.isin(geom1, self._object_geom_ids)
-        on_object2 = np.isin(geom2, self._object_geom_ids)
-        frames = contacts.frame[:ncon].reshape(ncon, 3, 3)  # rows: normal, tangent 1, tangent 2
-        positions = contacts.pos[:ncon]
-        f6 = np.zeros(6)
-        T_object = self.object_pose()
-        for k, contact in enumerate(state.grasp):
-            pad_geom = self._pad_geom_ids[contact.pad.name]
-            # the normal points from geom1 to geom2: +1 when the pad is geom1
-            sign = np.where((geom1 == pad_geom) & on_object2, 1.0, 0.0) - np.where(
-                (geom2 == pad_geom) & on_object1, 1.0, 0.0
-            )
-            T_contact = T_object * contact.T_object_contact
-            R, p = T_contact.rotation, T_contact.translation
-            force, torque = np.zeros(3), np.zeros(3)
-            for i in np.flatnonzero(sign):
-                mujoco.mj_contactForce(self.model, self.data, int(i), f6)
-                frame = frames[i]
-                f_world = sign[i] * (frame.T @ f6[:3])
-                force += f_world
-                torque += sign[i] * (frame.T @ f6[3:]) + cross(positions[i] - p, f_world)
-            out[k, :3] = R.T @ force
-            out[k, 3:] = R.T @ torque
-        return out
+        # per pad-object contact: its grasp contact k and its force, flipped so
+        # that it acts on the object (the normal points from geom1 to geom2)
+        local = np.empty((ncon, 6))  # force and moment in the MuJoCo contact frame
+        rows: list[int] = []
+        ks: list[int] = []
+        for i, (g1, g2) in enumerate(contacts.geom.tolist()):
+            if g1 in slots and g2 in self._object_geoms:
+                sign, k = 1.0, slots[g1]
+            elif g2 in slots and g1 in self._object_geoms:
+                sign, k = -1.0, slots[g2]
+            else:
+                continue
+            f6 = local[len(rows)]
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
+            if sign < 0.0:
+                np.negative(f6, out=f6)
+            rows.append(i)
+            ks.append(k)
+        n = len(rows)
+        if n == 0:
+            return np.zeros((n_grasp, 6))
+        contact_ids, grasp_ids = np.array(rows), np.array(ks)
+        # frame rows are (normal, tangent 1, tangent 2): v_world = frameᵀ v, i.e.
+        # v_worldᵀ = vᵀ frame for the force and the moment rows of each wrench
+        frames = contacts.frame.take(contact_ids, axis=0).reshape(n, 3, 3)
+        wrenches = (local[:n].reshape(n, 2, 3) @ frames).reshape(n, 6)  # world axes
+        R, p = self.contact_frames(state)
+        # contact point relative to its frame's origin (``take``: the cheap fancy index)
+        arm = contacts.pos.take(contact_ids, axis=0) - p.take(grasp_ids, axis=0)
+        wrenches[:, 3:] += _cross_rows(arm, wrenches[:, :3])
+        total = np.zeros((n_grasp, 6))
+        np.add.at(total, grasp_ids, wrenches)  # in contact order
+        return (total.reshape(n_grasp, 2, 3) @ R).reshape(n_grasp, 6)  # Rᵀ f, Rᵀ τ
+
+    def _geometry(self, grasp: tuple[GraspContact, ...]) -> _GraspGeometry:
+        """The :class:`_GraspGeometry` of ``grasp``, rebuilt when the grasp changes.
+
+        A grasp is an immutable tuple (:meth:`State.set_grasp` makes a new
+        one), so its identity tells whether it changed.
+        """
+        if grasp is not self._grasp:
+            self._grasp_geometry = _GraspGeometry.of(grasp, self._pad_geom_ids, self._pad_site_ids)
+            self._grasp = grasp
+        return self._grasp_geometry
+
+
+@dataclass(frozen=True)
+class _GraspGeometry:
+    """What :class:`MujocoWorld` measures a grasp with, as arrays and look-ups.
+
+    Attributes:
+        rotations: ``R_oc`` of each contact frame in the object frame, ``(k, 3, 3)``.
+        translations: ``p_oc`` of each contact frame in the object frame, ``(k, 3)`` [m].
+        slots: Pad geom id -> index of its contact in the grasp.
+        site_ids: MuJoCo site id of each contact's pad, ``(k,)``.
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    slots: dict[int, int]
+    site_ids: np.ndarray
+
+    @classmethod
+    def of(
+        cls,
+        grasp: tuple[GraspContact, ...],
+        pad_geom_ids: dict[str, int],
+        pad_site_ids: dict[str, int],
+    ) -> _GraspGeometry:
+        return cls(
+            rotations=np.array([c.T_object_contact.rotation for c in grasp]).reshape(-1, 3, 3),
+            translations=np.array([c.T_object_contact.translation for c in grasp]).reshape(-1, 3),
+            slots={pad_geom_ids[c.pad.name]: k for k, c in enumerate(grasp)},
+            site_ids=np.array([pad_site_ids[c.pad.name] for c in grasp], dtype=int),
+        )
+
+
+_NEXT = np.array([1, 2, 0])  # component i -> i + 1 (mod 3)
+_PREV = np.array([2, 0, 1])  # component i -> i - 1 (mod 3)
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of two ``(n, 3)`` arrays (``numpy.cross`` costs ~15 µs here)."""
+    return a.take(_NEXT, axis=1) * b.take(_PREV, axis=1) - a.take(_PREV, axis=1) * b.take(
+        _NEXT, axis=1
+    )

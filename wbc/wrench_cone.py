@@ -256,22 +256,51 @@ def cone_margins(U: np.ndarray, wrenches: np.ndarray) -> np.ndarray:
         ConfigurationError: If ``U`` has a row with a non-negative ``f_z``
             coefficient, or a shape is wrong, or a wrench is not finite.
     """
-    U = _check_cone_matrix(U)
-    W = np.asarray(wrenches, dtype=float)
-    if W.ndim != 2 or W.shape[1] != 6:
-        raise ConfigurationError(f"wrenches must have shape (N, 6), got shape {W.shape}")
-    if not np.all(np.isfinite(W)):
-        raise ConfigurationError("wrenches must be finite")
-    c = -U[:, FZ]  # (m,) > 0
-    A = U.copy()
-    A[:, FZ] = 0.0
-    fz = W[:, FZ]
-    margins = np.full(W.shape[0], -np.inf)
-    ok = fz > 0.0
-    if np.any(ok):
-        ratios = (W[ok] @ A.T) / (fz[ok, None] * c[None, :])  # (n_ok, m)
-        margins[ok] = 1.0 - ratios.max(axis=1)
-    return margins
+    return ConeMargins(U)(wrenches)
+
+
+class ConeMargins:
+    """:func:`cone_margins` of one cone, whose matrix is checked and split once.
+
+    For per-cycle use (logging): a call costs a few microseconds where
+    :func:`cone_margins` re-validates ``U`` every time. The wrenches are still
+    checked.
+
+    Args:
+        U: Cone matrix, shape ``(m, 6)``, every ``U[k, FZ] < 0`` (copied).
+
+    Raises:
+        ConfigurationError: If ``U`` has a wrong shape or a row with a
+            non-negative ``f_z`` coefficient.
+    """
+
+    def __init__(self, U: np.ndarray) -> None:
+        U = _check_cone_matrix(U)
+        self._c = -U[:, FZ]  # (m,) > 0
+        self._A = U.copy()
+        self._A[:, FZ] = 0.0
+
+    def __call__(self, wrenches: np.ndarray) -> np.ndarray:
+        """Margins of wrenches ``(N, 6)`` [N, N·m], shape ``(N,)``; ``-inf`` where ``f_z ≤ 0``.
+
+        Raises:
+            ConfigurationError: If the shape is not ``(N, 6)`` or a wrench is not finite.
+        """
+        W = np.asarray(wrenches, dtype=float)
+        if W.ndim != 2 or W.shape[1] != 6:
+            raise ConfigurationError(f"wrenches must have shape (N, 6), got shape {W.shape}")
+        if not np.isfinite(W).all():
+            raise ConfigurationError("wrenches must be finite")
+        fz = W[:, FZ]
+        ok = fz > 0.0
+        if W.shape[0] and ok.all():  # the common case, without the masking
+            W = np.ascontiguousarray(W)  # the same operands as W[ok] below
+            return 1.0 - ((W @ self._A.T) / (fz[:, None] * self._c)).max(axis=1)
+        margins = np.full(W.shape[0], -np.inf)
+        if ok.any():
+            ratios = (W[ok] @ self._A.T) / (fz[ok, None] * self._c)  # (n_ok, m)
+            margins[ok] = 1.0 - ratios.max(axis=1)
+        return margins
 
 
 def cone_margin(U: np.ndarray, wrench: np.ndarray) -> float:
