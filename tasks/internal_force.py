@@ -66,7 +66,7 @@ class InternalForce(Task):
             w[0] = self.weight
             cached = [rows, float(basis.squeeze @ normal), w, rows.T @ (rows * w[:, None])]
             self._rows = (ctx.state.grasp, (self.weight, self.rest_weight), *cached)
-        return tuple(cached)  # type: ignore[return-value]
+        return tuple(cached)
 
     def compute(self, ctx: Context) -> Objective:
         layout = ctx.layout

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from wbc.exceptions import ConfigurationError
+from wbc.kernels import add_regularization
 from wbc.layout import Context
 from wbc.task import Objective, Task
 
@@ -40,13 +41,6 @@ class Regularization(Task):
         return Objective(A, b, w)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        # diagonal on x, plus w_τ ‖T x + t₀‖² through the torque map
-        layout = ctx.layout
+        # diagonal on x, plus w_τ ‖T x + t₀‖² through the torque map, in one compiled call
         w_q, w_l, w_t = self.weights
-        diagonal = H.reshape(-1)[:: layout.n + 1]  # a view of H's diagonal
-        diagonal[layout.qdd] += w_q
-        diagonal[layout.wrenches] += w_l
-        if w_t:
-            T = ctx.tau_matrix
-            H += w_t * (T.T @ T)
-            g += w_t * (ctx.tau_offset @ T)
+        add_regularization(H, g, ctx.layout.nv, w_q, w_l, w_t, ctx.tau_matrix, ctx.tau_offset)

@@ -358,6 +358,58 @@ def state_from_mujoco(
         v[i + 3 + r] = qvel[d + 3 + r]
 
 
+@_jit
+def add_least_squares(
+    H: np.ndarray, g: np.ndarray, J: np.ndarray, r: np.ndarray, w: np.ndarray
+) -> None:
+    """``H[:k, :k] += Jᵀ W J``, ``g[:k] −= Jᵀ W r`` in place (``W = diag(w)``, ``k = J.shape[1]``).
+
+    The cost ``½‖J y − r‖²_W`` of a task on the leading block ``y`` of ``x``
+    (:meth:`wbc.task.AccelerationTask.add_to`, ``y = q̈``).
+    """
+    m, k = J.shape
+    for i in range(m):
+        wi = w[i]
+        for a in range(k):
+            wa = wi * J[i, a]
+            if wa == 0.0:
+                continue
+            g[a] -= wa * r[i]
+            for b in range(k):
+                H[a, b] += wa * J[i, b]
+
+
+@_jit
+def add_regularization(
+    H: np.ndarray,
+    g: np.ndarray,
+    nv: int,
+    w_acceleration: float,
+    w_wrench: float,
+    w_torque: float,
+    T: np.ndarray,
+    t0: np.ndarray,
+) -> None:
+    """Add ``½ (w_q ‖q̈‖² + w_λ ‖λ‖² + w_τ ‖T x + t₀‖²)`` to the cost, in place.
+
+    ``x = (q̈, λ)`` with ``q̈`` its first ``nv`` entries
+    (:class:`wbc.tasks.Regularization`).
+    """
+    n = H.shape[0]
+    for i in range(n):
+        H[i, i] += w_acceleration if i < nv else w_wrench
+    if w_torque == 0.0:
+        return
+    for r in range(T.shape[0]):
+        for a in range(n):
+            wa = w_torque * T[r, a]
+            if wa == 0.0:
+                continue
+            g[a] += wa * t0[r]
+            for b in range(n):
+                H[a, b] += wa * T[r, b]
+
+
 _warm = False
 
 
@@ -388,6 +440,8 @@ def warm_up() -> None:
     contact_terms(e, e, z2, z2, z1, z1, frozen, z2.copy(), z1.copy(), z1.copy())
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
+    add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
+    add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
     qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
     state_from_mujoco(
         qpos,

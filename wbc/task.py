@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
-from .kernels import finite
+from .kernels import add_least_squares, finite
 from .layout import Context
 
 
@@ -177,7 +177,5 @@ class AccelerationTask(Task):
             raise ConfigurationError(
                 f"task {self.name!r} returned J {J.shape}, J̇v/a_des {r.shape} for nv = {nv}"
             )
-        w = self.weight
-        WJ = J * w if np.ndim(w) == 0 else J * np.asarray(w)[:, None]
-        H[:nv, :nv] += J.T @ WJ
-        g[:nv] -= WJ.T @ r
+        w = np.full(J.shape[0], self.weight) if np.ndim(self.weight) == 0 else self.weight
+        add_least_squares(H, g, J, r, np.asarray(w, dtype=float))
