@@ -69,8 +69,10 @@ class Lift(GraspScenario):
     def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:
         self.internal.set_squeeze(self.squeeze_setpoint(t, self.squeeze_time))
         pos, vel, acc = self.reference(t)
+        velocity, acceleration = np.zeros(6), np.zeros(6)  # twists: no rotation
+        velocity[:3], acceleration[:3] = vel, acc
         target = pin.SE3(self.initial_object.rotation, pos)
-        self.impedance.set_target(target, np.r_[vel, 0, 0, 0], np.r_[acc, 0, 0, 0])
+        self.impedance.set_target(target, velocity, acceleration)
 
     def metrics(self, log: Log) -> list[Metric]:
         t = log["t"]

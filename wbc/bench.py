@@ -236,7 +236,7 @@ def _check_inputs(
 def machine_info() -> dict[str, Any]:
     """Platform and library versions, to read the numbers against."""
     versions: dict[str, str | None] = {}
-    for dist in ("numpy", "pin", "proxsuite", "osqp", "qpsolvers", "mujoco"):
+    for dist in ("numpy", "numba", "pin", "proxsuite", "osqp", "daqp", "qpsolvers", "mujoco"):
         try:
             versions[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:

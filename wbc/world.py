@@ -111,8 +111,7 @@ class MujocoWorld(World):
         mujoco.mj_forward(m, self.data)
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
-        cm = self.robot.coordinates
-        return cm.q_from_mujoco(self.data.qpos), cm.v_from_mujoco(self.data.qpos, self.data.qvel)
+        return self.robot.coordinates.state_from_mujoco(self.data.qpos, self.data.qvel)
 
     def write(self, tau: np.ndarray) -> None:
         self.data.ctrl[self.robot.actuator_ids] = tau
