@@ -167,6 +167,12 @@ def _check_positive(name: str, value: float) -> None:
         raise ConfigurationError(f"Solver option {name}={value!r} must be a positive number")
 
 
+def _check_settings(backend: str, settings: dict[str, Any], known: set[str]) -> None:
+    unknown = sorted(set(settings) - known)
+    if unknown:
+        raise ConfigurationError(f"Unknown {backend} settings {unknown}; known: {sorted(known)}")
+
+
 def _check_positive_int(name: str, value: int) -> None:
     if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value > 0):
         raise ConfigurationError(f"Solver option {name}={value!r} must be a positive integer")
@@ -323,11 +329,7 @@ class ProxSuiteSolver(Solver):
         _check_positive("eps_primal_inf", eps_primal_inf)
         _check_positive_int("max_iter", max_iter)
         known = {k for k in dir(proxqp.Settings) if not k.startswith("_")}
-        unknown = sorted(set(settings) - known)
-        if unknown:
-            raise ConfigurationError(
-                f"Unknown ProxSuite settings {unknown}; known: {sorted(known)}"
-            )
+        _check_settings("ProxSuite", settings, known)
         self._proxqp = proxqp
         self.eps_abs = float(eps_abs)
         self.eps_rel = float(eps_rel)
@@ -460,9 +462,7 @@ class OSQPSolver(Solver):
         ext = osqp.OSQP().ext
         known = {k for k in ext.OSQPSettings.__dict__ if not k.startswith("_")}
         known |= {"solver_type", "cg_preconditioner"}
-        unknown = sorted(set(settings) - known)
-        if unknown:
-            raise ConfigurationError(f"Unknown OSQP settings {unknown}; known: {sorted(known)}")
+        _check_settings("OSQP", settings, known)
         self._osqp_module = osqp
         self.settings: dict[str, Any] = {
             "eps_abs": float(eps_abs),
@@ -622,10 +622,7 @@ class DaqpSolver(Solver):
         _check_positive("primal_tol", primal_tol)
         _check_positive("dual_tol", dual_tol)
         _check_positive_int("iter_limit", iter_limit)
-        known = set(daqp.Model().settings)
-        unknown = sorted(set(settings) - known)
-        if unknown:
-            raise ConfigurationError(f"Unknown DAQP settings {unknown}; known: {sorted(known)}")
+        _check_settings("DAQP", settings, set(daqp.Model().settings))
         self._daqp = daqp
         self.settings: dict[str, Any] = {
             "primal_tol": float(primal_tol),
