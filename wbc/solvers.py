@@ -266,8 +266,10 @@ class ProxSuiteSolver(Solver):
     diverged iterate never seeds the next one). Later solves call
     ``update(H, g, A, b, C, l, u, update_preconditioner=...)`` and start from
     the previous result (``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT``),
-    which also keeps the previous proximal parameters: 2 iterations when the
-    problem barely changed. ProxSuite 0.8 accepts ``±inf`` in ``l``/``u``
+    which also keeps the previous proximal parameters: 1 iteration when the
+    problem barely changed. The default ``eps_abs = 1e-8`` is what a
+    control-cycle QP needs (residuals ~6e-9 on the grasp QP) and one
+    iteration cheaper than 1e-9 on the grasp QP (48 instead of 68 µs). ProxSuite 0.8 accepts ``±inf`` in ``l``/``u``
     directly (same iterates as with ``±1e20``).
 
     ProxSuite 0.8 sometimes declares a feasible problem primal infeasible,
@@ -310,7 +312,7 @@ class ProxSuiteSolver(Solver):
     def __init__(
         self,
         *,
-        eps_abs: float = 1e-9,
+        eps_abs: float = 1e-8,
         eps_rel: float = 0.0,
         eps_primal_inf: float = 1e-8,
         max_iter: int = 1000,
