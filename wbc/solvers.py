@@ -267,10 +267,10 @@ class ProxSuiteSolver(Solver):
     ``update(H, g, A, b, C, l, u, update_preconditioner=...)`` and start from
     the previous result (``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT``),
     which also keeps the previous proximal parameters: 1 iteration when the
-    problem barely changed. The default ``eps_abs = 1e-8`` is what a
-    control-cycle QP needs (residuals ~6e-9 on the grasp QP) and one
-    iteration cheaper than 1e-9 on the grasp QP (48 instead of 68 µs). ProxSuite 0.8 accepts ``±inf`` in ``l``/``u``
-    directly (same iterates as with ``±1e20``).
+    problem barely changed. The default ``eps_abs = 1e-8`` leaves residuals
+    of about 6e-9 on the grasp QP and takes one warm iteration where 1e-9
+    takes two (48 instead of 68 µs). ProxSuite 0.8 accepts ``±inf`` in
+    ``l``/``u`` directly (same iterates as with ``±1e20``).
 
     ProxSuite 0.8 sometimes declares a feasible problem primal infeasible,
     mostly after such a warm start (measured on random 32/18/60 problems whose

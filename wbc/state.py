@@ -296,8 +296,8 @@ class State:
     @property
     def a_object_drift(self) -> np.ndarray:
         """``J̇_o v`` of :attr:`v_object`: ``(ω × ṗ, 0)``, shape ``(6,)``."""
-        v = self.v_object
-        return np.concatenate([cross(v[3:], v[:3]), np.zeros(3)])
+        vx, vy, vz, wx, wy, wz = self.v_object.tolist()
+        return np.array([wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx, 0.0, 0.0, 0.0])
 
     def _grasp_constants(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """Per grasp contact: pad index, ``Ad(T_object_contact⁻¹)`` and the contact
