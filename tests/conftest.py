@@ -8,11 +8,16 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 # Compiled kernels index without bounds checks in production; the tests turn
 # the checks on (before numba is imported), so an out-of-bounds write raises
-# IndexError instead of corrupting the heap.
+# IndexError instead of corrupting the heap. Numba's on-disk cache does not
+# key on that flag, so the checked builds get a cache of their own.
 os.environ.setdefault("NUMBA_BOUNDSCHECK", "1")
+os.environ.setdefault(
+    "NUMBA_CACHE_DIR", str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "numba")
+)
 
 # first: MUJOCO_GL and BLAS threads, as `import wbc` sets them
 import wbc._env  # noqa: F401, E402  # isort: skip
@@ -22,7 +27,6 @@ import wbc._env  # noqa: F401, E402  # isort: skip
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
