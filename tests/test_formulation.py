@@ -228,3 +228,62 @@ def test_object_acceleration_is_the_impedance_command(solved: Solved) -> None:
     a = state.J_object @ solved.controller.info.qdd + state.a_object_drift
     assert np.abs(a_des).max() > 1.0  # 1 cm and 0.05 rad away from the target
     np.testing.assert_allclose(a, a_des, rtol=0, atol=1e-6)
+
+
+# ---------------------------------------------------------------- in-place assembly
+
+
+class _Rows:
+    """A constraint returning fixed rows (possibly of a wrong shape)."""
+
+    def __init__(self, rows, name: str = "rows") -> None:
+        self.rows, self.name = rows, name
+
+    def compute(self, ctx):
+        return self.rows
+
+
+def _formulation_and_context(grasp_state: State):
+    from wbc.formulation import Formulation
+
+    formulation = Formulation()
+    return formulation, formulation.context(grasp_state, 1e-3)
+
+
+def test_assembly_reuses_its_buffers_and_follows_row_changes(grasp_state: State) -> None:
+    from wbc.constraint import Equality, Inequality
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    n = ctx.layout.n
+    one = _Rows(Inequality(np.ones((1, n)), np.zeros(1), np.ones(1)), "one")
+    first = formulation.assemble(ctx, [Regularization()], [one])
+    kept = first.qp.copy()
+    again = formulation.assemble(ctx, [Regularization()], [one])
+    assert again.qp.H is first.qp.H and again.qp.C is first.qp.C  # no allocation per tick
+    for block in ("H", "g", "A", "b", "C", "l", "u"):
+        np.testing.assert_array_equal(getattr(again.qp, block), getattr(kept, block))
+    # a constraint whose row count changes gets fresh buffers and row blocks
+    three = _Rows(Inequality(np.ones((3, n)), np.zeros(3), np.ones(3)), "three")
+    eq = _Rows(Equality(np.ones((2, n)), np.ones(2)), "eq")
+    changed = formulation.assemble(ctx, [Regularization()], [three, eq])
+    assert changed.qp.C.shape == (3, n) and changed.qp.A.shape == (kept.A.shape[0] + 2, n)
+    blocks = {b.name: (b.kind, b.rows) for b in changed.blocks}
+    assert blocks["three"] == ("in", slice(0, 3))
+    assert blocks["eq"] == ("eq", slice(kept.A.shape[0], kept.A.shape[0] + 2))
+    np.testing.assert_array_equal(changed.qp.b[-2:], 1.0)
+
+
+@pytest.mark.parametrize("kind", ["equality", "inequality"])
+def test_a_constraint_of_the_wrong_width_is_named(grasp_state: State, kind: str) -> None:
+    from wbc.constraint import Equality, Inequality
+    from wbc.exceptions import ConfigurationError
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    n = ctx.layout.n
+    rows = (
+        Equality(np.ones((2, n - 1)), np.ones(2))
+        if kind == "equality"
+        else Inequality(np.ones((2, n - 1)), np.zeros(2), np.ones(2))
+    )
+    with pytest.raises(ConfigurationError, match=f"'bad'.*\\(2, {n - 1}\\).*n = {n}"):
+        formulation.assemble(ctx, [], [_Rows(rows, "bad")])
