@@ -132,7 +132,7 @@ class EnergyTank(Constraint):
         if energy <= 0:
             return 1.0
         available = self.energy - self._granted - self.minimum - 2 * self.margin
-        fraction = float(np.clip(available / energy, 0.0, 1.0))
+        fraction = min(max(available / energy, 0.0), 1.0)
         self._granted += fraction * energy
         return fraction
 

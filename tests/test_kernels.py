@@ -161,3 +161,15 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
         [sys.executable, "-c", WARM_UP_PROBE], capture_output=True, text=True, check=True
     )
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+
+
+def test_clip_torques() -> None:
+    limit = np.array([1.0, 2.0, 3.0])
+    out = np.empty(3)
+    finite, excess = kernels.clip_torques(np.array([0.5, -2.5, 3.0]), limit, out)
+    assert finite and excess == pytest.approx(0.5)
+    np.testing.assert_array_equal(out, [0.5, -2.0, 3.0])
+    finite, excess = kernels.clip_torques(np.array([0.1, 0.2, 0.3]), limit, out)
+    assert finite and excess == pytest.approx(-0.9)
+    finite, _ = kernels.clip_torques(np.array([0.0, np.nan, 0.0]), limit, out)
+    assert not finite

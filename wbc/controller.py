@@ -20,7 +20,7 @@ import numpy as np
 from .constraint import Constraint
 from .exceptions import ConfigurationError, NoSolutionFound, WbcError
 from .formulation import Assembly, Formulation
-from .kernels import warm_up
+from .kernels import clip_torques, warm_up
 from .model import RobotModel
 from .solvers import Solver, SolverResult, make_solver
 from .state import State
@@ -115,16 +115,16 @@ class Controller(abc.ABC):
         t0 = time.perf_counter()
         self.info = StepInfo(tau=np.zeros(self.robot.na))
         try:
-            tau = np.asarray(self.compute(state), dtype=float)
-            if tau.shape != (self.robot.na,):
-                raise WbcError(f"{self.name} returned torques of shape {tau.shape}")
-            if not np.all(np.isfinite(tau)):
+            raw = np.ascontiguousarray(self.compute(state), dtype=float)
+            if raw.shape != (self.robot.na,):
+                raise WbcError(f"{self.name} returned torques of shape {raw.shape}")
+            tau = np.empty(self.robot.na)
+            finite, excess = clip_torques(raw, self.robot.torque_limit, tau)
+            if not finite:
                 raise WbcError(f"{self.name} returned non-finite torques")
-            excess = float(np.max(np.abs(tau) - self.robot.torque_limit))
             self.info.clipped = max(excess, 0.0)
             if excess > self.clip_tolerance:
                 raise WbcError(f"{self.name} exceeded a torque limit by {excess:.3g} N·m")
-            tau = np.clip(tau, -self.robot.torque_limit, self.robot.torque_limit)
         except Exception as exc:  # noqa: BLE001 - any failure of the law means the safe torque
             tau = self.safe_torque(state)
             self.info.fallback = True

@@ -410,6 +410,25 @@ def add_regularization(
                 H[a, b] += wa * T[r, b]
 
 
+@_jit
+def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[bool, float]:
+    """Clip ``tau`` to ``±limit`` into ``out``; whether ``tau`` is finite, and its excess.
+
+    Returns:
+        ``(finite, excess)`` with ``excess = max_i (|τ_i| − τ_max,i)`` (negative
+        when every torque is within its limit); ``out`` is only meaningful
+        when ``finite``.
+    """
+    excess = -np.inf
+    for i in range(tau.shape[0]):
+        t = tau[i]
+        if not np.isfinite(t):
+            return False, np.nan
+        excess = max(excess, abs(t) - limit[i])
+        out[i] = min(max(t, -limit[i]), limit[i])
+    return True, excess
+
+
 _warm = False
 
 
@@ -441,6 +460,7 @@ def warm_up() -> None:
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
+    clip_torques(z1, z1, z1.copy())
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
     qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
     state_from_mujoco(
