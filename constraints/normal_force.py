@@ -31,11 +31,15 @@ class NormalForceLimits(Constraint):
             )
         self.minimum = float(minimum)
         self.maximum = float(maximum)
+        self._rows: tuple[tuple, Inequality] | None = None
 
     def compute(self, ctx: Context) -> Inequality:
         layout = ctx.layout
-        k = layout.n_contacts
-        C = np.zeros((k, layout.n))
-        for i in range(k):
-            C[i, layout.wrench(i).start + FZ] = 1.0
-        return Inequality(C, np.full(k, self.minimum), np.full(k, self.maximum))
+        key = (layout.n, layout.contact_names, self.minimum, self.maximum)
+        if self._rows is None or self._rows[0] != key:  # fixed while the grasp lasts
+            k = layout.n_contacts
+            C = np.zeros((k, layout.n))
+            for i in range(k):
+                C[i, layout.wrench(i).start + FZ] = 1.0
+            self._rows = (key, Inequality(C, np.full(k, self.minimum), np.full(k, self.maximum)))
+        return self._rows[1]

@@ -329,7 +329,7 @@ class GraspScenario(Scenario):
             if controller.info.wrenches.size
             else np.zeros((2, 6)),
             cone_margin=self._cone_margins(measured),
-            squeeze_measured=float(measured[:, 2].mean()),
+            squeeze_measured=float(measured[:, 2].sum()) / len(measured),
             squeeze_setpoint=self.internal.squeeze,
             slip=np.hypot(offset[:, 0], offset[:, 1]),
             normal_offset=offset[:, 2],

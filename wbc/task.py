@@ -177,5 +177,13 @@ class AccelerationTask(Task):
             raise ConfigurationError(
                 f"task {self.name!r} returned J {J.shape}, J̇v/a_des {r.shape} for nv = {nv}"
             )
-        w = np.full(J.shape[0], self.weight) if np.ndim(self.weight) == 0 else self.weight
-        add_least_squares(H, g, J, r, np.asarray(w, dtype=float))
+        add_least_squares(H, g, J, r, self._row_weights(J.shape[0]))
+
+    def _row_weights(self, m: int) -> np.ndarray:
+        """:attr:`weight` as one weight per row ``(m,)`` (kept while weight and ``m`` hold)."""
+        cached = getattr(self, "_weights", None)
+        if cached is None or cached[0] is not self.weight or cached[1].shape != (m,):
+            w = np.asarray(self.weight, dtype=float)
+            cached = (self.weight, np.full(m, float(w)) if w.ndim == 0 else w)
+            self._weights = cached
+        return cached[1]
