@@ -100,6 +100,7 @@ class EnergyTank(Constraint):
         self._granted = 0.0
         self._last: tuple[np.ndarray, float] | None = None  # (q_a, U) at the last compute
         self._V = 0.0
+        self._no_lower_bound = np.array([-np.inf])  # the row is one-sided
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -168,4 +169,4 @@ class EnergyTank(Constraint):
         rhs = (
             float(state.v @ state.g) - self.spring_power(ctx) + budget - float(v_a @ ctx.tau_offset)
         )
-        return Inequality.upper(row, np.array([rhs]))
+        return Inequality(row, self._no_lower_bound, np.array([rhs]))

@@ -173,3 +173,36 @@ def test_clip_torques() -> None:
     assert finite and excess == pytest.approx(-0.9)
     finite, _ = kernels.clip_torques(np.array([0.0, np.nan, 0.0]), limit, out)
     assert not finite
+
+
+@pytest.mark.parametrize(
+    "angle", [0.0, 1e-9, 1e-6, 5e-4, 1e-3, 2e-3, 0.3, 1.5, 3.0, 3.1, np.pi - 1e-6, np.pi]
+)
+def test_log3_matches_pinocchio(angle: float) -> None:
+    """Small angles (Taylor branch), generic ones and the near-π branch."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(int(angle * 1e6) % 2**32)
+    for _ in range(20):
+        axis = rng.normal(size=3)
+        R = pin.exp3(angle * axis / np.linalg.norm(axis))
+        out = np.empty(3)
+        kernels.log3(R, out)
+        np.testing.assert_allclose(pin.exp3(out), R, rtol=0, atol=1e-14)
+        assert np.linalg.norm(out) <= np.pi + 1e-12
+        if angle < np.pi - 1e-3:  # at π, ω and −ω are the same rotation
+            # the log's conditioning: dω/dR grows like θ / sin θ toward π
+            tol = 1e-14 * (1.0 + angle / max(np.sin(angle), 1e-3))
+            np.testing.assert_allclose(out, pin.log3(R), rtol=0, atol=tol)
+
+
+def test_pose_error_kernel_matches_the_definition() -> None:
+    import pinocchio as pin
+
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        T, T_d = (pin.exp6(pin.Motion(rng.normal(size=6))) for _ in range(2))
+        out = np.empty(6)
+        kernels.pose_error(T.homogeneous, T_d.homogeneous, out)
+        np.testing.assert_allclose(out[:3], T.translation - T_d.translation, atol=1e-15)
+        np.testing.assert_allclose(out[3:], pin.log3(T.rotation @ T_d.rotation.T), atol=1e-13)

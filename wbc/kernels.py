@@ -279,6 +279,54 @@ def finite(v: np.ndarray) -> bool:
 
 
 @_jit
+def log3(R: np.ndarray, out: np.ndarray) -> None:
+    r"""Rotation vector ``ω = log(R)`` into ``out`` ``(3,)``, ``‖ω‖ ≤ π`` (``pin.log3``).
+
+    ``θ = atan2(‖vee(R − Rᵀ)‖/2, (tr R − 1)/2)`` is accurate at every angle;
+    ``ω = θ/sin θ · vee(R − Rᵀ)/2`` (a Taylor series below 1e-3 rad), and
+    near ``θ = π`` the axis comes from the symmetric part
+    ``R + Rᵀ = 2 cos θ I + 2 (1 − cos θ) a aᵀ``, its sign from ``vee(R − Rᵀ)``.
+    """
+    s0 = 0.5 * (R[2, 1] - R[1, 2])
+    s1 = 0.5 * (R[0, 2] - R[2, 0])
+    s2 = 0.5 * (R[1, 0] - R[0, 1])
+    sn = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)  # sin θ
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)  # cos θ
+    theta = np.arctan2(sn, c)
+    if c > -0.99:
+        t2 = theta * theta
+        f = 1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0 if theta < 1e-3 else theta / sn
+        out[0], out[1], out[2] = f * s0, f * s1, f * s2
+        return
+    k = 0  # the column of a aᵀ with the largest diagonal entry
+    for j in range(1, 3):
+        if R[j, j] > R[k, k]:
+            k = j
+    a = np.empty(3)
+    for r in range(3):
+        a[r] = 0.5 * (R[r, k] + R[k, r]) - (c if r == k else 0.0)
+    norm = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    if a[0] * s0 + a[1] * s1 + a[2] * s2 < 0.0:
+        norm = -norm
+    for r in range(3):
+        out[r] = theta * a[r] / norm
+
+
+@_jit
+def pose_error(T: np.ndarray, T_target: np.ndarray, out: np.ndarray) -> None:
+    """``(p − p_d, log3(R R_dᵀ))`` of two homogeneous poses into ``out`` ``(6,)``."""
+    for r in range(3):
+        out[r] = T[r, 3] - T_target[r, 3]
+    R = np.empty((3, 3))
+    for r in range(3):
+        for col in range(3):
+            R[r, col] = (
+                T[r, 0] * T_target[col, 0] + T[r, 1] * T_target[col, 1] + T[r, 2] * T_target[col, 2]
+            )
+    log3(R, out[3:])
+
+
+@_jit
 def dynamics_rows(
     M: np.ndarray,
     h: np.ndarray,
@@ -461,6 +509,7 @@ def warm_up() -> None:
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
+    pose_error(np.eye(4), np.eye(4), z1.copy())
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
     qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
     state_from_mujoco(

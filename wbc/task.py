@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError
 from .kernels import add_least_squares, finite
+from .kernels import pose_error as pose_error_kernel
 from .layout import Context
 
 
@@ -59,8 +60,7 @@ def check_weight(weight: float | np.ndarray, name: str = "weight") -> float | np
 def pose_error(T_world_object: pin.SE3, T_world_target: pin.SE3) -> np.ndarray:
     """``(p − p_d, log(R R_dᵀ))`` in the world frame, shape ``(6,)`` [m, rad]."""
     e = np.empty(6)
-    e[:3] = T_world_object.translation - T_world_target.translation
-    e[3:] = pin.log3(T_world_object.rotation @ T_world_target.rotation.T)
+    pose_error_kernel(T_world_object.homogeneous, T_world_target.homogeneous, e)
     return e
 
 
@@ -79,7 +79,7 @@ def check_pose_reference(
         raise ConfigurationError(
             f"target must be a pinocchio.SE3, got {type(T_world_target).__name__}"
         )
-    if not np.isfinite(T_world_target.homogeneous).all():
+    if not finite(T_world_target.homogeneous.reshape(-1)):
         raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
     twists = []
     for name, value in (("velocity", velocity), ("acceleration", acceleration)):
