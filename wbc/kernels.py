@@ -33,6 +33,34 @@ _jit = njit(cache=True, nogil=True)
 
 
 @_jit
+def _cholesky(A: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor of a symmetric positive definite ``A`` (its lower triangle).
+
+    Written out rather than ``np.linalg.cholesky``, whose compiled wrapper
+    costs about 1 µs a call on top of LAPACK for these sizes.
+
+    Raises:
+        numpy.linalg.LinAlgError: If ``A`` is not positive definite.
+    """
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:  # also catches NaN
+            raise np.linalg.LinAlgError("matrix is not positive definite")
+        d = np.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return L
+
+
+@_jit
 def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
     n, m = B.shape
@@ -70,12 +98,12 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     Returns:
         ``Λ_c``, symmetric, ``(6, 6)``.
     """
-    Y = _cholesky_solve(np.linalg.cholesky(M), J.T.copy())
+    Y = _cholesky_solve(_cholesky(M), J.T.copy())
     G = J @ Y
     G = 0.5 * (G + G.T)
     m = G.shape[0]
     # only the last 6 columns of G⁻¹ are needed
-    Gi = _cholesky_solve(np.linalg.cholesky(G), np.eye(m)[:, m - 6 :].copy())
+    Gi = _cholesky_solve(_cholesky(G), np.eye(m)[:, m - 6 :].copy())
     L = Gi[m - 6 :]
     return 0.5 * (L + L.T)
 
@@ -101,7 +129,7 @@ def impedance_terms(
         ``(D, Λ⁻¹ (K e + D ė))``.
     """
     n = K.shape[0]
-    L = np.linalg.cholesky(Lambda)
+    L = _cholesky(Lambda)
     Li = np.zeros((n, n))  # L⁻¹ by forward substitution (L is lower triangular)
     for c in range(n):
         for i in range(n):
@@ -128,7 +156,7 @@ def null_space_projector(J: np.ndarray) -> np.ndarray:
     """
     nv = J.shape[1]
     JJt = J @ J.T
-    X = _cholesky_solve(np.linalg.cholesky(JJt), J.copy())
+    X = _cholesky_solve(_cholesky(JJt), J.copy())
     N = np.eye(nv) - J.T @ X
     return 0.5 * (N + N.T)
 
