@@ -88,10 +88,7 @@ class Posture(Task):
         """``N = I − J⁺J``, shape ``(nv, nv)``."""
         state = ctx.state
         blocks = [state.J_contacts] + [t.jacobian(ctx) for t in self.null_space_of]
-        if len(blocks) == 2 and blocks[1] is state.J_object:
-            J = state.J_contacts_object  # the grasp's object task: already stacked
-        else:
-            J = np.vstack(blocks)
+        J = np.vstack(blocks)
         nv = state.model.nv
         if J.shape[0] == 0:
             return np.eye(nv)

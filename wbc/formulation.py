@@ -137,12 +137,10 @@ class Formulation:
         A, b = np.zeros((m, layout.n)), np.zeros(m)
         self._write_equalities(ctx, A, b)
         rows: list[tuple[str, Equality]] = []
-        un = state.robot.unactuated_v.size
-        if un:
-            rows.append(("dynamics", Equality(A[:un], b[:un])))
-        for k in range(len(state.contacts)):
-            r = slice(un + 6 * k, un + 6 * k + 6)
-            rows.append((f"grasp_{layout.contact_names[k]}", Equality(A[r], b[r])))
+        start = 0
+        for name, size in self._row_names(ctx):
+            rows.append((name, Equality(A[start : start + size], b[start : start + size])))
+            start += size
         return rows
 
     def _row_names(self, ctx: Context) -> list[tuple[str, int]]:
