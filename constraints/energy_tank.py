@@ -19,7 +19,8 @@ dissipated). Each cycle adds the row (zero-order hold, ``δ`` covers its error)
 linear in ``x`` through ``τ = T_x x + t₀``. A passive impedance law meets it
 with margin, so it binds only on non-passive actions. Changes that no decision
 variable affects (a spring's stiffness raised, its reference moved) are gated
-instead: each spring asks :meth:`EnergyTank.gate` before injecting energy, and
+instead: each spring asks the tank's :attr:`EnergyTank.gate` (a
+:class:`wbc.tank.EnergyGate`) before injecting energy, and
 gets only what the tank holds, so the row can never make the QP infeasible.
 
 The tank is updated after every step from the measured motion, exactly for a
@@ -37,6 +38,7 @@ import numpy as np
 from wbc.constraint import Constraint, Inequality
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
+from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
 
 class Spring(Protocol):
@@ -92,12 +94,10 @@ class EnergyTank(Constraint):
         if margin < 0:
             raise ConfigurationError(f"tank margin must be >= 0, got {margin!r}")
         self.springs = list(springs)
-        self.initial, self.minimum, self.maximum = float(initial), float(minimum), float(maximum)
-        self.margin = float(margin)
+        self.initial, self.maximum = float(initial), float(maximum)
         self.enabled = bool(enabled)
-        self.energy = self.initial
+        self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
-        self._granted = 0.0
         self._last: tuple[np.ndarray, float] | None = None  # (q_a, U) at the last compute
         self._V = 0.0
         self._no_lower_bound = np.array([-np.inf])  # the row is one-sided
@@ -105,6 +105,25 @@ class EnergyTank(Constraint):
             spring.energy_gate = self.gate if self.enabled else None
 
     # ------------------------------------------------------------ books
+
+    @property
+    def energy(self) -> float:
+        """Tank level ``T`` [J] (kept in the books of :attr:`gate`)."""
+        return float(self.gate.books[LEVEL])
+
+    @energy.setter
+    def energy(self, value: float) -> None:
+        self.gate.books[LEVEL] = value
+
+    @property
+    def minimum(self) -> float:
+        """Floor ``T_min`` [J]."""
+        return float(self.gate.books[FLOOR])
+
+    @property
+    def margin(self) -> float:
+        """``δ`` [J], the zero-order-hold allowance of the row."""
+        return float(self.gate.books[MARGIN])
 
     def spring_energy(self, ctx: Context) -> float:
         """``V`` [J]: sum of the springs' energies."""
@@ -128,15 +147,6 @@ class EnergyTank(Constraint):
         self._last = None
         self._V = self.spring_energy(ctx)
 
-    def gate(self, energy: float) -> float:
-        """Fraction ``∈ [0, 1]`` of a requested spring-energy increase [J] the tank can pay."""
-        if energy <= 0:
-            return 1.0
-        available = self.energy - self._granted - self.minimum - 2 * self.margin
-        fraction = min(max(available / energy, 0.0), 1.0)
-        self._granted += fraction * energy
-        return fraction
-
     def after_step(self, ctx: Context, info: object) -> None:
         """Book the energy of the step just taken (measured motion, applied torque)."""
         if self._last is None:
@@ -157,7 +167,7 @@ class EnergyTank(Constraint):
         V = self.spring_energy(ctx)
         self._book(-(V - self._V))
         self._V = V
-        self._granted = 0.0
+        self.gate.new_tick()
         self._last = (state.q_actuated.copy(), state.potential_energy)
         if not self.enabled:
             return Inequality.empty(ctx.layout.n)

@@ -38,9 +38,7 @@ import pinocchio as pin
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
 from wbc.model import RobotModel
-from wbc.task import AccelerationTask, check_pose_reference
-
-from .object_impedance import pose_error
+from wbc.task import AccelerationTask, check_pose_reference, pose_error
 
 
 def _gain(value: float | np.ndarray, name: str) -> np.ndarray:

@@ -29,9 +29,11 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import gain_matrix
-from wbc.kernels import impedance_terms
+from wbc.kernels import object_impedance
+from wbc.kernels import pose_error as pose_error_kernel
 from wbc.layout import Context
-from wbc.task import AccelerationTask, check_pose_reference, pose_error
+from wbc.tank import EnergyGate
+from wbc.task import AccelerationTask, check_pose_reference
 
 
 class ObjectImpedance(AccelerationTask):
@@ -76,16 +78,27 @@ class ObjectImpedance(AccelerationTask):
         self.K[3:, 3:] = gain_matrix(rotational_stiffness, 3, "rotational_stiffness", definite=True)
         self.K_target = self.K.copy()
         self._stiffness_reached = True  # K == K_target (skips the check every tick)
-        self.target: pin.SE3 | None = None  # reference in force (after tank gating)
-        self.requested_target: pin.SE3 | None = None  # reference asked for by set_target
+        self._target: np.ndarray | None = None  # homogeneous reference in force
+        self._requested: np.ndarray | None = None  # homogeneous reference asked for
         self.target_velocity = np.zeros(6)
         self.target_acceleration = np.zeros(6)
         self.reference_rate = 1.0  # share of the requested reference motion granted by the tank
-        self.energy_gate = None  # set by wbc.constraints.EnergyTank
+        self.energy_gate: EnergyGate | None = None  # set by wbc.constraints.EnergyTank
         self.D = np.zeros((6, 6))
-        self._error_cache: tuple = (None, -1, None, None)  # (state, tick, target, error)
+        self._e = np.zeros(6)  # pose error to the target in force ...
+        self._error_key: tuple | None = None  # ... for this (state, tick)
 
     # ------------------------------------------------------------ reference
+
+    @property
+    def target(self) -> pin.SE3 | None:
+        """Reference in force, after tank gating (a copy; ``None`` before the first)."""
+        return None if self._target is None else pin.SE3(self._target)
+
+    @property
+    def requested_target(self) -> pin.SE3 | None:
+        """Reference last asked for with :meth:`set_target` (a copy)."""
+        return None if self._requested is None else pin.SE3(self._requested)
 
     def set_target(
         self,
@@ -93,12 +106,18 @@ class ObjectImpedance(AccelerationTask):
         velocity: np.ndarray | None = None,
         acceleration: np.ndarray | None = None,
     ) -> None:
-        """Set the desired pose, twist ``(6,)`` and twist derivative ``(6,)`` (world frame)."""
-        self.requested_target, self.target_velocity, self.target_acceleration = (
-            check_pose_reference(T_world_target, velocity, acceleration)
+        """Set the desired pose, twist ``(6,)`` and twist derivative ``(6,)`` (world frame).
+
+        With an energy tank the reference in force moves toward it only as far
+        as the tank pays, at the next tick (:attr:`reference_rate`).
+        """
+        T, self.target_velocity, self.target_acceleration = check_pose_reference(
+            T_world_target, velocity, acceleration
         )
-        if self.target is None or self.energy_gate is None:
-            self.target = self.requested_target.copy()
+        self._requested = T.homogeneous
+        if self._target is None or self.energy_gate is None:
+            self._target = self._requested.copy()
+            self._error_key = None
 
     def set_stiffness(
         self,
@@ -117,7 +136,7 @@ class ObjectImpedance(AccelerationTask):
         self._stiffness_reached = False
 
     def reset(self, ctx: Context) -> None:
-        if self.target is None:
+        if self._target is None:
             T = ctx.state.T_world_object
             if T is None:
                 raise ConfigurationError("ObjectImpedance needs a model with an object")
@@ -126,17 +145,17 @@ class ObjectImpedance(AccelerationTask):
     # ------------------------------------------------------------ energy
 
     def error(self, ctx: Context) -> np.ndarray:
-        """Pose error ``e`` ``(6,)`` [m, rad]."""
-        if self.target is None:
+        """Pose error ``e`` ``(6,)`` [m, rad] to the reference in force."""
+        if self._target is None:
             self.reset(ctx)
         state = ctx.state
-        assert self.target is not None and state.T_world_object is not None
-        cached_state, tick, target, e = self._error_cache
-        if cached_state is state and tick == state.tick and target is self.target:
-            return e
-        e = pose_error(state.T_world_object, self.target)
-        self._error_cache = (state, state.tick, self.target, e)
-        return e
+        key = self._error_key
+        if key is None or key[0] is not state or key[1] != state.tick:
+            assert self._target is not None and state.T_world_object is not None
+            self._e = np.empty(6)
+            pose_error_kernel(state.T_world_object.homogeneous, self._target, self._e)
+            self._error_key = (state, state.tick)
+        return self._e
 
     def error_rate(self, ctx: Context) -> np.ndarray:
         """``ė = ν − ν_d`` ``(6,)`` (``ν_d`` scaled by :attr:`reference_rate`)."""
@@ -147,47 +166,6 @@ class ObjectImpedance(AccelerationTask):
         e = self.error(ctx)
         return 0.5 * float(e @ self.K @ e)
 
-    def _advance_target(self, ctx: Context) -> None:
-        """Move the reference to the requested one, as far as the tank pays for it.
-
-        The granted share also scales the reference velocity and acceleration
-        (:attr:`reference_rate`), so a reference held back by an empty tank
-        does not keep dragging the object through the feedforward terms.
-        """
-        self.reference_rate = 1.0
-        if self.energy_gate is None or self.requested_target is None or self.target is None:
-            return
-        if self.requested_target.isApprox(self.target, 1e-12):
-            return
-        state = ctx.state
-        assert state.T_world_object is not None
-        e_old = self.error(ctx)
-        e_new = pose_error(state.T_world_object, self.requested_target)
-        dV = 0.5 * float(e_new @ self.K @ e_new - e_old @ self.K @ e_old)
-        fraction = self.energy_gate(dV)
-        if fraction == 1.0:  # the whole step is paid for
-            self.target = self.requested_target.copy()
-            self._error_cache = (state, state.tick, self.target, e_new)
-        else:
-            step = pin.log6(self.target.actInv(self.requested_target))
-            self.target = self.target * pin.exp6(fraction * step)
-        self.reference_rate = fraction
-
-    def _advance_stiffness(self, ctx: Context) -> None:
-        if self._stiffness_reached:
-            return
-        if np.array_equal(self.K, self.K_target):
-            self._stiffness_reached = True
-            return
-        step = self.stiffness_rate * ctx.dt
-        K_new = self.K + np.clip(self.K_target - self.K, -step, step)
-        if self.energy_gate is not None:
-            e = self.error(ctx)
-            dV = 0.5 * float(e @ (K_new - self.K) @ e)
-            fraction = self.energy_gate(dV)
-            K_new = self.K + fraction * (K_new - self.K)
-        self.K = 0.5 * (K_new + K_new.T)
-
     # ------------------------------------------------------------ task
 
     def jacobian(self, ctx: Context) -> np.ndarray:
@@ -197,14 +175,69 @@ class ObjectImpedance(AccelerationTask):
         return ctx.state.a_object_drift
 
     def desired_acceleration(self, ctx: Context) -> np.ndarray:
-        self._advance_target(ctx)
-        self._advance_stiffness(ctx)
-        # D of the damping ratio and Λ_c⁻¹ (K e + D ė), in one compiled call
-        self.D, acceleration = impedance_terms(
+        nv = ctx.layout.nv
+        return self._tick(ctx, np.zeros((nv, nv)), np.zeros(nv)) + self.drift(ctx)
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        self._tick(ctx, H, g)
+
+    def _tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Advance the reference and the stiffness, then add the cost to ``H``, ``g``.
+
+        One compiled call (:func:`wbc.kernels.object_impedance`):
+
+        * the reference in force moves to the requested one as far as the
+          tank pays for the spring energy it adds; the granted share also
+          scales the reference velocity and acceleration
+          (:attr:`reference_rate`), so a reference held back by an empty
+          tank does not keep dragging the object through the feedforward;
+        * the stiffness moves toward the requested one by at most
+          :attr:`stiffness_rate` · dt per entry, gated the same way;
+        * ``D`` of the damping ratio and ``Λ_c⁻¹ (K e + D ė)`` (seed 003).
+
+        Returns:
+            ``ν̇_des − J̇_o v`` ``(6,)``.
+        """
+        if self._target is None:
+            self.reset(ctx)
+        state = ctx.state
+        assert self._target is not None and self._requested is not None
+        assert state.T_world_object is not None
+        gate = self.energy_gate
+        if gate is None:
+            books, gated = _NO_BOOKS, False
+        elif isinstance(gate, EnergyGate):
+            books, gated = gate.books, True
+        else:
+            raise ConfigurationError(
+                f"energy_gate of {self.name!r} must be a wbc.tank.EnergyGate or None, "
+                f"got {type(gate).__name__}"
+            )
+        e, D = np.empty(6), np.empty((6, 6))
+        self.reference_rate, self._stiffness_reached, r = object_impedance(
+            state.T_world_object.homogeneous,
+            state.v_object,
+            state.J_object,
+            state.object_inertia,
+            self._target,
+            self._requested,
+            self.target_velocity,
+            self.target_acceleration,
             self.K,
-            ctx.state.object_inertia,
+            self.K_target,
+            self.stiffness_rate * ctx.dt,
             self.damping_ratio,
-            self.error(ctx),
-            self.error_rate(ctx),
+            self._row_weights(6),
+            books,
+            gated,
+            not self._stiffness_reached,
+            H,
+            g,
+            e,
+            D,
         )
-        return self.reference_rate * self.target_acceleration - acceleration
+        self._e, self.D, self._error_key = e, D, (state, state.tick)
+        return r
+
+
+_NO_BOOKS = np.zeros(4)  # the books passed when no tank gates the task

@@ -18,8 +18,9 @@ import numpy as np
 
 from wbc.exceptions import ConfigurationError
 from wbc.kernels import null_space_projector
+from wbc.kernels import posture as posture_kernel
 from wbc.layout import Context
-from wbc.task import AccelerationTask, Objective, Task
+from wbc.task import AccelerationTask, Objective, Task, add_objective
 
 
 class Posture(Task):
@@ -113,9 +114,45 @@ class Posture(Task):
         return Objective(A, N @ qdd_des, self.weight)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        # N is symmetric and idempotent (NᵀN = N): H_qq += w N, g_q −= w N q̈_des
-        N, qdd_des = self._terms(ctx)
-        nv = N.shape[0]
-        wN = self.weight * N
-        H[:nv, :nv] += wN
-        g[:nv] -= wN @ qdd_des
+        # N is symmetric and idempotent (NᵀN = N): H_qq += w N, g_q −= w N q̈_des,
+        # in one compiled call; the pseudo-inverse path if the Jacobians lost rank
+        if self.target is None:
+            self.reset(ctx)
+        assert self.target is not None
+        weight = self.weight
+        state = ctx.state
+        if np.ndim(weight) == 0:
+            robot = state.robot
+            stiffness = self._stiffness_per_joint(robot.na)
+            if self.null_space_of:
+                J = np.vstack([state.J_contacts] + [t.jacobian(ctx) for t in self.null_space_of])
+            else:
+                J = state.J_contacts
+            try:
+                posture_kernel(
+                    J,
+                    state.q,
+                    state.v,
+                    robot.actuated_q,
+                    robot.actuated_v,
+                    self.target,
+                    stiffness,
+                    self.damping_ratio,
+                    float(weight),
+                    H,
+                    g,
+                )
+                return
+            except np.linalg.LinAlgError:
+                pass
+        A, b, w = self.compute(ctx)
+        add_objective(H, g, A, b, w, self.name)
+
+    def _stiffness_per_joint(self, na: int) -> np.ndarray:
+        """:attr:`stiffness` as one value per actuated joint ``(na,)`` (kept while it holds)."""
+        cached = getattr(self, "_per_joint", None)
+        if cached is None or cached[0] is not self.stiffness or cached[1].shape != (na,):
+            k = np.asarray(self.stiffness, dtype=float)
+            cached = (self.stiffness, np.full(na, float(k)) if k.ndim == 0 else k)
+            self._per_joint = cached
+        return cached[1]

@@ -206,3 +206,93 @@ def test_pose_error_kernel_matches_the_definition() -> None:
         kernels.pose_error(T.homogeneous, T_d.homogeneous, out)
         np.testing.assert_allclose(out[:3], T.translation - T_d.translation, atol=1e-15)
         np.testing.assert_allclose(out[3:], pin.log3(T.rotation @ T_d.rotation.T), atol=1e-13)
+
+
+def exp_series(xi: np.ndarray) -> np.ndarray:
+    """``exp`` of the 4×4 twist matrix by its power series in extended precision."""
+    X = np.zeros((4, 4), dtype=np.longdouble)
+    w = xi[3:]
+    X[0, 1], X[0, 2], X[1, 2] = -w[2], w[1], -w[0]
+    X[1, 0], X[2, 0], X[2, 1] = w[2], -w[1], w[0]
+    X[:3, 3] = xi[:3]
+    E, term = np.eye(4, dtype=np.longdouble), np.eye(4, dtype=np.longdouble)
+    for k in range(1, 40):
+        term = term @ X / k
+        E = E + term
+    return E.astype(float)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-7, 5e-4, 2e-3, 0.3, 2.0, 3.0])
+def test_se3_log_exp_and_interpolation_match_pinocchio(angle: float) -> None:
+    import pinocchio as pin
+
+    rng = np.random.default_rng(int(angle * 1e7) % 2**32)
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        w = angle * axis / np.linalg.norm(axis)
+        xi = np.concatenate([rng.normal(size=3), w])
+        T = np.empty((4, 4))
+        kernels.se3_exp(xi, T)
+        np.testing.assert_allclose(T, exp_series(xi), rtol=0, atol=2e-14)
+        # Pinocchio's closed forms lose ~1e-13 to cancellation near 1e-3 rad
+        np.testing.assert_allclose(T, pin.exp6(pin.Motion(xi)).homogeneous, rtol=0, atol=1e-12)
+        out = np.empty(6)
+        kernels.se3_log(T, out)
+        np.testing.assert_allclose(out, pin.log6(pin.SE3(T)).vector, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(out, xi, rtol=0, atol=1e-12)
+        T0 = pin.exp6(pin.Motion(rng.normal(size=6)))
+        T1 = T0 * pin.SE3(T)
+        for f in (0.0, 0.25, 1.0):
+            mid = np.empty((4, 4))
+            kernels.se3_interpolate(T0.homogeneous, T1.homogeneous, f, mid)
+            expected = T0 * pin.exp6(f * pin.log6(T0.actInv(T1)))
+            np.testing.assert_allclose(mid, expected.homogeneous, rtol=0, atol=1e-12)
+
+
+def test_se3_is_approx_matches_pinocchio() -> None:
+    import pinocchio as pin
+
+    T = pin.exp6(pin.Motion(np.array([0.3, -0.2, 0.5, 0.1, 0.2, -0.3])))
+    origin = pin.SE3.Identity()
+    for other, prec in [
+        (T, 1e-12),
+        (T * pin.exp6(pin.Motion(np.full(6, 1e-13))), 1e-12),
+        (T * pin.exp6(pin.Motion(np.full(6, 1e-9))), 1e-12),
+        (T * pin.exp6(pin.Motion(np.full(6, 1e-9))), 1e-6),
+        (origin, 1e-12),
+    ]:
+        assert kernels.se3_is_approx(T.homogeneous, other.homogeneous, prec) == T.isApprox(
+            other, prec
+        )
+    assert kernels.se3_is_approx(origin.homogeneous, origin.homogeneous, 1e-12)
+
+
+def test_gate_energy_grants_what_the_tank_holds_above_its_floor() -> None:
+    books = np.array([1.0, 0.1, 0.01, 0.0])  # level, floor, margin, granted
+    assert kernels.gate_energy(books, -1.0) == 1.0 and kernels.gate_energy(books, 0.0) == 1.0
+    assert kernels.gate_energy(books, 0.5) == 1.0
+    assert books[3] == 0.5
+    # 1.0 − 0.5 − 0.1 − 2·0.01 = 0.38 left
+    assert kernels.gate_energy(books, 0.76) == pytest.approx(0.5)
+    assert books[3] == pytest.approx(0.88)
+    assert kernels.gate_energy(books, 1.0) == 0.0
+
+
+def test_posture_kernel_adds_the_projected_objective() -> None:
+    rng = np.random.default_rng(9)
+    nv, na = 20, 14
+    J = rng.normal(size=(12, nv))
+    q, v = rng.normal(size=nv + 1), rng.normal(size=nv)
+    q_index = np.arange(1, na + 1, dtype=np.int64)
+    v_index = np.arange(na, dtype=np.int64)
+    target, stiffness = rng.normal(size=na), rng.uniform(1.0, 50.0, size=na)
+    zeta, w = 0.7, 0.3
+    H, g = spd(rng, nv), rng.normal(size=nv)
+    H0, g0 = H.copy(), g.copy()
+    kernels.posture(J, q, v, q_index, v_index, target, stiffness, zeta, w, H, g)
+    N = np.eye(nv) - np.linalg.pinv(J) @ J
+    qdd = np.zeros(nv)
+    qdd[v_index] = -stiffness * (q[q_index] - target) - 2 * zeta * np.sqrt(stiffness) * v[v_index]
+    # ½ w ‖N q̈ − N q̈_des‖²: H += w NᵀN, g −= w NᵀN q̈_des
+    np.testing.assert_allclose(H, H0 + w * N.T @ N, atol=1e-12)
+    np.testing.assert_allclose(g, g0 - w * N.T @ N @ qdd, atol=1e-10)

@@ -11,6 +11,7 @@ from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
 from wbc.layout import Context
 from wbc.state import State
+from wbc.tank import EnergyGate
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization, pose_error
 
 DT = 1e-3
@@ -118,7 +119,7 @@ def test_impedance_rejects_bad_targets() -> None:
         task.set_target(pin.SE3.Identity(), None, np.full(6, np.nan))
 
 
-@pytest.mark.parametrize("grant", [0.0, 1.0])
+@pytest.mark.parametrize("grant", [0.0, 0.5, 1.0])
 def test_energy_gate_holds_or_releases_stiffness_and_target(
     grasp_state: State, grant: float
 ) -> None:
@@ -126,34 +127,51 @@ def test_energy_gate_holds_or_releases_stiffness_and_target(
     task = ObjectImpedance(1000.0, 30.0)
     start = offset(grasp_state.T_world_object, (0.0, 0.0, 0.01), (0.0, 0.0, 0.0))
     task.set_target(start)
-    requests = []
-
-    def gate(energy: float) -> float:
-        requests.append(energy)
-        return grant
-
-    task.energy_gate = gate
     K0 = task.K.copy()
     new_target = offset(grasp_state.T_world_object, (0.0, 0.0, 0.03), (0.0, 0.0, 0.1))
+    # the energy each change adds to the spring
+    e_old = pose_error(grasp_state.T_world_object, start)
+    e_new = pose_error(grasp_state.T_world_object, new_target)
+    dV_target = 0.5 * (e_new @ K0 @ e_new - e_old @ K0 @ e_old)
+    assert dV_target > 0.0
+    # a tank that can pay `grant` of the target step (and nothing more)
+    floor, margin = 0.1, 1e-3
+    gate = EnergyGate(floor + 2 * margin + grant * dV_target, floor, margin)
+    task.energy_gate = gate
     task.set_target(new_target)
     task.set_stiffness(2000.0, 60.0)
     assert task.target.isApprox(start, 1e-14)  # set_target alone does not move a gated target
     task.desired_acceleration(ctx)
-    # both changes raise the spring energy, so both asked the gate
-    assert len(requests) == 2 and min(requests) > 0.0
+    assert task.reference_rate == pytest.approx(grant, abs=1e-12)
+    assert gate.granted == pytest.approx(grant * dV_target, rel=1e-12, abs=1e-15)
+    np.testing.assert_array_equal(task.K, K0)  # nothing left for the stiffness
     if grant == 0.0:
         assert task.target.isApprox(start, 1e-14)
-        np.testing.assert_array_equal(task.K, K0)
-        assert task.reference_rate == 0.0
-    else:
+    elif grant == 1.0:
         assert task.target.isApprox(new_target, 1e-12)
-        np.testing.assert_allclose(task.K, task.K_target, rtol=1e-15)
-        assert task.K[0, 0] == pytest.approx(2000.0) and task.K[3, 3] == pytest.approx(60.0)
-        assert task.reference_rate == 1.0
-    # the energy asked for the target is the spring energy it adds
-    e_old = pose_error(grasp_state.T_world_object, start)
-    e_new = pose_error(grasp_state.T_world_object, new_target)
-    assert requests[0] == pytest.approx(0.5 * (e_new @ K0 @ e_new - e_old @ K0 @ e_old), rel=1e-12)
+    else:  # part of the way along the SE(3) geodesic
+        expected = start * pin.exp6(grant * pin.log6(start.actInv(new_target)))
+        assert task.target.isApprox(expected, 1e-12)
+    # with the tank refilled, the rest of the target step and the stiffness step
+    # (½ eᵀ ΔK e at the new target) are paid in full
+    e_held = pose_error(grasp_state.T_world_object, task.target)
+    gate.books[0] += 10.0
+    gate.new_tick()
+    task.desired_acceleration(ctx)
+    assert task.reference_rate == 1.0 and task.target.isApprox(new_target, 1e-12)
+    dV_rest = 0.5 * (e_new @ K0 @ e_new - e_held @ K0 @ e_held)
+    dV_stiffness = 0.5 * e_new @ (task.K_target - K0) @ e_new
+    assert gate.granted == pytest.approx(dV_rest + dV_stiffness, rel=1e-12)
+    np.testing.assert_allclose(task.K, task.K_target, rtol=1e-15)
+    assert task.K[0, 0] == pytest.approx(2000.0) and task.K[3, 3] == pytest.approx(60.0)
+
+
+def test_energy_gate_must_be_an_energy_gate(grasp_state: State) -> None:
+    task = ObjectImpedance(1000.0, 30.0)
+    task.reset(context(grasp_state))
+    task.energy_gate = lambda energy: 1.0  # type: ignore[assignment]
+    with pytest.raises(ConfigurationError, match="EnergyGate"):
+        task.desired_acceleration(context(grasp_state))
 
 
 def test_stiffness_rate_limits_the_change(grasp_state: State) -> None:

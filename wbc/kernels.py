@@ -486,6 +486,277 @@ def add_regularization(
                 H[a, b] += wa * T[r, b]
 
 
+# ------------------------------------------------------------- SE(3) algebra
+
+
+@_jit
+def _skew_square_terms(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``[ω]×`` and ``[ω]×²`` ``(3, 3)``."""
+    S = np.zeros((3, 3))
+    S[0, 1], S[0, 2], S[1, 2] = -w[2], w[1], -w[0]
+    S[1, 0], S[2, 0], S[2, 1] = w[2], -w[1], w[0]
+    return S, S @ S
+
+
+@_jit
+def se3_log(T: np.ndarray, out: np.ndarray) -> None:
+    r"""``log6`` of a homogeneous pose into ``out = (v, ω)`` ``(6,)`` (``pin.log6``).
+
+    ``ω = log3(R)`` and ``v = V(ω)⁻¹ p`` with
+    ``V⁻¹ = I − ½[ω]× + α [ω]×²``, ``α = (1 − θ sin θ / (2 (1 − cos θ)))/θ²``
+    written as ``(1 − (θ/2) cot(θ/2))/θ²``, which has no ``1 − cos θ`` to
+    cancel (Pinocchio's form loses ~1e-11 near 1e-3 rad); a Taylor series
+    below 1e-3 rad.
+    """
+    w = np.empty(3)
+    log3(T[:3, :3], w)
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    theta = np.sqrt(t2)
+    if theta < 1e-3:
+        alpha = 1.0 / 12.0 + t2 / 720.0
+    else:
+        half = 0.5 * theta
+        alpha = (1.0 - half * np.cos(half) / np.sin(half)) / t2
+    S, S2 = _skew_square_terms(w)
+    for r in range(3):
+        s = T[r, 3]
+        for c in range(3):
+            s += (-0.5 * S[r, c] + alpha * S2[r, c]) * T[c, 3]
+        out[r] = s
+        out[3 + r] = w[r]
+
+
+@_jit
+def se3_exp(xi: np.ndarray, out: np.ndarray) -> None:
+    r"""``exp6`` of a twist ``ξ = (v, ω)`` ``(6,)`` into a homogeneous pose ``out`` ``(4, 4)``.
+
+    ``R = I + (sin θ/θ)[ω]× + ((1 − cos θ)/θ²)[ω]×²`` and ``p = V v``,
+    ``V = I + ((1 − cos θ)/θ²)[ω]× + ((θ − sin θ)/θ³)[ω]×²`` (``pin.exp6``;
+    Taylor series below 1e-3 rad).
+    """
+    w = xi[3:]
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    theta = np.sqrt(t2)
+    if theta < 1e-3:
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+        c = 1.0 / 6.0 - t2 / 120.0
+    else:
+        a = np.sin(theta) / theta
+        s = np.sin(0.5 * theta)
+        b = 2.0 * s * s / t2  # (1 − cos θ)/θ², without the cancellation
+        c = (theta - np.sin(theta)) / (t2 * theta)
+    S, S2 = _skew_square_terms(w)
+    for r in range(3):
+        p = xi[r]
+        for col in range(3):
+            eye = 1.0 if r == col else 0.0
+            out[r, col] = eye + a * S[r, col] + b * S2[r, col]
+            p += (b * S[r, col] + c * S2[r, col]) * xi[col]
+        out[r, 3] = p
+        out[3, r] = 0.0
+    out[3, 3] = 1.0
+
+
+@_jit
+def se3_interpolate(T0: np.ndarray, T1: np.ndarray, fraction: float, out: np.ndarray) -> None:
+    """``T0 · exp6(f · log6(T0⁻¹ T1))`` into ``out`` ``(4, 4)``: a share ``f`` of the way."""
+    rel = np.empty((4, 4))  # T0⁻¹ T1
+    for r in range(3):
+        for col in range(3):
+            rel[r, col] = T0[0, r] * T1[0, col] + T0[1, r] * T1[1, col] + T0[2, r] * T1[2, col]
+        d = 0.0
+        for k in range(3):
+            d += T0[k, r] * (T1[k, 3] - T0[k, 3])
+        rel[r, 3] = d
+    xi = np.empty(6)
+    se3_log(rel, xi)
+    for k in range(6):
+        xi[k] *= fraction
+    step = np.empty((4, 4))
+    se3_exp(xi, step)
+    res = T0 @ step
+    out[:] = res
+
+
+@_jit
+def _is_approx(a: np.ndarray, b: np.ndarray, prec: float) -> bool:
+    """Eigen's ``isApprox``: ``‖a − b‖ ≤ prec · min(‖a‖, ‖b‖)`` (Frobenius)."""
+    d = na = nb = 0.0
+    for x in range(a.shape[0]):
+        for y in range(a.shape[1]):
+            d += (a[x, y] - b[x, y]) ** 2
+            na += a[x, y] ** 2
+            nb += b[x, y] ** 2
+    return np.sqrt(d) <= prec * np.sqrt(min(na, nb))
+
+
+@_jit
+def se3_is_approx(T0: np.ndarray, T1: np.ndarray, prec: float) -> bool:
+    """``pin.SE3.isApprox`` of two homogeneous poses: rotations and translations apart."""
+    return _is_approx(T0[:3, :3], T1[:3, :3], prec) and _is_approx(T0[:3, 3:], T1[:3, 3:], prec)
+
+
+# ------------------------------------------------------------- energy tank
+
+
+@_jit
+def gate_energy(books: np.ndarray, energy: float) -> float:
+    """Share ``∈ [0, 1]`` of a spring-energy increase the tank pays (:class:`wbc.tank.EnergyGate`).
+
+    ``books = (T, T_min, δ, granted)``: the tank level, its floor, the
+    zero-order-hold margin and what was already granted this tick (updated).
+    """
+    if energy <= 0.0:
+        return 1.0
+    available = books[0] - books[3] - books[1] - 2.0 * books[2]
+    fraction = min(max(available / energy, 0.0), 1.0)
+    books[3] += fraction * energy
+    return fraction
+
+
+@_jit
+def _quadratic(K: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """``aᵀ K b``."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        for j in range(b.shape[0]):
+            s += a[i] * K[i, j] * b[j]
+    return s
+
+
+# ------------------------------------------------------------- tasks
+
+
+@_jit
+def object_impedance(
+    T_object: np.ndarray,
+    v_object: np.ndarray,
+    J_object: np.ndarray,
+    Lambda: np.ndarray,
+    target: np.ndarray,
+    requested: np.ndarray,
+    target_velocity: np.ndarray,
+    target_acceleration: np.ndarray,
+    K: np.ndarray,
+    K_target: np.ndarray,
+    stiffness_step: float,
+    zeta: float,
+    weights: np.ndarray,
+    books: np.ndarray,
+    gated: bool,
+    ramp: bool,
+    H: np.ndarray,
+    g: np.ndarray,
+    e: np.ndarray,
+    D: np.ndarray,
+) -> tuple[float, bool, np.ndarray]:
+    r"""One tick of :class:`wbc.tasks.ObjectImpedance`, its cost added to ``H``, ``g``.
+
+    In order: move ``target`` toward ``requested`` as far as the tank pays
+    (``gated``; the granted share is the reference rate), move ``K`` toward
+    ``K_target`` by at most ``stiffness_step`` per entry, gated the same way
+    (``ramp``), then the pose error ``e``, the damping ``D`` of ratio ``ζ``
+    (:func:`impedance_terms`) and ``½‖J_o q̈ + J̇_o v − ν̇_des‖²_W`` with
+    ``ν̇_des = r a_d − Λ⁻¹(K e + D ė)``, ``ė = ν − r ν_d``. ``target``, ``K``,
+    ``books``, ``H``, ``g``, ``e`` and ``D`` are updated in place.
+
+    Returns:
+        ``(reference rate r, whether K has reached K_target, ν̇_des − J̇_o v)``.
+    """
+    rate = 1.0
+    pose_error(T_object, target, e)
+    if gated and not se3_is_approx(requested, target, 1e-12):
+        e_new = np.empty(6)
+        pose_error(T_object, requested, e_new)
+        rate = gate_energy(books, 0.5 * (_quadratic(K, e_new, e_new) - _quadratic(K, e, e)))
+        if rate == 1.0:  # the whole step is paid for
+            target[:] = requested
+            e[:] = e_new
+        else:
+            se3_interpolate(target.copy(), requested, rate, target)
+            pose_error(T_object, target, e)
+    reached = not ramp
+    if ramp:
+        reached = True
+        for i in range(6):
+            for j in range(6):
+                if K[i, j] != K_target[i, j]:
+                    reached = False
+        if not reached:
+            dK = np.empty((6, 6))
+            for i in range(6):
+                for j in range(6):
+                    dK[i, j] = min(max(K_target[i, j] - K[i, j], -stiffness_step), stiffness_step)
+            if gated:
+                dK *= gate_energy(books, 0.5 * _quadratic(dK, e, e))
+            K_new = K + dK
+            K[:] = 0.5 * (K_new + K_new.T)
+    e_dot = v_object - rate * target_velocity
+    D_new, acceleration = impedance_terms(K, Lambda, zeta, e, e_dot)
+    D[:] = D_new
+    vx, vy, vz = v_object[0], v_object[1], v_object[2]
+    wx, wy, wz = v_object[3], v_object[4], v_object[5]
+    r = rate * target_acceleration - acceleration
+    r[0] -= wy * vz - wz * vy  # − J̇_o v = −(ω × ṗ, 0)
+    r[1] -= wz * vx - wx * vz
+    r[2] -= wx * vy - wy * vx
+    add_least_squares(H, g, J_object, r, weights)
+    return rate, reached, r
+
+
+@_jit
+def posture(
+    J: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    q_index: np.ndarray,
+    v_index: np.ndarray,
+    target: np.ndarray,
+    stiffness: np.ndarray,
+    zeta: float,
+    weight: float,
+    H: np.ndarray,
+    g: np.ndarray,
+) -> None:
+    r"""``½ w ‖N (q̈ − q̈_des)‖²`` of :class:`wbc.tasks.Posture` added to ``H``, ``g``.
+
+    ``N = I − Jᵀ(JJᵀ)⁻¹J`` (:func:`null_space_projector`) is symmetric and
+    idempotent, so the cost adds ``w N`` to ``H`` and ``−w N q̈_des`` to ``g``;
+    ``q̈_des`` is ``−K (q − q₀) − 2ζ√K q̇`` on the actuated velocities
+    ``v_index`` (positions ``q_index``), zero elsewhere.
+
+    Raises:
+        numpy.linalg.LinAlgError: If ``J`` has lost row rank (``H``, ``g``
+        untouched).
+    """
+    nv = v.shape[0]
+    N = null_space_projector(J) if J.shape[0] > 0 else np.eye(nv)
+    qdd = np.zeros(nv)
+    for k in range(v_index.shape[0]):
+        kk = stiffness[k]
+        i = v_index[k]
+        qdd[i] = -kk * (q[q_index[k]] - target[k]) - 2.0 * zeta * np.sqrt(kk) * v[i]
+    for a in range(nv):
+        s = 0.0
+        for b in range(nv):
+            H[a, b] += weight * N[a, b]
+            s += N[a, b] * qdd[b]
+        g[a] -= weight * s
+
+
+@_jit
+def add_block(
+    H: np.ndarray, g: np.ndarray, start: int, H_block: np.ndarray, scale: float, g_block: np.ndarray
+) -> None:
+    """``H[s:s+m, s:s+m] += H_block``, ``g[s:s+m] −= scale · g_block`` in place (``s = start``)."""
+    m = H_block.shape[0]
+    for a in range(m):
+        g[start + a] -= scale * g_block[a]
+        for b in range(m):
+            H[start + a, start + b] += H_block[a, b]
+
+
 @_jit
 def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[bool, float]:
     """Clip ``tau`` to ``±limit`` into ``out``; whether ``tau`` is finite, and its excess.
@@ -539,6 +810,17 @@ def warm_up() -> None:
     clip_torques(z1, z1, z1.copy())
     pose_error(np.eye(4), np.eye(4), z1.copy())
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
+    books = np.array([1.0, 0.0, 0.0, 0.0])
+    gate_energy(books, 0.5)
+    se3_interpolate(np.eye(4), np.eye(4), 0.5, np.eye(4))
+    T = np.eye(4)
+    H, g = np.zeros((12, 12)), np.zeros(12)
+    object_impedance(
+        T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
+        1.0, 1.0, z1 + 1.0, books, True, True, H, g, z1.copy(), e.copy(),
+    )  # fmt: skip
+    posture(e[:3].copy(), frozen, frozen, index[:3], index[:3], z1[:3], z1[:3], 1.0, 1.0, H, g)
+    add_block(z2.copy(), z1.copy(), 0, e, 1.0, z1)
     qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
     state_from_mujoco(
         qpos,
