@@ -37,6 +37,7 @@ import numpy as np
 
 from wbc.constraint import Constraint, Inequality
 from wbc.exceptions import ConfigurationError
+from wbc.kernels import tank_row
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -171,12 +172,17 @@ class EnergyTank(Constraint):
         self._last = (state.q_actuated.copy(), state.potential_energy)
         if not self.enabled:
             return Inequality.empty(ctx.layout.n)
-        v_a = state.v_actuated
-        row = (v_a @ ctx.tau_matrix)[None, :]
         # never ask for more than "inject nothing": if the zero-order-hold error
         # left the tank a hair under its floor, the row stays feasible
         budget = max(self.energy - self.minimum - self.margin, 0.0) / ctx.dt
-        rhs = (
-            float(state.v @ state.g) - self.spring_power(ctx) + budget - float(v_a @ ctx.tau_offset)
+        row = np.empty((1, ctx.layout.n))
+        rhs = tank_row(
+            state.v,
+            state.g,
+            state.robot.actuated_v,
+            ctx.tau_matrix,
+            ctx.tau_offset,
+            budget - self.spring_power(ctx),
+            row[0],
         )
         return Inequality(row, self._no_lower_bound, np.array([rhs]))

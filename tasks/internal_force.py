@@ -21,6 +21,7 @@ import numpy as np
 
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import internal_wrench_basis
+from wbc.kernels import add_block
 from wbc.layout import Context
 from wbc.task import Objective, Task
 
@@ -61,7 +62,7 @@ class InternalForce(Task):
             basis = internal_wrench_basis(ctx.state.G)
             normal = np.zeros(6 * ctx.layout.n_contacts)
             normal[2::6] = 1.0
-            rows = np.vstack([basis.squeeze, basis.rest.T])
+            rows = np.ascontiguousarray(np.vstack([basis.squeeze, basis.rest.T]))
             w = np.full(rows.shape[0], self.rest_weight)
             w[0] = self.weight
             cached = [rows, float(basis.squeeze @ normal), w, rows.T @ (rows * w[:, None])]
@@ -85,6 +86,4 @@ class InternalForce(Task):
         if layout.n_contacts < 2:
             return
         rows, scale, w, RtWR = self._grasp_rows(ctx)
-        block = layout.wrenches
-        H[block, block] += RtWR
-        g[block] -= (w[0] * self.squeeze * scale) * rows[0]
+        add_block(H, g, layout.nv, RtWR, w[0] * self.squeeze * scale, rows[0])

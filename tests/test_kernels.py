@@ -296,3 +296,18 @@ def test_posture_kernel_adds_the_projected_objective() -> None:
     # ½ w ‖N q̈ − N q̈_des‖²: H += w NᵀN, g −= w NᵀN q̈_des
     np.testing.assert_allclose(H, H0 + w * N.T @ N, atol=1e-12)
     np.testing.assert_allclose(g, g0 - w * N.T @ N @ qdd, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_symmetric_eigen_matches_lapack(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    for n, scale in [(6, 1.0), (6, 1e4), (3, 1e-3), (1, 2.0)]:
+        X = rng.normal(size=(n, n)) * scale
+        A = X + X.T
+        w, V = kernels.symmetric_eigen(A)
+        np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), rtol=0, atol=1e-13 * scale)
+        np.testing.assert_allclose(V.T @ V, np.eye(n), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, rtol=0, atol=1e-13 * scale)
+    # repeated eigenvalues (an isotropic stiffness in an isotropic inertia)
+    w, V = kernels.symmetric_eigen(np.diag([5.0, 5.0, 5.0, 1.0, 1.0, 1.0]))
+    np.testing.assert_array_equal(np.sort(w), [1.0, 1.0, 1.0, 5.0, 5.0, 5.0])

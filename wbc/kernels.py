@@ -109,6 +109,55 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 
 @_jit
+def symmetric_eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigen-decomposition ``A = V diag(w) Vᵀ`` of a symmetric ``A`` (``V`` orthonormal).
+
+    Cyclic Jacobi rotations (Golub & Van Loan §8.5), for the small matrices
+    of the control cycle (6×6: a few sweeps, about 1 µs, where LAPACK's
+    ``dsyevd`` through ``np.linalg.eigh`` costs several). Unsorted; the
+    iteration stops when the off-diagonal part is below 1e-15 of ``‖A‖``.
+    """
+    n = A.shape[0]
+    a = A.copy()
+    V = np.eye(n)
+    total = 0.0
+    for i in range(n):
+        for j in range(n):
+            total += a[i, j] * a[i, j]
+    for _ in range(50):
+        off = 0.0
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                off += a[p, q] * a[p, q]
+        if off <= 1e-30 * total:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = a[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):  # A J
+                    akp, akq = a[k, p], a[k, q]
+                    a[k, p], a[k, q] = c * akp - s * akq, s * akp + c * akq
+                for k in range(n):  # Jᵀ (A J)
+                    apk, aqk = a[p, k], a[q, k]
+                    a[p, k], a[q, k] = c * apk - s * aqk, s * apk + c * aqk
+                for k in range(n):  # V J
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = a[i, i]
+    return w, V
+
+
+@_jit
 def impedance_terms(
     K: np.ndarray, Lambda: np.ndarray, zeta: float, e: np.ndarray, e_dot: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -138,7 +187,7 @@ def impedance_terms(
                 s -= L[i, k] * Li[k, c]
             Li[i, c] = s / L[i, i]
     K_tilde = Li @ K @ Li.T
-    omega2, W = np.linalg.eigh(0.5 * (K_tilde + K_tilde.T))
+    omega2, W = symmetric_eigen(0.5 * (K_tilde + K_tilde.T))
     LW = L @ W
     scale = 2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0))
     D = (LW * scale) @ LW.T
@@ -625,6 +674,35 @@ def _quadratic(K: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return s
 
 
+@_jit
+def tank_row(
+    v: np.ndarray,
+    g: np.ndarray,
+    v_index: np.ndarray,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    free: float,
+    row: np.ndarray,
+) -> float:
+    r"""The row ``v_aᵀ T_x x ≤ vᵀ g + free − v_aᵀ t₀`` of :class:`wbc.constraints.EnergyTank`.
+
+    ``τ = T_x x + t₀`` is the torque map and ``free`` the power the tank may
+    spend this tick beyond gravity compensation, ``budget − V̇``. Writes
+    ``v_aᵀ T_x`` into ``row`` ``(n,)`` and returns the right-hand side.
+    """
+    rhs = free
+    for i in range(v.shape[0]):
+        rhs += v[i] * g[i]
+    for j in range(row.shape[0]):
+        row[j] = 0.0
+    for k in range(v_index.shape[0]):
+        vk = v[v_index[k]]
+        rhs -= vk * tau_offset[k]
+        for j in range(row.shape[0]):
+            row[j] += vk * tau_matrix[k, j]
+    return rhs
+
+
 # ------------------------------------------------------------- tasks
 
 
@@ -802,6 +880,7 @@ def warm_up() -> None:
     symmetric_from_upper(np.asfortranarray(e))
     closed_chain_inertia(e, e)
     impedance_terms(e, e, 1.0, z1, z1)
+    symmetric_eigen(e)
     null_space_projector(e[:3].copy())
     contact_terms(e, e, z2, z2, z1, z1, frozen, z2.copy(), z1.copy(), z1.copy())
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
@@ -812,6 +891,7 @@ def warm_up() -> None:
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
     books = np.array([1.0, 0.0, 0.0, 0.0])
     gate_energy(books, 0.5)
+    tank_row(frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 1.0, np.zeros(12))
     se3_interpolate(np.eye(4), np.eye(4), 0.5, np.eye(4))
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
