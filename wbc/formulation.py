@@ -114,7 +114,7 @@ class Formulation:
     # ------------------------------------------------------------- assembly
 
     def _dynamics_rows(self, state: State) -> int:
-        return int(state.robot.unactuated_v.size) + 6 * len(state.contacts)
+        return int(state.robot.unactuated_v.size) + 6 * len(state.grasp)
 
     def _write_equalities(self, ctx: Context, A: np.ndarray, b: np.ndarray) -> None:
         """Write the dynamics and no-slip rows into ``A``, ``b`` (zeroed by the caller)."""
@@ -122,7 +122,7 @@ class Formulation:
         un = state.robot.unactuated_v
         m = un.size
         dynamics_rows(state.M, state.h, state.J_contacts, un, -1.0, A, b)
-        k = len(state.contacts)
+        k = len(state.grasp)
         A[m : m + 6 * k, ctx.layout.qdd] = state.J_contacts
         b[m : m + 6 * k] = (
             -state.contact_drift

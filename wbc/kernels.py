@@ -325,6 +325,111 @@ def contact_terms(
 
 
 @_jit
+def grasp_contacts(
+    T_world_object: np.ndarray,
+    v: np.ndarray,
+    object_v: int,
+    T_pads: np.ndarray,
+    J_pads: np.ndarray,
+    v_pads: np.ndarray,
+    a_pads: np.ndarray,
+    pad_index: np.ndarray,
+    T_object_contact: np.ndarray,
+    Ad_contact_object: np.ndarray,
+    J_contact: np.ndarray,
+    J_out: np.ndarray,
+    velocity: np.ndarray,
+    drift: np.ndarray,
+    error: np.ndarray,
+    T_world_contact: np.ndarray,
+    v_object: np.ndarray,
+) -> None:
+    r"""Object twist and Jacobian, and every grasp contact's terms (:class:`wbc.state.State`).
+
+    The object rows ``J_out[6k:]`` map ``v`` to ``(ṗ, ω)`` in the world
+    frame: ``R`` on the free-flyer's linear and angular velocities (index
+    ``object_v``). For contact ``j`` on pad ``p = pad_index[j]``, with
+    ``T_C = T_o T_oc`` and ``M = T_p⁻¹ T_C``, :func:`contact_terms` with
+    ``Ad(M⁻¹) = [[Rᵀ, −Rᵀ[t]×], [0, Rᵀ]]`` gives rows ``6j:6j+6`` of
+    ``J_out``, ``velocity`` and ``drift``, and ``error`` holds ``log6(M)``.
+
+    Args:
+        T_world_object: Object pose ``(4, 4)``.
+        v: Joint velocities ``(nv,)``.
+        object_v: Index of the object free-flyer in ``v``.
+        T_pads, J_pads, v_pads, a_pads: Per pad: pose ``(P, 4, 4)``, LOCAL
+            Jacobian ``(P, 6, nv)``, twist ``(P, 6)``, acceleration at
+            ``q̈ = 0`` ``(P, 6)``.
+        pad_index: Pad of each contact ``(k,)``.
+        T_object_contact: Contact frames in the object frame ``(k, 4, 4)``.
+        Ad_contact_object: ``Ad(T_oc⁻¹)`` ``(k, 6, 6)``.
+        J_contact: Jacobians of the contact frames on the object ``(k, 6, nv)``.
+        J_out: Written ``(6 k + 6, nv)``.
+        velocity, drift, error: Written ``(6 k,)``.
+        T_world_contact: Written ``(k, 4, 4)``.
+        v_object: Written ``(6,)``.
+    """
+    nv = v.shape[0]
+    k = pad_index.shape[0]
+    i = object_v
+    o = 6 * k
+    for r in range(6):
+        for c in range(nv):
+            J_out[o + r, c] = 0.0
+    for r in range(3):
+        lin = 0.0
+        ang = 0.0
+        for c in range(3):
+            J_out[o + r, i + c] = T_world_object[r, c]
+            J_out[o + 3 + r, i + 3 + c] = T_world_object[r, c]
+            lin += T_world_object[r, c] * v[i + c]
+            ang += T_world_object[r, c] * v[i + 3 + c]
+        v_object[r] = lin
+        v_object[3 + r] = ang
+    v_local = v[i : i + 6].copy()
+    M = np.zeros((4, 4))
+    M[3, 3] = 1.0
+    Ad_inv = np.zeros((6, 6))
+    for j in range(k):
+        p = pad_index[j]
+        T_c = T_world_object @ T_object_contact[j]
+        T_world_contact[j] = T_c
+        T_p = T_pads[p]
+        for r in range(3):
+            for c in range(3):
+                M[r, c] = T_p[0, r] * T_c[0, c] + T_p[1, r] * T_c[1, c] + T_p[2, r] * T_c[2, c]
+            M[r, 3] = (
+                T_p[0, r] * (T_c[0, 3] - T_p[0, 3])
+                + T_p[1, r] * (T_c[1, 3] - T_p[1, 3])
+                + T_p[2, r] * (T_c[2, 3] - T_p[2, 3])
+            )
+        t0, t1, t2 = M[0, 3], M[1, 3], M[2, 3]
+        for r in range(3):
+            for c in range(3):
+                Ad_inv[r, c] = M[c, r]
+                Ad_inv[3 + r, 3 + c] = M[c, r]
+            # −Rᵀ [t]×, row r: −(M[:, r]ᵀ [t]×)
+            a0, a1, a2 = M[0, r], M[1, r], M[2, r]
+            Ad_inv[r, 3] = -(a1 * t2 - a2 * t1)
+            Ad_inv[r, 4] = -(a2 * t0 - a0 * t2)
+            Ad_inv[r, 5] = -(a0 * t1 - a1 * t0)
+        rows = slice(6 * j, 6 * j + 6)
+        contact_terms(
+            Ad_inv,
+            Ad_contact_object[j],
+            J_contact[j],
+            J_pads[p],
+            v_pads[p],
+            a_pads[p],
+            v_local,
+            J_out[rows],
+            velocity[rows],
+            drift[rows],
+        )
+        se3_log(M, error[rows])
+
+
+@_jit
 def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
     """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
     return max(_finite_max_abs(b), _finite_max_abs(l), _finite_max_abs(u))
@@ -883,6 +988,14 @@ def warm_up() -> None:
     symmetric_eigen(e)
     null_space_projector(e[:3].copy())
     contact_terms(e, e, z2, z2, z1, z1, frozen, z2.copy(), z1.copy(), z1.copy())
+    frozen12 = np.zeros(12)
+    frozen12.flags.writeable = False
+    grasp_contacts(
+        np.eye(4), frozen12, 0, np.eye(4)[None].copy(), np.zeros((1, 6, 12)), np.zeros((1, 6)),
+        np.zeros((1, 6)), index[:1], np.eye(4)[None].copy(), np.zeros((1, 6, 6)),
+        np.zeros((1, 6, 12)), np.zeros((12, 12)), np.zeros((3, 6))[0], np.zeros((3, 6))[1],
+        np.zeros((3, 6))[2], np.zeros((1, 4, 4)), z1.copy(),
+    )  # fmt: skip
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)

@@ -18,7 +18,7 @@ from .grasp import adjoint_dual, grasp_matrix
 from .kernels import (
     all_finite,
     closed_chain_inertia,
-    contact_terms,
+    grasp_contacts,
     symmetric_from_upper,
     warm_up,
 )
@@ -122,10 +122,12 @@ class State:
         self.t = 0.0
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.model.nv)
-        self._grasp_cache: tuple = ((), [])  # (grasp, _grasp_constants())
-        self.contacts: list[ContactTerms] = []
+        self._grasp_cache: tuple = (None, ())  # (grasp, _grasp_constants())
         self.J_object = np.zeros((6, self.model.nv))
+        self.v_object = np.zeros(6)
+        self.T_world_object: pin.SE3 | None = None
         self._J_contacts_object = self.J_object
+        self._T_world_contact = np.zeros((0, 4, 4))
         self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
@@ -189,33 +191,26 @@ class State:
         self.g = data.g.copy()
         self.potential_energy = float(data.potential_energy)
 
+        pads = self.robot.pads
+        P = len(pads)
+        T_pads, J_pads = np.empty((P, 4, 4)), np.empty((P, 6, model.nv))
+        a_pads = np.empty((P, 6))
         self.T_world_pad = []
-        self.J_pad = []
-        self.v_pad = []
-        self.a_pad_drift = []
-        for pad in self.robot.pads:
+        for k, pad in enumerate(pads):
             fid = pad.frame_id
-            self.T_world_pad.append(data.oMf[fid].copy())
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-            self.J_pad.append(J)
-            self.v_pad.append(J @ v)
-            self.a_pad_drift.append(pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector)
+            T = data.oMf[fid].copy()
+            self.T_world_pad.append(T)
+            T_pads[k] = T.homogeneous
+            J_pads[k] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            a_pads[k] = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector
+        v_pads = J_pads @ self.v
+        self._pads = (T_pads, J_pads, v_pads, a_pads)
+        self.J_pad, self.v_pad, self.a_pad_drift = list(J_pads), list(v_pads), list(a_pads)
 
         if self.robot.has_object:
-            cm = self.robot.coordinates
-            i = cm.object_v_pin
-            T = data.oMf[self.robot.object_frame_id].copy()
-            self.T_world_object = T
-            R = T.rotation
-            J = np.zeros((6, model.nv))
-            J[:3, i : i + 3] = R
-            J[3:, i + 3 : i + 6] = R
-            self.J_object = J
-            self.v_object = J @ v
+            self.T_world_object = data.oMf[self.robot.object_frame_id].copy()
         else:
             self.T_world_object = None
-            self.J_object = np.zeros((6, model.nv))
-            self.v_object = np.zeros(6)
         self._update_contacts()
         self._cache = {}
         self.tick += 1
@@ -239,7 +234,7 @@ class State:
     @property
     def J_contacts(self) -> np.ndarray:
         """Stacked contact Jacobians ``(6 k, nv)`` (the ``J`` of :attr:`contacts` are views)."""
-        return self._J_contacts_object[: 6 * len(self.contacts)]
+        return self._J_contacts_object[: 6 * len(self.grasp)]
 
     @property
     def object_inertia(self) -> np.ndarray:
@@ -299,67 +294,82 @@ class State:
         vx, vy, vz, wx, wy, wz = self.v_object.tolist()
         return np.array([wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx, 0.0, 0.0, 0.0])
 
-    def _grasp_constants(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """Per grasp contact: pad index, ``Ad(T_object_contact⁻¹)`` and the contact
-        frame's own Jacobian ``(6, nv)``; fixed while the grasp lasts."""
+    def _grasp_constants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Stacked per grasp contact, fixed while the grasp lasts: pad index ``(k,)``,
+        ``T_object_contact`` ``(k, 4, 4)``, ``Ad(T_object_contact⁻¹)`` ``(k, 6, 6)`` and
+        the contact frame's own Jacobian ``(k, 6, nv)``."""
         grasp, constants = self._grasp_cache
         if grasp is not self.grasp:
+            k, nv = len(self.grasp), self.model.nv
             i = self.robot.coordinates.object_v_pin
-            constants = []
-            for c in self.grasp:
+            pad_index = np.array([self.robot.pads.index(c.pad) for c in self.grasp], dtype=np.int64)
+            T_oc, Ad_co = np.empty((k, 4, 4)), np.empty((k, 6, 6))
+            J_contact = np.zeros((k, 6, nv))
+            for j, c in enumerate(self.grasp):
+                T_oc[j] = c.T_object_contact.homogeneous
                 # the contact frame is rigidly attached to the object free-flyer
-                Ad_contact_object = c.T_object_contact.toActionMatrixInverse()
-                J_contact = np.zeros((6, self.model.nv))
-                J_contact[:, i : i + 6] = Ad_contact_object
-                constants.append((self.robot.pads.index(c.pad), Ad_contact_object, J_contact))
+                Ad_co[j] = c.T_object_contact.toActionMatrixInverse()
+                J_contact[j, :, i : i + 6] = Ad_co[j]
+            constants = (pad_index, T_oc, Ad_co, J_contact)
             self._grasp_cache = (self.grasp, constants)
         return constants
 
     def _update_contacts(self) -> None:
-        """Contact terms, stacked: :attr:`J_contacts_object`, :attr:`contact_velocity`,
-        :attr:`contact_drift`, :attr:`contact_error`; each :class:`ContactTerms` holds views."""
-        k = len(self.grasp)
-        J_co = np.empty((6 * k + 6, self.model.nv))
-        J_co[6 * k :] = self.J_object
+        """Object twist and Jacobian and the stacked contact terms, in one compiled call:
+        :attr:`J_contacts_object`, :attr:`contact_velocity`, :attr:`contact_drift`,
+        :attr:`contact_error` (:func:`wbc.kernels.grasp_contacts`)."""
+        k, nv = len(self.grasp), self.model.nv
+        J_co = np.empty((6 * k + 6, nv))
         stacked = np.empty((3, 6 * k))
         self._J_contacts_object = J_co
         self.contact_velocity, self.contact_drift, self.contact_error = stacked
-        self.contacts = []
-        if not self.grasp:
+        self.J_object = J_co[6 * k :]
+        self.v_object = np.zeros(6)
+        self._T_world_contact = np.empty((k, 4, 4))
+        if self.T_world_object is None:
+            J_co.fill(0.0)
             return
-        i = self.robot.coordinates.object_v_pin
-        T_world_object = self.T_world_object
-        assert T_world_object is not None
-        v_object_local = self.v[i : i + 6]
-        for j, (c, (pad, Ad_contact_object, J_contact)) in enumerate(
-            zip(self.grasp, self._grasp_constants(), strict=True)
-        ):
-            rows = slice(6 * j, 6 * j + 6)
-            T_world_contact = T_world_object * c.T_object_contact
-            # M: pose of the object's contact frame in the pad frame
-            M_rel = self.T_world_pad[pad].actInv(T_world_contact)
-            contact_terms(
-                M_rel.toActionMatrixInverse(),
-                Ad_contact_object,
-                J_contact,
-                self.J_pad[pad],
-                self.v_pad[pad],
-                self.a_pad_drift[pad],
-                v_object_local,
-                J_co[rows],
-                self.contact_velocity[rows],
-                self.contact_drift[rows],
-            )
-            self.contact_error[rows] = pin.log6(M_rel).vector
-            self.contacts.append(
-                ContactTerms(
-                    J=J_co[rows],
-                    drift=self.contact_drift[rows],
-                    velocity=self.contact_velocity[rows],
-                    error=self.contact_error[rows],
-                    T_world_contact=T_world_contact,
+        pad_index, T_oc, Ad_co, J_contact = self._grasp_constants()
+        T_pads, J_pads, v_pads, a_pads = self._pads
+        grasp_contacts(
+            self.T_world_object.homogeneous,
+            self.v,
+            self.robot.coordinates.object_v_pin,
+            T_pads,
+            J_pads,
+            v_pads,
+            a_pads,
+            pad_index,
+            T_oc,
+            Ad_co,
+            J_contact,
+            J_co,
+            self.contact_velocity,
+            self.contact_drift,
+            self.contact_error,
+            self._T_world_contact,
+            self.v_object,
+        )
+
+    @property
+    def contacts(self) -> list[ContactTerms]:
+        """Grasp contact terms, views into the stacked arrays (empty when nothing is grasped)."""
+        if "contacts" not in self._cache:
+            J_co = self._J_contacts_object
+            contacts = []
+            for j in range(len(self.grasp)):
+                rows = slice(6 * j, 6 * j + 6)
+                contacts.append(
+                    ContactTerms(
+                        J=J_co[rows],
+                        drift=self.contact_drift[rows],
+                        velocity=self.contact_velocity[rows],
+                        error=self.contact_error[rows],
+                        T_world_contact=pin.SE3(self._T_world_contact[j]),
+                    )
                 )
-            )
+            self._cache["contacts"] = contacts  # type: ignore[assignment]
+        return self._cache["contacts"]  # type: ignore[return-value]
 
     # --------------------------------------------------------------- helpers
 
