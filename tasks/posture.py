@@ -20,7 +20,7 @@ from wbc.exceptions import ConfigurationError
 from wbc.kernels import null_space_projector
 from wbc.kernels import posture as posture_kernel
 from wbc.layout import Context
-from wbc.task import AccelerationTask, Objective, Task, add_objective
+from wbc.task import AccelerationTask, Objective, Task, add_objective, cached_vector
 
 
 class Posture(Task):
@@ -123,7 +123,7 @@ class Posture(Task):
         state = ctx.state
         if np.ndim(weight) == 0:
             robot = state.robot
-            stiffness = self._stiffness_per_joint(robot.na)
+            stiffness = cached_vector(self, "_per_joint", self.stiffness, robot.na)
             if self.null_space_of:
                 J = np.vstack([state.J_contacts] + [t.jacobian(ctx) for t in self.null_space_of])
             else:
@@ -147,12 +147,3 @@ class Posture(Task):
                 pass
         A, b, w = self.compute(ctx)
         add_objective(H, g, A, b, w, self.name)
-
-    def _stiffness_per_joint(self, na: int) -> np.ndarray:
-        """:attr:`stiffness` as one value per actuated joint ``(na,)`` (kept while it holds)."""
-        cached = getattr(self, "_per_joint", None)
-        if cached is None or cached[0] is not self.stiffness or cached[1].shape != (na,):
-            k = np.asarray(self.stiffness, dtype=float)
-            cached = (self.stiffness, np.full(na, float(k)) if k.ndim == 0 else k)
-            self._per_joint = cached
-        return cached[1]

@@ -181,9 +181,18 @@ class AccelerationTask(Task):
 
     def _row_weights(self, m: int) -> np.ndarray:
         """:attr:`weight` as one weight per row ``(m,)`` (kept while weight and ``m`` hold)."""
-        cached = getattr(self, "_weights", None)
-        if cached is None or cached[0] is not self.weight or cached[1].shape != (m,):
-            w = np.asarray(self.weight, dtype=float)
-            cached = (self.weight, np.full(m, float(w)) if w.ndim == 0 else w)
-            self._weights = cached
-        return cached[1]
+        return cached_vector(self, "_weights", self.weight, m)
+
+
+def cached_vector(owner: object, slot: str, value: float | np.ndarray, m: int) -> np.ndarray:
+    """A scalar or ``(m,)`` parameter as an ``(m,)`` vector, cached on ``owner``.
+
+    The vector is kept in ``owner.<slot>`` and rebuilt only when ``value`` is
+    another object or ``m`` changes, so a per-tick call costs no allocation.
+    """
+    cached = getattr(owner, slot, None)
+    if cached is None or cached[0] is not value or cached[1].shape != (m,):
+        v = np.asarray(value, dtype=float)
+        cached = (value, np.full(m, float(v)) if v.ndim == 0 else v)
+        setattr(owner, slot, cached)
+    return cached[1]
