@@ -12,16 +12,26 @@ where they are used:
   :func:`wbc.damping.damping_from_ratio` and the acceleration of
   :class:`wbc.tasks.ObjectImpedance`;
 * :func:`null_space_projector`: :meth:`wbc.tasks.Posture.projector`;
-* :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`.
+* :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
+* :func:`grasp_contacts`: the object and grasp-contact terms of
+  :class:`wbc.state.State`;
+* one tick of a built-in task or constraint: :func:`object_impedance`,
+  :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
+  :func:`tank_row` and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
+* SE(3) algebra: :func:`log3`, :func:`pose_error`, :func:`se3_log`,
+  :func:`se3_exp`, :func:`se3_interpolate`, :func:`se3_is_approx`, and
+  :func:`symmetric_eigen` for small symmetric matrices.
 
-``tests/test_kernels.py`` checks each against its NumPy definition. The
+``tests/test_kernels.py`` checks each against its NumPy or Pinocchio
+definition; the task kernels are checked through their tasks
+(``tests/test_tasks.py``, ``tests/test_formulation.py``). The
 kernels take and return float64 arrays and do no input checking: their
 callers validate what users pass. A matrix that should be positive definite
 and is not raises :class:`numpy.linalg.LinAlgError`, as NumPy would.
 
 Compiled code is cached on disk (``cache=True``, in ``__pycache__`` beside
-this file), so only the first run on a machine pays the compilation (a few
-seconds).
+this file), so only the first run on a machine pays the compilation (about
+20 s).
 """
 
 from __future__ import annotations
