@@ -53,13 +53,17 @@ class Spring(Protocol):
 
     def error_rate(self, ctx: Context) -> np.ndarray: ...
 
+    def power(self, ctx: Context) -> float:
+        """``eᵀ K ė`` [W], the rate of :meth:`potential_energy` at the current velocity."""
+        ...
+
 
 class EnergyTank(Constraint):
     """Energy tank constraint and its state.
 
     Args:
-        springs: Tasks with a virtual spring (``potential_energy``, ``error``,
-            ``error_rate`` and stiffness ``K``), e.g. :class:`wbc.tasks.ObjectImpedance`.
+        springs: Tasks with a virtual spring (:class:`Spring`: ``potential_energy``,
+            ``power``, ``error``, ``error_rate``), e.g. :class:`wbc.tasks.ObjectImpedance`.
 
     Keyword Args:
         initial: ``T(0)`` [J].
@@ -132,9 +136,7 @@ class EnergyTank(Constraint):
 
     def spring_power(self, ctx: Context) -> float:
         """``V̇ ≈ Σ eᵀ K ė`` [W] at the current velocity."""
-        return float(
-            sum(s.error(ctx) @ s.K @ s.error_rate(ctx) for s in self.springs)  # type: ignore[attr-defined]
-        )
+        return float(sum(s.power(ctx) for s in self.springs))
 
     def _book(self, delta: float) -> None:
         self.energy += delta

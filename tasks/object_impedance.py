@@ -87,6 +87,7 @@ class ObjectImpedance(AccelerationTask):
         self.D = np.zeros((6, 6))
         self._e = np.zeros(6)  # pose error to the target in force ...
         self._error_key: tuple | None = None  # ... for this (state, tick)
+        self._spring: tuple = (None, -1, 0.0, 0.0)  # (state, tick, ½eᵀKe, eᵀKė) of the last tick
 
     # ------------------------------------------------------------ reference
 
@@ -163,8 +164,18 @@ class ObjectImpedance(AccelerationTask):
 
     def potential_energy(self, ctx: Context) -> float:
         """Energy of the virtual spring ``½ eᵀ K e`` [J]."""
+        state, tick, V, _ = self._spring
+        if state is ctx.state and tick == ctx.state.tick:
+            return V
         e = self.error(ctx)
         return 0.5 * float(e @ self.K @ e)
+
+    def power(self, ctx: Context) -> float:
+        """Power of the virtual spring ``eᵀ K ė`` [W] at the current velocity."""
+        state, tick, _, P = self._spring
+        if state is ctx.state and tick == ctx.state.tick:
+            return P
+        return float(self.error(ctx) @ self.K @ self.error_rate(ctx))
 
     # ------------------------------------------------------------ task
 
@@ -214,7 +225,7 @@ class ObjectImpedance(AccelerationTask):
                 f"got {type(gate).__name__}"
             )
         e, D = np.empty(6), np.empty((6, 6))
-        self.reference_rate, self._stiffness_reached, r = object_impedance(
+        self.reference_rate, self._stiffness_reached, r, V, P = object_impedance(
             state.T_world_object.homogeneous,
             state.v_object,
             state.J_object,
@@ -237,6 +248,7 @@ class ObjectImpedance(AccelerationTask):
             D,
         )
         self._e, self.D, self._error_key = e, D, (state, state.tick)
+        self._spring = (state, state.tick, V, P)
         return r
 
 

@@ -351,3 +351,20 @@ def test_add_objective_names_the_task_with_a_bad_shape() -> None:
 
     with pytest.raises(ConfigurationError, match="'bad'.*A \\(2, 3\\)"):
         add_objective(np.zeros((4, 4)), np.zeros(4), np.zeros((2, 3)), np.zeros(2), 1.0, "bad")
+
+
+def test_spring_energy_and_power_of_the_tick_match_their_definitions(grasp_state: State) -> None:
+    """The values the compiled tick reports to the tank are ½ eᵀKe and eᵀKė."""
+    ctx = context(grasp_state)
+    task = ObjectImpedance(np.diag([900.0, 1000.0, 1100.0]), 30.0)
+    task.set_target(
+        offset(grasp_state.T_world_object, (0.01, -0.02, 0.005), (0.02, 0.0, -0.03)),
+        velocity=np.array([0.1, 0.0, -0.05, 0.0, 0.2, 0.0]),
+    )
+    n = ctx.layout.n
+    task.add_to(ctx, np.zeros((n, n)), np.zeros(n))
+    e = pose_error(grasp_state.T_world_object, task.target)
+    e_dot = grasp_state.v_object - task.target_velocity
+    assert task.potential_energy(ctx) == pytest.approx(0.5 * e @ task.K @ e, rel=1e-13)
+    assert task.power(ctx) == pytest.approx(e @ task.K @ e_dot, rel=1e-12, abs=1e-15)
+    assert 0.5 * e @ task.K @ e > 0.0

@@ -843,7 +843,7 @@ def object_impedance(
     g: np.ndarray,
     e: np.ndarray,
     D: np.ndarray,
-) -> tuple[float, bool, np.ndarray]:
+) -> tuple[float, bool, np.ndarray, float, float]:
     r"""One tick of :class:`wbc.tasks.ObjectImpedance`, its cost added to ``H``, ``g``.
 
     In order: move ``target`` toward ``requested`` as far as the tank pays
@@ -855,7 +855,9 @@ def object_impedance(
     ``books``, ``H``, ``g``, ``e`` and ``D`` are updated in place.
 
     Returns:
-        ``(reference rate r, whether K has reached K_target, ν̇_des − J̇_o v)``.
+        ``(reference rate r, whether K has reached K_target, ν̇_des − J̇_o v,
+        spring energy ½ eᵀKe, spring power eᵀKė)`` with the ``K``, ``e`` and
+        ``ė`` of the tick.
     """
     rate = 1.0
     pose_error(T_object, target, e)
@@ -895,7 +897,7 @@ def object_impedance(
     r[1] -= wz * vx - wx * vz
     r[2] -= wx * vy - wy * vx
     add_least_squares(H, g, J_object, r, weights)
-    return rate, reached, r
+    return rate, reached, r, 0.5 * _quadratic(K, e, e), _quadratic(K, e, e_dot)
 
 
 @_jit

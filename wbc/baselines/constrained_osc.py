@@ -240,6 +240,10 @@ class ObjectReference:
         e = self.error(ctx)
         return 0.5 * float(e @ self.K @ e)
 
+    def power(self, ctx: Any) -> float:
+        """Power of the virtual spring ``eᵀ K ė`` [W]."""
+        return float(self.error(ctx) @ self.K @ self.error_rate(ctx))
+
 
 class SqueezeSetpoint:
     """Squeeze setpoint ``s_d`` [N] (mean pad normal force), as :class:`wbc.tasks.InternalForce`.

@@ -141,6 +141,10 @@ class PadSprings:
         K = self._controller.pad_stiffness
         return 0.5 * float(np.einsum("ij,jk,ik->", e, K, e))
 
+    def power(self, ctx: Any) -> float:
+        targets = _pad_targets(ctx.state, self._controller.impedance)
+        return float(targets.error @ self.K @ targets.error_rate)
+
 
 class DecentralizedImpedance(GraspLaw):
     """One Cartesian impedance per arm toward the pad targets of the object reference.
