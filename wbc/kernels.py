@@ -987,6 +987,9 @@ def warm_up() -> None:
     global _warm
     if _warm:
         return
+    # only kernels the cycle calls from Python: a kernel called from another
+    # (impedance_terms, symmetric_eigen, contact_terms, se3_interpolate, ...)
+    # is compiled into its caller
     z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
     frozen = np.zeros(6)
     frozen.flags.writeable = False
@@ -996,10 +999,7 @@ def warm_up() -> None:
     bound_scale(z1, z1, z1)
     symmetric_from_upper(np.asfortranarray(e))
     closed_chain_inertia(e, e)
-    impedance_terms(e, e, 1.0, z1, z1)
-    symmetric_eigen(e)
     null_space_projector(e[:3].copy())
-    contact_terms(e, e, z2, z2, z1, z1, frozen, z2.copy(), z1.copy(), z1.copy())
     frozen12 = np.zeros(12)
     frozen12.flags.writeable = False
     grasp_contacts(
@@ -1017,7 +1017,6 @@ def warm_up() -> None:
     books = np.array([1.0, 0.0, 0.0, 0.0])
     gate_energy(books, 0.5)
     tank_row(frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 1.0, np.zeros(12))
-    se3_interpolate(np.eye(4), np.eye(4), 0.5, np.eye(4))
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
     object_impedance(
