@@ -5,6 +5,8 @@ Run: ``python scenarios/lift.py`` or ``wbc run lift``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -55,15 +57,16 @@ class Lift(GraspScenario):
         acc[2] = p["lift_height"] * dds / p["lift_time"] ** 2
         T = p["circle_time"]
         s, ds, dds = min_jerk((t - ph["circle"]) / T)
-        theta, dtheta, ddtheta = 2 * np.pi * s, 2 * np.pi * ds / T, 2 * np.pi * dds / T**2
+        theta, dtheta, ddtheta = 2 * math.pi * s, 2 * math.pi * ds / T, 2 * math.pi * dds / T**2
         r = p["circle_radius"]
+        cos, sin = math.cos(theta), math.sin(theta)  # math: scalars, once a cycle
         # circle through the start point: centre at p0 - (r, 0)
-        pos[0] += r * (np.cos(theta) - 1.0)
-        pos[1] += r * np.sin(theta)
-        vel[0] = -r * np.sin(theta) * dtheta
-        vel[1] = r * np.cos(theta) * dtheta
-        acc[0] = -r * (np.cos(theta) * dtheta**2 + np.sin(theta) * ddtheta)
-        acc[1] = r * (-np.sin(theta) * dtheta**2 + np.cos(theta) * ddtheta)
+        pos[0] += r * (cos - 1.0)
+        pos[1] += r * sin
+        vel[0] = -r * sin * dtheta
+        vel[1] = r * cos * dtheta
+        acc[0] = -r * (cos * dtheta**2 + sin * ddtheta)
+        acc[1] = r * (-sin * dtheta**2 + cos * ddtheta)
         return pos, vel, acc
 
     def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:

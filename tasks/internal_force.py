@@ -17,6 +17,8 @@ drops.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from wbc.exceptions import ConfigurationError
@@ -49,7 +51,7 @@ class InternalForce(Task):
 
     def set_squeeze(self, squeeze: float) -> None:
         """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
-        if not np.isfinite(squeeze) or squeeze < 0:
+        if not math.isfinite(squeeze) or squeeze < 0:
             raise ConfigurationError(f"squeeze must be finite and >= 0, got {squeeze!r}")
         self.squeeze = float(squeeze)
 

@@ -64,6 +64,23 @@ def test_contact_wrenches_match_the_contact_by_contact_sum(held: GraspScene) -> 
     np.testing.assert_allclose(measured, expected, rtol=0, atol=1e-12 * scale.max())
 
 
+def test_contact_wrenches_decode_friction_pyramids(
+    new_grasp_scene: Callable[[], GraspScene],
+) -> None:
+    """With pyramidal cones MuJoCo's ``efc_force`` rows are pyramid edges, not forces."""
+    scene = new_grasp_scene()
+    scene.world.model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    scene.run(30)
+    world, state = scene.world, scene.state
+    assert world.data.ncon and np.all(world.data.contact.dim == 4)
+    assert world.data.nefc > 4 * world.data.ncon  # 2 (dim - 1) rows a contact
+    measured = world.contact_wrenches(state)
+    assert np.all(measured[:, FZ] > 1.0)
+    assert np.any(np.abs(measured[:, :2]) > 1e-3)  # the pads carry the box: friction
+    expected = reference_contact_wrenches(world, state)
+    np.testing.assert_allclose(measured, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
 def test_frames_match_the_se3_poses(held: GraspScene) -> None:
     world, state = held.world, held.state
     T_object = world.object_pose()

@@ -15,8 +15,12 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
+from .kernels import measured_contact_wrenches, warm_up
 from .model import RobotModel
 from .state import GraspContact, State
+
+#: ``mjtCone.mjCONE_PYRAMIDAL`` as a plain int (comparing with the enum costs µs)
+_PYRAMIDAL = int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
 
 
 class World(abc.ABC):
@@ -62,15 +66,16 @@ class MujocoWorld(World):
         self._object_body = (
             self.model.body(robot.object_body).id if robot.object_body is not None else -1
         )
-        self._object_geoms = frozenset(
-            np.flatnonzero(self.model.geom_bodyid == self._object_body).tolist()
-            if self._object_body >= 0
-            else ()
+        self._is_object_geom = (self.model.geom_bodyid == self._object_body) & (
+            self._object_body >= 0
         )
         self._pad_geom_ids = {p.name: self.model.geom(p.geom).id for p in robot.pads}
         self._pad_site_ids = {p.name: self.model.site(p.site).id for p in robot.pads}
         self._grasp: tuple[GraspContact, ...] = ()
-        self._grasp_geometry = _GraspGeometry.of((), self._pad_geom_ids, self._pad_site_ids)
+        self._grasp_geometry = _GraspGeometry.of(
+            (), self._pad_geom_ids, self._pad_site_ids, self.model.ngeom
+        )
+        warm_up()
 
     @property
     def time(self) -> float:
@@ -185,45 +190,29 @@ class MujocoWorld(World):
         geoms, about the origin of the grasp contact frame and expressed in it
         (same convention as the QP's ``λ``), shape ``(k, 6)`` [N, N·m].
         """
-        n_grasp = len(state.grasp)
-        ncon = self.data.ncon
-        if ncon == 0 or n_grasp == 0:
-            return np.zeros((n_grasp, 6))
-        slots = self._geometry(state.grasp).slots
-        contacts = self.data.contact
-        # per pad-object contact: its grasp contact k and its force, flipped so
-        # that it acts on the object (the normal points from geom1 to geom2)
-        local = np.empty((ncon, 6))  # force and moment in the MuJoCo contact frame
-        rows: list[int] = []
-        ks: list[int] = []
-        for i, (g1, g2) in enumerate(contacts.geom.tolist()):
-            if g1 in slots and g2 in self._object_geoms:
-                sign, k = 1.0, slots[g1]
-            elif g2 in slots and g1 in self._object_geoms:
-                sign, k = -1.0, slots[g2]
-            else:
-                continue
-            f6 = local[len(rows)]
-            mujoco.mj_contactForce(self.model, self.data, i, f6)
-            if sign < 0.0:
-                np.negative(f6, out=f6)
-            rows.append(i)
-            ks.append(k)
-        n = len(rows)
-        if n == 0:
-            return np.zeros((n_grasp, 6))
-        contact_ids, grasp_ids = np.array(rows), np.array(ks)
-        # frame rows are (normal, tangent 1, tangent 2): v_world = frameᵀ v, i.e.
-        # v_worldᵀ = vᵀ frame for the force and the moment rows of each wrench
-        frames = contacts.frame.take(contact_ids, axis=0).reshape(n, 3, 3)
-        wrenches = (local[:n].reshape(n, 2, 3) @ frames).reshape(n, 6)  # world axes
-        R, p = self.contact_frames(state)
-        # contact point relative to its frame's origin (``take``: the cheap fancy index)
-        arm = contacts.pos.take(contact_ids, axis=0) - p.take(grasp_ids, axis=0)
-        wrenches[:, 3:] += _cross_rows(arm, wrenches[:, :3])
-        total = np.zeros((n_grasp, 6))
-        np.add.at(total, grasp_ids, wrenches)  # in contact order
-        return (total.reshape(n_grasp, 2, 3) @ R).reshape(n_grasp, 6)  # Rᵀ f, Rᵀ τ
+        geometry = self._geometry(state.grasp)
+        out = np.zeros((len(state.grasp), 6))
+        if self.data.ncon == 0 or not len(out):
+            return out
+        contacts, b = self.data.contact, self._object_body
+        measured_contact_wrenches(
+            contacts.geom,
+            contacts.efc_address,
+            contacts.dim,
+            contacts.friction,
+            contacts.frame,
+            contacts.pos,
+            self.data.efc_force,
+            self.model.opt.cone == _PYRAMIDAL,
+            geometry.slot,
+            self._is_object_geom,
+            self.data.xmat[b].reshape(3, 3),
+            self.data.xpos[b],
+            geometry.rotations,
+            geometry.translations,
+            out,
+        )
+        return out
 
     def _geometry(self, grasp: tuple[GraspContact, ...]) -> _GraspGeometry:
         """The :class:`_GraspGeometry` of ``grasp``, rebuilt when the grasp changes.
@@ -232,7 +221,9 @@ class MujocoWorld(World):
         one), so its identity tells whether it changed.
         """
         if grasp is not self._grasp:
-            self._grasp_geometry = _GraspGeometry.of(grasp, self._pad_geom_ids, self._pad_site_ids)
+            self._grasp_geometry = _GraspGeometry.of(
+                grasp, self._pad_geom_ids, self._pad_site_ids, self.model.ngeom
+            )
             self._grasp = grasp
         return self._grasp_geometry
 
@@ -244,13 +235,14 @@ class _GraspGeometry:
     Attributes:
         rotations: ``R_oc`` of each contact frame in the object frame, ``(k, 3, 3)``.
         translations: ``p_oc`` of each contact frame in the object frame, ``(k, 3)`` [m].
-        slots: Pad geom id -> index of its contact in the grasp.
+        slot: Per geom id, the index of its pad's contact in the grasp, ``-1``
+            for a geom that is not a grasping pad, ``(ngeom,)``.
         site_ids: MuJoCo site id of each contact's pad, ``(k,)``.
     """
 
     rotations: np.ndarray
     translations: np.ndarray
-    slots: dict[int, int]
+    slot: np.ndarray
     site_ids: np.ndarray
 
     @classmethod
@@ -259,21 +251,14 @@ class _GraspGeometry:
         grasp: tuple[GraspContact, ...],
         pad_geom_ids: dict[str, int],
         pad_site_ids: dict[str, int],
+        n_geoms: int,
     ) -> _GraspGeometry:
+        slot = np.full(n_geoms, -1, dtype=np.int64)
+        for k, c in enumerate(grasp):
+            slot[pad_geom_ids[c.pad.name]] = k
         return cls(
             rotations=np.array([c.T_object_contact.rotation for c in grasp]).reshape(-1, 3, 3),
             translations=np.array([c.T_object_contact.translation for c in grasp]).reshape(-1, 3),
-            slots={pad_geom_ids[c.pad.name]: k for k, c in enumerate(grasp)},
+            slot=slot,
             site_ids=np.array([pad_site_ids[c.pad.name] for c in grasp], dtype=int),
         )
-
-
-_NEXT = np.array([1, 2, 0])  # component i -> i + 1 (mod 3)
-_PREV = np.array([2, 0, 1])  # component i -> i - 1 (mod 3)
-
-
-def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of two ``(n, 3)`` arrays (``numpy.cross`` costs ~15 µs here)."""
-    return a.take(_NEXT, axis=1) * b.take(_PREV, axis=1) - a.take(_PREV, axis=1) * b.take(
-        _NEXT, axis=1
-    )

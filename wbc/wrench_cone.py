@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .kernels import cone_margins as cone_margins_kernel
 
 FX, FY, FZ, MX, MY, MZ = range(6)
 """Indices of the wrench components ``(f_x, f_y, f_z, τ_x, τ_y, τ_z)``."""
@@ -291,15 +292,8 @@ class ConeMargins:
             raise ConfigurationError(f"wrenches must have shape (N, 6), got shape {W.shape}")
         if not np.isfinite(W).all():
             raise ConfigurationError("wrenches must be finite")
-        fz = W[:, FZ]
-        ok = fz > 0.0
-        if W.shape[0] and ok.all():  # the common case, without the masking
-            W = np.ascontiguousarray(W)  # the same operands as W[ok] below
-            return 1.0 - ((W @ self._A.T) / (fz[:, None] * self._c)).max(axis=1)
-        margins = np.full(W.shape[0], -np.inf)
-        if ok.any():
-            ratios = (W[ok] @ self._A.T) / (fz[ok, None] * self._c)  # (n_ok, m)
-            margins[ok] = 1.0 - ratios.max(axis=1)
+        margins = np.empty(W.shape[0])
+        cone_margins_kernel(np.ascontiguousarray(W), self._A, self._c, margins)
         return margins
 
 
