@@ -85,12 +85,20 @@ class Posture(Task):
         e = self.error(ctx)
         return 0.5 * float(np.sum(self.stiffness * e * e))
 
+    def _constrained_jacobian(self, ctx: Context) -> np.ndarray:
+        """The contact Jacobians stacked over those of :attr:`null_space_of`."""
+        state = ctx.state
+        jacobians = [t.jacobian(ctx) for t in self.null_space_of]
+        if not jacobians:
+            return state.J_contacts
+        if len(jacobians) == 1 and jacobians[0] is state.J_object:
+            return state.J_contacts_object  # the object impedance: already stacked
+        return np.vstack([state.J_contacts, *jacobians])
+
     def projector(self, ctx: Context) -> np.ndarray:
         """``N = I − J⁺J``, shape ``(nv, nv)``."""
-        state = ctx.state
-        blocks = [state.J_contacts] + [t.jacobian(ctx) for t in self.null_space_of]
-        J = np.vstack(blocks)
-        nv = state.model.nv
+        J = self._constrained_jacobian(ctx)
+        nv = ctx.state.model.nv
         if J.shape[0] == 0:
             return np.eye(nv)
         try:  # J has full row rank away from singularities: N = I − Jᵀ(JJᵀ)⁻¹J
@@ -124,10 +132,7 @@ class Posture(Task):
         if np.ndim(weight) == 0:
             robot = state.robot
             stiffness = cached_vector(self, "_per_joint", self.stiffness, robot.na)
-            if self.null_space_of:
-                J = np.vstack([state.J_contacts] + [t.jacobian(ctx) for t in self.null_space_of])
-            else:
-                J = state.J_contacts
+            J = self._constrained_jacobian(ctx)
             try:
                 posture_kernel(
                     J,

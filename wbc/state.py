@@ -128,6 +128,8 @@ class State:
         self.T_world_object: pin.SE3 | None = None
         self._J_contacts_object = self.J_object
         self._T_world_contact = np.zeros((0, 4, 4))
+        # per pad: T_world_pad (4, 4), J_pad, v_pad, a_pad_drift; none before update()
+        self._pads = (np.zeros((0, 4, 4)), np.zeros((0, 6, self.model.nv)), *np.zeros((2, 0, 6)))
         self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
@@ -195,17 +197,14 @@ class State:
         P = len(pads)
         T_pads, J_pads = np.empty((P, 4, 4)), np.empty((P, 6, model.nv))
         a_pads = np.empty((P, 6))
-        self.T_world_pad = []
+        oMf = data.oMf
         for k, pad in enumerate(pads):
             fid = pad.frame_id
-            T = data.oMf[fid].copy()
-            self.T_world_pad.append(T)
-            T_pads[k] = T.homogeneous
+            T_pads[k] = oMf[fid].homogeneous
             J_pads[k] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
             a_pads[k] = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector
-        v_pads = J_pads @ self.v
+        v_pads = (J_pads.reshape(6 * P, model.nv) @ self.v).reshape(P, 6)
         self._pads = (T_pads, J_pads, v_pads, a_pads)
-        self.J_pad, self.v_pad, self.a_pad_drift = list(J_pads), list(v_pads), list(a_pads)
 
         if self.robot.has_object:
             self.T_world_object = data.oMf[self.robot.object_frame_id].copy()
@@ -273,6 +272,28 @@ class State:
                     ]
                 )
         return self._cache["G"]
+
+    @property
+    def T_world_pad(self) -> list[pin.SE3]:
+        """Pose of each pad site (built on first access in a tick)."""
+        if "T_world_pad" not in self._cache:
+            self._cache["T_world_pad"] = [pin.SE3(T) for T in self._pads[0]]  # type: ignore[assignment]
+        return self._cache["T_world_pad"]  # type: ignore[return-value]
+
+    @property
+    def J_pad(self) -> list[np.ndarray]:
+        """LOCAL Jacobian of each pad site, ``(6, nv)`` (views of one stacked array)."""
+        return list(self._pads[1])
+
+    @property
+    def v_pad(self) -> list[np.ndarray]:
+        """LOCAL twist of each pad site, ``(6,)`` (views of one stacked array)."""
+        return list(self._pads[2])
+
+    @property
+    def a_pad_drift(self) -> list[np.ndarray]:
+        """LOCAL spatial acceleration of each pad at ``q̈ = 0``, ``(6,)`` (views)."""
+        return list(self._pads[3])
 
     def pad_kinematics(self, k: int) -> PadKinematics:
         """World-aligned Jacobian, twist and drift of pad ``k`` (computed once per tick)."""
