@@ -69,6 +69,10 @@ TARGET_CYCLE_P99 = 250.0
 TARGET_OSQP_RATIO = 3.0
 TARGET_REAL_TIME = 4.0
 COMPUTE_ALL_TERMS_CALLS = 2000
+#: The tail of the cycle times: cycles at or above this percentile ...
+TAIL_PERCENTILE = 99.0
+#: ... and the parts whose medians over those cycles the table shows.
+TAIL_PARTS = (("model", "terms"), ("assembly", "assembly"), ("solve", "solve"), ("rest", "rest"))
 #: Parts shown in the scaling table.
 SCALING_PARTS = ("cycle", "model", "assembly", "solve")
 
@@ -123,6 +127,17 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
         times[key] = stats
     iterations = log["iterations"]
     wall = float(getattr(log, "wall_time", np.nan))
+    # what the slowest cycles are made of: a few more solver iterations, or
+    # every part slower at once (the machine, not the controller)
+    warm = cols["cycle"][1:]
+    tail = warm >= np.percentile(warm, TAIL_PERCENTILE) if warm.size else warm.astype(bool)
+    tail_parts = {
+        key: float(1e6 * np.median(cols[key][1:][tail])) if tail.any() else float("nan")
+        for key, _ in TAIL_PARTS
+    }
+    tail_parts["iterations"] = (
+        float(np.median(iterations[1:][tail])) if tail.any() else float("nan")
+    )
     return {
         "cycles": int(log.n),
         "duration": float(duration),
@@ -131,6 +146,7 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
         "loop_us": float(1e6 * wall / log.n) if log.n else float("nan"),
         "time_us": times,
         "iterations": {"median": float(np.median(iterations)), "max": int(iterations.max())},
+        "tail": {"cycles": int(tail.sum()), "median": tail_parts},
         "residuals": {
             "primal": float(np.nanmax(log["primal_residual"])),
             "dual": float(np.nanmax(log["dual_residual"])),
@@ -464,6 +480,12 @@ def format_bench(report: dict[str, Any]) -> str:
             f"solved {100 * r['solved_share']:.1f} %, fallbacks {r['fallback_cycles']}",
             f"{pad}worst residuals: primal {res['primal']:.1e}, dual {res['dual']:.1e}, "
             f"gap {res['gap']:.1e}",
+            f"{pad}slowest 1 % ({r['tail']['cycles']} cycles), medians [µs]: "
+            + ", ".join(
+                f"{name} {r['tail']['median'][key]:.0f} (all {r['time_us'][key]['median']:.0f})"
+                for key, name in TAIL_PARTS
+            )
+            + f"; iterations {r['tail']['median']['iterations']:.0f}",
             f"{pad}real time {r['real_time_factor']:.2f}x ({r['duration']:.3g} s simulated in "
             f"{r['wall_time']:.3g} s, {r['loop_us']:.0f} µs per loop)",
             f"{pad}computeAllTerms {r['compute_all_terms_us']:.2f} µs; "

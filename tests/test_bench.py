@@ -1,0 +1,53 @@
+"""The benchmark's per-log summary (``wbc.bench.summarize_log``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wbc.bench import summarize_log
+from wbc.log import Log
+
+
+def synthetic_log(n: int, slow: np.ndarray) -> Log:
+    """``n`` cycles of 10/20/30/5 µs parts, 1 iteration; 4× slower, 3 iterations where ``slow``."""
+    log = Log()
+    for k in range(n):
+        f = 4.0 if slow[k] else 1.0
+        model, assembly, solve, rest = 10e-6 * f, 20e-6 * f, 30e-6 * f, 5e-6 * f
+        log.append(
+            t_model=model,
+            t_assembly=assembly,
+            t_solve=solve,
+            t_step=assembly + solve + rest,
+            iterations=3 if slow[k] else 1,
+            primal_residual=1e-9,
+            dual_residual=1e-9,
+            duality_gap=1e-9,
+            success=True,
+            fallback=False,
+        )
+    log.wall_time = n * 1e-4  # type: ignore[attr-defined]
+    return log
+
+
+def test_tail_is_the_slowest_cycles_split_into_parts() -> None:
+    n = 1001  # the first (cold) cycle is left out: 1000 warm cycles, 1 % of them slow
+    slow = np.zeros(n, dtype=bool)
+    slow[np.random.default_rng(0).choice(np.arange(1, n), 10, replace=False)] = True
+    summary = summarize_log(synthetic_log(n, slow), duration=n * 1e-3)
+    tail = summary["tail"]
+    assert tail["cycles"] == 10
+    assert tail["median"] == pytest.approx(
+        {"model": 40.0, "assembly": 80.0, "solve": 120.0, "rest": 20.0, "iterations": 3.0}
+    )
+    times = summary["time_us"]
+    assert times["cycle"]["median"] == pytest.approx(65.0)
+    assert times["cycle"]["max"] == pytest.approx(260.0)
+    assert summary["real_time_factor"] == pytest.approx(10.0)
+
+
+def test_tail_of_a_log_without_warm_cycles_is_nan() -> None:
+    summary = summarize_log(synthetic_log(1, np.zeros(1, dtype=bool)), duration=1e-3)
+    assert summary["tail"]["cycles"] == 0
+    assert all(np.isnan(v) for v in summary["tail"]["median"].values())
