@@ -62,14 +62,18 @@ def test_set_overrides_a_parameter(tmp_path: Path) -> None:
         (["run", "lift", "--set", "mass=2"], "unknown parameter 'mass'"),
         (["run", "lift", "--set", "squeeze"], "NAME=VALUE"),
         (["run", "lift", "--solver", "gurobo", "--duration", "0.01"], "gurobo"),
-        (["run", "lift", "--duration", "-1"], "duration"),
+        (["run", "lift", "--duration", "-1"], "duration must be > 0, got -1.0"),
+        (["bench", "--solver", "gurobo"], "Unknown QP solver 'gurobo'"),
+        (["bench", "--duration", "0"], "duration must be > 0, got 0.0"),
     ],
 )
 def test_errors_exit_2_with_a_message(
     argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(argv) == 2
-    assert message in capsys.readouterr().err
+    out, err = capsys.readouterr()
+    assert message in err
+    assert "running" not in out  # rejected before anything is built or announced
 
 
 def test_snapshot_writes_a_png(tmp_path: Path) -> None:

@@ -43,8 +43,8 @@ import pinocchio as pin
 from .controller import Controller
 from .exceptions import ConfigurationError
 from .log import Log
-from .scenario import load_scenario, simulate
-from .solvers import available_solvers
+from .scenario import check_duration, load_scenario, simulate
+from .solvers import check_solver
 from .state import State
 
 #: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
@@ -235,16 +235,11 @@ def _check_inputs(
         raise ConfigurationError("no scenario to benchmark")
     if not solvers:
         raise ConfigurationError("no solver to benchmark")
-    installed = available_solvers()
     for s in solvers:
-        if s not in installed:
-            raise ConfigurationError(
-                f"Unknown QP solver {s!r}; available: {', '.join(installed) or 'none'}"
-            )
+        check_solver(s)
     for name in scenarios:
         load_scenario(name)  # raises ConfigurationError naming it
-    if not np.isfinite(duration) or duration <= 0:
-        raise ConfigurationError(f"duration must be > 0, got {duration!r}")
+    check_duration(duration)
     if cone not in CONE_MODELS:
         raise ConfigurationError(f"cone model must be one of {list(CONE_MODELS)}, got {cone!r}")
 

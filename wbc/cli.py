@@ -38,11 +38,13 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .scenario import load_scenario, parse_overrides
+    from .scenario import check_duration, load_scenario, parse_overrides
+    from .solvers import check_solver
 
     cls = load_scenario(args.scenario)
     scenario = cls(**parse_overrides(args.set or []))
-    duration = args.duration
+    check_solver(args.solver)
+    duration = None if args.duration is None else check_duration(args.duration)
     shown = duration if duration is not None else scenario.default_duration
     print(
         f"running {cls.name} with solver {args.solver} for {shown:.3g} s (seed {args.seed})",

@@ -45,7 +45,7 @@ from .exceptions import ConfigurationError
 from .grasp import internal_wrench_basis
 from .log import Log
 from .metrics import Metric
-from .scenario import Scenario, load_scenario, simulate
+from .scenario import Scenario, check_duration, load_scenario, simulate
 
 #: Metrics shown in their own columns (the rest of a scenario's metrics come first).
 COMMON = (
@@ -135,9 +135,7 @@ def run_controller(
     if controller != "default":
         params["controller"] = controller
     scenario = cls(**params)
-    duration = scenario.default_duration if duration is None else float(duration)
-    if not np.isfinite(duration) or duration <= 0:
-        raise ConfigurationError(f"duration must be > 0, got {duration!r}")
+    duration = check_duration(scenario.default_duration if duration is None else duration)
     world, state, law = scenario.setup(solver=solver, seed=seed)
     basis_rest = internal_wrench_basis(state.G).rest if len(state.grasp) >= 2 else None
     wall0 = time.perf_counter()

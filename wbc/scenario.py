@@ -187,9 +187,7 @@ class Scenario(abc.ABC):
             observer: Called with ``(t, world)`` after every cycle's step (e.g. to
                 take a picture).
         """
-        duration = self.default_duration if duration is None else float(duration)
-        if not np.isfinite(duration) or duration <= 0:
-            raise ConfigurationError(f"duration must be > 0, got {duration!r}")
+        duration = check_duration(self.default_duration if duration is None else duration)
         world, state, controller = self.setup(solver=solver, seed=seed)
         log = simulate(
             world,
@@ -203,6 +201,18 @@ class Scenario(abc.ABC):
         )
         wall = log.wall_time  # type: ignore[attr-defined]
         return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
+
+
+def check_duration(duration: float) -> float:
+    """``duration`` as a float [s].
+
+    Raises:
+        ConfigurationError: If it is not a finite number > 0 (the message names it).
+    """
+    value = float(duration)
+    if not np.isfinite(value) or value <= 0:
+        raise ConfigurationError(f"duration must be > 0, got {value!r}")
+    return value
 
 
 def simulate(

@@ -809,6 +809,18 @@ def available_solvers() -> list[str]:
     return names
 
 
+def check_solver(name: str) -> None:
+    """Raise :class:`ConfigurationError` unless ``name`` is in :func:`available_solvers`.
+
+    The message names ``name`` and lists the available backends.
+    """
+    available = available_solvers()
+    if name not in available:
+        raise ConfigurationError(
+            f"Unknown QP solver {name!r}; available: {', '.join(available) or 'none'}"
+        )
+
+
 def make_solver(name: str = "proxsuite", **options: Any) -> Solver:
     """Create a QP backend by name.
 
@@ -826,11 +838,7 @@ def make_solver(name: str = "proxsuite", **options: Any) -> Solver:
         ConfigurationError: If ``name`` is unknown or not installed (the message
             lists the available names), or an option is invalid.
     """
-    available = available_solvers()
-    if name not in available:
-        raise ConfigurationError(
-            f"Unknown QP solver {name!r}; available: {', '.join(available) or 'none'}"
-        )
+    check_solver(name)
     if name == "proxsuite":
         return ProxSuiteSolver(**options)
     if name == "osqp":
@@ -849,6 +857,7 @@ __all__ = [
     "Solver",
     "SolverResult",
     "available_solvers",
+    "check_solver",
     "kkt_residuals",
     "make_solver",
 ]
