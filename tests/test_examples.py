@@ -1,4 +1,4 @@
-"""The README's quickstart is examples/quickstart.py, and it does what it says."""
+"""The README's quickstart and benchmark scripts run and do what they say."""
 
 from __future__ import annotations
 
@@ -29,3 +29,16 @@ def test_quickstart_lifts_the_box_5cm() -> None:
     ).stdout
     rise = float(re.search(r"box rose (-?[\d.]+) m", out).group(1))  # type: ignore[union-attr]
     assert abs(rise - 0.05) < 2e-3
+
+
+def test_cycle_anatomy_benchmark_runs() -> None:
+    """``benchmarks/cycle_anatomy.py`` (README numbers) still runs; its timings are not judged."""
+    out = subprocess.run(
+        [sys.executable, "benchmarks/cycle_anatomy.py", "--seconds", "0.05"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    for line in ("State.update", "QP solve", "repeated", "Solver.solve alone", "proxsuite"):
+        assert line in out
