@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_damping_ratio
 from wbc.layout import Context
 from wbc.model import RobotModel
 from wbc.task import AccelerationTask, check_pose_reference, pose_error
@@ -87,13 +88,9 @@ class PadPose(AccelerationTask):
             raise ConfigurationError(
                 f"weight must be a scalar or shape (6,), got shape {np.shape(self.weight)}"
             )
-        if not np.isfinite(damping_ratio) or damping_ratio < 0:
-            raise ConfigurationError(
-                f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
-            )
+        self.damping_ratio = check_damping_ratio(damping_ratio)
         self.pad = pad
         self.stiffness = _gain(stiffness, "stiffness")
-        self.damping_ratio = float(damping_ratio)
         self.damping = 2.0 * self.damping_ratio * np.sqrt(self.stiffness)
         self.target: pin.SE3 | None = None
         self.target_velocity = np.zeros(6)

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
-from wbc.gains import gain_matrix
+from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
 from wbc.kernels import object_impedance
 from wbc.kernels import pose_error as pose_error_kernel
 from wbc.layout import Context
@@ -63,19 +63,9 @@ class ObjectImpedance(AccelerationTask):
         stiffness_rate: float = np.inf,
     ) -> None:
         super().__init__(weight=weight)
-        if not np.isfinite(damping_ratio) or damping_ratio < 0:
-            raise ConfigurationError(
-                f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
-            )
-        if not stiffness_rate > 0:
-            raise ConfigurationError(f"stiffness_rate must be > 0, got {stiffness_rate!r}")
-        self.damping_ratio = float(damping_ratio)
-        self.stiffness_rate = float(stiffness_rate)
-        self.K = np.zeros((6, 6))
-        self.K[:3, :3] = gain_matrix(
-            translational_stiffness, 3, "translational_stiffness", definite=True
-        )
-        self.K[3:, 3:] = gain_matrix(rotational_stiffness, 3, "rotational_stiffness", definite=True)
+        self.damping_ratio = check_damping_ratio(damping_ratio)
+        self.stiffness_rate = check_rate(stiffness_rate, "stiffness_rate")
+        self.K = spatial_stiffness(translational_stiffness, rotational_stiffness)
         self.K_target = self.K.copy()
         self._stiffness_reached = True  # K == K_target (skips the check every tick)
         self._target: np.ndarray | None = None  # homogeneous reference in force
@@ -126,14 +116,7 @@ class ObjectImpedance(AccelerationTask):
         rotational: float | np.ndarray | None = None,
     ) -> None:
         """Request a new stiffness; it is reached at :attr:`stiffness_rate`, gated by the tank."""
-        if translational is not None:
-            self.K_target[:3, :3] = gain_matrix(
-                translational, 3, "translational_stiffness", definite=True
-            )
-        if rotational is not None:
-            self.K_target[3:, 3:] = gain_matrix(
-                rotational, 3, "rotational_stiffness", definite=True
-            )
+        spatial_stiffness(translational, rotational, out=self.K_target)
         self._stiffness_reached = False
 
     def reset(self, ctx: Context) -> None:

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_damping_ratio
 from wbc.kernels import null_space_projector
 from wbc.kernels import posture as posture_kernel
 from wbc.layout import Context
@@ -53,10 +54,8 @@ class Posture(Task):
         k = np.asarray(stiffness, dtype=float)
         if not np.all(np.isfinite(k)) or np.any(k < 0):
             raise ConfigurationError(f"posture stiffness must be >= 0, got {stiffness!r}")
-        if not np.isfinite(damping_ratio) or damping_ratio < 0:
-            raise ConfigurationError(f"damping_ratio must be >= 0, got {damping_ratio!r}")
+        self.damping_ratio = check_damping_ratio(damping_ratio)
         self.stiffness = k
-        self.damping_ratio = float(damping_ratio)
         self.target = None if target is None else np.asarray(target, dtype=float).copy()
         self.null_space_of = list(null_space_of)
 

@@ -231,7 +231,7 @@ def test_posture_rejects_bad_targets_and_gains(grasp_state: State) -> None:
         Posture(np.ones(5)).reset(ctx)
     with pytest.raises(ConfigurationError, match="posture stiffness must be >= 0"):
         Posture(-1.0)
-    with pytest.raises(ConfigurationError, match="damping_ratio must be >= 0"):
+    with pytest.raises(ConfigurationError, match="damping_ratio must be finite and >= 0"):
         Posture(damping_ratio=-1.0)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -57,12 +59,63 @@ def check_vector(value: ArrayLike, n: int, name: str) -> np.ndarray:
     return x
 
 
-def check_damping_ratio(value: float | None) -> float | None:
+@overload
+def check_damping_ratio(value: None, name: str = ...) -> None: ...
+@overload
+def check_damping_ratio(value: float, name: str = ...) -> float: ...
+def check_damping_ratio(value: float | None, name: str = "damping_ratio") -> float | None:
+    """A damping ratio ``ζ`` as a float (``None`` passes through).
+
+    Raises:
+        ConfigurationError: If it is not a finite scalar ``≥ 0`` (the message names it).
+    """
     if value is None:
         return None
     if not isinstance(value, (int, float, np.floating)) or not np.isfinite(value) or value < 0:
-        raise ConfigurationError(f"damping_ratio must be a finite scalar >= 0, got {value!r}")
+        raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
     return float(value)
+
+
+def check_rate(value: float, name: str) -> float:
+    """A rate limit as a float: ``> 0``, ``inf`` for none.
+
+    Raises:
+        ConfigurationError: If it is not ``> 0`` (NaN included).
+    """
+    if not isinstance(value, (int, float, np.floating)) or not value > 0:
+        raise ConfigurationError(f"{name} must be > 0, got {value!r}")
+    return float(value)
+
+
+def spatial_stiffness(
+    translational: ArrayLike | None,
+    rotational: ArrayLike | None,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Block-diagonal ``(6, 6)`` stiffness ``diag(K_t, K_r)`` of a pose spring.
+
+    Args:
+        translational: ``K_t`` [N/m], scalar, ``(3,)`` or ``(3, 3)`` SPD; ``None``
+            keeps the block of ``out``.
+        rotational: ``K_r`` [N·m/rad], the same; ``None`` keeps the block of ``out``.
+        out: Written in place when given (both blocks are checked before either
+            is written, so a rejected value changes nothing).
+
+    Raises:
+        ConfigurationError: If a block is not symmetric positive definite.
+    """
+    K = np.zeros((6, 6)) if out is None else out
+    blocks = [
+        (rows, gain_matrix(value, 3, name, definite=True))
+        for rows, value, name in (
+            (slice(0, 3), translational, "translational_stiffness"),
+            (slice(3, 6), rotational, "rotational_stiffness"),
+        )
+        if value is not None
+    ]
+    for rows, block in blocks:
+        K[rows, rows] = block
+    return K
 
 
 def damping_choice(

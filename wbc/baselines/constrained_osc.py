@@ -94,13 +94,13 @@ from wbc.controller import Controller
 from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
-from wbc.gains import gain_matrix
+from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
 from wbc.grasp import internal_wrench_basis
 from wbc.layout import Context
 from wbc.linalg import spd_inverse, spd_solve
 from wbc.model import RobotModel
 from wbc.state import State
-from wbc.task import pose_error
+from wbc.task import check_pose_reference, pose_error
 
 
 class EnergyBooks(Protocol):
@@ -150,19 +150,9 @@ class ObjectReference:
         damping_ratio: float = 1.0,
         stiffness_rate: float = np.inf,
     ) -> None:
-        if not np.isfinite(damping_ratio) or damping_ratio < 0:
-            raise ConfigurationError(
-                f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
-            )
-        if not stiffness_rate > 0:
-            raise ConfigurationError(f"stiffness_rate must be > 0, got {stiffness_rate!r}")
-        self.damping_ratio = float(damping_ratio)
-        self.stiffness_rate = float(stiffness_rate)
-        self.K = np.zeros((6, 6))
-        self.K[:3, :3] = gain_matrix(
-            translational_stiffness, 3, "translational_stiffness", definite=True
-        )
-        self.K[3:, 3:] = gain_matrix(rotational_stiffness, 3, "rotational_stiffness", definite=True)
+        self.damping_ratio = check_damping_ratio(damping_ratio)
+        self.stiffness_rate = check_rate(stiffness_rate, "stiffness_rate")
+        self.K = spatial_stiffness(translational_stiffness, rotational_stiffness)
         self.K_target = self.K.copy()
         self.D = np.zeros((6, 6))
         self.target: pin.SE3 | None = None
@@ -178,18 +168,10 @@ class ObjectReference:
         acceleration: np.ndarray | None = None,
     ) -> None:
         """Set the desired pose, twist ``(6,)`` and twist derivative ``(6,)`` (world frame)."""
-        if not isinstance(T_world_target, pin.SE3):
-            raise ConfigurationError(f"target must be a pinocchio.SE3, got {type(T_world_target)}")
-        values = {}
-        for name, value in (("velocity", velocity), ("acceleration", acceleration)):
-            arr = np.zeros(6) if value is None else np.asarray(value, dtype=float)
-            if arr.shape != (6,) or not np.all(np.isfinite(arr)):
-                raise ConfigurationError(f"target {name} must be finite with shape (6,), got {arr}")
-            values[name] = arr.copy()
-        self.requested_target = T_world_target.copy()
-        self.target = T_world_target.copy()
-        self.target_velocity = values["velocity"]
-        self.target_acceleration = values["acceleration"]
+        T, self.target_velocity, self.target_acceleration = check_pose_reference(
+            T_world_target, velocity, acceleration
+        )
+        self.requested_target, self.target = T, T.copy()
 
     def set_stiffness(
         self,
@@ -197,14 +179,7 @@ class ObjectReference:
         rotational: float | np.ndarray | None = None,
     ) -> None:
         """Request a new stiffness; ``K`` moves toward it at :attr:`stiffness_rate`."""
-        if translational is not None:
-            self.K_target[:3, :3] = gain_matrix(
-                translational, 3, "translational_stiffness", definite=True
-            )
-        if rotational is not None:
-            self.K_target[3:, 3:] = gain_matrix(
-                rotational, 3, "rotational_stiffness", definite=True
-            )
+        spatial_stiffness(translational, rotational, out=self.K_target)
 
     def reset(self, state: State) -> None:
         """Latch the current object pose as the target if none was set."""

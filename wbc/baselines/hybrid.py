@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
 from wbc.exceptions import ConfigurationError
-from wbc.gains import gain_matrix
+from wbc.gains import check_damping_ratio, gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
@@ -126,10 +126,7 @@ class HybridForcePosition(PadController):
         for name, value in (("force", force), ("force_gain", force_gain), ("damping", damping)):
             if not np.isfinite(value) or value < 0:
                 raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
-        if not np.isfinite(damping_ratio) or damping_ratio < 0:
-            raise ConfigurationError(
-                f"damping_ratio must be finite and >= 0, got {damping_ratio!r}"
-            )
+        check_damping_ratio(damping_ratio)
         self.normal = _unit(np.array([0.0, 0.0, -1.0]) if normal is None else normal, "normal")
         self.force = float(force)
         self.stiffness = gain_matrix(stiffness, 6, "stiffness", definite=False)
