@@ -65,6 +65,7 @@ def test_set_overrides_a_parameter(tmp_path: Path) -> None:
         (["run", "lift", "--duration", "-1"], "duration must be > 0, got -1.0"),
         (["bench", "--solver", "gurobo"], "Unknown QP solver 'gurobo'"),
         (["bench", "--duration", "0"], "duration must be > 0, got 0.0"),
+        (["bench", "--real-time-duration", "-1"], "duration must be > 0, got -1.0"),
     ],
 )
 def test_errors_exit_2_with_a_message(
@@ -96,6 +97,8 @@ def test_bench_reports_timing_per_part(tmp_path: Path, capsys: pytest.CaptureFix
             "--duration",
             "0.05",
             "--no-scaling",
+            "--real-time-duration",
+            "0",
             "--json",
             str(path),
         ]
@@ -107,3 +110,21 @@ def test_bench_reports_timing_per_part(tmp_path: Path, capsys: pytest.CaptureFix
     assert "computeAllTerms" in out
     report = json.loads(path.read_text())
     assert report  # machine-readable copy of the table
+
+
+def test_bench_measures_the_real_time_factor_on_its_own_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "bench.json"
+    argv = ["bench", "--scenario", "lift", "--solver", "proxsuite", "--duration", "0.03"]
+    argv += ["--no-scaling", "--real-time-duration", "0.08", "--json", str(path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "real-time factor, proxsuite" in out
+    assert "a 0.08 s run; the target is for a 10 s run" in out
+    report = json.loads(path.read_text())
+    run = report["real_time"]["lift"]
+    assert run["duration"] == pytest.approx(0.08)
+    assert run["real_time_factor"] == pytest.approx(run["duration"] / run["wall_time"])
+    target = next(t for t in report["targets"] if "real-time" in t["name"])
+    assert target["measured"] == run["real_time_factor"]

@@ -50,6 +50,9 @@ from .state import State
 #: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
 #: the lift and, in ``push``, the first 0.5 s of the 10 N push (onset at 2 s).
 DEFAULT_DURATION = 2.5
+#: Simulated time of the run that measures the real-time factor [s] (the
+#: target is for a 10 s scenario).
+REAL_TIME_DURATION = 10.0
 #: The default solver of :class:`~wbc.controller.QPController`, which the targets refer to.
 DEFAULT_SOLVER = "proxsuite"
 CONE_MODELS = ("wrench_cone", "friction_pyramid")
@@ -280,8 +283,15 @@ def _target(
     }
 
 
-def evaluate_targets(runs: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The issue's targets for each benchmarked scenario that has a default-solver run."""
+def evaluate_targets(
+    runs: Sequence[dict[str, Any]], real_time: dict[str, dict[str, float]] | None = None
+) -> list[dict[str, Any]]:
+    """The issue's targets for each benchmarked scenario that has a default-solver run.
+
+    ``real_time`` maps a scenario to the ``real_time_factor`` and ``duration``
+    of a dedicated real-time run; without one, the timing run's are used.
+    """
+    real_time = real_time or {}
     targets = []
     by_key = {(r["scenario"], r["solver"]): r for r in runs}
     for scenario in dict.fromkeys(r["scenario"] for r in runs):
@@ -321,14 +331,18 @@ def evaluate_targets(runs: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                     "x",
                 )
             )
+        rt = real_time.get(scenario, ref)
+        note = f"a {rt['duration']:.3g} s run"
+        if rt["duration"] < REAL_TIME_DURATION:
+            note += f"; the target is for a {REAL_TIME_DURATION:.3g} s run"
         targets.append(
             _target(
                 f"{scenario}: real-time factor, {DEFAULT_SOLVER}",
-                ref["real_time_factor"],
+                rt["real_time_factor"],
                 TARGET_REAL_TIME,
                 ">=",
                 "x",
-                f"measured over {ref['duration']:.3g} s; the target is for a 10 s run",
+                note,
             )
         )
     return targets
@@ -341,6 +355,7 @@ def run_bench(
     cone: str = "wrench_cone",
     *,
     scaling: bool = True,
+    real_time_duration: float = REAL_TIME_DURATION,
     seed: int = 0,
     progress: Progress | None = None,
 ) -> dict[str, Any]:
@@ -356,6 +371,10 @@ def run_bench(
     Keyword Args:
         scaling: Also build the scaling table (single arm, grasp, grasp with
             friction pyramid; first solver of ``solvers``).
+        real_time_duration: Simulated time [s] of one more run per scenario
+            with the default solver that measures the real-time factor target
+            (:data:`REAL_TIME_DURATION`); ``0`` reads it off the timing run
+            instead, as does a timing run at least this long.
         seed: Scenario seed.
         progress: Called with one line before each run.
 
@@ -370,6 +389,9 @@ def run_bench(
     scenarios, solvers = list(scenarios), list(solvers)
     duration = DEFAULT_DURATION if duration is None else float(duration)
     _check_inputs(scenarios, solvers, duration, cone)
+    real_time_duration = float(real_time_duration)
+    if real_time_duration != 0.0:
+        check_duration(real_time_duration)
     say = progress or (lambda line: None)
     t0 = time.perf_counter()
     runs = []
@@ -380,6 +402,22 @@ def run_bench(
             runs.append(
                 bench_scenario(name, solver, duration=duration, overrides=overrides, seed=seed)
             )
+    real_time = {}
+    if real_time_duration > duration and DEFAULT_SOLVER in solvers:
+        overrides = {"cone_model": cone} if cone != "wrench_cone" else {}
+        for name in scenarios:
+            say(
+                f"bench: real-time factor, {name} with {DEFAULT_SOLVER} for "
+                f"{real_time_duration:.3g} s"
+            )
+            r = bench_scenario(
+                name, DEFAULT_SOLVER, duration=real_time_duration, overrides=overrides, seed=seed
+            )
+            real_time[r["scenario"]] = {
+                "duration": r["duration"],
+                "wall_time": r["wall_time"],
+                "real_time_factor": r["real_time_factor"],
+            }
     rows = []
     if scaling:
         solver = solvers[0]
@@ -422,11 +460,13 @@ def run_bench(
             "duration": duration,
             "cone": cone,
             "seed": seed,
+            "real_time_duration": real_time_duration,
         },
         "machine": machine_info(),
         "runs": runs,
+        "real_time": real_time,
         "scaling": table,
-        "targets": evaluate_targets(runs),
+        "targets": evaluate_targets(runs, real_time),
         "bench_wall_time": time.perf_counter() - t0,
     }
 
@@ -526,6 +566,7 @@ def format_bench(report: dict[str, Any]) -> str:
 
 __all__ = [
     "DEFAULT_DURATION",
+    "REAL_TIME_DURATION",
     "bench_scenario",
     "evaluate_targets",
     "format_bench",

@@ -88,6 +88,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         solvers=args.solver or ("proxsuite", "osqp"),
         duration=args.duration,
         scaling=not args.no_scaling,
+        real_time_duration=args.real_time_duration,
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_bench(report))
@@ -160,6 +161,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--duration", type=float, default=None, help="simulated time per run [s] (default: 2.5)"
+    )
+    p.add_argument(
+        "--real-time-duration",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="simulated time of the run per scenario that measures the real-time factor "
+        "(default: 10; 0: read it off the timing run)",
     )
     p.add_argument("--json", metavar="PATH", help="write the full report as JSON")
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")

@@ -71,11 +71,11 @@ def _cholesky(A: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
+def _forward_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``L⁻¹ B`` for a lower-triangular ``L``; ``B`` is ``(n, m)``."""
     n, m = B.shape
     X = B.copy()
-    for i in range(n):  # L Y = B, row by row (contiguous rows, no temporaries)
+    for i in range(n):  # row by row (contiguous rows, no temporaries)
         for k in range(i):
             a = L[i, k]
             for c in range(m):
@@ -83,6 +83,14 @@ def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
         d = 1.0 / L[i, i]
         for c in range(m):
             X[i, c] *= d
+    return X
+
+
+@_jit
+def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
+    n, m = B.shape
+    X = _forward_solve(L, B)  # L Y = B
     for i in range(n - 1, -1, -1):  # Lᵀ X = Y
         for k in range(i + 1, n):
             a = L[k, i]
@@ -100,6 +108,10 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
 
     That block is ``(J_o P J_oᵀ)⁻¹`` (inverse of a Schur complement), the
     closed-chain apparent inertia ``Λ_c`` of :attr:`wbc.state.State.object_inertia`.
+    With ``M = L Lᵀ`` and ``B = L⁻¹ Jᵀ``, ``J M⁻¹ Jᵀ = BᵀB``; the last 6×6
+    diagonal block ``L_oo`` of the Cholesky factor of ``BᵀB`` holds that
+    Schur complement as ``L_oo L_ooᵀ``, so ``Λ_c = L_oo⁻ᵀ L_oo⁻¹`` without
+    inverting the whole ``m × m`` matrix.
 
     Args:
         M: Joint-space inertia, symmetric positive definite, ``(nv, nv)``.
@@ -107,15 +119,32 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
 
     Returns:
         ``Λ_c``, symmetric, ``(6, 6)``.
+
+    Raises:
+        numpy.linalg.LinAlgError: If ``M`` or ``J M⁻¹ Jᵀ`` is not positive
+            definite (``J`` lost rank).
     """
-    Y = _cholesky_solve(_cholesky(M), J.T.copy())
-    G = J @ Y
-    G = 0.5 * (G + G.T)
-    m = G.shape[0]
-    # only the last 6 columns of G⁻¹ are needed
-    Gi = _cholesky_solve(_cholesky(G), np.eye(m)[:, m - 6 :].copy())
-    L = Gi[m - 6 :]
-    return 0.5 * (L + L.T)
+    B = _forward_solve(_cholesky(M), J.T.copy())  # (nv, m)
+    m, nv = J.shape
+    G = np.empty((m, m))
+    for i in range(m):  # BᵀB, its lower triangle mirrored
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(nv):
+                acc += B[k, i] * B[k, j]
+            G[i, j] = acc
+            G[j, i] = acc
+    L_oo = _cholesky(G)[m - 6 :, m - 6 :].copy()
+    W = _forward_solve(L_oo, np.eye(6))  # L_oo⁻¹
+    out = np.empty((6, 6))
+    for i in range(6):  # Wᵀ W, exactly symmetric
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(6):
+                acc += W[k, i] * W[k, j]
+            out[i, j] = acc
+            out[j, i] = acc
+    return out
 
 
 @_jit
