@@ -60,7 +60,7 @@ TAU_RTOL = 1e-4  # ‖τ − τ_ref‖ ≤ TAU_RTOL ‖τ_ref‖
 OPTIONS: dict[str, dict] = {
     # ProxQP through qpsolvers runs with ProxSuite's default eps_abs = 1e-5:
     # torques 1e-2 off in the squeeze ramp of lift. (The "proxsuite" backend
-    # of wbc already uses eps_abs = 1e-9.)
+    # of wbc defaults to eps_abs = 1e-8.)
     "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
     # HiGHS adds qp_regularization_value = 1e-7 to the Hessian, a tenth of its
     # smallest eigenvalue here: scaled dual residuals ~2e-6, gap ~1e-5.
