@@ -167,6 +167,13 @@ def _check_positive(name: str, value: float) -> None:
         raise ConfigurationError(f"Solver option {name}={value!r} must be a positive number")
 
 
+def _check_tolerances(eps_abs: float, eps_rel: float) -> None:
+    """Stopping tolerances of ProxSuite and OSQP: ``eps_abs > 0``, ``eps_rel ≥ 0``."""
+    _check_positive("eps_abs", eps_abs)
+    if not (isinstance(eps_rel, (int, float)) and eps_rel >= 0):
+        raise ConfigurationError(f"Solver option eps_rel={eps_rel!r} must be >= 0")
+
+
 def _check_settings(backend: str, settings: dict[str, Any], known: set[str]) -> None:
     unknown = sorted(set(settings) - known)
     if unknown:
@@ -325,9 +332,7 @@ class ProxSuiteSolver(Solver):
         super().__init__(feasibility_tol=feasibility_tol)
         from proxsuite import proxqp
 
-        _check_positive("eps_abs", eps_abs)
-        if not (isinstance(eps_rel, (int, float)) and eps_rel >= 0):
-            raise ConfigurationError(f"Solver option eps_rel={eps_rel!r} must be >= 0")
+        _check_tolerances(eps_abs, eps_rel)
         _check_positive("eps_primal_inf", eps_primal_inf)
         _check_positive_int("max_iter", max_iter)
         known = {k for k in dir(proxqp.Settings) if not k.startswith("_")}
@@ -457,9 +462,7 @@ class OSQPSolver(Solver):
         super().__init__(feasibility_tol=feasibility_tol)
         import osqp
 
-        _check_positive("eps_abs", eps_abs)
-        if not (isinstance(eps_rel, (int, float)) and eps_rel >= 0):
-            raise ConfigurationError(f"Solver option eps_rel={eps_rel!r} must be >= 0")
+        _check_tolerances(eps_abs, eps_rel)
         _check_positive_int("max_iter", max_iter)
         ext = osqp.OSQP().ext
         known = {k for k in ext.OSQPSettings.__dict__ if not k.startswith("_")}
