@@ -130,6 +130,11 @@ class EnergyTank(Constraint):
         """``δ`` [J], the zero-order-hold allowance of the row."""
         return float(self.gate.books[MARGIN])
 
+    @property
+    def booked_spring_energy(self) -> float:
+        """``V`` [J] of the springs at the last booking (the tick's row or ``after_step``)."""
+        return self._V
+
     def spring_energy(self, ctx: Context) -> float:
         """``V`` [J]: sum of the springs' energies."""
         return float(sum(s.potential_energy(ctx) for s in self.springs))

@@ -334,7 +334,7 @@ class GraspScenario(Scenario):
             slip=np.hypot(offset[:, 0], offset[:, 1]),
             normal_offset=offset[:, 2],
             tank=self.tank.energy,
-            spring_energy=self.tank._V,
+            spring_energy=self.tank.booked_spring_energy,
             kinetic_energy=world.kinetic_energy(),
             external=self._external.copy(),
         )

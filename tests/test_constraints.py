@@ -256,6 +256,7 @@ def test_gated_stiffening_keeps_the_tank_above_its_floor(grasp_state: State) -> 
     assert tank.energy >= tank.minimum
     assert tank.energy == pytest.approx(tank.minimum + 2 * tank.margin, abs=1e-9)
     assert tank.spring_energy(ctx) - spring_start == pytest.approx(0.5 - tank.energy, rel=1e-9)
+    assert tank.booked_spring_energy == tank.spring_energy(ctx)  # what the last booking saw
     assert 1000.0 < impedance.K[0, 0] < 1e5
 
 
