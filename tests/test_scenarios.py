@@ -26,16 +26,24 @@ def metric(result: RunResult, name: str):
     return next(m for m in result.metrics if m.name == name)
 
 
-@pytest.fixture(scope="module", params=["proxsuite", "osqp", "daqp"])
+#: The persistent backends: each runs both scenarios closed loop in the budget.
+CLOSED_LOOP_SOLVERS = ["proxsuite", "osqp", "daqp"]
+
+
+def closed_loop(scenario: str, solver: str) -> RunResult:
+    if solver not in available_solvers():
+        pytest.skip(f"QP backend {solver!r} is not installed")
+    return load_scenario(scenario)().run(solver=solver)
+
+
+@pytest.fixture(scope="module", params=CLOSED_LOOP_SOLVERS)
 def lift(request: pytest.FixtureRequest) -> RunResult:
-    if request.param not in available_solvers():
-        pytest.skip(f"QP backend {request.param!r} is not installed")
-    return load_scenario("lift")().run(solver=request.param)
+    return closed_loop("lift", request.param)
 
 
-@pytest.fixture(scope="module")
-def push() -> RunResult:
-    return load_scenario("push")().run()
+@pytest.fixture(scope="module", params=CLOSED_LOOP_SOLVERS)
+def push(request: pytest.FixtureRequest) -> RunResult:
+    return closed_loop("push", request.param)
 
 
 def test_lift_meets_every_metric(lift: RunResult) -> None:
