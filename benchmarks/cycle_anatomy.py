@@ -13,7 +13,8 @@
    unchanged state (the usual microbenchmark);
 
 and each persistent QP backend alone on the QPs the run assembled
-(``Solver.solve``: ``update``, solve, result and KKT residuals).
+(``Solver.solve``: ``update``, solve, result and KKT residuals), with and
+without their inequality rows (the second is a floor for the solve).
 
 It prints medians over the cycles in µs. Numbers move with the machine by
 10 to 20 % from run to run; the ratios between the settings are the point.
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -134,6 +136,12 @@ def main() -> None:
     print(
         "Solver.solve alone on the recorded QPs: "
         + ", ".join(f"{s} {solver_alone(qps, s):.1f}" for s in persistent)
+    )
+    # a floor: the same problems with no inequality row at all
+    bare = [replace(qp, C=qp.C[:0], l=qp.l[:0], u=qp.u[:0]) for qp in qps]
+    print(
+        "... and without their inequality rows: "
+        + ", ".join(f"{s} {solver_alone(bare, s):.1f}" for s in persistent)
     )
 
 
