@@ -26,8 +26,12 @@ def metric(result: RunResult, name: str):
     return next(m for m in result.metrics if m.name == name)
 
 
-#: The persistent backends: each runs both scenarios closed loop in the budget.
-CLOSED_LOOP_SOLVERS = ["proxsuite", "osqp", "daqp"]
+#: Every backend that runs both scenarios closed loop in the test budget: the
+#: persistent ones and the cold qpsolvers ones at 0.5x real time or faster
+#: (clarabel, the slowest, takes about 30 s for both). HiGHS is left out: it
+#: takes 20 s for lift alone and fails there as in the replay tests
+#: (tests/test_solver_comparison.py, KNOWN_FAILURES).
+CLOSED_LOOP_SOLVERS = ["proxsuite", "osqp", "daqp", "quadprog", "piqp", "proxqp", "clarabel"]
 
 
 def closed_loop(scenario: str, solver: str) -> RunResult:
