@@ -314,11 +314,8 @@ class GraspScenario(Scenario):
         target = self.impedance.requested_target
         assert target is not None
         measured = world.contact_wrenches(state)
-        # each contact frame's origin in its pad's site frame (zero at grasp time):
-        # tangential slip and normal offset of the pad on the box [m]
-        _, p_contact = world.contact_frames(state)
-        R_pad, p_pad = world.pad_frames(state)
-        offset = (R_pad.transpose(0, 2, 1) @ (p_contact - p_pad)[:, :, None])[:, :, 0]
+        # tangential slip and normal offset of each pad on the box [m]
+        offset = world.pad_offsets(state)
         return dict(
             object_position=p_object,
             object_rotation=R_object,

@@ -98,6 +98,22 @@ def test_frames_match_the_se3_poses(held: GraspScene) -> None:
         np.testing.assert_array_equal(p_pad[k], T_pad.translation)
 
 
+def test_pad_offsets_are_the_contact_origins_in_the_pad_frames(
+    held: GraspScene, grasp_scene: GraspScene
+) -> None:
+    world, state = held.world, held.state
+    T_object = world.object_pose()
+    offsets = world.pad_offsets(state)
+    assert offsets.shape == (2, 3)
+    for k, contact in enumerate(state.grasp):
+        expected = (world.pad_pose(k).inverse() * T_object * contact.T_object_contact).translation
+        np.testing.assert_allclose(offsets[k], expected, rtol=0, atol=1e-15)
+    assert np.abs(offsets).max() > 1e-9  # 50 squeezed cycles moved the pads a little
+    # at the grasp the contact frames sit on the pad sites
+    initial = grasp_scene.world.pad_offsets(grasp_scene.state)
+    np.testing.assert_allclose(initial, 0.0, atol=1e-12)
+
+
 def test_frames_are_copies(held: GraspScene) -> None:
     world, state = held.world, held.state
     body = world.model.body(world.robot.object_body).id

@@ -1071,6 +1071,36 @@ def measured_contact_wrenches(
 
 
 @_jit
+def pad_offsets(
+    R_object: np.ndarray,
+    p_object: np.ndarray,
+    p_oc: np.ndarray,
+    site_xmat: np.ndarray,
+    site_xpos: np.ndarray,
+    site_ids: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """``R_padᵀ (R_o p_oc + p_o − p_pad)`` per grasp contact.
+
+    The measurement of :meth:`wbc.world.MujocoWorld.pad_offsets`.
+
+    Args:
+        R_object, p_object: World pose of the object body.
+        p_oc: Contact frame origins in the object frame ``(k, 3)``.
+        site_xmat, site_xpos: ``MjData.site_xmat`` ``(nsite, 9)`` and ``site_xpos``.
+        site_ids: The pad site of each contact ``(k,)``.
+        out: Written with the offsets ``(k, 3)`` [m].
+    """
+    for k in range(out.shape[0]):
+        s = site_ids[k]
+        d = R_object @ p_oc[k] + p_object - site_xpos[s]
+        for c in range(3):  # R_padᵀ d, R_pad row-major in site_xmat
+            out[k, c] = (
+                site_xmat[s, c] * d[0] + site_xmat[s, 3 + c] * d[1] + site_xmat[s, 6 + c] * d[2]
+            )
+
+
+@_jit
 def cone_margins(W: np.ndarray, A: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
     r"""Margins ``1 − max_k a_k·w / (c_k f_z)`` of wrenches ``W`` ``(N, 6)``.
 
@@ -1191,4 +1221,6 @@ def warm_up() -> None:
         z1[:3], np.eye(3)[None].copy(), np.zeros((1, 3)), np.zeros((1, 6)),
     )  # fmt: skip
     cone_margins(np.zeros((1, 6)), z2, z1, z1.copy())
+    pad_offsets(np.eye(3), z1[:3], np.zeros((1, 3)), np.zeros((1, 9)), np.zeros((1, 3)),
+                np.zeros(1, dtype=np.int64), np.zeros((1, 3)))  # fmt: skip
     _warm = True

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
-from .kernels import measured_contact_wrenches, warm_up
+from .kernels import measured_contact_wrenches, pad_offsets, warm_up
 from .model import RobotModel
 from .state import GraspContact, State
 
@@ -182,6 +182,28 @@ class MujocoWorld(World):
         R_object = self.data.xmat[b].reshape(3, 3)
         p = (R_object @ geometry.translations[:, :, None])[:, :, 0] + self.data.xpos[b]
         return R_object @ geometry.rotations, p
+
+    def pad_offsets(self, state: State) -> np.ndarray:
+        """Origin of each grasp contact frame in its pad's site frame, ``(k, 3)`` [m].
+
+        Zero when the grasp is taken (:meth:`State.set_grasp` puts the contact
+        frames on the pad sites); then ``x, y`` is the pad's tangential slip on
+        the object and ``z`` its normal offset, from MuJoCo's poses:
+        ``R_padᵀ (R_o p_oc + p_o − p_pad)``.
+        """
+        geometry = self._geometry(state.grasp)
+        out = np.empty((len(state.grasp), 3))
+        b = self._object_body
+        pad_offsets(
+            self.data.xmat[b].reshape(3, 3),
+            self.data.xpos[b],
+            geometry.translations,
+            self.data.site_xmat,
+            self.data.site_xpos,
+            geometry.site_ids,
+            out,
+        )
+        return out
 
     def contact_wrenches(self, state: State) -> np.ndarray:
         """Wrench each grasping pad applies to the object, from MuJoCo's contacts.
