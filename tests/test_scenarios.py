@@ -6,11 +6,13 @@ forces, kinetic energy), not from the QP's own variables.
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
-from wbc.scenario import RunResult, load_scenario
+from wbc.scenario import RunResult, frozen_garbage, load_scenario, simulate
 from wbc.solvers import available_solvers
 
 
@@ -137,3 +139,34 @@ def test_cone_model_parameter_switches_the_qp_rows() -> None:
     assert rows == {"wrench_cone": 32, "friction_pyramid": 8}
     with pytest.raises(ConfigurationError, match="cone_model"):
         load_scenario("lift")(cone_model="circle")
+
+
+def test_simulate_freezes_the_garbage_collector_only_for_its_loop() -> None:
+    scenario = load_scenario("lift")()
+    world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+    assert gc.get_freeze_count() == 0
+    frozen: list[int] = []
+    simulate(
+        world,
+        state,
+        controller,
+        duration=0.005,
+        observer=lambda t, w: frozen.append(gc.get_freeze_count()),
+    )
+    assert len(frozen) == 5 and min(frozen) > 1000  # the setup's objects, during the loop
+    assert gc.get_freeze_count() == 0
+
+
+def test_frozen_garbage_unfreezes_on_error_and_leaves_a_frozen_application_alone() -> None:
+    with pytest.raises(RuntimeError), frozen_garbage():
+        assert gc.get_freeze_count() > 0
+        raise RuntimeError("inside the loop")
+    assert gc.get_freeze_count() == 0
+    gc.freeze()  # the application's own policy
+    try:
+        count = gc.get_freeze_count()
+        with frozen_garbage():
+            assert gc.get_freeze_count() == count
+        assert gc.get_freeze_count() == count  # still frozen
+    finally:
+        gc.unfreeze()

@@ -8,11 +8,13 @@ subclass and exposes it as ``SCENARIO``. ``wbc run NAME`` finds it in the
 from __future__ import annotations
 
 import abc
+import contextlib
+import gc
 import importlib.util
 import os
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -215,6 +217,29 @@ def check_duration(duration: float) -> float:
     return value
 
 
+@contextlib.contextmanager
+def frozen_garbage() -> Iterator[None]:
+    """Collect garbage, then keep the collector off everything that exists, for a loop.
+
+    A collection of the oldest generation walks every object built so far
+    (models, world, controller, their arrays' owners) and can stall one
+    control cycle for over a millisecond. Inside this block the objects that
+    existed on entry are frozen (``gc.freeze``): the loop's few collections
+    only look at what the loop itself made. They are unfrozen on exit, also
+    on an exception. If objects are frozen already (the application manages
+    ``gc.freeze`` itself), the block changes nothing.
+    """
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
+
 def simulate(
     world: MujocoWorld,
     state: State,
@@ -230,54 +255,58 @@ def simulate(
 
     Logs per cycle: time, torques, fallback flag, solver status, iterations,
     KKT residuals, and the time spent in the model terms, QP assembly, solve
-    and the whole controller step, plus what ``record`` returns.
+    and the whole controller step, plus what ``record`` returns. The loop
+    runs in :func:`frozen_garbage`.
     """
     log = Log()
     n = int(round(duration / world.control_dt))
     limit = controller.robot.torque_limit
-    wall0 = time.perf_counter()
-    for k in range(n):
-        t = world.time
-        t0 = time.perf_counter()
-        q, v = world.read()
-        try:
-            state.update(q, v, t)
-        except StateError as exc:
-            raise StateError(f"simulation state became invalid at t = {t:.4f} s: {exc}") from exc
-        t_model = time.perf_counter() - t0
-        if k == 0:
-            controller.reset(state)
-        else:
-            controller.after_step(state)
-        if on_tick is not None:
-            on_tick(t, state, world)
-        tau = controller.step(state)
-        world.write(tau)
-        info = controller.info
-        row = dict(
-            t=t,
-            tau=tau,
-            tau_ratio=float((np.abs(tau) / limit).max()),
-            fallback=info.fallback,
-            success=info.success,
-            iterations=info.iterations,
-            primal_residual=info.primal_residual,
-            dual_residual=info.dual_residual,
-            duality_gap=info.duality_gap,
-            clipped=info.clipped,
-            t_model=t_model,
-            t_assembly=info.t_assembly,
-            t_solve=info.t_solve,
-            t_step=info.t_step,
-        )
-        if record is not None:
-            row.update(record(t, state, world, controller))
-        log.append(**row)
-        world.advance()
-        if observer is not None:
-            observer(world.time, world)
-        if progress is not None and k % 500 == 0:
-            progress(t)
+    with frozen_garbage():
+        wall0 = time.perf_counter()
+        for k in range(n):
+            t = world.time
+            t0 = time.perf_counter()
+            q, v = world.read()
+            try:
+                state.update(q, v, t)
+            except StateError as exc:
+                raise StateError(
+                    f"simulation state became invalid at t = {t:.4f} s: {exc}"
+                ) from exc
+            t_model = time.perf_counter() - t0
+            if k == 0:
+                controller.reset(state)
+            else:
+                controller.after_step(state)
+            if on_tick is not None:
+                on_tick(t, state, world)
+            tau = controller.step(state)
+            world.write(tau)
+            info = controller.info
+            row = dict(
+                t=t,
+                tau=tau,
+                tau_ratio=float((np.abs(tau) / limit).max()),
+                fallback=info.fallback,
+                success=info.success,
+                iterations=info.iterations,
+                primal_residual=info.primal_residual,
+                dual_residual=info.dual_residual,
+                duality_gap=info.duality_gap,
+                clipped=info.clipped,
+                t_model=t_model,
+                t_assembly=info.t_assembly,
+                t_solve=info.t_solve,
+                t_step=info.t_step,
+            )
+            if record is not None:
+                row.update(record(t, state, world, controller))
+            log.append(**row)
+            world.advance()
+            if observer is not None:
+                observer(world.time, world)
+            if progress is not None and k % 500 == 0:
+                progress(t)
     log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
     return log
 
