@@ -393,18 +393,17 @@ def run_bench(
     if real_time_duration != 0.0:
         check_duration(real_time_duration)
     say = progress or (lambda line: None)
+    overrides = {"cone_model": cone} if cone != "wrench_cone" else {}
     t0 = time.perf_counter()
     runs = []
     for name in scenarios:
         for solver in solvers:
             say(f"bench: {name} with {solver} for {duration:.3g} s")
-            overrides = {"cone_model": cone} if cone != "wrench_cone" else {}
             runs.append(
                 bench_scenario(name, solver, duration=duration, overrides=overrides, seed=seed)
             )
     real_time = {}
     if real_time_duration > duration and DEFAULT_SOLVER in solvers:
-        overrides = {"cone_model": cone} if cone != "wrench_cone" else {}
         for name in scenarios:
             say(
                 f"bench: real-time factor, {name} with {DEFAULT_SOLVER} for "
