@@ -29,6 +29,7 @@ from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.scenario import Parameter, Scenario
+from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
 from wbc.world import MujocoWorld
@@ -212,7 +213,7 @@ class GraspScenario(Scenario):
         """
         return bool(self.params["tank"]) and self.params["controller"] == "qp"
 
-    def build_stack(self, robot: RobotModel, *, solver: str) -> Controller:
+    def build_stack(self, robot: RobotModel, *, solver: str | Solver) -> Controller:
         p = self.params
         if p["controller"] != "qp":
             return self.build_baseline(robot)
@@ -274,7 +275,7 @@ class GraspScenario(Scenario):
         controller.tank = self.tank
         return controller
 
-    def setup(self, *, solver: str, seed: int) -> tuple[MujocoWorld, State, Controller]:
+    def setup(self, *, solver: str | Solver, seed: int) -> tuple[MujocoWorld, State, Controller]:
         self.rng = np.random.default_rng(seed)
         robot = self.build_robot()
         q0 = self.initial_configuration(robot)

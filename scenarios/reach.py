@@ -19,6 +19,7 @@ from wbc.log import Log
 from wbc.metrics import Metric, at_most, controller_metrics, masked_max
 from wbc.model import RobotModel
 from wbc.scenario import Parameter, Scenario
+from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import PadPose, Posture, Regularization
 from wbc.world import MujocoWorld
@@ -40,7 +41,7 @@ class Reach(Scenario):
     #: The tracking metric ignores the first half turn (start transient).
     settle_time = 1.0
 
-    def setup(self, *, solver: str, seed: int) -> tuple[MujocoWorld, State, Controller]:
+    def setup(self, *, solver: str | Solver, seed: int) -> tuple[MujocoWorld, State, Controller]:
         p = self.params
         robot = RobotModel.from_mjcf(ASSET, pads=("hand",), object_body=None)
         world = MujocoWorld(robot, control_dt=1.0 / p["control_rate"])

@@ -51,3 +51,16 @@ def test_tail_of_a_log_without_warm_cycles_is_nan() -> None:
     summary = summarize_log(synthetic_log(1, np.zeros(1, dtype=bool)), duration=1e-3)
     assert summary["tail"]["cycles"] == 0
     assert all(np.isnan(v) for v in summary["tail"]["median"].values())
+
+
+def test_default_row_is_the_shortcut_and_a_backend_row_the_backend_alone() -> None:
+    from wbc.bench import DEFAULT_SOLVER, bench_scenario, make_bench_solver
+    from wbc.solvers import ActiveSetShortcut
+
+    assert isinstance(make_bench_solver(DEFAULT_SOLVER), ActiveSetShortcut)
+    assert not isinstance(make_bench_solver("proxsuite"), ActiveSetShortcut)
+    default = bench_scenario("lift", DEFAULT_SOLVER, duration=0.05)
+    alone = bench_scenario("lift", "proxsuite", duration=0.05)
+    assert default["shortcut_share"] > 0.9  # every cycle but the first few
+    assert alone["shortcut_share"] == 0.0
+    assert alone["iterations"]["median"] >= 1 and default["iterations"]["median"] == 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from wbc.cli import main
@@ -28,11 +29,23 @@ def test_run_writes_json_and_fails_on_a_failed_metric(
     assert code == 1
     summary = json.loads(path.read_text())
     assert summary["scenario"] == "lift" and summary["solver"] == "proxsuite"
+    assert summary["shortcut"] is True
     slip = summary["metrics"]["slip_max"]
     assert set(slip) >= {"value", "bound", "ok", "unit"}
     assert slip["ok"] is True
     assert summary["metrics"]["height_error_max"]["ok"] is False
     assert "metrics within bounds" in capsys.readouterr().out
+
+
+def test_no_shortcut_lets_the_backend_solve_every_cycle(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = tmp_path / "log.npz"
+    for flags, served in (([], True), (["--no-shortcut"], False)):
+        main(["run", "lift", "--duration", "0.05", "--log", str(log), *flags])
+        shortcut = np.load(log)["shortcut"][1:]  # the first cycle has no guess yet
+        assert shortcut.all() if served else not shortcut.any()
+        assert ("alone" in capsys.readouterr().out) == (not served)
 
 
 def test_set_overrides_a_parameter(tmp_path: Path) -> None:
@@ -116,11 +129,11 @@ def test_bench_measures_the_real_time_factor_on_its_own_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = tmp_path / "bench.json"
-    argv = ["bench", "--scenario", "lift", "--solver", "proxsuite", "--duration", "0.03"]
+    argv = ["bench", "--scenario", "lift", "--solver", "default", "--duration", "0.03"]
     argv += ["--no-scaling", "--real-time-duration", "0.08", "--json", str(path)]
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "real-time factor, proxsuite" in out
+    assert "real-time factor, default" in out
     assert "a 0.08 s run; the target is for a 10 s run" in out
     report = json.loads(path.read_text())
     run = report["real_time"]["lift"]

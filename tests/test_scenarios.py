@@ -13,7 +13,7 @@ import pytest
 
 from wbc.exceptions import ConfigurationError
 from wbc.scenario import RunResult, frozen_garbage, load_scenario, simulate
-from wbc.solvers import available_solvers
+from wbc.solvers import available_solvers, make_solver
 
 
 def failing(result: RunResult) -> list[str]:
@@ -30,16 +30,22 @@ def metric(result: RunResult, name: str):
 
 #: Every backend that runs both scenarios closed loop in the test budget: the
 #: persistent ones and the cold qpsolvers ones at 0.5x real time or faster
-#: (clarabel, the slowest, takes about 30 s for both). HiGHS is left out: it
-#: takes 20 s for lift alone and fails there as in the replay tests
-#: (tests/test_solver_comparison.py, KNOWN_FAILURES).
-CLOSED_LOOP_SOLVERS = ["proxsuite", "osqp", "daqp", "quadprog", "piqp", "proxqp", "clarabel"]
+#: (clarabel, the slowest, takes about 30 s for both). Each runs alone
+#: (``shortcut=False``), so it solves every cycle; ``"default"`` is the
+#: controller's default, ProxSuite behind the active-set shortcut. HiGHS is
+#: left out: it takes 20 s for lift alone and fails there as in the replay
+#: tests (tests/test_solver_comparison.py, KNOWN_FAILURES).
+CLOSED_LOOP_SOLVERS = [
+    "default", "proxsuite", "osqp", "daqp", "quadprog", "piqp", "proxqp", "clarabel"
+]  # fmt: skip
 
 
 def closed_loop(scenario: str, solver: str) -> RunResult:
+    if solver == "default":
+        return load_scenario(scenario)().run()
     if solver not in available_solvers():
         pytest.skip(f"QP backend {solver!r} is not installed")
-    return load_scenario(scenario)().run(solver=solver)
+    return load_scenario(scenario)().run(solver=make_solver(solver, shortcut=False))
 
 
 @pytest.fixture(scope="module", params=CLOSED_LOOP_SOLVERS)
@@ -50,6 +56,28 @@ def lift(request: pytest.FixtureRequest) -> RunResult:
 @pytest.fixture(scope="module", params=CLOSED_LOOP_SOLVERS)
 def push(request: pytest.FixtureRequest) -> RunResult:
     return closed_loop("push", request.param)
+
+
+def check_who_solved(run: RunResult, solver: str) -> None:
+    served, iterations = run.log["shortcut"], run.log["iterations"]
+    if solver == "default":
+        # the active set changes a handful of times in a run; each time ProxSuite solves
+        assert served.mean() >= 0.95, served.mean()
+        assert np.all((iterations == 0) == served)
+    else:
+        assert not served.any()
+
+
+def test_lift_is_solved_by_the_shortcut_or_the_backend_alone(
+    lift: RunResult, request: pytest.FixtureRequest
+) -> None:
+    check_who_solved(lift, request.node.callspec.params["lift"])
+
+
+def test_push_is_solved_by_the_shortcut_or_the_backend_alone(
+    push: RunResult, request: pytest.FixtureRequest
+) -> None:
+    check_who_solved(push, request.node.callspec.params["push"])
 
 
 def test_lift_meets_every_metric(lift: RunResult) -> None:

@@ -1,14 +1,17 @@
 r"""Every installed QP backend on the same recorded sequence of controller QPs.
 
 The QPs are recorded once per session from the closed loop of two scenarios
-(ProxSuite in the loop): the first 0.6 s of ``lift`` (squeeze ramp, normal
-force rows active) and a window around the onset of the 10 N push in ``push``.
-Every 20th QP is kept, a deep copy of ``controller.last_assembly.qp`` with the
-torque map ``τ = T x + t₀`` of its tick and the controller's own solution.
-Each backend (a fresh :func:`~wbc.solvers.make_solver` per backend and
-sequence, fed the QPs in order, so ProxSuite's and OSQP's warm starts are
-exercised) must report success, scaled KKT residuals ≤ 1e-6 and torques
-within ``‖τ − τ_ref‖ ≤ 1e-4 ‖τ_ref‖`` of ProxSuite's in the loop.
+(ProxSuite alone in the loop, ``shortcut=False``): the first 0.6 s of
+``lift`` (squeeze ramp, normal force rows active) and a window around the
+onset of the 10 N push in ``push``. Every 20th QP is kept, a deep copy of
+``controller.last_assembly.qp`` with the torque map ``τ = T x + t₀`` of its
+tick and the controller's own solution. Each backend (a fresh
+:func:`~wbc.solvers.make_solver` per backend and sequence with
+``shortcut=False``, fed the QPs in order, so ProxSuite's and OSQP's warm
+starts are exercised), and the default solver (ProxSuite behind
+:class:`~wbc.solvers.ActiveSetShortcut`), must report success, scaled KKT
+residuals ≤ 1e-6 and torques within ``‖τ − τ_ref‖ ≤ 1e-4 ‖τ_ref‖`` of
+ProxSuite's in the loop.
 
 **Scaled residuals.** The unscaled residuals of :func:`wbc.solvers.kkt_residuals`
 are divided by one plus the magnitude of the terms that must cancel (OSQP's
@@ -52,6 +55,8 @@ pytest.importorskip("proxsuite")  # the reference backend runs the recording loo
 
 KNOWN_BACKENDS = ["proxsuite", "osqp", "clarabel", "daqp", "highs", "piqp", "proxqp", "quadprog"]
 BACKENDS = KNOWN_BACKENDS + [s for s in available_solvers() if s not in KNOWN_BACKENDS]
+#: The default solver: ProxSuite behind the certified active-set shortcut.
+SHORTCUT = "proxsuite+shortcut"
 EVERY = 20  # keep every 20th QP of the closed loop
 KKT_TOL = 1e-6  # scaled, see the module docstring
 TAU_RTOL = 1e-4  # ‖τ − τ_ref‖ ≤ TAU_RTOL ‖τ_ref‖
@@ -97,7 +102,9 @@ class Recorded:
 def record(name: str, start: float, end: float) -> list[Recorded]:
     """Every ``EVERY``-th QP of ``name`` in ``[start, end)`` (closed loop from ``t = 0``)."""
     scenario = load_scenario(name)()
-    world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+    world, state, controller = scenario.setup(
+        solver=make_solver("proxsuite", shortcut=False), seed=0
+    )
     out: list[Recorded] = []
     tick = iter(range(10**9))
 
@@ -164,11 +171,15 @@ _REPLAYS: dict[tuple[str, str], Replay] = {}
 
 def replay(name: str, sequence: str, sequences: dict[str, list[Recorded]]) -> Replay:
     """All QPs of ``sequence`` through a fresh ``name`` backend, in order (cached)."""
-    if name not in available_solvers():
+    if name != SHORTCUT and name not in available_solvers():
         pytest.skip(f"QP backend {name!r} is not installed")
     key = (name, sequence)
     if key not in _REPLAYS:
-        solver = make_solver(name, **OPTIONS.get(name, {}))
+        solver = (
+            make_solver("proxsuite")
+            if name == SHORTCUT
+            else make_solver(name, shortcut=False, **OPTIONS.get(name, {}))
+        )
         results, residuals, errors = [], [], []
         for item in sequences[sequence]:
             r = solver.solve(item.qp)
@@ -186,7 +197,7 @@ def known_failure(name: str) -> list[pytest.MarkDecorator]:
     return [pytest.mark.xfail(reason=reason, strict=False)] if reason else []
 
 
-CASES = [(b, s) for b in BACKENDS for s in ("lift", "push")]
+CASES = [(b, s) for b in [*BACKENDS, SHORTCUT] for s in ("lift", "push")]
 IDS = [f"{b}-{s}" for b, s in CASES]
 
 
@@ -230,3 +241,17 @@ def test_backend_torques_agree_with_proxsuite(
         f"{name}: torques differ from ProxSuite's by {worst:.3g} (relative) at QP "
         f"{int(np.argmax(rep.tau_error))}"
     )
+
+
+@pytest.mark.parametrize("sequence", ["lift", "push"])
+def test_shortcut_serves_the_unchanged_active_sets_and_the_backend_the_rest(
+    sequence: str, sequences: dict[str, list[Recorded]]
+) -> None:
+    """Between every 20th QP the active set changes now and then: there ProxSuite solves."""
+    rep = replay(SHORTCUT, sequence, sequences)
+    served = [r.shortcut for r in rep.results]
+    assert sum(served) >= len(served) // 2, served
+    if sequence == "lift":  # rows become active and inactive in the squeeze ramp
+        assert not all(served[1:]), served
+    for r in rep.results:
+        assert (r.iterations == 0) == r.shortcut

@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
+from wbc.kernels import working_set_solve
 from wbc.qp import QuadraticProgram
 from wbc.solvers import (
     SOLVED,
+    ActiveSetShortcut,
     Solver,
     SolverResult,
+    active_rows,
     available_solvers,
     kkt_residuals,
     make_solver,
@@ -36,7 +39,7 @@ def backend(name: str, **options) -> Solver:
     """``make_solver`` or skip if ``name`` is not installed."""
     if name not in available_solvers():
         pytest.skip(f"QP backend {name!r} is not installed")
-    return make_solver(name, **{**OPTIONS.get(name, {}), **options})
+    return make_solver(name, **{"shortcut": False, **OPTIONS.get(name, {}), **options})
 
 
 def random_qp(
@@ -92,7 +95,7 @@ def perturbed(qp: QuadraticProgram, seed: int, size: float = 1e-2) -> QuadraticP
 
 
 def reference(qp: QuadraticProgram) -> SolverResult:
-    result = make_solver("proxsuite").solve(qp)
+    result = make_solver("proxsuite", shortcut=False).solve(qp)
     assert result.success, result.status
     return result
 
@@ -378,7 +381,7 @@ def test_bad_options_are_configuration_errors(name: str) -> None:
 
 
 def test_reset_drops_the_warm_start() -> None:
-    solver = make_solver("proxsuite")
+    solver = make_solver("proxsuite", shortcut=False)
     qp = random_qp(70)
     solver.solve(qp)
     warm = solver.solve(qp)
@@ -386,3 +389,127 @@ def test_reset_drops_the_warm_start() -> None:
     cold = solver.solve(qp)
     assert warm.iterations < cold.iterations
     assert_close(warm.x, cold.x)
+
+
+# -- the active-set shortcut ----------------------------------------------------------
+
+
+def working_set(qp: QuadraticProgram, side: np.ndarray, tolerance: float = 1e-9):
+    x, y, z = np.empty(qp.n), np.empty(qp.n_eq), np.empty(qp.n_in)
+    status = working_set_solve(
+        qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side.astype(np.int8), tolerance, x, y, z
+    )
+    return status, x, y, z
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_true_active_set_gives_the_solution_to_round_off(seed: int) -> None:
+    qp = random_qp(100 + seed)
+    ref = reference(qp)
+    side = active_rows(qp, ref.x, ref.z)
+    assert np.count_nonzero(side) >= 2  # the unconstrained minimiser is far outside
+    status, x, y, z = working_set(qp, side)
+    assert status == 0
+    assert_close(x, ref.x, rtol=1e-7)
+    assert_close(z, ref.z, rtol=1e-6)
+    assert_close(y, ref.y, rtol=1e-6)
+    primal, dual, _ = kkt_residuals(qp, x, y, z)
+    assert primal < 1e-12 and dual < 1e-12  # ProxSuite stops at eps_abs = 1e-8
+    assert np.all(z[side == 0] == 0.0)
+
+
+def test_a_wrong_guess_is_detected_and_named_by_its_status() -> None:
+    qp = random_qp(110)
+    ref = reference(qp)
+    side = active_rows(qp, ref.x, ref.z)
+    active = np.flatnonzero(side)
+    # an active row dropped: the unconstrained direction violates it
+    fewer = side.copy()
+    fewer[active] = 0
+    assert working_set(qp, fewer)[0] == 2
+    # an inactive two-sided row held at its upper bound: pulls the other way
+    inactive = [
+        i for i in np.flatnonzero(side == 0) if np.isfinite(qp.l[i]) and np.isfinite(qp.u[i])
+    ]
+    statuses = set()
+    for i in inactive:
+        for s in (1, -1):
+            more = side.copy()
+            more[i] = s
+            statuses.add(working_set(qp, more)[0])
+    assert 3 in statuses and 0 not in statuses
+    # a row held twice (dependent rows) or a Hessian that is not positive definite
+    twice = QuadraticProgram(
+        qp.H, qp.g, qp.A, qp.b, np.vstack([qp.C, qp.C[active[:1]]]),
+        np.append(qp.l, qp.l[active[0]]), np.append(qp.u, qp.u[active[0]]),
+    )  # fmt: skip
+    assert working_set(twice, np.append(side, side[active[0]]))[0] == 1
+    indefinite = QuadraticProgram(-qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
+    assert working_set(indefinite, side)[0] == 1
+
+
+def test_active_rows_ignores_small_multipliers_away_from_the_bounds() -> None:
+    qp = hand_qp(lower_form=False)
+    x = np.array([0.5, 0.5])  # C x = 0.5, far from u = 1
+    assert active_rows(qp, x, np.array([1e-9]))[0] == 0
+    x = np.array([1.0, 0.5])
+    assert active_rows(qp, x, np.array([1.0]))[0] == 1
+    assert active_rows(qp, x, np.array([-1.0]))[0] == 0  # wrong sign for the upper bound
+    lower = hand_qp(lower_form=True)
+    assert active_rows(lower, x, np.array([-1.0]))[0] == -1
+
+
+def test_shortcut_agrees_with_its_backend_on_a_jittering_sequence() -> None:
+    solver = make_solver("proxsuite")
+    assert isinstance(solver, ActiveSetShortcut) and solver.name == "proxsuite"
+    qp = random_qp(120, n=20, n_eq=6, n_in=30)
+    served = []
+    for k in range(40):
+        qp_k = perturbed(qp, k, size=1e-3)
+        result = solver.solve(qp_k)
+        assert_solved(result, tol=1e-8)
+        assert_close(result.x, reference(qp_k).x)
+        assert (result.iterations == 0) == result.shortcut
+        served.append(result.shortcut)
+    assert not served[0]  # the first guess, no active row, is infeasible here
+    assert sum(served) >= 20  # the active set of a jittering problem rarely changes
+    assert solver.hits == sum(served) and solver.calls == 40
+
+
+def test_shortcut_hands_a_changed_active_set_to_the_backend_and_learns_it() -> None:
+    solver = make_solver("proxsuite")
+    qp = random_qp(130)
+    first = solver.solve(qp)
+    assert not first.shortcut
+    assert solver.solve(qp).shortcut  # same problem: the guess is right
+    # move the unconstrained minimiser elsewhere: another active set
+    moved = QuadraticProgram(qp.H, -qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
+    second = solver.solve(moved)
+    assert not second.shortcut and second.success
+    assert_close(second.x, reference(moved).x)
+    assert solver.solve(moved).shortcut
+    solver.reset()
+    assert not solver.solve(moved).shortcut  # reset forgets the guess
+
+
+def test_shortcut_reports_the_backend_failure_on_bad_data() -> None:
+    solver = make_solver("proxsuite")
+    qp = random_qp(140)
+    solver.solve(qp)
+    bad = QuadraticProgram(qp.H, np.full(qp.n, np.nan), qp.A, qp.b, qp.C, qp.l, qp.u)
+    result = solver.solve(bad)
+    assert not result.success and not result.shortcut
+    assert not solver.solve(qp).shortcut  # a failed solve leaves no guess
+    with pytest.raises(ConfigurationError, match="H has shape"):
+        solver.solve(QuadraticProgram(qp.H[:3], qp.g, qp.A, qp.b, qp.C, qp.l, qp.u))
+
+
+def test_shortcut_options_are_checked_by_name() -> None:
+    with pytest.raises(ConfigurationError, match="tolerance=0"):
+        ActiveSetShortcut(make_solver("proxsuite", shortcut=False), tolerance=0)
+    with pytest.raises(ConfigurationError, match="backend must be a wbc.solvers.Solver"):
+        ActiveSetShortcut("proxsuite")  # type: ignore[arg-type]
+    for name in PERSISTENT:
+        backend(name)  # skip if missing
+        assert not isinstance(make_solver(name, shortcut=False), ActiveSetShortcut)
+        assert make_solver(name).backend.name == name  # type: ignore[attr-defined]

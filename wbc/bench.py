@@ -12,6 +12,12 @@ columns of the log are split into
   cycle (the hooks ``on_tick``/``after_step``, the log record and MuJoCo are
   not in it; they are in the real-time factor).
 
+**Solvers.** The label ``"default"`` is the controller's default solver,
+ProxSuite behind :class:`~wbc.solvers.ActiveSetShortcut` (what the targets
+refer to); any backend name is that backend **alone**
+(``make_solver(name, shortcut=False)``), solving every cycle, so the rows
+show each backend's own speed.
+
 Statistics are over the warm cycles; the first cycle (solver set-up, cold
 solve) is reported apart. In the same run ``pinocchio.computeAllTerms`` is
 timed on the scenario's model, so ``cycle / computeAllTerms`` is a
@@ -44,7 +50,7 @@ from .controller import Controller
 from .exceptions import ConfigurationError
 from .log import Log
 from .scenario import check_duration, load_scenario, simulate
-from .solvers import check_solver
+from .solvers import Solver, check_solver, make_solver
 from .state import State
 
 #: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
@@ -53,8 +59,11 @@ DEFAULT_DURATION = 2.5
 #: Simulated time of the run that measures the real-time factor [s] (the
 #: target is for a 10 s scenario).
 REAL_TIME_DURATION = 10.0
-#: The default solver of :class:`~wbc.controller.QPController`, which the targets refer to.
-DEFAULT_SOLVER = "proxsuite"
+#: The label of the default solver of :class:`~wbc.controller.QPController` (ProxSuite
+#: behind the active-set shortcut), which the targets refer to.
+DEFAULT_SOLVER = "default"
+#: The backend behind the default solver.
+DEFAULT_BACKEND = "proxsuite"
 CONE_MODELS = ("wrench_cone", "friction_pyramid")
 #: Timed parts of a cycle: (key, label).
 PARTS = (
@@ -129,6 +138,7 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
         stats["first"] = float(1e6 * cols[key][0])
         times[key] = stats
     iterations = log["iterations"]
+    shortcut = log["shortcut"] if "shortcut" in log else np.zeros(log.n, dtype=bool)
     wall = float(getattr(log, "wall_time", np.nan))
     # what the slowest cycles are made of: a few more solver iterations, or
     # every part slower at once (the machine, not the controller)
@@ -156,6 +166,7 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
             "gap": float(np.nanmax(log["duality_gap"])),
         },
         "solved_share": float(np.mean(log["success"])),
+        "shortcut_share": float(np.mean(shortcut)) if log.n else float("nan"),
         "fallback_cycles": int(np.sum(log["fallback"])),
     }
 
@@ -177,6 +188,13 @@ def _cone_rows(controller: Controller) -> int | None:
     return sum(rows) if rows else None
 
 
+def make_bench_solver(label: str) -> Solver:
+    """The solver of a bench label: :data:`DEFAULT_SOLVER` or a backend alone."""
+    if label == DEFAULT_SOLVER:
+        return make_solver(DEFAULT_BACKEND)
+    return make_solver(label, shortcut=False)
+
+
 def bench_scenario(
     name: str,
     solver: str,
@@ -187,6 +205,8 @@ def bench_scenario(
 ) -> dict[str, Any]:
     """One closed-loop run of scenario ``name`` with ``solver``, summarised.
 
+    ``solver`` is a label: :data:`DEFAULT_SOLVER` or a backend name (alone).
+
     Same loop as :meth:`wbc.scenario.Scenario.run` (``setup``, then
     :func:`~wbc.scenario.simulate` with the scenario's ``on_tick`` and
     ``record``); the metrics are not computed. ``overrides`` are scenario
@@ -194,7 +214,7 @@ def bench_scenario(
     """
     overrides = dict(overrides or {})
     scenario = load_scenario(name)(**overrides)
-    world, state, controller = scenario.setup(solver=solver, seed=seed)
+    world, state, controller = scenario.setup(solver=make_bench_solver(solver), seed=seed)
     log = simulate(
         world,
         state,
@@ -239,7 +259,8 @@ def _check_inputs(
     if not solvers:
         raise ConfigurationError("no solver to benchmark")
     for s in solvers:
-        check_solver(s)
+        if s != DEFAULT_SOLVER:
+            check_solver(s)
     for name in scenarios:
         load_scenario(name)  # raises ConfigurationError naming it
     check_duration(duration)
@@ -324,7 +345,7 @@ def evaluate_targets(
         if osqp is not None:
             targets.append(
                 _target(
-                    f"{scenario}: osqp / {DEFAULT_SOLVER} cycle median",
+                    f"{scenario}: osqp alone / {DEFAULT_SOLVER} cycle median",
                     osqp["time_us"]["cycle"]["median"] / cycle["median"],
                     TARGET_OSQP_RATIO,
                     "<=",
@@ -350,7 +371,7 @@ def evaluate_targets(
 
 def run_bench(
     scenarios: Sequence[str] = ("lift", "push"),
-    solvers: Sequence[str] = ("proxsuite", "osqp"),
+    solvers: Sequence[str] = (DEFAULT_SOLVER, "proxsuite", "osqp"),
     duration: float | None = None,
     cone: str = "wrench_cone",
     *,
@@ -363,7 +384,9 @@ def run_bench(
 
     Args:
         scenarios: Scenario names or script paths.
-        solvers: Backend names (:func:`wbc.solvers.available_solvers`).
+        solvers: :data:`DEFAULT_SOLVER` (``"default"``, ProxSuite behind the
+            active-set shortcut) and backend names
+            (:func:`wbc.solvers.available_solvers`), each run alone.
         duration: Simulated time per run [s] (default :data:`DEFAULT_DURATION`).
         cone: Contact wrench cone model of the scenario runs
             (``"wrench_cone"`` or ``"friction_pyramid"``).
@@ -511,7 +534,8 @@ def format_bench(report: dict[str, Any]) -> str:
         pad = " " * 22
         lines += [
             f"{pad}iterations median {it['median']:.0f}, max {it['max']}; "
-            f"solved {100 * r['solved_share']:.1f} %, fallbacks {r['fallback_cycles']}",
+            f"solved {100 * r['solved_share']:.1f} %, fallbacks {r['fallback_cycles']}; "
+            f"shortcut served {100 * r['shortcut_share']:.1f} %",
             f"{pad}worst residuals: primal {res['primal']:.1e}, dual {res['dual']:.1e}, "
             f"gap {res['gap']:.1e}",
             f"{pad}slowest 1 % ({r['tail']['cycles']} cycles), medians [µs]: "

@@ -39,15 +39,17 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .scenario import check_duration, load_scenario, parse_overrides
-    from .solvers import check_solver
+    from .solvers import make_solver
 
     cls = load_scenario(args.scenario)
     scenario = cls(**parse_overrides(args.set or []))
-    check_solver(args.solver)
+    solver = make_solver(args.solver, shortcut=not args.no_shortcut)  # checks the name
     duration = None if args.duration is None else check_duration(args.duration)
     shown = duration if duration is not None else scenario.default_duration
+    how = "alone" if args.no_shortcut else "behind the active-set shortcut"
     print(
-        f"running {cls.name} with solver {args.solver} for {shown:.3g} s (seed {args.seed})",
+        f"running {cls.name} with solver {args.solver} ({how}) for {shown:.3g} s "
+        f"(seed {args.seed})",
         flush=True,
     )
     observer = None
@@ -60,10 +62,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
             if abs(t - at) < 0.5 * world.control_dt:
                 snapshot(world.model, world.data, args.snapshot)
 
-    result = scenario.run(solver=args.solver, duration=duration, seed=args.seed, observer=observer)
+    result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
     print(format_table(result.metrics))
     summary = result.summary()
     summary["solver"] = args.solver
+    summary["shortcut"] = not args.no_shortcut
     summary["seed"] = args.seed
     print(
         f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
@@ -85,7 +88,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     report = run_bench(
         scenarios=args.scenario or ("lift", "push"),
-        solvers=args.solver or ("proxsuite", "osqp"),
+        solvers=args.solver or ("default", "proxsuite", "osqp"),
         duration=args.duration,
         scaling=not args.no_scaling,
         real_time_duration=args.real_time_duration,
@@ -129,6 +132,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario and print its metrics")
     p.add_argument("scenario", help="scenario name (see `wbc list`) or path to a script")
     p.add_argument("--solver", default="proxsuite", help="QP backend (default: proxsuite)")
+    p.add_argument(
+        "--no-shortcut",
+        action="store_true",
+        help="let the backend solve every cycle (no certified active-set guess)",
+    )
     p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument(
@@ -157,7 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="extend",
         nargs="+",
         metavar="NAME",
-        help="QP backend(s) (default: proxsuite osqp)",
+        help="'default' (ProxSuite behind the active-set shortcut, the controller's "
+        "default) and QP backend(s), each alone (default: default proxsuite osqp)",
     )
     p.add_argument(
         "--duration", type=float, default=None, help="simulated time per run [s] (default: 2.5)"

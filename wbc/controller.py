@@ -39,7 +39,10 @@ class StepInfo:
             limit before clipping (0 when within limits).
         success: Whether the law (and its solver) succeeded.
         status: Solver status (``"n/a"`` for analytic laws).
-        iterations: Solver iterations (``-1`` if none).
+        iterations: Solver iterations (``-1`` if none, ``0`` when the
+            solver's certified active-set guess served the solve).
+        shortcut: Whether that guess served the solve
+            (:class:`~wbc.solvers.ActiveSetShortcut`).
         primal_residual, dual_residual, duality_gap: KKT residuals of the solve.
         qdd: Accelerations of the solution ``(nv,)`` (empty for analytic laws).
         wrenches: Contact wrenches of the solution, ``(k, 6)`` in contact frames.
@@ -55,6 +58,7 @@ class StepInfo:
     success: bool = True
     status: str = "n/a"
     iterations: int = -1
+    shortcut: bool = False
     primal_residual: float = 0.0
     dual_residual: float = 0.0
     duality_gap: float = 0.0
@@ -203,6 +207,7 @@ class QPController(Controller):
         info = self.info
         info.t_assembly, info.t_solve = t1 - t0, t2 - t1
         info.status, info.iterations = result.status, result.iterations
+        info.shortcut = result.shortcut
         info.primal_residual = result.primal_residual
         info.dual_residual = result.dual_residual
         info.duality_gap = result.duality_gap

@@ -13,6 +13,7 @@ where they are used:
   :class:`wbc.tasks.ObjectImpedance`;
 * :func:`null_space_projector`: :meth:`wbc.tasks.Posture.projector`;
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
+* :func:`working_set_solve`: :class:`wbc.solvers.ActiveSetShortcut`;
 * :func:`grasp_contacts`: the object and grasp-contact terms of
   :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
@@ -43,6 +44,26 @@ _jit = njit(cache=True, nogil=True)
 
 
 @_jit
+def _cholesky_into(A: np.ndarray, L: np.ndarray, floor: float) -> bool:
+    """Lower Cholesky factor of ``A`` into the zeroed ``L``; False if a pivot is ``≤ floor``."""
+    n = A.shape[0]
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > floor:  # also catches NaN
+            return False
+        d = np.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return True
+
+
+@_jit
 def _cholesky(A: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor of a symmetric positive definite ``A`` (its lower triangle).
 
@@ -52,21 +73,9 @@ def _cholesky(A: np.ndarray) -> np.ndarray:
     Raises:
         numpy.linalg.LinAlgError: If ``A`` is not positive definite.
     """
-    n = A.shape[0]
-    L = np.zeros((n, n))
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:  # also catches NaN
-            raise np.linalg.LinAlgError("matrix is not positive definite")
-        d = np.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+    L = np.zeros(A.shape)
+    if not _cholesky_into(A, L, 0.0):
+        raise np.linalg.LinAlgError("matrix is not positive definite")
     return L
 
 
@@ -1142,6 +1151,132 @@ def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[b
     return True, excess
 
 
+@_jit
+def working_set_solve(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+    side: np.ndarray,
+    tolerance: float,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+) -> int:
+    r"""Solve the QP with a guessed active set held as equalities, and check the guess.
+
+    The rows ``i`` with ``side[i] = +1`` are held at ``C_i x = u_i``, those
+    with ``side[i] = −1`` at ``C_i x = l_i``, the others are dropped; with
+    ``E`` the equality rows and these, ``e`` their right-hand sides, the
+    KKT system ``H x + g + Eᵀ ν = 0``, ``E x = e`` is solved by the
+    range-space method (``H = L Lᵀ``, ``Y = L⁻¹Eᵀ``, ``YᵀY ν = −(e + Yᵀ L⁻¹ g)``,
+    ``x = −L⁻ᵀ(L⁻¹g + Y ν)``). ``ν`` fills ``y`` and the held rows of ``z``
+    (``z = 0`` on the dropped rows), in the sign convention of
+    :mod:`wbc.solvers`.
+
+    Returns:
+        ``0`` if the point is a KKT point of the full QP up to ``tolerance``:
+        every dropped row within ``[l − tol, u + tol]`` and every held row's
+        multiplier of its side's sign (``side · z ≥ −tol``); ``1`` if ``H``
+        or ``E H⁻¹ Eᵀ`` is not positive definite (``x``, ``y``, ``z`` are then
+        not written); ``2`` if a dropped row is violated; ``3`` if a held
+        row's multiplier has the wrong sign.
+    """
+    n, m_eq, m_in = H.shape[0], A.shape[0], C.shape[0]
+    held = 0
+    for i in range(m_in):
+        if side[i] != 0:
+            held += 1
+    m = m_eq + held
+    # B = [Eᵀ | g], overwritten by L⁻¹ B = [Y | w]
+    B = np.empty((n, m + 1))
+    e = np.empty(m)
+    for i in range(m_eq):
+        for j in range(n):
+            B[j, i] = A[i, j]
+        e[i] = b[i]
+    k = m_eq
+    for i in range(m_in):
+        if side[i] != 0:
+            for j in range(n):
+                B[j, k] = C[i, j]
+            e[k] = u[i] if side[i] > 0 else l[i]
+            k += 1
+    for j in range(n):
+        B[j, m] = g[j]
+    L = np.zeros((n, n))
+    if not _cholesky_into(H, L, 0.0):
+        return 1
+    for i in range(n):
+        for k in range(i):
+            a = L[i, k]
+            for c in range(m + 1):
+                B[i, c] -= a * B[k, c]
+        d = 1.0 / L[i, i]
+        for c in range(m + 1):
+            B[i, c] *= d
+    # S = YᵀY (lower triangle) and r = e + Yᵀw
+    S = np.zeros((m, m))
+    r = e.copy()
+    for i in range(n):
+        w = B[i, m]
+        for p in range(m):
+            bp = B[i, p]
+            r[p] += bp * w
+            for q in range(p + 1):
+                S[p, q] += bp * B[i, q]
+    Ls = np.zeros((m, m))
+    scale = 0.0
+    for p in range(m):
+        scale = max(scale, S[p, p])
+    # a dependent row leaves a pivot at round-off level: treat it as singular
+    if not _cholesky_into(S, Ls, 1e-12 * scale):
+        return 1
+    nu = np.empty(m)
+    for i in range(m):  # Ls Lsᵀ ν = −r
+        s = -r[i]
+        for k in range(i):
+            s -= Ls[i, k] * nu[k]
+        nu[i] = s / Ls[i, i]
+    for i in range(m - 1, -1, -1):
+        s = nu[i]
+        for k in range(i + 1, m):
+            s -= Ls[k, i] * nu[k]
+        nu[i] = s / Ls[i, i]
+    v = np.empty(n)
+    for i in range(n):  # x = −L⁻ᵀ (w + Y ν)
+        s = B[i, m]
+        for p in range(m):
+            s += B[i, p] * nu[p]
+        v[i] = -s
+    for i in range(n - 1, -1, -1):
+        s = v[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(m_eq):
+        y[i] = nu[i]
+    status = 0
+    k = m_eq
+    for i in range(m_in):
+        if side[i] != 0:
+            z[i] = nu[k]
+            k += 1
+            if side[i] * z[i] < -tolerance:
+                status = 3
+        else:
+            z[i] = 0.0
+            s = 0.0
+            for j in range(n):
+                s += C[i, j] * x[j]
+            if (s > u[i] + tolerance or s < l[i] - tolerance) and status == 0:
+                status = 2
+    return status
+
+
 _warm = False
 
 
@@ -1182,6 +1317,9 @@ def warm_up() -> None:
     )  # fmt: skip
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
+    working_set_solve(
+        e, z1, z2, z1, z2, z1, z1, np.zeros(6, dtype=np.int8), 1e-9, z1.copy(), z1.copy(), z1.copy()
+    )
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
     pose_error(np.eye(4), np.eye(4), z1.copy())

@@ -25,6 +25,7 @@ from .controller import Controller
 from .exceptions import ConfigurationError, StateError
 from .log import Log
 from .metrics import Metric
+from .solvers import Solver
 from .state import State
 from .world import MujocoWorld
 
@@ -156,8 +157,9 @@ class Scenario(abc.ABC):
         """Cross-parameter checks; raise :class:`ConfigurationError`."""
 
     @abc.abstractmethod
-    def setup(self, *, solver: str, seed: int) -> tuple[MujocoWorld, State, Controller]:
-        """Build the world (at its initial state), the state and the controller."""
+    def setup(self, *, solver: str | Solver, seed: int) -> tuple[MujocoWorld, State, Controller]:
+        """Build the world (at its initial state), the state and the controller
+        (``solver``: a name for :func:`~wbc.solvers.make_solver`, or a solver)."""
 
     def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:  # noqa: B027
         """Update references and external wrenches before the controller step at ``t``."""
@@ -173,7 +175,7 @@ class Scenario(abc.ABC):
     def run(
         self,
         *,
-        solver: str = "proxsuite",
+        solver: str | Solver = "proxsuite",
         duration: float | None = None,
         seed: int = 0,
         progress: Callable[[float], None] | None = None,
@@ -182,7 +184,8 @@ class Scenario(abc.ABC):
         """Simulate the scenario and compute its metrics.
 
         Args:
-            solver: QP backend.
+            solver: QP backend: a name for :func:`~wbc.solvers.make_solver` (the
+                backend behind the active-set shortcut) or a :class:`~wbc.solvers.Solver`.
             duration: Simulated time [s] (default: the scenario's).
             seed: Random seed.
             progress: Called with the time every 500 cycles.
@@ -253,7 +256,8 @@ def simulate(
 ) -> Log:
     """Closed loop: read, update the state, step the controller, write, advance.
 
-    Logs per cycle: time, torques, fallback flag, solver status, iterations,
+    Logs per cycle: time, torques, fallback flag, solver status, iterations
+    (and whether the active-set shortcut served the solve),
     KKT residuals, and the time spent in the model terms, QP assembly, solve
     and the whole controller step, plus what ``record`` returns. The loop
     runs in :func:`frozen_garbage`.
@@ -290,6 +294,7 @@ def simulate(
                 fallback=info.fallback,
                 success=info.success,
                 iterations=info.iterations,
+                shortcut=info.shortcut,
                 primal_residual=info.primal_residual,
                 dual_residual=info.dual_residual,
                 duality_gap=info.duality_gap,

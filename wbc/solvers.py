@@ -26,6 +26,13 @@ Backends:
 - any other name in ``qpsolvers.available_solvers``: a cold solve through
   ``qpsolvers.solve_problem`` (for comparisons, not for the hot path).
 
+:func:`make_solver` puts the backend behind :class:`ActiveSetShortcut`
+unless ``shortcut=False``: each solve first tries the previous solution's
+active set and keeps the result only if it is a KKT point of the whole
+problem, else the backend solves. In the control loop the guess serves nearly
+every cycle; the backend is the solver of record whenever the active set
+changes.
+
 ``solve`` never raises on a numerical failure: it returns a result with
 ``success=False`` and a descriptive ``status``.
 """
@@ -43,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigurationError
-from .kernels import bound_scale
+from .kernels import bound_scale, working_set_solve
 from .kernels import kkt_residuals as kkt_residuals_kernel
 from .qp import QuadraticProgram
 
@@ -75,6 +82,9 @@ class SolverResult:
         dual_residual: ``‖Hx + g + Aᵀy + Cᵀz‖∞``.
         duality_gap: ``|xᵀHx + gᵀx + bᵀy + uᵀ[z]⁺ + lᵀ[z]⁻|``, see
             :func:`kkt_residuals`.
+        shortcut: True when :class:`ActiveSetShortcut`'s certified guess
+            served the solve (``iterations`` is then 0), False when the
+            backend solved.
     """
 
     x: np.ndarray
@@ -87,6 +97,7 @@ class SolverResult:
     primal_residual: float
     dual_residual: float
     duality_gap: float
+    shortcut: bool = False
 
 
 def kkt_residuals(
@@ -793,6 +804,112 @@ class QpsolversSolver(Solver):
         return result
 
 
+class ActiveSetShortcut(Solver):
+    """A backend behind a certified guess of the active set.
+
+    In a control loop the active inequality rows rarely change from one cycle
+    to the next (on ``lift`` they changed 3 times in 1500 cycles). Each solve
+    first takes the rows active in the previous solution as the active set,
+    holds them as equalities, drops the others and solves the resulting
+    equality-constrained QP directly, in one compiled call
+    (:func:`wbc.kernels.working_set_solve`: a Cholesky factor of ``H``, one of
+    the ``m × m`` Schur complement, no iteration). The point is accepted only
+    if it is a KKT point of the whole problem:
+
+    * every dropped row within ``[l − tolerance, u + tolerance]``;
+    * the multiplier of every held row of its side's sign, up to ``tolerance``;
+    * primal and dual residuals (:func:`kkt_residuals`) at most ``tolerance``.
+
+    A strictly convex QP has one KKT point, so an accepted point is the
+    solution the backend would converge to, and a more accurate one (the
+    residuals are round-off, ~1e-14 on the grasp QP, against the backend's
+    stopping tolerance). Otherwise (a row became active or inactive, the
+    guess holds dependent rows, ``H`` is not positive definite, a value is
+    NaN) the backend solves, and its active set is the next guess (the first
+    guess, and the one after a failed solve or :meth:`reset`, is that no row
+    is active). A failed
+    guess costs one extra compiled call (about 12 µs on the grasp QP) before
+    the backend's solve.
+
+    :func:`make_solver` puts every backend behind this unless
+    ``shortcut=False``. :attr:`SolverResult.shortcut` tells which path served a
+    solve; :attr:`hits` and :attr:`calls` count them.
+
+    Args:
+        backend: The solver of record.
+        tolerance: Acceptance tolerance of the KKT conditions (absolute).
+
+    Raises:
+        ConfigurationError: If ``tolerance`` is not a positive number.
+    """
+
+    def __init__(self, backend: Solver, *, tolerance: float = 1e-9) -> None:
+        if not isinstance(backend, Solver):
+            raise ConfigurationError(
+                f"backend must be a wbc.solvers.Solver, got {type(backend).__name__}"
+            )
+        _check_positive("tolerance", tolerance)
+        super().__init__(feasibility_tol=backend.feasibility_tol)
+        self.backend = backend
+        self.name = backend.name
+        self.tolerance = float(tolerance)
+        self.hits = 0
+        self.calls = 0
+        self._side = np.zeros(0, dtype=np.int8)
+
+    def reset(self) -> None:
+        """Forget the guess and reset the backend."""
+        self._side = np.zeros(0, dtype=np.int8)
+        self.backend.reset()
+
+    def primal_tolerance(self, qp: QuadraticProgram) -> float:
+        return self.backend.primal_tolerance(qp)
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp``: the certified guess, else the backend (see :meth:`Solver.solve`)."""
+        _check_shapes(qp)
+        t0 = time.perf_counter()
+        self.calls += 1
+        side = self._side
+        if side.shape != (qp.n_in,):
+            side = self._side = np.zeros(qp.n_in, dtype=np.int8)
+        x, y, z = np.empty(qp.n), np.empty(qp.n_eq), np.empty(qp.n_in)
+        tol = self.tolerance
+        if working_set_solve(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side, tol, x, y, z) == 0:
+            primal, dual, gap = kkt_residuals(qp, x, y, z)
+            if primal <= tol and dual <= tol:
+                self.hits += 1
+                return SolverResult(
+                    x, y, z, True, SOLVED, 0, time.perf_counter() - t0, primal, dual, gap, True
+                )
+        result = self.backend.solve(qp)
+        result.solve_time = time.perf_counter() - t0
+        if result.success:
+            active_rows(qp, result.x, result.z, out=side)
+        else:
+            side.fill(0)
+        return result
+
+
+def active_rows(
+    qp: QuadraticProgram, x: np.ndarray, z: np.ndarray, *, out: np.ndarray | None = None
+) -> np.ndarray:
+    """Side of each inequality row in a solution: ``+1`` at ``u``, ``−1`` at ``l``, else ``0``.
+
+    A row counts as active when its multiplier has the side's sign and
+    ``C_i x`` is within ``1e-6 (1 + |bound|)`` of the bound, so the small
+    multipliers that interior-point backends leave on inactive rows do not
+    count. Returns ``out`` (int8, ``(n_in,)``) filled in.
+    """
+    side = np.zeros(qp.n_in, dtype=np.int8) if out is None else out
+    Cx = qp.C @ x
+    with np.errstate(invalid="ignore"):  # inf - inf on unbounded sides compares False
+        upper = (z > 0.0) & (Cx >= qp.u - 1e-6 * (1.0 + np.abs(qp.u)))
+        lower = (z < 0.0) & (Cx <= qp.l + 1e-6 * (1.0 + np.abs(qp.l)))
+    side[:] = upper.astype(np.int8) - lower.astype(np.int8)
+    return side
+
+
 def _installed(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
@@ -824,13 +941,16 @@ def check_solver(name: str) -> None:
         )
 
 
-def make_solver(name: str = "proxsuite", **options: Any) -> Solver:
+def make_solver(name: str = "proxsuite", *, shortcut: bool = True, **options: Any) -> Solver:
     """Create a QP backend by name.
 
     Args:
         name: ``"proxsuite"`` (persistent dense ProxQP), ``"osqp"`` (persistent
             OSQP), ``"daqp"`` (persistent DAQP model) or any other name in
             :func:`available_solvers` (qpsolvers).
+        shortcut: Put the backend behind :class:`ActiveSetShortcut` (the
+            default); ``False`` returns the backend alone, which then solves
+            every problem.
         **options: Keyword options of :class:`ProxSuiteSolver`,
             :class:`OSQPSolver`, :class:`DaqpSolver` or :class:`QpsolversSolver`.
 
@@ -842,23 +962,28 @@ def make_solver(name: str = "proxsuite", **options: Any) -> Solver:
             lists the available names), or an option is invalid.
     """
     check_solver(name)
+    backend: Solver
     if name == "proxsuite":
-        return ProxSuiteSolver(**options)
-    if name == "osqp":
-        return OSQPSolver(**options)
-    if name == "daqp":
-        return DaqpSolver(**options)
-    return QpsolversSolver(name, **options)
+        backend = ProxSuiteSolver(**options)
+    elif name == "osqp":
+        backend = OSQPSolver(**options)
+    elif name == "daqp":
+        backend = DaqpSolver(**options)
+    else:
+        backend = QpsolversSolver(name, **options)
+    return ActiveSetShortcut(backend) if shortcut else backend
 
 
 __all__ = [
     "SOLVED",
+    "ActiveSetShortcut",
     "DaqpSolver",
     "OSQPSolver",
     "ProxSuiteSolver",
     "QpsolversSolver",
     "Solver",
     "SolverResult",
+    "active_rows",
     "available_solvers",
     "check_solver",
     "kkt_residuals",
