@@ -12,9 +12,10 @@
 4. **one state, repeated**: ``State.update`` called again and again on one
    unchanged state (the usual microbenchmark);
 
-and each persistent QP backend alone on the QPs the run assembled
-(``Solver.solve``: ``update``, solve, result and KKT residuals), with and
-without their inequality rows (the second is a floor for the solve).
+and, on the QPs the run assembled, the default solver (the active-set
+shortcut in front of ProxSuite) and each persistent QP backend alone
+(``Solver.solve``: ``update``, solve, result and KKT residuals), the backends
+also without their inequality rows (a floor for their solve).
 
 It prints medians over the cycles in µs. Numbers move with the machine by
 10 to 20 % from run to run; the ratios between the settings are the point.
@@ -99,9 +100,9 @@ def repeated_update(name: str, states: list, solver: str, calls: int = 2000) -> 
     return 1e6 * float(np.median(times))
 
 
-def solver_alone(qps: list, solver: str) -> float:
+def solver_alone(qps: list, solver: str, *, shortcut: bool = False) -> float:
     """Median of ``Solver.solve`` on the recorded QPs, in order (warm-started) [µs]."""
-    backend = make_solver(solver)
+    backend = make_solver(solver, shortcut=shortcut)
     clock = time.perf_counter
     times = []
     for qp in qps:
@@ -115,7 +116,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="lift")
     parser.add_argument("--seconds", type=float, default=1.5, help="simulated time [s]")
-    parser.add_argument("--solver", default="proxsuite", help="the controller's solver")
+    parser.add_argument(
+        "--solver", default="proxsuite", help="the controller's backend (behind the shortcut)"
+    )
     args = parser.parse_args()
 
     loop, states, qps = record(args.scenario, args.seconds, args.solver)
@@ -134,7 +137,8 @@ def main() -> None:
     )
     persistent = [s for s in ("proxsuite", "osqp", "daqp") if s in available_solvers()]
     print(
-        "Solver.solve alone on the recorded QPs: "
+        f"Solver.solve on the recorded QPs: {args.solver} behind the shortcut "
+        f"{solver_alone(qps, args.solver, shortcut=True):.1f}; alone: "
         + ", ".join(f"{s} {solver_alone(qps, s):.1f}" for s in persistent)
     )
     # a floor: the same problems with no inequality row at all

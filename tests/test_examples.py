@@ -40,5 +40,5 @@ def test_cycle_anatomy_benchmark_runs() -> None:
         text=True,
         check=True,
     ).stdout
-    for line in ("State.update", "QP solve", "repeated", "Solver.solve alone", "proxsuite"):
+    for line in ("State.update", "QP solve", "repeated", "behind the shortcut", "alone: proxsuite"):
         assert line in out

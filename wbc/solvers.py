@@ -808,7 +808,7 @@ class ActiveSetShortcut(Solver):
     """A backend behind a certified guess of the active set.
 
     In a control loop the active inequality rows rarely change from one cycle
-    to the next (on ``lift`` they changed 3 times in 1500 cycles). Each solve
+    to the next (``wbc bench`` prints the share of cycles it served). Each solve
     first takes the rows active in the previous solution as the active set,
     holds them as equalities, drops the others and solves the resulting
     equality-constrained QP directly, in one compiled call
