@@ -137,17 +137,27 @@ class EnergyTank(Constraint):
 
     def spring_energy(self, ctx: Context) -> float:
         """``V`` [J]: sum of the springs' energies."""
-        return float(sum(s.potential_energy(ctx) for s in self.springs))
+        V = 0.0
+        for spring in self.springs:
+            V += spring.potential_energy(ctx)
+        return float(V)
 
     def spring_power(self, ctx: Context) -> float:
         """``V̇ ≈ Σ eᵀ K ė`` [W] at the current velocity."""
-        return float(sum(s.power(ctx) for s in self.springs))
+        P = 0.0
+        for spring in self.springs:
+            P += spring.power(ctx)
+        return float(P)
 
-    def _book(self, delta: float) -> None:
-        self.energy += delta
-        if self.energy > self.maximum:
-            self.dissipated += self.energy - self.maximum
-            self.energy = self.maximum
+    def _book(self, delta: float) -> float:
+        """Add ``delta`` [J] to the level, spill what exceeds the cap; the new level."""
+        books = self.gate.books
+        level = float(books[LEVEL]) + delta
+        if level > self.maximum:
+            self.dissipated += level - self.maximum
+            level = self.maximum
+        books[LEVEL] = level
+        return level
 
     def reset(self, ctx: Context) -> None:
         self.energy = self.initial
@@ -173,15 +183,16 @@ class EnergyTank(Constraint):
         state = ctx.state
         # spring energy changed since the last booking by stiffness or reference updates
         V = self.spring_energy(ctx)
-        self._book(-(V - self._V))
+        level = self._book(self._V - V)
         self._V = V
         self.gate.new_tick()
-        self._last = (state.q_actuated.copy(), state.potential_energy)
+        books = self.gate.books
+        self._last = (state.q_actuated, state.potential_energy)  # a fresh array each tick
         if not self.enabled:
             return Inequality.empty(ctx.layout.n)
         # never ask for more than "inject nothing": if the zero-order-hold error
         # left the tank a hair under its floor, the row stays feasible
-        budget = max(self.energy - self.minimum - self.margin, 0.0) / ctx.dt
+        budget = max(level - books[FLOOR] - books[MARGIN], 0.0) / ctx.dt
         row = np.empty((1, ctx.layout.n))
         rhs = tank_row(
             state.v,

@@ -396,9 +396,13 @@ def test_reset_drops_the_warm_start() -> None:
 
 def working_set(qp: QuadraticProgram, side: np.ndarray, tolerance: float = 1e-9):
     x, y, z = np.empty(qp.n), np.empty(qp.n_eq), np.empty(qp.n_in)
-    status = working_set_solve(
+    status, *residuals = working_set_solve(
         qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side.astype(np.int8), tolerance, x, y, z
     )
+    if status == 0:
+        assert residuals == list(kkt_residuals(qp, x, y, z))
+    else:
+        assert np.isnan(residuals).all()
     return status, x, y, z
 
 

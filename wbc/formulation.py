@@ -27,7 +27,7 @@ import numpy as np
 
 from .constraint import Constraint, Equality, Inequality
 from .exceptions import ConfigurationError
-from .kernels import dynamics_rows
+from .kernels import dynamics_rows, grasp_rows
 from .layout import Context, Layout
 from .qp import QuadraticProgram
 from .state import State
@@ -117,17 +117,25 @@ class Formulation:
         return int(state.robot.unactuated_v.size) + 6 * len(state.grasp)
 
     def _write_equalities(self, ctx: Context, A: np.ndarray, b: np.ndarray) -> None:
-        """Write the dynamics and no-slip rows into ``A``, ``b`` (zeroed by the caller)."""
+        """Write the dynamics and no-slip rows into ``A``, ``b``.
+
+        Every entry of the dynamics rows is written; the no-slip rows' ``λ``
+        columns are not (they are zero: the caller zeroes them once).
+        """
         state = ctx.state
         un = state.robot.unactuated_v
         m = un.size
-        dynamics_rows(state.M, state.h, state.J_contacts, un, -1.0, A, b)
-        k = len(state.grasp)
-        A[m : m + 6 * k, ctx.layout.qdd] = state.J_contacts
-        b[m : m + 6 * k] = (
-            -state.contact_drift
-            - self.contact_damping * state.contact_velocity
-            - self.contact_stiffness * state.contact_error
+        J_c = state.J_contacts
+        dynamics_rows(state.M, state.h, J_c, un, -1.0, A, b)
+        grasp_rows(
+            J_c,
+            state.contact_drift,
+            state.contact_velocity,
+            state.contact_error,
+            self.contact_damping,
+            self.contact_stiffness,
+            A[m:],
+            b[m:],
         )
 
     def equalities(self, ctx: Context) -> list[tuple[str, Equality]]:
@@ -173,33 +181,33 @@ class Formulation:
         m_own = self._dynamics_rows(ctx.state)
         eqs: list[tuple[str, Equality]] = []
         ins: list[tuple[str, Inequality]] = []
+        eq_rows: list[tuple[str, int]] = []
+        in_rows: list[tuple[str, int]] = []
         for constraint in constraints:
             rows = constraint.compute(ctx)
+            name = constraint.name
             if isinstance(rows, Equality):
-                if rows.A.shape != (rows.b.shape[0], n):
+                m = rows.b.shape[0]
+                if rows.A.shape != (m, n):
                     raise ConfigurationError(
-                        f"constraint {constraint.name!r} returned A {rows.A.shape}, "
+                        f"constraint {name!r} returned A {rows.A.shape}, "
                         f"b {rows.b.shape} for n = {n}"
                     )
-                eqs.append((constraint.name, rows))
+                eqs.append((name, rows))
+                eq_rows.append((name, m))
             else:
                 m = rows.C.shape[0]
                 if rows.C.shape != (m, n) or rows.l.shape != (m,) or rows.u.shape != (m,):
                     raise ConfigurationError(
-                        f"constraint {constraint.name!r} returned C {rows.C.shape}, "
+                        f"constraint {name!r} returned C {rows.C.shape}, "
                         f"l {rows.l.shape}, u {rows.u.shape} for n = {n}"
                     )
-                ins.append((constraint.name, rows))
-        key = (
-            m_own,
-            ctx.layout.contact_names,
-            tuple((name, e.A.shape[0]) for name, e in eqs),
-            tuple((name, i.C.shape[0]) for name, i in ins),
-        )
+                ins.append((name, rows))
+                in_rows.append((name, m))
+        key = (m_own, ctx.layout.contact_names, tuple(eq_rows), tuple(in_rows))
         if buffers.rows_key != key:
-            buffers.set_rows(key, self._row_names(ctx))
+            buffers.set_rows(key, self._row_names(ctx))  # zeroed
         A, b, C, l, u = buffers.A, buffers.b, buffers.C, buffers.l, buffers.u
-        A[:m_own].fill(0.0)
         self._write_equalities(ctx, A, b)
         start = m_own
         for _, e in eqs:

@@ -12,10 +12,12 @@ where they are used:
   :func:`wbc.damping.damping_from_ratio` and the acceleration of
   :class:`wbc.tasks.ObjectImpedance`;
 * :func:`null_space_projector`: :meth:`wbc.tasks.Posture.projector`;
+* :func:`dynamics_rows` and :func:`grasp_rows`: the equality rows of
+  :class:`wbc.formulation.Formulation`;
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
 * :func:`working_set_solve`: :class:`wbc.solvers.ActiveSetShortcut`;
-* :func:`grasp_contacts`: the object and grasp-contact terms of
-  :class:`wbc.state.State`;
+* :func:`rigid_body_terms` and :func:`grasp_contacts`: the rigid-body terms,
+  the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
   :func:`tank_row` and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
@@ -309,14 +311,35 @@ def kkt_residuals(
 
 
 @_jit
-def symmetric_from_upper(U: np.ndarray) -> np.ndarray:
-    """Symmetric copy of a matrix whose upper triangle only is valid (Pinocchio's ``M``)."""
-    S = U.copy()
-    n = S.shape[0]
+def rigid_body_terms(
+    M_upper: np.ndarray,
+    nle: np.ndarray,
+    gravity: np.ndarray,
+    J_pads: np.ndarray,
+    v: np.ndarray,
+    M: np.ndarray,
+    h: np.ndarray,
+    g: np.ndarray,
+    v_pads: np.ndarray,
+) -> None:
+    """Copies of Pinocchio's terms and the pad twists, for :meth:`wbc.state.State.update`.
+
+    ``M`` is the symmetric completion of ``M_upper`` (whose upper triangle
+    only is valid), ``h`` and ``g`` copies of ``nle`` and ``gravity``, and
+    ``v_pads[k] = J_pads[k] v``.
+    """
+    n = M_upper.shape[0]
     for i in range(n):
-        for j in range(i):
-            S[i, j] = S[j, i]
-    return S
+        h[i] = nle[i]
+        g[i] = gravity[i]
+        for j in range(i, n):
+            M[i, j] = M[j, i] = M_upper[i, j]
+    for k in range(J_pads.shape[0]):
+        for r in range(6):
+            s = 0.0
+            for j in range(n):
+                s += J_pads[k, r, j] * v[j]
+            v_pads[k, r] = s
 
 
 @_jit
@@ -590,6 +613,30 @@ def dynamics_rows(
         for j in range(m):
             out[r, nv + j] = -J_contacts[j, i]
         offset[r] = sign * h[i]
+
+
+@_jit
+def grasp_rows(
+    J_contacts: np.ndarray,
+    drift: np.ndarray,
+    velocity: np.ndarray,
+    error: np.ndarray,
+    damping: float,
+    stiffness: float,
+    out: np.ndarray,
+    rhs: np.ndarray,
+) -> None:
+    """No-slip rows ``J_c q̈ = −J̇_c v − K_d J_c v − K_p e`` (:mod:`wbc.formulation`).
+
+    Writes ``J_c`` into the first ``nv`` columns of ``out`` ``(6 k, ≥ nv)``
+    (the other columns are left as they are) and the right-hand side into
+    ``rhs`` ``(6 k,)``.
+    """
+    m, nv = J_contacts.shape
+    for i in range(m):
+        for j in range(nv):
+            out[i, j] = J_contacts[i, j]
+        rhs[i] = -drift[i] - damping * velocity[i] - stiffness * error[i]
 
 
 @_jit
@@ -1165,7 +1212,7 @@ def working_set_solve(
     x: np.ndarray,
     y: np.ndarray,
     z: np.ndarray,
-) -> int:
+) -> tuple[int, float, float, float]:
     r"""Solve the QP with a guessed active set held as equalities, and check the guess.
 
     The rows ``i`` with ``side[i] = +1`` are held at ``C_i x = u_i``, those
@@ -1178,12 +1225,15 @@ def working_set_solve(
     :mod:`wbc.solvers`.
 
     Returns:
-        ``0`` if the point is a KKT point of the full QP up to ``tolerance``:
-        every dropped row within ``[l − tol, u + tol]`` and every held row's
-        multiplier of its side's sign (``side · z ≥ −tol``); ``1`` if ``H``
-        or ``E H⁻¹ Eᵀ`` is not positive definite (``x``, ``y``, ``z`` are then
-        not written); ``2`` if a dropped row is violated; ``3`` if a held
-        row's multiplier has the wrong sign.
+        ``(status, primal, dual, gap)``. ``status`` is ``0`` if the point
+        passes the sign and bound checks of a KKT point of the full QP up to
+        ``tolerance``: every dropped row within ``[l − tol, u + tol]`` and
+        every held row's multiplier of its side's sign (``side · z ≥ −tol``);
+        ``1`` if ``H`` or ``E H⁻¹ Eᵀ`` is not positive definite (``x``, ``y``,
+        ``z`` are then not written); ``2`` if a dropped row is violated;
+        ``3`` if a held row's multiplier has the wrong sign. With status
+        ``0`` the others are :func:`kkt_residuals` of the point (whose primal
+        and dual residuals the caller still has to judge), else NaN.
     """
     n, m_eq, m_in = H.shape[0], A.shape[0], C.shape[0]
     held = 0
@@ -1209,7 +1259,7 @@ def working_set_solve(
         B[j, m] = g[j]
     L = np.zeros((n, n))
     if not _cholesky_into(H, L, 0.0):
-        return 1
+        return 1, np.nan, np.nan, np.nan
     for i in range(n):
         for k in range(i):
             a = L[i, k]
@@ -1234,7 +1284,7 @@ def working_set_solve(
         scale = max(scale, S[p, p])
     # a dependent row leaves a pivot at round-off level: treat it as singular
     if not _cholesky_into(S, Ls, 1e-12 * scale):
-        return 1
+        return 1, np.nan, np.nan, np.nan
     nu = np.empty(m)
     for i in range(m):  # Ls Lsᵀ ν = −r
         s = -r[i]
@@ -1274,7 +1324,10 @@ def working_set_solve(
                 s += C[i, j] * x[j]
             if (s > u[i] + tolerance or s < l[i] - tolerance) and status == 0:
                 status = 2
-    return status
+    if status != 0:
+        return status, np.nan, np.nan, np.nan
+    primal, dual, gap = kkt_residuals(H, g, A, b, C, l, u, x, y, z)
+    return status, primal, dual, gap
 
 
 _warm = False
@@ -1304,7 +1357,17 @@ def warm_up() -> None:
     all_finite(z1, z1)
     finite(z1)
     bound_scale(z1, z1, z1)
-    symmetric_from_upper(np.asfortranarray(e))
+    rigid_body_terms(
+        np.asfortranarray(e),
+        z1,
+        z1,
+        np.zeros((1, 6, 6)),
+        frozen,
+        e.copy(),
+        z1.copy(),
+        z1.copy(),
+        np.zeros((1, 6)),
+    )
     closed_chain_inertia(e, e)
     null_space_projector(e[:3].copy())
     frozen12 = np.zeros(12)
@@ -1316,6 +1379,7 @@ def warm_up() -> None:
         np.zeros((3, 6))[2], np.zeros((1, 4, 4)), z1.copy(),
     )  # fmt: skip
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
+    grasp_rows(z2, z1, z1, z1, 1.0, 1.0, np.zeros((6, 12)), z1.copy())
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
     working_set_solve(
         e, z1, z2, z1, z2, z1, z1, np.zeros(6, dtype=np.int8), 1e-9, z1.copy(), z1.copy(), z1.copy()

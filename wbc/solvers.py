@@ -875,13 +875,14 @@ class ActiveSetShortcut(Solver):
             side = self._side = np.zeros(qp.n_in, dtype=np.int8)
         x, y, z = np.empty(qp.n), np.empty(qp.n_eq), np.empty(qp.n_in)
         tol = self.tolerance
-        if working_set_solve(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side, tol, x, y, z) == 0:
-            primal, dual, gap = kkt_residuals(qp, x, y, z)
-            if primal <= tol and dual <= tol:
-                self.hits += 1
-                return SolverResult(
-                    x, y, z, True, SOLVED, 0, time.perf_counter() - t0, primal, dual, gap, True
-                )
+        status, primal, dual, gap = working_set_solve(
+            qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side, tol, x, y, z
+        )
+        if status == 0 and primal <= tol and dual <= tol:
+            self.hits += 1
+            return SolverResult(
+                x, y, z, True, SOLVED, 0, time.perf_counter() - t0, primal, dual, gap, True
+            )
         result = self.backend.solve(qp)
         result.solve_time = time.perf_counter() - t0
         if result.success:

@@ -19,7 +19,7 @@ from .kernels import (
     all_finite,
     closed_chain_inertia,
     grasp_contacts,
-    symmetric_from_upper,
+    rigid_body_terms,
     warm_up,
 )
 from .linalg import cho_factor, cho_solve, cross
@@ -179,31 +179,30 @@ class State:
             bad = "q" if not np.all(np.isfinite(q)) else "v"
             raise StateError(f"{bad} contains NaN or inf: {q if bad == 'q' else v}")
         self.q = q.copy()
-        self.q.flags.writeable = False
+        self.q.setflags(write=False)
         self.v = v.copy()
-        self.v.flags.writeable = False
+        self.v.setflags(write=False)
         self.t = float(t)
 
         # one pass: M (upper triangle), nle, g, both energies, the joint
         # Jacobians, and the spatial accelerations at q̈ = 0 (the drift terms)
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
-        self.M = symmetric_from_upper(data.M)  # Pinocchio fills the upper triangle only
-        self.h = data.nle.copy()
-        self.g = data.g.copy()
         self.potential_energy = float(data.potential_energy)
 
         pads = self.robot.pads
-        P = len(pads)
-        T_pads, J_pads = np.empty((P, 4, 4)), np.empty((P, 6, model.nv))
-        a_pads = np.empty((P, 6))
+        P, nv = len(pads), model.nv
+        T_pads, J_pads = np.empty((P, 4, 4)), np.empty((P, 6, nv))
+        a_pads, v_pads = np.empty((P, 6)), np.empty((P, 6))
         oMf = data.oMf
         for k, pad in enumerate(pads):
             fid = pad.frame_id
             T_pads[k] = oMf[fid].homogeneous
             J_pads[k] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
             a_pads[k] = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector
-        v_pads = (J_pads.reshape(6 * P, model.nv) @ self.v).reshape(P, 6)
+        # M from the upper triangle Pinocchio fills, copies of nle and g, J_pad v
+        self.M, self.h, self.g = np.empty((nv, nv)), np.empty(nv), np.empty(nv)
+        rigid_body_terms(data.M, data.nle, data.g, J_pads, self.v, self.M, self.h, self.g, v_pads)
         self._pads = (T_pads, J_pads, v_pads, a_pads)
 
         if self.robot.has_object:
@@ -343,7 +342,11 @@ class State:
         J_co = np.empty((6 * k + 6, nv))
         stacked = np.empty((3, 6 * k))
         self._J_contacts_object = J_co
-        self.contact_velocity, self.contact_drift, self.contact_error = stacked
+        self.contact_velocity, self.contact_drift, self.contact_error = (
+            stacked[0],
+            stacked[1],
+            stacked[2],
+        )
         self.J_object = J_co[6 * k :]
         self.v_object = np.zeros(6)
         self._T_world_contact = np.empty((k, 4, 4))
