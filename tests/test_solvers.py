@@ -399,7 +399,7 @@ def working_set(qp: QuadraticProgram, side: np.ndarray, tolerance: float = 1e-9)
     status, *residuals = working_set_solve(
         qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side.astype(np.int8), tolerance, x, y, z
     )
-    if status == 0:
+    if status in (0, 4):
         assert residuals == list(kkt_residuals(qp, x, y, z))
     else:
         assert np.isnan(residuals).all()
@@ -450,6 +450,8 @@ def test_a_wrong_guess_is_detected_and_named_by_its_status() -> None:
     assert working_set(twice, np.append(side, side[active[0]]))[0] == 1
     indefinite = QuadraticProgram(-qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
     assert working_set(indefinite, side)[0] == 1
+    # the right guess, judged at a tolerance below round-off
+    assert working_set(qp, side, tolerance=1e-30)[0] == 4
 
 
 def test_active_rows_ignores_small_multipliers_away_from_the_bounds() -> None:

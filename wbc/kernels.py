@@ -1231,9 +1231,12 @@ def working_set_solve(
         every held row's multiplier of its side's sign (``side · z ≥ −tol``);
         ``1`` if ``H`` or ``E H⁻¹ Eᵀ`` is not positive definite (``x``, ``y``,
         ``z`` are then not written); ``2`` if a dropped row is violated;
-        ``3`` if a held row's multiplier has the wrong sign. With status
-        ``0`` the others are :func:`kkt_residuals` of the point (whose primal
-        and dual residuals the caller still has to judge), else NaN.
+        ``3`` if a held row's multiplier has the wrong sign; ``4`` if the
+        point passes those checks but its primal residual exceeds
+        ``tolerance · (1 + bound_scale(b, l, u))`` or its dual residual
+        ``tolerance · (1 + max |g_i|)`` (round-off grows with the problem's
+        numbers). With status ``0`` or ``4`` the others are
+        :func:`kkt_residuals` of the point, else NaN.
     """
     n, m_eq, m_in = H.shape[0], A.shape[0], C.shape[0]
     held = 0
@@ -1327,6 +1330,12 @@ def working_set_solve(
     if status != 0:
         return status, np.nan, np.nan, np.nan
     primal, dual, gap = kkt_residuals(H, g, A, b, C, l, u, x, y, z)
+    # round-off grows with the problem's numbers
+    if not (
+        primal <= tolerance * (1.0 + bound_scale(b, l, u))
+        and dual <= tolerance * (1.0 + _finite_max_abs(g))
+    ):
+        status = 4
     return status, primal, dual, gap
 
 
