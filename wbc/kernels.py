@@ -98,11 +98,10 @@ def _forward_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
-    n, m = B.shape
-    X = _forward_solve(L, B)  # L Y = B
-    for i in range(n - 1, -1, -1):  # Lᵀ X = Y
+def _backward_solve_into(L: np.ndarray, X: np.ndarray) -> None:
+    """``X ← L⁻ᵀ X`` in place for a lower-triangular ``L``; ``X`` is ``(n, m)``."""
+    n, m = X.shape
+    for i in range(n - 1, -1, -1):
         for k in range(i + 1, n):
             a = L[k, i]
             for c in range(m):
@@ -110,6 +109,13 @@ def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
         d = 1.0 / L[i, i]
         for c in range(m):
             X[i, c] *= d
+
+
+@_jit
+def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
+    X = _forward_solve(L, B)  # L Y = B
+    _backward_solve_into(L, X)  # Lᵀ X = Y
     return X
 
 
@@ -1244,7 +1250,7 @@ def working_set_solve(
         if side[i] != 0:
             held += 1
     m = m_eq + held
-    # B = [Eᵀ | g], overwritten by L⁻¹ B = [Y | w]
+    # [Y | w] = L⁻¹ [Eᵀ | g]
     B = np.empty((n, m + 1))
     e = np.empty(m)
     for i in range(m_eq):
@@ -1263,24 +1269,17 @@ def working_set_solve(
     L = np.zeros((n, n))
     if not _cholesky_into(H, L, 0.0):
         return 1, np.nan, np.nan, np.nan
-    for i in range(n):
-        for k in range(i):
-            a = L[i, k]
-            for c in range(m + 1):
-                B[i, c] -= a * B[k, c]
-        d = 1.0 / L[i, i]
-        for c in range(m + 1):
-            B[i, c] *= d
+    Yw = _forward_solve(L, B)
     # S = YᵀY (lower triangle) and r = e + Yᵀw
     S = np.zeros((m, m))
     r = e.copy()
     for i in range(n):
-        w = B[i, m]
+        w = Yw[i, m]
         for p in range(m):
-            bp = B[i, p]
+            bp = Yw[i, p]
             r[p] += bp * w
             for q in range(p + 1):
-                S[p, q] += bp * B[i, q]
+                S[p, q] += bp * Yw[i, q]
     Ls = np.zeros((m, m))
     scale = 0.0
     for p in range(m):
@@ -1288,28 +1287,16 @@ def working_set_solve(
     # a dependent row leaves a pivot at round-off level: treat it as singular
     if not _cholesky_into(S, Ls, 1e-12 * scale):
         return 1, np.nan, np.nan, np.nan
-    nu = np.empty(m)
-    for i in range(m):  # Ls Lsᵀ ν = −r
-        s = -r[i]
-        for k in range(i):
-            s -= Ls[i, k] * nu[k]
-        nu[i] = s / Ls[i, i]
-    for i in range(m - 1, -1, -1):
-        s = nu[i]
-        for k in range(i + 1, m):
-            s -= Ls[k, i] * nu[k]
-        nu[i] = s / Ls[i, i]
-    v = np.empty(n)
+    nu = _cholesky_solve(Ls, -r.reshape(m, 1))[:, 0]  # S ν = −r
+    X = np.empty((n, 1))
     for i in range(n):  # x = −L⁻ᵀ (w + Y ν)
-        s = B[i, m]
+        s = Yw[i, m]
         for p in range(m):
-            s += B[i, p] * nu[p]
-        v[i] = -s
-    for i in range(n - 1, -1, -1):
-        s = v[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
+            s += Yw[i, p] * nu[p]
+        X[i, 0] = -s
+    _backward_solve_into(L, X)
+    for i in range(n):
+        x[i] = X[i, 0]
     for i in range(m_eq):
         y[i] = nu[i]
     status = 0
