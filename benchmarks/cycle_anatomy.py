@@ -51,6 +51,7 @@ def record(name: str, seconds: float, solver: str) -> tuple[dict, list, list]:
     )
     parts = {
         "State.update": log["t_model"],
+        "after_step": log["t_after"],
         "Controller.step": log["t_step"],
         "  QP assembly": log["t_assembly"],
         "  QP solve": log["t_solve"],
@@ -62,7 +63,9 @@ def replay(name: str, states: list, solver: str, *, sweep: bool) -> dict[str, fl
     """The recorded states through a fresh setup, no MuJoCo step in between."""
     scenario = load_scenario(name)()
     world, state, controller = scenario.setup(solver=solver, seed=0)
-    times: dict[str, list[float]] = {k: [] for k in ("State.update", "Controller.step")}
+    times: dict[str, list[float]] = {
+        k: [] for k in ("State.update", "after_step", "Controller.step")
+    }
     sub: dict[str, list[float]] = {"  QP assembly": [], "  QP solve": []}
     clock = time.perf_counter
     for k, (t, q, v) in enumerate(states):
@@ -75,12 +78,14 @@ def replay(name: str, states: list, solver: str, *, sweep: bool) -> dict[str, fl
             controller.reset(state)
         else:
             controller.after_step(state)
-        scenario.on_tick(t, state, world)
         t2 = clock()
-        controller.step(state)
+        scenario.on_tick(t, state, world)
         t3 = clock()
+        controller.step(state)
+        t4 = clock()
         times["State.update"].append(t1 - t0)
-        times["Controller.step"].append(t3 - t2)
+        times["after_step"].append(t2 - t1)
+        times["Controller.step"].append(t4 - t3)
         sub["  QP assembly"].append(controller.info.t_assembly)
         sub["  QP solve"].append(controller.info.t_solve)
     return {k: 1e6 * float(np.median(v[1:])) for k, v in {**times, **sub}.items()}

@@ -10,13 +10,14 @@ from wbc.log import Log
 
 
 def synthetic_log(n: int, slow: np.ndarray) -> Log:
-    """``n`` cycles of 10/20/30/5 µs parts, 1 iteration; 4× slower, 3 iterations where ``slow``."""
+    """``n`` cycles of 10/2/20/30/5 µs parts, 1 iteration; 4× slower, 3 iterations if ``slow``."""
     log = Log()
     for k in range(n):
         f = 4.0 if slow[k] else 1.0
-        model, assembly, solve, rest = 10e-6 * f, 20e-6 * f, 30e-6 * f, 5e-6 * f
+        model, after, assembly, solve, rest = 10e-6 * f, 2e-6 * f, 20e-6 * f, 30e-6 * f, 5e-6 * f
         log.append(
             t_model=model,
+            t_after=after,
             t_assembly=assembly,
             t_solve=solve,
             t_step=assembly + solve + rest,
@@ -39,11 +40,18 @@ def test_tail_is_the_slowest_cycles_split_into_parts() -> None:
     tail = summary["tail"]
     assert tail["cycles"] == 10
     assert tail["median"] == pytest.approx(
-        {"model": 40.0, "assembly": 80.0, "solve": 120.0, "rest": 20.0, "iterations": 3.0}
+        {
+            "model": 40.0,
+            "after": 8.0,
+            "assembly": 80.0,
+            "solve": 120.0,
+            "rest": 20.0,
+            "iterations": 3.0,
+        }
     )
     times = summary["time_us"]
-    assert times["cycle"]["median"] == pytest.approx(65.0)
-    assert times["cycle"]["max"] == pytest.approx(260.0)
+    assert times["cycle"]["median"] == pytest.approx(67.0)
+    assert times["cycle"]["max"] == pytest.approx(268.0)
     assert summary["real_time_factor"] == pytest.approx(10.0)
 
 

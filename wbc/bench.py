@@ -5,12 +5,15 @@ Each scenario runs closed loop in MuJoCo exactly as ``wbc run`` does (its
 columns of the log are split into
 
 * **rigid-body terms** ``t_model``: reading the world and :meth:`State.update`;
+* **after-step hooks** ``t_after``: :meth:`Controller.after_step`, the
+  bookkeeping of the step just taken (the energy tank's books) and the
+  tick's torque map, which the step then reuses;
 * **QP assembly** ``t_assembly`` and **solve** ``t_solve``;
 * **rest of step** ``t_step − t_assembly − t_solve``: torque map, checks and
   bookkeeping of :meth:`Controller.step`;
-* **step** ``t_step``, and **cycle** ``t_model + t_step``, the whole controller
-  cycle (the hooks ``on_tick``/``after_step``, the log record and MuJoCo are
-  not in it; they are in the real-time factor).
+* **step** ``t_step``, and **cycle** ``t_model + t_after + t_step``, the
+  whole controller cycle (the scenario's ``on_tick`` and ``record``, the log
+  and MuJoCo are not in it; they are in the real-time factor).
 
 **Solvers.** The label ``"default"`` is the controller's default solver,
 ProxSuite behind :class:`~wbc.solvers.ActiveSetShortcut` (what the targets
@@ -68,11 +71,12 @@ CONE_MODELS = ("wrench_cone", "friction_pyramid")
 #: Timed parts of a cycle: (key, label).
 PARTS = (
     ("model", "rigid-body terms (t_model)"),
+    ("after", "after_step hooks (t_after)"),
     ("assembly", "QP assembly"),
     ("solve", "QP solve"),
     ("rest", "rest of Controller.step"),
     ("step", "Controller.step (t_step)"),
-    ("cycle", "cycle (t_model + t_step)"),
+    ("cycle", "cycle (+ t_after + t_step)"),
 )
 #: Targets of the issue: cycle of the dual-arm grasp with the default solver [µs],
 #: OSQP vs. default solver, real-time factor.
@@ -84,7 +88,13 @@ COMPUTE_ALL_TERMS_CALLS = 2000
 #: The tail of the cycle times: cycles at or above this percentile ...
 TAIL_PERCENTILE = 99.0
 #: ... and the parts whose medians over those cycles the table shows.
-TAIL_PARTS = (("model", "terms"), ("assembly", "assembly"), ("solve", "solve"), ("rest", "rest"))
+TAIL_PARTS = (
+    ("model", "terms"),
+    ("after", "after_step"),
+    ("assembly", "assembly"),
+    ("solve", "solve"),
+    ("rest", "rest"),
+)
 #: Parts shown in the scaling table.
 SCALING_PARTS = ("cycle", "model", "assembly", "solve")
 
@@ -126,12 +136,13 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
     """Timing, solver and real-time figures of one closed-loop log."""
     cols = {
         "model": log["t_model"],
+        "after": log["t_after"] if "t_after" in log else np.zeros(log.n),
         "assembly": log["t_assembly"],
         "solve": log["t_solve"],
         "step": log["t_step"],
     }
     cols["rest"] = cols["step"] - cols["assembly"] - cols["solve"]
-    cols["cycle"] = cols["model"] + cols["step"]
+    cols["cycle"] = cols["model"] + cols["after"] + cols["step"]
     times = {}
     for key, _ in PARTS:
         stats = time_stats(cols[key][1:])  # warm cycles

@@ -33,7 +33,11 @@ def _cmd_list(args: argparse.Namespace) -> int:
             default = p.default
             print(f"    {p.name:<26} {default!s:>10} {p.unit:<8} {p.description}")
         print()
-    print("solvers:", ", ".join(available_solvers()))
+    print(
+        "solvers:",
+        ", ".join(available_solvers()),
+        "(each behind the active-set shortcut unless --no-shortcut)",
+    )
     return 0
 
 

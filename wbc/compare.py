@@ -26,8 +26,8 @@ scenario metrics     the scenario's own metrics that are not listed below
                      clipping or the safe fallback) / largest excess [N·m]
 ``energy``           ``energy_audit`` [J]: energy put into the storage beyond
                      the tank's budget (≤ 0.01 passes)
-``cycle``            median ``t_model + t_step`` [µs]: rigid-body terms plus the
-                     controller step
+``cycle``            median ``t_model + t_after + t_step`` [µs]: rigid-body
+                     terms, the controller's after-step hooks and its step
 ``ok``               metrics within bounds / metrics
 ===================  =========================================================
 """
@@ -161,7 +161,7 @@ def run_controller(
         tau_viol=float(np.sum(clipped > 0)),
         tau_excess=float(np.max(clipped)),
         energy=values.get("energy_audit", np.nan),
-        cycle_us=1e6 * float(np.median(log["t_model"] + log["t_step"])),
+        cycle_us=1e6 * float(np.median(log["t_model"] + log["t_after"] + log["t_step"])),
     )
     return ControllerRun(controller, metrics, columns, wall)
 
@@ -292,6 +292,7 @@ def format_compare(report: Mapping[str, Any]) -> str:
         lines.append("failed metrics: " + "; ".join(failed))
     lines.append(
         "internal: peak |non-squeeze internal wrench| while holding; tau viol: cycles over a "
-        "torque limit / largest excess [N·m]; energy: energy_audit; cycle: median t_model + t_step"
+        "torque limit / largest excess [N·m]; energy: energy_audit; "
+        "cycle: median t_model + t_after + t_step"
     )
     return "\n".join(lines)

@@ -150,8 +150,11 @@ class QPController(Controller):
         constraints: Constraints (:mod:`wbc.constraints`).
 
     Keyword Args:
-        solver: Backend name (see :func:`wbc.solvers.available_solvers`) or a
-            :class:`~wbc.solvers.Solver` instance.
+        solver: Backend name (see :func:`wbc.solvers.available_solvers`),
+            made by :func:`~wbc.solvers.make_solver` with ``solver_options``,
+            so behind the active-set shortcut unless they say
+            ``shortcut=False``; or a :class:`~wbc.solvers.Solver` instance,
+            used as it is.
         dt: Control period [s].
         formulation: QP formulation (default :class:`~wbc.formulation.Formulation`).
         solver_options: Options passed to :func:`~wbc.solvers.make_solver`.

@@ -258,8 +258,10 @@ def simulate(
 
     Logs per cycle: time, torques, fallback flag, solver status, iterations
     (and whether the active-set shortcut served the solve),
-    KKT residuals, and the time spent in the model terms, QP assembly, solve
-    and the whole controller step, plus what ``record`` returns. The loop
+    KKT residuals, and the time spent in the model terms (``t_model``: read
+    and :meth:`State.update`), the controller's ``after_step`` hooks
+    (``t_after``: ``reset`` on the first cycle), QP assembly, solve and the
+    whole controller step (``t_step``), plus what ``record`` returns. The loop
     runs in :func:`frozen_garbage`.
     """
     log = Log()
@@ -282,6 +284,7 @@ def simulate(
                 controller.reset(state)
             else:
                 controller.after_step(state)
+            t_after = time.perf_counter() - t0 - t_model
             if on_tick is not None:
                 on_tick(t, state, world)
             tau = controller.step(state)
@@ -300,6 +303,7 @@ def simulate(
                 duality_gap=info.duality_gap,
                 clipped=info.clipped,
                 t_model=t_model,
+                t_after=t_after,
                 t_assembly=info.t_assembly,
                 t_solve=info.t_solve,
                 t_step=info.t_step,
