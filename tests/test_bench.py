@@ -53,6 +53,11 @@ def test_tail_is_the_slowest_cycles_split_into_parts() -> None:
     assert times["cycle"]["median"] == pytest.approx(67.0)
     assert times["cycle"]["max"] == pytest.approx(268.0)
     assert summary["real_time_factor"] == pytest.approx(10.0)
+    # the mean time of a loop, 100 µs: the parts timed, and "other"
+    parts = summary["loop_parts_us"]
+    assert parts["cycle"] == pytest.approx((991 * 67.0 + 10 * 268.0) / n)  # all cycles
+    assert parts["on_tick"] == parts["record"] == 0.0
+    assert sum(parts.values()) == pytest.approx(100.0)
 
 
 def test_tail_of_a_log_without_warm_cycles_is_nan() -> None:

@@ -13,7 +13,9 @@ columns of the log are split into
   bookkeeping of :meth:`Controller.step`;
 * **step** ``t_step``, and **cycle** ``t_model + t_after + t_step``, the
   whole controller cycle (the scenario's ``on_tick`` and ``record``, the log
-  and MuJoCo are not in it; they are in the real-time factor).
+  and MuJoCo are not in it; they are in the real-time factor, whose line
+  splits the loop's mean time into the cycle, ``on_tick``, ``record`` and
+  ``other``: the log, MuJoCo's step and the loop itself).
 
 **Solvers.** The label ``"default"`` is the controller's default solver,
 ProxSuite behind :class:`~wbc.solvers.ActiveSetShortcut` (what the targets
@@ -151,6 +153,15 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
     iterations = log["iterations"]
     shortcut = log["shortcut"] if "shortcut" in log else np.zeros(log.n, dtype=bool)
     wall = float(getattr(log, "wall_time", np.nan))
+    # the whole loop per cycle, in means (they add up): the controller cycle, the
+    # scenario's hooks, and the rest (the log, MuJoCo's step, the loop itself)
+    loop = {
+        "cycle": cols["cycle"],
+        "on_tick": log["t_tick"] if "t_tick" in log else np.zeros(log.n),
+        "record": log["t_record"] if "t_record" in log else np.zeros(log.n),
+    }
+    loop_us = {k: float(1e6 * np.mean(v)) if log.n else float("nan") for k, v in loop.items()}
+    loop_us["other"] = (1e6 * wall / log.n if log.n else float("nan")) - sum(loop_us.values())
     # what the slowest cycles are made of: a few more solver iterations, or
     # every part slower at once (the machine, not the controller)
     warm = cols["cycle"][1:]
@@ -168,6 +179,7 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
         "wall_time": wall,
         "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
         "loop_us": float(1e6 * wall / log.n) if log.n else float("nan"),
+        "loop_parts_us": loop_us,
         "time_us": times,
         "iterations": {"median": float(np.median(iterations)), "max": int(iterations.max())},
         "tail": {"cycles": int(tail.sum()), "median": tail_parts},
@@ -556,7 +568,9 @@ def format_bench(report: dict[str, Any]) -> str:
             )
             + f"; iterations {r['tail']['median']['iterations']:.0f}",
             f"{pad}real time {r['real_time_factor']:.2f}x ({r['duration']:.3g} s simulated in "
-            f"{r['wall_time']:.3g} s, {r['loop_us']:.0f} µs per loop)",
+            f"{r['wall_time']:.3g} s, {r['loop_us']:.0f} µs per loop: "
+            + ", ".join(f"{k} {v:.0f}" for k, v in r["loop_parts_us"].items())
+            + " [means])",
             f"{pad}computeAllTerms {r['compute_all_terms_us']:.2f} µs; "
             f"cycle median / computeAllTerms = {r['cycle_over_compute_all_terms']:.1f}",
         ]

@@ -261,8 +261,9 @@ def simulate(
     KKT residuals, and the time spent in the model terms (``t_model``: read
     and :meth:`State.update`), the controller's ``after_step`` hooks
     (``t_after``: ``reset`` on the first cycle), QP assembly, solve and the
-    whole controller step (``t_step``), plus what ``record`` returns. The loop
-    runs in :func:`frozen_garbage`.
+    whole controller step (``t_step``), ``on_tick`` (``t_tick``) and ``record``
+    (``t_record``, when given), plus what ``record`` returns. The loop runs in
+    :func:`frozen_garbage`.
     """
     log = Log()
     n = int(round(duration / world.control_dt))
@@ -284,9 +285,11 @@ def simulate(
                 controller.reset(state)
             else:
                 controller.after_step(state)
-            t_after = time.perf_counter() - t0 - t_model
+            t1 = time.perf_counter()
+            t_after = t1 - t0 - t_model
             if on_tick is not None:
                 on_tick(t, state, world)
+            t_tick = time.perf_counter() - t1
             tau = controller.step(state)
             world.write(tau)
             info = controller.info
@@ -307,9 +310,12 @@ def simulate(
                 t_assembly=info.t_assembly,
                 t_solve=info.t_solve,
                 t_step=info.t_step,
+                t_tick=t_tick,
             )
             if record is not None:
+                t2 = time.perf_counter()
                 row.update(record(t, state, world, controller))
+                row["t_record"] = time.perf_counter() - t2
             log.append(**row)
             world.advance()
             if observer is not None:
