@@ -36,7 +36,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
     print(
         "solvers:",
         ", ".join(available_solvers()),
-        "(each behind the active-set shortcut unless --no-shortcut)",
+        "(wbc run puts each behind the active-set shortcut unless --no-shortcut)",
     )
     return 0
 
