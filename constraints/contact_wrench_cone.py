@@ -56,7 +56,7 @@ class ContactWrenchCone(Constraint):
         self.mu = inner_friction_coefficient(friction, n_facets=4, safety=friction_safety)
         self.pad_shrink = float(pad_shrink)
         self.model = model
-        self._rows: tuple = (None, None, None)  # (key, C, u) of the last layout
+        self._rows: tuple = (None, None)  # (key, rows) of the last layout
 
     def matrix(self, half_length: float, half_width: float) -> np.ndarray:
         """Rows ``U`` for a pad of the given half-sizes [m]."""
@@ -69,8 +69,8 @@ class ContactWrenchCone(Constraint):
     def compute(self, ctx: Context) -> Inequality:
         layout = ctx.layout
         key = (ctx.state.grasp, layout.n, self.model, self.mu, self.pad_shrink)
-        if self._rows[0] == key:
-            return Inequality.upper(self._rows[1], self._rows[2])
+        if self._rows[0] == key:  # fixed while the grasp lasts
+            return self._rows[1]
         blocks = []
         for k, contact in enumerate(ctx.state.grasp):
             U = self.matrix(contact.pad.half_length, contact.pad.half_width)
@@ -80,5 +80,5 @@ class ContactWrenchCone(Constraint):
         if not blocks:
             return Inequality.empty(layout.n)
         C = np.vstack(blocks)
-        self._rows = (key, C, np.zeros(C.shape[0]))
-        return Inequality.upper(C, self._rows[2])
+        self._rows = (key, Inequality.upper(C, np.zeros(C.shape[0])))
+        return self._rows[1]
