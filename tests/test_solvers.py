@@ -519,3 +519,19 @@ def test_shortcut_options_are_checked_by_name() -> None:
         backend(name)  # skip if missing
         assert not isinstance(make_solver(name, shortcut=False), ActiveSetShortcut)
         assert make_solver(name).backend.name == name  # type: ignore[attr-defined]
+
+
+def test_shortcut_without_equalities_or_held_rows() -> None:
+    """No row at all: ``x = −H⁻¹g``; inequality rows only, none active: the same point."""
+    rng = np.random.default_rng(150)
+    M = rng.standard_normal((6, 6))
+    H, g = M @ M.T + np.eye(6), rng.standard_normal(6)
+    x_free = -np.linalg.solve(H, g)
+    empty = np.zeros((0, 6)), np.zeros(0)
+    bare = QuadraticProgram(H, g, *empty, *empty, np.zeros(0))
+    roomy = QuadraticProgram(H, g, *empty, np.eye(6), x_free - 1.0, x_free + 1.0)
+    for qp in (bare, roomy):
+        result = make_solver("proxsuite").solve(qp)
+        assert result.shortcut and result.success
+        np.testing.assert_allclose(result.x, x_free, rtol=1e-12)
+        assert not result.z.any()
