@@ -831,9 +831,9 @@ class ActiveSetShortcut(Solver):
     guess holds dependent rows, ``H`` is not positive definite, a value is
     NaN) the backend solves, and its active set is the next guess (the first
     guess, and the one after a failed solve or :meth:`reset`, is that no row
-    is active). A failed
-    guess costs one extra compiled call (about 12 µs on the grasp QP) before
-    the backend's solve.
+    is active). A failed guess costs one extra compiled call (about 12 µs on
+    the grasp QP) before the backend's solve, which warm-starts from the
+    backend's own last solution, however old.
 
     :func:`make_solver` puts every backend behind this unless
     ``shortcut=False``. :attr:`SolverResult.shortcut` tells which path served a
@@ -841,7 +841,8 @@ class ActiveSetShortcut(Solver):
 
     Args:
         backend: The solver of record.
-        tolerance: Acceptance tolerance of the KKT conditions (absolute).
+        tolerance: Acceptance tolerance of the KKT conditions: absolute for
+            the bound and sign checks, scaled as above for the residuals.
 
     Raises:
         ConfigurationError: If ``tolerance`` is not a positive number.
@@ -885,7 +886,17 @@ class ActiveSetShortcut(Solver):
         if status == 0:
             self.hits += 1
             return SolverResult(
-                x, y, z, True, SOLVED, 0, time.perf_counter() - t0, primal, dual, gap, True
+                x=x,
+                y=y,
+                z=z,
+                success=True,
+                status=SOLVED,
+                iterations=0,
+                solve_time=time.perf_counter() - t0,
+                primal_residual=primal,
+                dual_residual=dual,
+                duality_gap=gap,
+                shortcut=True,
             )
         result = self.backend.solve(qp)
         result.solve_time = time.perf_counter() - t0
