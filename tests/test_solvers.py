@@ -535,3 +535,16 @@ def test_shortcut_without_equalities_or_held_rows() -> None:
         assert result.shortcut and result.success
         np.testing.assert_allclose(result.x, x_free, rtol=1e-12)
         assert not result.z.any()
+
+
+def test_osqp_scaling_is_an_option() -> None:
+    backend("osqp")  # skip if missing
+    with pytest.raises(ConfigurationError, match="scaling=-1"):
+        make_solver("osqp", scaling=-1)
+    qp = random_qp(160)
+    for scaling in (0, 10):  # the default (none) and OSQP's own
+        solver = make_solver("osqp", shortcut=False, scaling=scaling)
+        assert solver.settings["scaling"] == scaling  # type: ignore[attr-defined]
+        result = solver.solve(qp)
+        assert_solved(result)
+        assert_close(result.x, reference(qp).x, rtol=1e-5)

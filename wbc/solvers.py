@@ -447,9 +447,15 @@ class OSQPSolver(Solver):
         max_iter: OSQP iteration limit.
         polishing: Run OSQP's solution polishing.
         adaptive_rho: Adapt the ADMM step size.
+        scaling: OSQP's Ruiz equilibration iterations. ``0`` (not OSQP's 10):
+            every ``update`` of ``Px``/``Ax`` rescales the matrices, and on
+            the grasp QPs that took a fifth of the solve with the same
+            iterations and solutions (``benchmarks/cycle_anatomy.py``: OSQP
+            alone 334–344 µs with 10, 282 µs with 0); pass ``scaling=10``
+            for badly scaled problems.
         verbose: Let OSQP print its iterations.
         feasibility_tol: See :class:`Solver`.
-        **settings: Further OSQP settings (``rho``, ``sigma``, ``scaling``,
+        **settings: Further OSQP settings (``rho``, ``sigma``,
             ``time_limit``, ...).
 
     Raises:
@@ -466,12 +472,16 @@ class OSQPSolver(Solver):
         max_iter: int = 20000,
         polishing: bool = True,
         adaptive_rho: bool = True,
+        scaling: int = 0,
         verbose: bool = False,
         feasibility_tol: float = 1e-6,
         **settings: Any,
     ) -> None:
         super().__init__(feasibility_tol=feasibility_tol)
         import osqp
+
+        if not isinstance(scaling, (int, np.integer)) or isinstance(scaling, bool) or scaling < 0:
+            raise ConfigurationError(f"Solver option scaling={scaling!r} must be an integer >= 0")
 
         _check_tolerances(eps_abs, eps_rel)
         _check_positive_int("max_iter", max_iter)
@@ -488,6 +498,7 @@ class OSQPSolver(Solver):
             "adaptive_rho": bool(adaptive_rho),
             "verbose": bool(verbose),
             "warm_starting": True,
+            "scaling": int(scaling),
             **settings,
         }
         self._status = {
