@@ -451,8 +451,8 @@ class OSQPSolver(Solver):
             every ``update`` of ``Px``/``Ax`` rescales the matrices, and on
             the grasp QPs that took a fifth of the solve with the same
             iterations and solutions (``benchmarks/cycle_anatomy.py``: OSQP
-            alone 334–344 µs with 10, 282 µs with 0); pass ``scaling=10``
-            for badly scaled problems.
+            alone 334–344 µs with 10, 269–282 µs with 0); pass
+            ``scaling=10`` for badly scaled problems.
         verbose: Let OSQP print its iterations.
         feasibility_tol: See :class:`Solver`.
         **settings: Further OSQP settings (``rho``, ``sigma``,
