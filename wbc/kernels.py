@@ -15,7 +15,8 @@ where they are used:
 * :func:`dynamics_rows` and :func:`grasp_rows`: the equality rows of
   :class:`wbc.formulation.Formulation`;
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
-* :func:`working_set_solve`: :class:`wbc.solvers.ActiveSetShortcut`;
+* :func:`working_set_solve` and :func:`active_sides`:
+  :class:`wbc.solvers.ActiveSetShortcut`;
 * :func:`rigid_body_terms` and :func:`grasp_contacts`: the rigid-body terms,
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
@@ -1326,6 +1327,29 @@ def working_set_solve(
     return status, primal, dual, gap
 
 
+@_jit
+def active_sides(
+    C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray, z: np.ndarray, out: np.ndarray
+) -> None:
+    """Side of each row of ``l ≤ C x ≤ u`` in a solution (:func:`wbc.solvers.active_rows`).
+
+    ``out[i]`` is ``+1`` if ``z_i > 0`` and ``C_i x ≥ u_i − 1e-6 (1 + |u_i|)``,
+    ``−1`` if ``z_i < 0`` and ``C_i x ≤ l_i + 1e-6 (1 + |l_i|)``, else ``0``
+    (an infinite bound is never active).
+    """
+    n = x.shape[0]
+    for i in range(C.shape[0]):
+        s = 0.0
+        for j in range(n):
+            s += C[i, j] * x[j]
+        side = 0
+        if z[i] > 0.0 and np.isfinite(u[i]) and s >= u[i] - 1e-6 * (1.0 + abs(u[i])):
+            side = 1
+        elif z[i] < 0.0 and np.isfinite(l[i]) and s <= l[i] + 1e-6 * (1.0 + abs(l[i])):
+            side = -1
+        out[i] = side
+
+
 _warm = False
 
 
@@ -1380,6 +1404,7 @@ def warm_up() -> None:
     working_set_solve(
         e, z1, z2, z1, z2, z1, z1, np.zeros(6, dtype=np.int8), 1e-9, z1.copy(), z1.copy(), z1.copy()
     )
+    active_sides(z2, z1, z1, z1, z1, np.zeros(6, dtype=np.int8))
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
     pose_error(np.eye(4), np.eye(4), z1.copy())

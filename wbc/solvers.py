@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigurationError
-from .kernels import bound_scale, working_set_solve
+from .kernels import active_sides, bound_scale, working_set_solve
 from .kernels import kkt_residuals as kkt_residuals_kernel
 from .qp import QuadraticProgram
 
@@ -926,14 +926,13 @@ def active_rows(
     A row counts as active when its multiplier has the side's sign and
     ``C_i x`` is within ``1e-6 (1 + |bound|)`` of the bound, so the small
     multipliers that interior-point backends leave on inactive rows do not
-    count. Returns ``out`` (int8, ``(n_in,)``) filled in.
+    count. Returns ``out`` (int8, ``(n_in,)``) filled in (one compiled call,
+    :func:`wbc.kernels.active_sides`).
     """
     side = np.zeros(qp.n_in, dtype=np.int8) if out is None else out
-    Cx = qp.C @ x
-    with np.errstate(invalid="ignore"):  # inf - inf on unbounded sides compares False
-        upper = (z > 0.0) & (Cx >= qp.u - 1e-6 * (1.0 + np.abs(qp.u)))
-        lower = (z < 0.0) & (Cx <= qp.l + 1e-6 * (1.0 + np.abs(qp.l)))
-    side[:] = upper.astype(np.int8) - lower.astype(np.int8)
+    x = np.ascontiguousarray(x, dtype=float)
+    z = np.ascontiguousarray(z, dtype=float)
+    active_sides(qp.C, qp.l, qp.u, x, z, side)
     return side
 
 
