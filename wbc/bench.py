@@ -134,11 +134,16 @@ def time_compute_all_terms(
     return float(1e6 * np.median(times))
 
 
+def _column(log: Log, key: str, dtype: type = float) -> np.ndarray:
+    """Column ``key`` of ``log``, zeros for a log without it (e.g. no ``record`` hook)."""
+    return log[key] if key in log else np.zeros(log.n, dtype=dtype)
+
+
 def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
     """Timing, solver and real-time figures of one closed-loop log."""
     cols = {
         "model": log["t_model"],
-        "after": log["t_after"] if "t_after" in log else np.zeros(log.n),
+        "after": _column(log, "t_after"),
         "assembly": log["t_assembly"],
         "solve": log["t_solve"],
         "step": log["t_step"],
@@ -151,14 +156,14 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
         stats["first"] = float(1e6 * cols[key][0])
         times[key] = stats
     iterations = log["iterations"]
-    shortcut = log["shortcut"] if "shortcut" in log else np.zeros(log.n, dtype=bool)
+    shortcut = _column(log, "shortcut", dtype=bool)
     wall = float(getattr(log, "wall_time", np.nan))
     # the whole loop per cycle, in means (they add up): the controller cycle, the
     # scenario's hooks, and the rest (the log, MuJoCo's step, the loop itself)
     loop = {
         "cycle": cols["cycle"],
-        "on_tick": log["t_tick"] if "t_tick" in log else np.zeros(log.n),
-        "record": log["t_record"] if "t_record" in log else np.zeros(log.n),
+        "on_tick": _column(log, "t_tick"),
+        "record": _column(log, "t_record"),
     }
     loop_us = {k: float(1e6 * np.mean(v)) if log.n else float("nan") for k, v in loop.items()}
     loop_us["other"] = (1e6 * wall / log.n if log.n else float("nan")) - sum(loop_us.values())
