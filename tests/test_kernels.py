@@ -100,23 +100,7 @@ def test_contact_terms_match_pinocchio_algebra() -> None:
     np.testing.assert_allclose(drift, expected, rtol=1e-12, atol=1e-12)
 
 
-def test_rigid_body_terms_and_bound_scale() -> None:
-    rng = np.random.default_rng(5)
-    S = spd(rng, 7)
-    U = np.triu(S) + np.tril(rng.normal(size=(7, 7)), -1)  # garbage below the diagonal
-    nle, gravity, v = rng.normal(size=(3, 7))
-    J = rng.normal(size=(2, 6, 7))
-    M, h, g, v_pads = (
-        np.full((7, 7), np.nan),
-        np.full(7, np.nan),
-        np.full(7, np.nan),
-        np.zeros((2, 6)),
-    )
-    kernels.rigid_body_terms(np.asfortranarray(U), nle, gravity, J, v, M, h, g, v_pads)
-    np.testing.assert_array_equal(M, S)
-    np.testing.assert_array_equal(h, nle)
-    np.testing.assert_array_equal(g, gravity)
-    np.testing.assert_allclose(v_pads, J @ v, rtol=1e-14)
+def test_bound_scale() -> None:
     b, l, u = np.array([1.0, -3.0]), np.array([-np.inf, -7.0]), np.array([np.inf, 2.0])
     assert kernels.bound_scale(b, l, u) == 7.0
     assert kernels.bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0

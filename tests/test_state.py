@@ -11,7 +11,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import _grasp
 from wbc.exceptions import StateError
+from wbc.model import RobotModel
 from wbc.state import State
 
 DT_FD = 1e-6  # finite-difference step along v [s]
@@ -138,6 +140,48 @@ def test_released_object_inertia_is_the_box(grasp_state: State) -> None:
     state.set_grasp([])
     assert state.contacts == [] and state.J_contacts.shape == (0, 20)
     np.testing.assert_allclose(state.object_inertia, object_own_inertia(state), atol=1e-12)
+
+
+# ---------------------------------------------------------------- rigid-body terms
+
+
+@pytest.mark.parametrize(
+    ("pads", "object_body"), [(("left", "right"), "box"), (("right",), "box"), ((), None)]
+)
+def test_terms_match_pinocchio(pads: tuple[str, ...], object_body: str | None) -> None:
+    """Pad poses, LOCAL Jacobians, twists and drifts, ``M``, ``h``, ``g`` and the
+    object pose, read off views of Pinocchio's data, equal Pinocchio's own calls."""
+    robot = RobotModel.from_mjcf(_grasp.ASSET, pads=pads, object_body=object_body)
+    model = robot.model
+    state, reference = State(robot), model.createData()
+    rng = np.random.default_rng(11)
+    for _ in range(3):  # successive updates: the views follow Pinocchio's data
+        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+        v = rng.normal(size=model.nv)
+        state.update(q, v)
+        pin.computeAllTerms(model, reference, q, v)
+        pin.updateFramePlacements(model, reference)
+        M = np.triu(reference.M) + np.triu(reference.M, 1).T
+        np.testing.assert_allclose(state.M, M, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(state.h, reference.nle, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(state.g, reference.g, rtol=0, atol=1e-12)
+        assert len(state.J_pad) == len(pads)
+        for k, pad in enumerate(robot.pads):
+            f = pad.frame_id
+            J = pin.getFrameJacobian(model, reference, f, pin.LOCAL)
+            a = pin.getFrameAcceleration(model, reference, f, pin.LOCAL).vector
+            assert np.abs(J).max() > 0.1 and np.abs(a).max() > 0.1
+            T = reference.oMf[f].homogeneous
+            np.testing.assert_allclose(state.T_world_pad[k].homogeneous, T, atol=1e-12)
+            np.testing.assert_allclose(state.J_pad[k], J, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(state.v_pad[k], J @ v, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(state.a_pad_drift[k], a, rtol=0, atol=1e-10)
+        if object_body is None:
+            assert state.T_world_object is None
+        else:
+            T = reference.oMf[robot.object_frame_id].homogeneous
+            np.testing.assert_allclose(state.T_world_object.homogeneous, T, atol=1e-12)
+            np.testing.assert_allclose(state.T_world_object_homogeneous, T, atol=1e-12)
 
 
 # ---------------------------------------------------------------- object terms

@@ -17,7 +17,7 @@ where they are used:
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
 * :func:`working_set_solve` and :func:`active_sides`:
   :class:`wbc.solvers.ActiveSetShortcut`;
-* :func:`rigid_body_terms` and :func:`grasp_contacts`: the rigid-body terms,
+* :func:`pinocchio_terms` and :func:`grasp_contacts`: the rigid-body terms,
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
@@ -318,22 +318,55 @@ def kkt_residuals(
 
 
 @_jit
-def rigid_body_terms(
+def pinocchio_terms(
+    v: np.ndarray,
     M_upper: np.ndarray,
     nle: np.ndarray,
     gravity: np.ndarray,
-    J_pads: np.ndarray,
-    v: np.ndarray,
+    J_world: np.ndarray,
+    pad_rotation: tuple,
+    pad_translation: tuple,
+    joint_acceleration: tuple,
+    pad_from_joint: np.ndarray,
+    pad_support: np.ndarray,
+    object_rotation: np.ndarray,
+    object_translation: np.ndarray,
     M: np.ndarray,
     h: np.ndarray,
     g: np.ndarray,
+    T_object: np.ndarray,
+    T_pads: np.ndarray,
+    J_pads: np.ndarray,
     v_pads: np.ndarray,
+    a_pads: np.ndarray,
 ) -> None:
-    """Copies of Pinocchio's terms and the pad twists, for :meth:`wbc.state.State.update`.
+    r"""Every per-tick term of :meth:`wbc.state.State.update` read off Pinocchio's data.
 
-    ``M`` is the symmetric completion of ``M_upper`` (whose upper triangle
-    only is valid), ``h`` and ``g`` copies of ``nle`` and ``gravity``, and
-    ``v_pads[k] = J_pads[k] v``.
+    The arguments are views of a ``pinocchio.Data`` after ``computeAllTerms``
+    and ``updateFramePlacements``; this replaces three Pinocchio calls per pad.
+    With ``(R, p)`` the pad's pose and ``(v_c, ω_c)`` column ``c`` of the
+    world-frame joint Jacobian ``data.J``, the pad's LOCAL Jacobian column is
+    ``(Rᵀ(v_c − p × ω_c), Rᵀω_c)`` on the joints that support the pad and zero
+    elsewhere (``getFrameJacobian(…, LOCAL)``); its LOCAL acceleration at
+    ``q̈ = 0`` is the parent joint's, ``data.a[j]``, moved to the pad by the
+    constant ``Ad(placement⁻¹)`` (``getFrameAcceleration(…, LOCAL)``).
+
+    Args:
+        v: Joint velocities ``(nv,)``.
+        M_upper, nle, gravity, J_world: ``data.M`` (upper triangle valid),
+            ``data.nle``, ``data.g``, ``data.J`` ``(6, nv)``.
+        pad_rotation, pad_translation: Per pad, views of ``data.oMf[f].rotation``
+            ``(3, 3)`` and ``.translation`` ``(3,)`` (tuples; with no pad,
+            tuples of one ignored entry).
+        joint_acceleration: Per pad, a view of ``data.a[parent].vector`` ``(6,)``.
+        pad_from_joint: Per pad, ``placement.toActionMatrixInverse()`` ``(P, 6, 6)``.
+        pad_support: Per pad, which columns of ``v`` move it ``(P, nv)`` bool.
+        object_rotation, object_translation: Views of the object frame's
+            ``data.oMf`` (any ``(3, 3)`` and ``(3,)`` without an object).
+        M, h, g: Written: the symmetric ``M``, copies of ``nle`` and ``gravity``.
+        T_object: Written with the object pose ``(4, 4)``.
+        T_pads, J_pads, v_pads, a_pads: Written, per pad: pose ``(P, 4, 4)``,
+            LOCAL Jacobian ``(P, 6, nv)``, twist ``(P, 6)``, acceleration ``(P, 6)``.
     """
     n = M_upper.shape[0]
     for i in range(n):
@@ -341,12 +374,45 @@ def rigid_body_terms(
         g[i] = gravity[i]
         for j in range(i, n):
             M[i, j] = M[j, i] = M_upper[i, j]
-    for k in range(J_pads.shape[0]):
+    for r in range(3):
+        for c in range(3):
+            T_object[r, c] = object_rotation[r, c]
+        T_object[r, 3] = object_translation[r]
+        T_object[3, r] = 0.0
+    T_object[3, 3] = 1.0
+    for k in range(T_pads.shape[0]):
+        R, p, a = pad_rotation[k], pad_translation[k], joint_acceleration[k]
+        T = T_pads[k]
+        for r in range(3):
+            for c in range(3):
+                T[r, c] = R[r, c]
+            T[r, 3] = p[r]
+            T[3, r] = 0.0
+        T[3, 3] = 1.0
+        J = J_pads[k]
+        for c in range(n):
+            if not pad_support[k, c]:
+                for r in range(6):
+                    J[r, c] = 0.0
+                continue
+            vx, vy, vz = J_world[0, c], J_world[1, c], J_world[2, c]
+            wx, wy, wz = J_world[3, c], J_world[4, c], J_world[5, c]
+            # v − p × ω
+            lx = vx - (p[1] * wz - p[2] * wy)
+            ly = vy - (p[2] * wx - p[0] * wz)
+            lz = vz - (p[0] * wy - p[1] * wx)
+            for r in range(3):
+                J[r, c] = R[0, r] * lx + R[1, r] * ly + R[2, r] * lz
+                J[3 + r, c] = R[0, r] * wx + R[1, r] * wy + R[2, r] * wz
         for r in range(6):
             s = 0.0
-            for j in range(n):
-                s += J_pads[k, r, j] * v[j]
+            for c in range(n):
+                s += J[r, c] * v[c]
             v_pads[k, r] = s
+            s = 0.0
+            for c in range(6):
+                s += pad_from_joint[k, r, c] * a[c]
+            a_pads[k, r] = s
 
 
 @_jit
@@ -1377,17 +1443,6 @@ def warm_up() -> None:
     all_finite(z1, z1)
     finite(z1)
     bound_scale(z1, z1, z1)
-    rigid_body_terms(
-        np.asfortranarray(e),
-        z1,
-        z1,
-        np.zeros((1, 6, 6)),
-        frozen,
-        e.copy(),
-        z1.copy(),
-        z1.copy(),
-        np.zeros((1, 6)),
-    )
     closed_chain_inertia(e, e)
     null_space_projector(e[:3].copy())
     frozen12 = np.zeros(12)

@@ -19,11 +19,15 @@ from .kernels import (
     all_finite,
     closed_chain_inertia,
     grasp_contacts,
-    rigid_body_terms,
+    pinocchio_terms,
     warm_up,
 )
 from .linalg import cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
+
+# the fixed arguments of wbc.kernels.pinocchio_terms (State._views_of_data)
+_A = np.ndarray
+_DataViews = tuple[_A, _A, _A, _A, tuple, tuple, tuple, _A, _A, _A, _A]
 
 
 @dataclass(frozen=True)
@@ -125,11 +129,13 @@ class State:
         self._grasp_cache: tuple = (None, ())  # (grasp, _grasp_constants())
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
-        self.T_world_object: pin.SE3 | None = None
         self._J_contacts_object = self.J_object
         self._T_world_contact = np.zeros((0, 4, 4))
         # per pad: T_world_pad (4, 4), J_pad, v_pad, a_pad_drift; none before update()
         self._pads = (np.zeros((0, 4, 4)), np.zeros((0, 6, self.model.nv)), *np.zeros((2, 0, 6)))
+        self._T_object = np.eye(4)
+        self._data_views = self._views_of_data()
+        self._load_kernel()
         self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
@@ -189,29 +195,79 @@ class State:
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
         self.potential_energy = float(data.potential_energy)
-
-        pads = self.robot.pads
-        P, nv = len(pads), model.nv
+        P, nv = len(self.robot.pads), model.nv
         T_pads, J_pads = np.empty((P, 4, 4)), np.empty((P, 6, nv))
         a_pads, v_pads = np.empty((P, 6)), np.empty((P, 6))
-        oMf = data.oMf
-        for k, pad in enumerate(pads):
-            fid = pad.frame_id
-            T_pads[k] = oMf[fid].homogeneous
-            J_pads[k] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-            a_pads[k] = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector
-        # M from the upper triangle Pinocchio fills, copies of nle and g, J_pad v
         self.M, self.h, self.g = np.empty((nv, nv)), np.empty(nv), np.empty(nv)
-        rigid_body_terms(data.M, data.nle, data.g, J_pads, self.v, self.M, self.h, self.g, v_pads)
+        self._T_object = np.empty((4, 4))
+        # the rest in one compiled call on views of Pinocchio's data
+        outputs = (self.M, self.h, self.g, self._T_object, T_pads, J_pads, v_pads, a_pads)
+        pinocchio_terms(self.v, *self._data_views, *outputs)
         self._pads = (T_pads, J_pads, v_pads, a_pads)
-
-        if self.robot.has_object:
-            self.T_world_object = data.oMf[self.robot.object_frame_id].copy()
-        else:
-            self.T_world_object = None
         self._update_contacts()
         self._cache = {}
         self.tick += 1
+
+    def _views_of_data(self) -> _DataViews:
+        """The arguments of :func:`wbc.kernels.pinocchio_terms` that stay fixed:
+        views of :attr:`data` (Pinocchio writes them in place), the pads'
+        placements in their parent joints and their supporting columns."""
+        model, data = self.model, self.data
+        pads = self.robot.pads
+        X = np.empty((len(pads), 6, 6))
+        support = np.zeros((len(pads), model.nv), dtype=np.bool_)
+        for k, pad in enumerate(pads):
+            frame = model.frames[pad.frame_id]
+            X[k] = frame.placement.toActionMatrixInverse()
+            for j in model.supports[frame.parentJoint]:
+                joint = model.joints[j]
+                if joint.nv > 0:  # the universe has none
+                    support[k, joint.idx_v : joint.idx_v + joint.nv] = True
+        # without an object, the pose read is the universe's (and ignored)
+        object_frame = data.oMf[self.robot.object_frame_id if self.robot.has_object else 0]
+        frames = [p.frame_id for p in pads] or [0]  # the kernel reads none of a stand-in
+        nv = model.nv  # reshaped: Eigen's (6, 1) and (1, 1) arrive as vectors
+        M, J = data.M.reshape(nv, nv), data.J.reshape(6, nv)
+        assert np.shares_memory(M, data.M) and np.shares_memory(J, data.J)
+        return (
+            M,
+            data.nle,
+            data.g,
+            J,
+            tuple(data.oMf[f].rotation for f in frames),
+            tuple(data.oMf[f].translation for f in frames),
+            tuple(data.a[model.frames[f].parentJoint].vector for f in frames),
+            X,
+            support,
+            object_frame.rotation,
+            object_frame.translation,
+        )
+
+    def _load_kernel(self) -> None:
+        """Load :func:`~wbc.kernels.pinocchio_terms` for this robot's number of pads
+        (a tuple length is part of a kernel's type), on scratch outputs."""
+        P, nv = len(self.robot.pads), self.model.nv
+        v = np.zeros(nv)
+        v.setflags(write=False)  # as update() passes it
+        pinocchio_terms(
+            v, *self._data_views, np.empty((nv, nv)), np.empty(nv), np.empty(nv),
+            np.empty((4, 4)), np.empty((P, 4, 4)), np.empty((P, 6, nv)), *np.empty((2, P, 6)),
+        )  # fmt: skip
+
+    @property
+    def T_world_object(self) -> pin.SE3 | None:
+        """Pose of the object (``None`` without object or before :meth:`update`;
+        a copy, built once per tick)."""
+        if not self.robot.has_object or self.tick == 0:
+            return None
+        if "T_world_object" not in self._cache:
+            self._cache["T_world_object"] = pin.SE3(self._T_object)
+        return self._cache["T_world_object"]
+
+    @property
+    def T_world_object_homogeneous(self) -> np.ndarray:
+        """:attr:`T_world_object` as a ``(4, 4)`` array (identity without object)."""
+        return self._T_object
 
     # ------------------------------------------------------ derived (cached)
 
@@ -350,13 +406,13 @@ class State:
         self.J_object = J_co[6 * k :]
         self.v_object = np.zeros(6)
         self._T_world_contact = np.empty((k, 4, 4))
-        if self.T_world_object is None:
+        if not self.robot.has_object:
             J_co.fill(0.0)
             return
         pad_index, T_oc, Ad_co, J_contact = self._grasp_constants()
         T_pads, J_pads, v_pads, a_pads = self._pads
         grasp_contacts(
-            self.T_world_object.homogeneous,
+            self._T_object,
             self.v,
             self.robot.coordinates.object_v_pin,
             T_pads,
