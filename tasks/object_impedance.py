@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
-from wbc.kernels import object_impedance
+from wbc.kernels import object_impedance, quadratic_form
 from wbc.kernels import pose_error as pose_error_kernel
 from wbc.layout import Context
 from wbc.tank import EnergyGate
@@ -151,14 +151,14 @@ class ObjectImpedance(AccelerationTask):
         if state is ctx.state and tick == ctx.state.tick:
             return V
         e = self.error(ctx)
-        return 0.5 * float(e @ self.K @ e)
+        return 0.5 * quadratic_form(self.K, e, e)
 
     def power(self, ctx: Context) -> float:
         """Power of the virtual spring ``eᵀ K ė`` [W] at the current velocity."""
         state, tick, _, P = self._spring
         if state is ctx.state and tick == ctx.state.tick:
             return P
-        return float(self.error(ctx) @ self.K @ self.error_rate(ctx))
+        return quadratic_form(self.K, self.error(ctx), self.error_rate(ctx))
 
     # ------------------------------------------------------------ task
 

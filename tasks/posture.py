@@ -87,11 +87,12 @@ class Posture(Task):
     def _constrained_jacobian(self, ctx: Context) -> np.ndarray:
         """The contact Jacobians stacked over those of :attr:`null_space_of`."""
         state = ctx.state
-        jacobians = [t.jacobian(ctx) for t in self.null_space_of]
+        tasks = self.null_space_of
+        if len(tasks) == 1 and tasks[0].jacobian(ctx) is state.J_object:
+            return state.J_contacts_object  # the object impedance: already stacked
+        jacobians = [t.jacobian(ctx) for t in tasks]
         if not jacobians:
             return state.J_contacts
-        if len(jacobians) == 1 and jacobians[0] is state.J_object:
-            return state.J_contacts_object  # the object impedance: already stacked
         return np.vstack([state.J_contacts, *jacobians])
 
     def projector(self, ctx: Context) -> np.ndarray:
@@ -128,7 +129,7 @@ class Posture(Task):
         assert self.target is not None
         weight = self.weight
         state = ctx.state
-        if np.ndim(weight) == 0:
+        if isinstance(weight, (float, int)):  # a scalar (check_weight makes it a float)
             robot = state.robot
             stiffness = cached_vector(self, "_per_joint", self.stiffness, robot.na)
             J = self._constrained_jacobian(ctx)

@@ -938,8 +938,8 @@ def gate_energy(books: np.ndarray, energy: float) -> float:
 
 
 @_jit
-def _quadratic(K: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """``aᵀ K b``."""
+def quadratic_form(K: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """``aᵀ K b`` (a spring's energy and power)."""
     s = 0.0
     for i in range(a.shape[0]):
         for j in range(b.shape[0]):
@@ -1022,7 +1022,7 @@ def object_impedance(
     if gated and not se3_is_approx(requested, target, 1e-12):
         e_new = np.empty(6)
         pose_error(T_object, requested, e_new)
-        rate = gate_energy(books, 0.5 * (_quadratic(K, e_new, e_new) - _quadratic(K, e, e)))
+        rate = gate_energy(books, 0.5 * (quadratic_form(K, e_new, e_new) - quadratic_form(K, e, e)))
         if rate == 1.0:  # the whole step is paid for
             target[:] = requested
             e[:] = e_new
@@ -1042,7 +1042,7 @@ def object_impedance(
                 for j in range(6):
                     dK[i, j] = min(max(K_target[i, j] - K[i, j], -stiffness_step), stiffness_step)
             if gated:
-                dK *= gate_energy(books, 0.5 * _quadratic(dK, e, e))
+                dK *= gate_energy(books, 0.5 * quadratic_form(dK, e, e))
             K_new = K + dK
             K[:] = 0.5 * (K_new + K_new.T)
     e_dot = v_object - rate * target_velocity
@@ -1055,7 +1055,7 @@ def object_impedance(
     r[1] -= wz * vx - wx * vz
     r[2] -= wx * vy - wy * vx
     add_least_squares(H, g, J_object, r, weights)
-    return rate, reached, r, 0.5 * _quadratic(K, e, e), _quadratic(K, e, e_dot)
+    return rate, reached, r, 0.5 * quadratic_form(K, e, e), quadratic_form(K, e, e_dot)
 
 
 @_jit
@@ -1466,6 +1466,7 @@ def warm_up() -> None:
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
     books = np.array([1.0, 0.0, 0.0, 0.0])
     gate_energy(books, 0.5)
+    quadratic_form(e, z1, z1)
     tank_row(frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 1.0, np.zeros(12))
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
