@@ -318,6 +318,17 @@ def kkt_residuals(
 
 
 @_jit
+def _homogeneous_into(R: np.ndarray, p: np.ndarray, T: np.ndarray) -> None:
+    """``T ← [[R, p], [0, 1]]`` ``(4, 4)``."""
+    for r in range(3):
+        for c in range(3):
+            T[r, c] = R[r, c]
+        T[r, 3] = p[r]
+        T[3, r] = 0.0
+    T[3, 3] = 1.0
+
+
+@_jit
 def pinocchio_terms(
     v: np.ndarray,
     M_upper: np.ndarray,
@@ -374,21 +385,10 @@ def pinocchio_terms(
         g[i] = gravity[i]
         for j in range(i, n):
             M[i, j] = M[j, i] = M_upper[i, j]
-    for r in range(3):
-        for c in range(3):
-            T_object[r, c] = object_rotation[r, c]
-        T_object[r, 3] = object_translation[r]
-        T_object[3, r] = 0.0
-    T_object[3, 3] = 1.0
+    _homogeneous_into(object_rotation, object_translation, T_object)
     for k in range(T_pads.shape[0]):
         R, p, a = pad_rotation[k], pad_translation[k], joint_acceleration[k]
-        T = T_pads[k]
-        for r in range(3):
-            for c in range(3):
-                T[r, c] = R[r, c]
-            T[r, 3] = p[r]
-            T[3, r] = 0.0
-        T[3, 3] = 1.0
+        _homogeneous_into(R, p, T_pads[k])
         J = J_pads[k]
         for c in range(n):
             if not pad_support[k, c]:
