@@ -32,6 +32,7 @@ from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
 from wbc.kernels import object_impedance, quadratic_form
 from wbc.kernels import pose_error as pose_error_kernel
 from wbc.layout import Context
+from wbc.state import State
 from wbc.tank import EnergyGate
 from wbc.task import AccelerationTask, check_pose_reference
 
@@ -135,9 +136,10 @@ class ObjectImpedance(AccelerationTask):
         state = ctx.state
         key = self._error_key
         if key is None or key[0] is not state or key[1] != state.tick:
-            assert self._target is not None and state.T_world_object is not None
+            assert self._target is not None
+            _check_object(state)
             self._e = np.empty(6)
-            pose_error_kernel(state.T_world_object.homogeneous, self._target, self._e)
+            pose_error_kernel(state.T_world_object_homogeneous, self._target, self._e)
             self._error_key = (state, state.tick)
         return self._e
 
@@ -196,7 +198,7 @@ class ObjectImpedance(AccelerationTask):
             self.reset(ctx)
         state = ctx.state
         assert self._target is not None and self._requested is not None
-        assert state.T_world_object is not None
+        _check_object(state)
         gate = self.energy_gate
         if gate is None:
             books, gated = _NO_BOOKS, False
@@ -209,7 +211,7 @@ class ObjectImpedance(AccelerationTask):
             )
         e, D = np.empty(6), np.empty((6, 6))
         self.reference_rate, self._stiffness_reached, r, V, P = object_impedance(
-            state.T_world_object.homogeneous,
+            state.T_world_object_homogeneous,
             state.v_object,
             state.J_object,
             state.object_inertia,
@@ -233,6 +235,11 @@ class ObjectImpedance(AccelerationTask):
         self._e, self.D, self._error_key = e, D, (state, state.tick)
         self._spring = (state, state.tick, V, P)
         return r
+
+
+def _check_object(state: State) -> None:
+    if not state.robot.has_object:
+        raise ConfigurationError("ObjectImpedance needs a model with an object")
 
 
 _NO_BOOKS = np.zeros(4)  # the books passed when no tank gates the task

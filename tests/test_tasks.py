@@ -368,3 +368,22 @@ def test_spring_energy_and_power_of_the_tick_match_their_definitions(grasp_state
     assert task.potential_energy(ctx) == pytest.approx(0.5 * e @ task.K @ e, rel=1e-13)
     assert task.power(ctx) == pytest.approx(e @ task.K @ e_dot, rel=1e-12, abs=1e-15)
     assert 0.5 * e @ task.K @ e > 0.0
+
+
+def test_object_impedance_without_object_is_a_configuration_error() -> None:
+    """A target set by hand does not let the task run on a model without object."""
+    import _grasp
+    from wbc.model import RobotModel
+
+    robot = RobotModel.from_mjcf(_grasp.ASSET, object_body=None)
+    state = State(robot)
+    state.update(pin.neutral(robot.model), np.zeros(robot.nv))
+    ctx = Formulation().context(state, 1e-3)
+    task = ObjectImpedance()
+    with pytest.raises(ConfigurationError, match="needs a model with an object"):
+        task.reset(ctx)
+    task.set_target(pin.SE3.Identity())
+    n = ctx.layout.n
+    for call in (lambda: task.add_to(ctx, np.zeros((n, n)), np.zeros(n)), lambda: task.error(ctx)):
+        with pytest.raises(ConfigurationError, match="needs a model with an object"):
+            call()
