@@ -195,15 +195,11 @@ class State:
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
         self.potential_energy = float(data.potential_energy)
-        P, nv = len(self.robot.pads), model.nv
-        T_pads, J_pads = np.empty((P, 4, 4)), np.empty((P, 6, nv))
-        a_pads, v_pads = np.empty((P, 6)), np.empty((P, 6))
-        self.M, self.h, self.g = np.empty((nv, nv)), np.empty(nv), np.empty(nv)
-        self._T_object = np.empty((4, 4))
         # the rest in one compiled call on views of Pinocchio's data
-        outputs = (self.M, self.h, self.g, self._T_object, T_pads, J_pads, v_pads, a_pads)
+        outputs = self._new_outputs()
         pinocchio_terms(self.v, *self._data_views, *outputs)
-        self._pads = (T_pads, J_pads, v_pads, a_pads)
+        self.M, self.h, self.g, self._T_object, *pads = outputs
+        self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
         self._update_contacts()
         self._cache = {}
         self.tick += 1
@@ -246,12 +242,17 @@ class State:
     def _load_kernel(self) -> None:
         """Load :func:`~wbc.kernels.pinocchio_terms` for this robot's number of pads
         (a tuple length is part of a kernel's type), on scratch outputs."""
-        P, nv = len(self.robot.pads), self.model.nv
-        v = np.zeros(nv)
+        v = np.zeros(self.model.nv)
         v.setflags(write=False)  # as update() passes it
-        pinocchio_terms(
-            v, *self._data_views, np.empty((nv, nv)), np.empty(nv), np.empty(nv),
-            np.empty((4, 4)), np.empty((P, 4, 4)), np.empty((P, 6, nv)), *np.empty((2, P, 6)),
+        pinocchio_terms(v, *self._data_views, *self._new_outputs())
+
+    def _new_outputs(self) -> tuple[np.ndarray, ...]:
+        """Fresh outputs of :func:`~wbc.kernels.pinocchio_terms`: ``M``, ``h``, ``g``,
+        the object pose and, per pad, pose, Jacobian, twist and drift."""
+        P, nv = len(self.robot.pads), self.model.nv
+        return (
+            np.empty((nv, nv)), np.empty(nv), np.empty(nv), np.empty((4, 4)),
+            np.empty((P, 4, 4)), np.empty((P, 6, nv)), np.empty((P, 6)), np.empty((P, 6)),
         )  # fmt: skip
 
     @property
