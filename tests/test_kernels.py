@@ -307,3 +307,28 @@ def test_symmetric_eigen_matches_lapack(seed: int) -> None:
     # repeated eigenvalues (an isotropic stiffness in an isotropic inertia)
     w, V = kernels.symmetric_eigen(np.diag([5.0, 5.0, 5.0, 1.0, 1.0, 1.0]))
     np.testing.assert_array_equal(np.sort(w), [1.0, 1.0, 1.0, 5.0, 5.0, 5.0])
+
+
+def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern() -> None:
+    rng = np.random.default_rng(7)
+    n, m_eq, m_in = 6, 2, 4
+    H = spd(rng, n)
+    A, C = rng.normal(size=(m_eq, n)), rng.normal(size=(m_in, n))
+    A[0, 1] = C[2, 3] = 0.0
+    b, lo, up = rng.normal(size=m_eq), -rng.random(m_in), rng.random(m_in)
+    P_mask = np.triu(np.ones((n, n), dtype=bool))
+    AC_mask = np.vstack([A, C]) != 0.0
+    Px, Ax = np.empty(P_mask.sum()), np.empty(AC_mask.sum())
+    l, u = np.empty(m_eq + m_in), np.empty(m_eq + m_in)
+    assert kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u)
+    # CSC: column by column, rows ascending (what scipy stores for the same pattern)
+    np.testing.assert_array_equal(Px, np.triu(H).T[P_mask.T])
+    np.testing.assert_array_equal(Ax, np.vstack([A, C]).T[AC_mask.T])
+    np.testing.assert_array_equal(l, np.concatenate([b, lo]))
+    np.testing.assert_array_equal(u, np.concatenate([b, up]))
+    C[2, 3] = 1e-12  # any nonzero outside the pattern
+    assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u)
+    C[2, 3] = 0.0
+    H[0, 5] = H[5, 0] = 0.5
+    P_mask[0, 5] = False
+    assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u)

@@ -248,18 +248,24 @@ def test_entries_that_were_zero_may_become_nonzero(name: str) -> None:
     first = solver.solve(sparse)
     assert_solved(first)
     assert_close(first.x, reference(sparse).x)
-    persistent = next(
-        getattr(solver, a) for a in ("_solver", "_qp", "_model") if hasattr(solver, a)
-    )
-    assert persistent is not None
+    def persistent() -> object:
+        return next(getattr(solver, a) for a in ("_solver", "_qp", "_model") if hasattr(solver, a))
+
+    kept = persistent()
+    assert kept is not None
     second = solver.solve(dense)
     assert_solved(second)
     assert_close(second.x, reference(dense).x)
+    if name == "osqp":  # its pattern grew to the dense one: set up once more
+        assert solver.setups == 2 and persistent() is not kept
+        kept = persistent()
     third = solver.solve(sparse)  # and back
     assert_solved(third)
     assert_close(third.x, first.x)
-    # The same backend object served all three problems: updated, not rebuilt.
-    assert persistent in (getattr(solver, a, None) for a in ("_solver", "_qp", "_model"))
+    # The same backend object served the last problems: updated, not rebuilt.
+    assert persistent() is kept
+    if name == "osqp":
+        assert solver.setups == 2
 
 
 @pytest.mark.parametrize("name", ALL_BACKENDS)

@@ -17,6 +17,7 @@ where they are used:
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
 * :func:`working_set_solve` and :func:`active_sides`:
   :class:`wbc.solvers.ActiveSetShortcut`;
+* :func:`sparse_values`: the data of :class:`wbc.solvers.OSQPSolver`;
 * :func:`pinocchio_terms` and :func:`grasp_contacts`: the rigid-body terms,
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
@@ -1272,6 +1273,62 @@ def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[b
 
 
 @_jit
+def sparse_values(
+    H: np.ndarray,
+    A: np.ndarray,
+    C: np.ndarray,
+    b: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    P_mask: np.ndarray,
+    AC_mask: np.ndarray,
+    Px: np.ndarray,
+    Ax: np.ndarray,
+    l_out: np.ndarray,
+    u_out: np.ndarray,
+) -> bool:
+    """Values of a dense QP in a fixed CSC pattern (:class:`wbc.solvers.OSQPSolver`).
+
+    Writes, column by column and in each column by ascending row, the entries
+    of the upper triangle of ``H`` where ``P_mask`` is set into ``Px`` and
+    those of ``[A; C]`` where ``AC_mask`` is set into ``Ax``; and the bounds
+    ``l = [b; lower]``, ``u = [b; upper]``.
+
+    Returns:
+        Whether every entry outside the masks is zero (when not, ``Px`` and
+        ``Ax`` are incomplete: the pattern must grow).
+    """
+    n = H.shape[0]
+    m_eq = A.shape[0]
+    m = m_eq + C.shape[0]
+    pos = 0
+    for j in range(n):
+        for i in range(j + 1):
+            value = H[i, j]
+            if P_mask[i, j]:
+                Px[pos] = value
+                pos += 1
+            elif value != 0.0:
+                return False
+    pos = 0
+    for j in range(n):
+        for i in range(m):
+            value = A[i, j] if i < m_eq else C[i - m_eq, j]
+            if AC_mask[i, j]:
+                Ax[pos] = value
+                pos += 1
+            elif value != 0.0:
+                return False
+    for i in range(m_eq):
+        l_out[i] = b[i]
+        u_out[i] = b[i]
+    for i in range(m - m_eq):
+        l_out[m_eq + i] = lower[i]
+        u_out[m_eq + i] = upper[i]
+    return True
+
+
+@_jit
 def working_set_solve(
     H: np.ndarray,
     g: np.ndarray,
@@ -1460,6 +1517,9 @@ def warm_up() -> None:
         e, z1, z2, z1, z2, z1, z1, np.zeros(6, dtype=np.int8), 1e-9, z1.copy(), z1.copy(), z1.copy()
     )
     active_sides(z2, z1, z1, z1, z1, np.zeros(6, dtype=np.int8))
+    mask = np.ones((6, 6), dtype=np.bool_)
+    sparse_values(e, z2, z2, z1, z1, z1, mask, np.ones((12, 6), dtype=np.bool_), np.zeros(21),
+                  np.zeros(72), np.zeros(12), np.zeros(12))  # fmt: skip
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
     pose_error(np.eye(4), np.eye(4), z1.copy())

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigurationError
-from .kernels import active_sides, bound_scale, working_set_solve
+from .kernels import active_sides, bound_scale, sparse_values, working_set_solve
 from .kernels import kkt_residuals as kkt_residuals_kernel
 from .qp import QuadraticProgram
 
@@ -428,18 +428,25 @@ class ProxSuiteSolver(Solver):
 
 
 class OSQPSolver(Solver):
-    """OSQP 1.x with a fixed, fully dense sparsity pattern.
+    """OSQP 1.x on a sparsity pattern that is kept from cycle to cycle.
 
-    On the first solve (and whenever ``(n, n_eq, n_in)`` changes) the solver is
-    set up with every entry of the upper triangle of ``H`` and of ``[A; C]``
-    stored explicitly in CSC, zeros included, so that entries that are
-    structurally zero now may become nonzero later. Later solves copy the new
-    values into preallocated buffers in the same order and call
-    ``update(q=, l=, u=, Px=, Ax=)``; no sparse matrix is built again. Equality
-    rows are ``b ≤ A x ≤ b``. OSQP warm-starts from its previous iterate
-    (``warm_starting=True``); after a failed solve the iterate is reset to zero.
-    ``±inf`` bounds are fine (the wrapper clips them to ``±OSQP_INFTY = 1e30``).
-    ``H`` is assumed symmetric (only its upper triangle is read).
+    On the first solve the solver is set up with the nonzeros of the upper
+    triangle of ``H`` (its diagonal always) and of ``[A; C]`` as its CSC
+    pattern. Later solves copy the new values into preallocated buffers in
+    pattern order (:func:`wbc.kernels.sparse_values`) and call
+    ``update(q=, l=, u=, Px=, Ax=)``; no sparse matrix is built again. If an
+    entry outside the pattern has become nonzero, the pattern grows to the
+    union of both and OSQP is set up again, warm-started from its last
+    iterate (:attr:`setups` counts these; on the grasp QPs the pattern settles
+    within the first cycles). The QPs of a whole-body controller are sparse
+    (the cone rows touch one contact's wrench; a torque row, one arm), so
+    OSQP factors a quarter of the dense matrix: about 110 µs a solve on the
+    dual-arm grasp instead of about 270 µs with every entry stored
+    (``benchmarks/cycle_anatomy.py``). Equality rows are ``b ≤ A x ≤ b``.
+    OSQP warm-starts from its previous iterate (``warm_starting=True``);
+    after a failed solve the iterate is reset to zero. ``±inf`` bounds are
+    fine (the wrapper clips them to ``±OSQP_INFTY = 1e30``). ``H`` is assumed
+    symmetric (only its upper triangle is read).
 
     Args:
         eps_abs: OSQP absolute tolerance.
@@ -449,10 +456,9 @@ class OSQPSolver(Solver):
         adaptive_rho: Adapt the ADMM step size.
         scaling: OSQP's Ruiz equilibration iterations. ``0`` (not OSQP's 10):
             every ``update`` of ``Px``/``Ax`` rescales the matrices, and on
-            the grasp QPs that took a fifth of the solve with the same
-            iterations and solutions (``benchmarks/cycle_anatomy.py``: OSQP
-            alone 334–344 µs with 10, 269–282 µs with 0); pass
-            ``scaling=10`` for badly scaled problems.
+            the grasp QPs that made a solve about a quarter slower with the
+            same iterations and solutions; pass ``scaling=10`` for badly
+            scaled problems.
         verbose: Let OSQP print its iterations.
         feasibility_tol: See :class:`Solver`.
         **settings: Further OSQP settings (``rho``, ``sigma``,
@@ -506,7 +512,12 @@ class OSQPSolver(Solver):
         }
         self._solver: Any = None
         self._dims: tuple[int, int, int] | None = None
+        self._masks: tuple[np.ndarray, np.ndarray] | None = None
+        self._iterate: tuple[np.ndarray, np.ndarray] | None = None
         self._reset_iterate = False
+        #: How many times the OSQP workspace was set up: the first solve, a
+        #: change of ``(n, n_eq, n_in)``, or a nonzero outside the stored pattern.
+        self.setups = 0
 
     @staticmethod
     def _status_name(member: str) -> str:
@@ -519,49 +530,41 @@ class OSQPSolver(Solver):
         return special.get(member, member.removeprefix("OSQP_").lower())
 
     def reset(self) -> None:
-        """Drop the OSQP workspace; the next solve sets it up again."""
+        """Drop the OSQP workspace and its pattern; the next solve sets it up again."""
         self._solver = None
         self._dims = None
+        self._masks = None
+        self._iterate = None
         self._reset_iterate = False
 
-    def _fill(self, qp: QuadraticProgram) -> None:
-        """Copy ``qp`` into the preallocated OSQP data buffers (pattern order)."""
-        n_eq = qp.n_eq
-        np.take(qp.H, self._P_take, out=self._Px)
-        self._Ax2d[:, :n_eq] = qp.A.T
-        self._Ax2d[:, n_eq:] = qp.C.T
-        self._l[:n_eq] = qp.b
-        self._l[n_eq:] = qp.l
-        self._u[:n_eq] = qp.b
-        self._u[n_eq:] = qp.u
-
     def _setup(self, qp: QuadraticProgram) -> None:
+        """Set OSQP up on the pattern of ``qp``'s nonzeros joined to the stored one."""
         import scipy.sparse as spa
 
         n, m = qp.n, qp.n_eq + qp.n_in
-        # Upper triangle of H, column-major: column j holds rows 0..j.
-        P_rows = np.concatenate([np.arange(j + 1) for j in range(n)]) if n else np.zeros(0, int)
-        P_cols = np.repeat(np.arange(n), np.arange(1, n + 1))
-        P_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
-        self._P_take = P_rows * n + P_cols  # flat (row-major) index into H
-        self._Px = np.empty(P_rows.size)
-        # [A; C] fully dense, column-major: column j holds rows 0..m-1.
-        self._Ax2d = np.empty((n, m))  # row j of the buffer is column j of [A; C]
-        self._Ax = self._Ax2d.reshape(-1)  # a view, same memory
-        A_indices = np.tile(np.arange(m), n)
-        A_indptr = np.arange(n + 1) * m
-        self._l = np.empty(m)
-        self._u = np.empty(m)
-        self._fill(qp)
-        P = spa.csc_matrix((self._Px.copy(), P_rows, P_indptr), shape=(n, n))
-        Amat = spa.csc_matrix((self._Ax.copy(), A_indices, A_indptr), shape=(m, n))
-        if P.nnz != P_rows.size or Amat.nnz != m * n:  # pragma: no cover - scipy guard
-            raise RuntimeError("scipy dropped explicit zeros from the OSQP pattern")
+        AC = np.vstack([qp.A, qp.C]) if m else np.zeros((0, n))
+        P_mask = np.triu(qp.H != 0.0) | np.eye(n, dtype=bool)
+        AC_mask = AC != 0.0
+        if self._masks is not None and self._dims == (n, qp.n_eq, qp.n_in):
+            P_mask |= self._masks[0]
+            AC_mask |= self._masks[1]
+        self._masks = (P_mask, AC_mask)
+        self._Px, self._Ax = np.empty(int(P_mask.sum())), np.empty(int(AC_mask.sum()))
+        self._l, self._u = np.empty(m), np.empty(m)
+        full = sparse_values(
+            qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, P_mask, AC_mask, self._Px, self._Ax,
+            self._l, self._u,
+        )  # fmt: skip
+        assert full  # the masks hold every nonzero of qp
+        P = spa.csc_matrix((self._Px.copy(), *_csc_pattern(P_mask)), shape=(n, n))
+        Amat = spa.csc_matrix((self._Ax.copy(), *_csc_pattern(AC_mask)), shape=(m, n))
         solver = self._osqp_module.OSQP()
         solver.setup(P, qp.g.copy(), Amat, self._l.copy(), self._u.copy(), **self.settings)
+        if self._iterate is not None and self._dims == (n, qp.n_eq, qp.n_in):
+            solver.warm_start(x=self._iterate[0], y=self._iterate[1])
         self._solver = solver
         self._dims = (n, qp.n_eq, qp.n_in)
-        self._reset_iterate = False
+        self.setups += 1
 
     def solve(self, qp: QuadraticProgram) -> SolverResult:
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
@@ -569,15 +572,24 @@ class OSQPSolver(Solver):
         t0 = time.perf_counter()
         n_eq = qp.n_eq
         try:
+            if self._reset_iterate:  # after a failure, start from zero
+                self._iterate = None
+                self._reset_iterate = False
+                fresh = True
+            else:
+                fresh = False
             if self._solver is None or (qp.n, n_eq, qp.n_in) != self._dims:
                 self._setup(qp)
-            else:
-                self._fill(qp)
+            elif sparse_values(
+                qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, *self._masks, self._Px, self._Ax,
+                self._l, self._u,
+            ):  # fmt: skip
                 self._solver.update(q=qp.g, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
-                if self._reset_iterate:
+                if fresh:
                     m = n_eq + qp.n_in
                     self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
-                    self._reset_iterate = False
+            else:  # a nonzero outside the pattern: grow it
+                self._setup(qp)
             out = self._solver.solve(raise_error=False)
             x = np.array(out.x)
             y_all = np.array(out.y)
@@ -590,9 +602,19 @@ class OSQPSolver(Solver):
             return self._failure(qp, exc, t0)
         elapsed = time.perf_counter() - t0
         result = self._result(qp, x, y_all[:n_eq], y_all[n_eq:], status, iterations, elapsed)
-        if not result.success:
+        if result.success:
+            self._iterate = (x, y_all)
+        else:
             self._reset_iterate = True
         return result
+
+
+def _csc_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSC ``(indices, indptr)`` of the set entries of ``mask``, rows ascending per column
+    (the order of :func:`wbc.kernels.sparse_values`)."""
+    cols, rows = np.nonzero(mask.T)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=mask.shape[1]))])
+    return rows.astype(np.int64), indptr.astype(np.int64)
 
 
 class DaqpSolver(Solver):
