@@ -248,6 +248,7 @@ def test_entries_that_were_zero_may_become_nonzero(name: str) -> None:
     first = solver.solve(sparse)
     assert_solved(first)
     assert_close(first.x, reference(sparse).x)
+
     def persistent() -> object:
         return next(getattr(solver, a) for a in ("_solver", "_qp", "_model") if hasattr(solver, a))
 

@@ -572,16 +572,15 @@ class OSQPSolver(Solver):
         t0 = time.perf_counter()
         n_eq = qp.n_eq
         try:
-            if self._reset_iterate:  # after a failure, start from zero
+            fresh = self._reset_iterate  # after a failure, start from zero
+            if fresh:
                 self._iterate = None
                 self._reset_iterate = False
-                fresh = True
-            else:
-                fresh = False
-            if self._solver is None or (qp.n, n_eq, qp.n_in) != self._dims:
+            masks = self._masks
+            if self._solver is None or masks is None or (qp.n, n_eq, qp.n_in) != self._dims:
                 self._setup(qp)
             elif sparse_values(
-                qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, *self._masks, self._Px, self._Ax,
+                qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, masks[0], masks[1], self._Px, self._Ax,
                 self._l, self._u,
             ):  # fmt: skip
                 self._solver.update(q=qp.g, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
