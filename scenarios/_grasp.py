@@ -287,7 +287,8 @@ class GraspScenario(Scenario):
         state.set_grasp()
         controller = self.build_stack(robot, solver=solver)
         self.initial_object = state.T_world_object.copy()  # type: ignore[union-attr]
-        self.impedance.set_target(self.initial_object)
+        self._initial_rotation = self.initial_object.rotation.copy()
+        self.set_reference(self.initial_object.translation)
         self._cone_margins = ConeMargins(
             contact_wrench_cone(
                 inner_friction_coefficient(self.params["object_friction"]),
@@ -299,6 +300,19 @@ class GraspScenario(Scenario):
         return world, state, controller
 
     # ------------------------------------------------------------ schedule helpers
+
+    def set_reference(
+        self,
+        position: np.ndarray,
+        velocity: np.ndarray | None = None,
+        acceleration: np.ndarray | None = None,
+    ) -> None:
+        """Ask the object impedance for the box at ``position`` [m] in its initial
+        orientation, with twist ``velocity`` and its derivative ``acceleration``
+        ``(6,)`` (world frame); the log records what was asked."""
+        R = self._initial_rotation
+        self._reference = (position, R)
+        self.impedance.set_target(pin.SE3(R, position), velocity, acceleration)
 
     def squeeze_setpoint(self, t: float, ramp: float = 0.5) -> float:
         """Squeeze ramps smoothly from 0 to its setpoint over ``ramp`` seconds."""
@@ -312,16 +326,15 @@ class GraspScenario(Scenario):
 
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
         R_object, p_object = world.object_frame()
-        target = self.impedance.requested_target
-        assert target is not None
+        target_position, target_rotation = self._reference
         measured = world.contact_wrenches(state)
         # tangential slip and normal offset of each pad on the box [m]
         offset = world.pad_offsets(state)
         return dict(
             object_position=p_object,
             object_rotation=R_object,
-            target_position=target.translation,
-            target_rotation=target.rotation,
+            target_position=target_position,
+            target_rotation=target_rotation,
             wrench_measured=measured,
             wrench_qp=controller.info.wrenches
             if controller.info.wrenches.size
@@ -334,7 +347,7 @@ class GraspScenario(Scenario):
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
             kinetic_energy=world.kinetic_energy(),
-            external=self._external.copy(),
+            external=self._external,  # the log copies arrays
         )
 
     # ------------------------------------------------------------ metrics

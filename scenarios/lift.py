@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
 from wbc.log import Log
@@ -74,8 +73,7 @@ class Lift(GraspScenario):
         pos, vel, acc = self.reference(t)
         velocity, acceleration = np.zeros(6), np.zeros(6)  # twists: no rotation
         velocity[:3], acceleration[:3] = vel, acc
-        target = pin.SE3(self.initial_object.rotation, pos)
-        self.impedance.set_target(target, velocity, acceleration)
+        self.set_reference(pos, velocity, acceleration)
 
     def metrics(self, log: Log) -> list[Metric]:
         t = log["t"]

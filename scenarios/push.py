@@ -72,7 +72,7 @@ class Push(GraspScenario):
         acc = np.zeros(6)
         vel[2] = p["hold_height"] * ds / self.lift_time
         acc[2] = p["hold_height"] * dds / self.lift_time**2
-        self.impedance.set_target(pin.SE3(self.initial_object.rotation, pos), vel, acc)
+        self.set_reference(pos, vel, acc)
         if p["stiffen_to"] > 0 and t >= ph["force"] + 1.0:
             self.impedance.set_stiffness(translational=p["stiffen_to"])
         force, torque = np.zeros(3), np.zeros(3)

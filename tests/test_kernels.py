@@ -332,3 +332,9 @@ def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern(
     H[0, 5] = H[5, 0] = 0.5
     P_mask[0, 5] = False
     assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u)
+
+
+def test_largest_ratio() -> None:
+    tau, limit = np.array([3.0, -12.0, 0.5]), np.array([10.0, 20.0, 1.0])
+    assert kernels.largest_ratio(tau, limit) == pytest.approx(np.max(np.abs(tau) / limit))
+    assert kernels.largest_ratio(np.zeros(0), np.zeros(0)) == -np.inf

@@ -26,8 +26,16 @@ from .solvers import Solver, SolverResult, make_solver
 from .state import State
 from .task import Task
 
+#: Defaults of :class:`StepInfo`'s solution fields for laws without them (read-only, shared).
+_NO_QDD = np.zeros(0)
+_NO_WRENCHES = np.zeros((0, 6))
+_NO_QDD.flags.writeable = _NO_WRENCHES.flags.writeable = False
 
-@dataclass
+#: The base constraint's ``after_step``, which does nothing (a task may have none).
+_NO_HOOK = Constraint.after_step
+
+
+@dataclass(slots=True)
 class StepInfo:
     """What one control step did.
 
@@ -62,8 +70,8 @@ class StepInfo:
     primal_residual: float = 0.0
     dual_residual: float = 0.0
     duality_gap: float = 0.0
-    qdd: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    wrenches: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    qdd: np.ndarray = field(default_factory=lambda: _NO_QDD)
+    wrenches: np.ndarray = field(default_factory=lambda: _NO_WRENCHES)
     t_assembly: float = 0.0
     t_solve: float = 0.0
     t_step: float = 0.0
@@ -227,6 +235,5 @@ class QPController(Controller):
             return
         ctx = self.formulation.context(state, self.dt)
         for item in (*self.tasks, *self.constraints):
-            hook = getattr(item, "after_step", None)
-            if hook is not None:
-                hook(ctx, self.info)
+            if getattr(type(item), "after_step", _NO_HOOK) is not _NO_HOOK:
+                item.after_step(ctx, self.info)

@@ -18,8 +18,9 @@ where they are used:
 * :func:`working_set_solve` and :func:`active_sides`:
   :class:`wbc.solvers.ActiveSetShortcut`;
 * :func:`sparse_values`: the data of :class:`wbc.solvers.OSQPSolver`;
-* :func:`pinocchio_terms` and :func:`grasp_contacts`: the rigid-body terms,
-  the object and the grasp-contact terms of :class:`wbc.state.State`;
+* :func:`state_terms` (:func:`pinocchio_terms`, then :func:`grasp_contacts`):
+  the rigid-body terms, the object and the grasp-contact terms of
+  :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
   :func:`tank_row` and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
@@ -45,6 +46,34 @@ import numpy as np
 from numba import njit
 
 _jit = njit(cache=True, nogil=True)
+
+
+@_jit
+def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A @ B`` in loops: on 6 × 6 blocks a BLAS call costs more than the arithmetic
+    (from about 18 × 20 on, BLAS is faster)."""
+    n, k = A.shape
+    m = B.shape[1]
+    out = np.zeros((n, m))
+    for i in range(n):
+        for p in range(k):
+            a = A[i, p]
+            for j in range(m):
+                out[i, j] += a * B[p, j]
+    return out
+
+
+@_jit
+def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``A @ x`` in loops (see :func:`_mm`)."""
+    n, k = A.shape
+    out = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for p in range(k):
+            s += A[i, p] * x[p]
+        out[i] = s
+    return out
 
 
 @_jit
@@ -244,14 +273,14 @@ def impedance_terms(
             for k in range(i):
                 s -= L[i, k] * Li[k, c]
             Li[i, c] = s / L[i, i]
-    K_tilde = Li @ K @ Li.T
+    K_tilde = _mm(_mm(Li, K), Li.T)
     omega2, W = symmetric_eigen(0.5 * (K_tilde + K_tilde.T))
-    LW = L @ W
+    LW = _mm(L, W)
     scale = 2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0))
-    D = (LW * scale) @ LW.T
+    D = _mm(LW * scale, LW.T)
     D = 0.5 * (D + D.T)
-    wrench = K @ e + D @ e_dot
-    return D, Li.T @ (Li @ wrench)
+    wrench = _mv(K, e) + _mv(D, e_dot)
+    return D, _mv(Li.T, _mv(Li, wrench))
 
 
 @_jit
@@ -453,9 +482,15 @@ def contact_terms(
         velocity_out: Written with ``ν`` ``(6,)``.
         drift_out: Written with ``J̇ v`` ``(6,)``.
     """
-    v_p = Ad_inv @ v_pad
-    nu = Ad_contact_object @ v_object - v_p
-    drift = -(Ad_inv @ a_pad)
+    # loops, not `@`: on 6-vectors a BLAS call costs more than its arithmetic
+    v_p, nu, drift = np.empty(6), np.empty(6), np.empty(6)
+    for r in range(6):
+        vp, vo, ap = 0.0, 0.0, 0.0
+        for c in range(6):
+            vp += Ad_inv[r, c] * v_pad[c]
+            vo += Ad_contact_object[r, c] * v_object[c]
+            ap += Ad_inv[r, c] * a_pad[c]
+        v_p[r], nu[r], drift[r] = vp, vo - vp, -ap
     # ν × v_p = (ω_ν × v_p,lin + v_ν × ω_p, ω_ν × ω_p)
     v1, w1, v2, w2 = nu[:3], nu[3:], v_p[:3], v_p[3:]
     drift[0] += w1[1] * v2[2] - w1[2] * v2[1] + v1[1] * w2[2] - v1[2] * w2[1]
@@ -464,9 +499,14 @@ def contact_terms(
     drift[3] += w1[1] * w2[2] - w1[2] * w2[1]
     drift[4] += w1[2] * w2[0] - w1[0] * w2[2]
     drift[5] += w1[0] * w2[1] - w1[1] * w2[0]
-    J_out[:] = J_contact - Ad_inv @ J_pad
-    velocity_out[:] = nu
-    drift_out[:] = drift
+    for r in range(6):
+        for c in range(J_pad.shape[1]):
+            s = J_contact[r, c]
+            for i in range(6):
+                s -= Ad_inv[r, i] * J_pad[i, c]
+            J_out[r, c] = s
+        velocity_out[r] = nu[r]
+        drift_out[r] = drift[r]
 
 
 @_jit
@@ -537,8 +577,16 @@ def grasp_contacts(
     Ad_inv = np.zeros((6, 6))
     for j in range(k):
         p = pad_index[j]
-        T_c = T_world_object @ T_object_contact[j]
-        T_world_contact[j] = T_c
+        T_c = T_world_contact[j]
+        T_oc = T_object_contact[j]
+        for r in range(4):
+            for c in range(4):
+                T_c[r, c] = (
+                    T_world_object[r, 0] * T_oc[0, c]
+                    + T_world_object[r, 1] * T_oc[1, c]
+                    + T_world_object[r, 2] * T_oc[2, c]
+                    + T_world_object[r, 3] * T_oc[3, c]
+                )
         T_p = T_pads[p]
         for r in range(3):
             for c in range(3):
@@ -572,6 +620,63 @@ def grasp_contacts(
             drift[rows],
         )
         se3_log(M, error[rows])
+
+
+@_jit
+def state_terms(
+    v: np.ndarray,
+    M_upper: np.ndarray,
+    nle: np.ndarray,
+    gravity: np.ndarray,
+    J_world: np.ndarray,
+    pad_rotation: tuple,
+    pad_translation: tuple,
+    joint_acceleration: tuple,
+    pad_from_joint: np.ndarray,
+    pad_support: np.ndarray,
+    object_rotation: np.ndarray,
+    object_translation: np.ndarray,
+    has_object: bool,
+    object_v: int,
+    pad_index: np.ndarray,
+    T_object_contact: np.ndarray,
+    Ad_contact_object: np.ndarray,
+    J_contact: np.ndarray,
+    M: np.ndarray,
+    h: np.ndarray,
+    g: np.ndarray,
+    T_object: np.ndarray,
+    T_pads: np.ndarray,
+    J_pads: np.ndarray,
+    v_pads: np.ndarray,
+    a_pads: np.ndarray,
+    J_out: np.ndarray,
+    contact_stack: np.ndarray,
+    T_world_contact: np.ndarray,
+    v_object: np.ndarray,
+) -> None:
+    """Every per-tick term of :class:`wbc.state.State`: :func:`pinocchio_terms`, then
+    :func:`grasp_contacts` on its outputs (one call from Python).
+
+    Without an object (``has_object`` false, no contact), ``J_out`` ``(6, nv)``
+    and ``v_object`` are zeroed. ``contact_stack`` ``(3, 6 k)`` holds the
+    ``velocity``, ``drift`` and ``error`` of :func:`grasp_contacts`; the other
+    arguments are theirs.
+    """
+    pinocchio_terms(
+        v, M_upper, nle, gravity, J_world, pad_rotation, pad_translation, joint_acceleration,
+        pad_from_joint, pad_support, object_rotation, object_translation, M, h, g, T_object,
+        T_pads, J_pads, v_pads, a_pads,
+    )  # fmt: skip
+    if not has_object:
+        J_out[:] = 0.0
+        v_object[:] = 0.0
+        return
+    grasp_contacts(
+        T_object, v, object_v, T_pads, J_pads, v_pads, a_pads, pad_index, T_object_contact,
+        Ad_contact_object, J_contact, J_out, contact_stack[0], contact_stack[1],
+        contact_stack[2], T_world_contact, v_object,
+    )  # fmt: skip
 
 
 @_jit
@@ -1254,6 +1359,15 @@ def cone_margins(W: np.ndarray, A: np.ndarray, c: np.ndarray, out: np.ndarray) -
 
 
 @_jit
+def largest_ratio(values: np.ndarray, limit: np.ndarray) -> float:
+    """``max_i |values_i| / limit_i`` (``-inf`` when empty): a torque's use of its limits."""
+    largest = -np.inf
+    for i in range(values.shape[0]):
+        largest = max(largest, abs(values[i]) / limit[i])
+    return largest
+
+
+@_jit
 def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[bool, float]:
     """Clip ``tau`` to ``±limit`` into ``out``; whether ``tau`` is finite, and its excess.
 
@@ -1502,14 +1616,6 @@ def warm_up() -> None:
     bound_scale(z1, z1, z1)
     closed_chain_inertia(e, e)
     null_space_projector(e[:3].copy())
-    frozen12 = np.zeros(12)
-    frozen12.flags.writeable = False
-    grasp_contacts(
-        np.eye(4), frozen12, 0, np.eye(4)[None].copy(), np.zeros((1, 6, 12)), np.zeros((1, 6)),
-        np.zeros((1, 6)), index[:1], np.eye(4)[None].copy(), np.zeros((1, 6, 6)),
-        np.zeros((1, 6, 12)), np.zeros((12, 12)), np.zeros((3, 6))[0], np.zeros((3, 6))[1],
-        np.zeros((3, 6))[2], np.zeros((1, 4, 4)), z1.copy(),
-    )  # fmt: skip
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     grasp_rows(z2, z1, z1, z1, 1.0, 1.0, np.zeros((6, 12)), z1.copy())
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
@@ -1522,6 +1628,7 @@ def warm_up() -> None:
                   np.zeros(72), np.zeros(12), np.zeros(12))  # fmt: skip
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
+    largest_ratio(z1, z1 + 1.0)
     pose_error(np.eye(4), np.eye(4), z1.copy())
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
     books = np.array([1.0, 0.0, 0.0, 0.0])

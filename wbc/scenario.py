@@ -23,6 +23,7 @@ import numpy as np
 
 from .controller import Controller
 from .exceptions import ConfigurationError, StateError
+from .kernels import largest_ratio
 from .log import Log
 from .metrics import Metric
 from .solvers import Solver
@@ -296,7 +297,7 @@ def simulate(
             row = dict(
                 t=t,
                 tau=tau,
-                tau_ratio=float((np.abs(tau) / limit).max()),
+                tau_ratio=largest_ratio(tau, limit),
                 fallback=info.fallback,
                 success=info.success,
                 iterations=info.iterations,

@@ -58,7 +58,7 @@ from .qp import QuadraticProgram
 SOLVED = "solved"
 
 
-@dataclass
+@dataclass(slots=True)
 class SolverResult:
     """Outcome of one QP solve.
 

@@ -15,17 +15,11 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
-from .kernels import (
-    all_finite,
-    closed_chain_inertia,
-    grasp_contacts,
-    pinocchio_terms,
-    warm_up,
-)
+from .kernels import all_finite, closed_chain_inertia, state_terms, warm_up
 from .linalg import cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
 
-# the fixed arguments of wbc.kernels.pinocchio_terms (State._views_of_data)
+# the fixed arguments of wbc.kernels.state_terms read off Pinocchio (State._views_of_data)
 _A = np.ndarray
 _DataViews = tuple[_A, _A, _A, _A, tuple, tuple, tuple, _A, _A, _A, _A]
 
@@ -126,7 +120,7 @@ class State:
         self.t = 0.0
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.model.nv)
-        self._grasp_cache: tuple = (None, ())  # (grasp, _grasp_constants())
+        self._grasp_cache: tuple = (None, ())  # (grasp, _contact_constants())
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
@@ -162,7 +156,7 @@ class State:
             T_world_pad = self.data.oMf[pad.frame_id]
             grasp.append(GraspContact(pad, T_world_object.actInv(T_world_pad)))
         self.grasp = tuple(grasp)
-        self._update_contacts()
+        self._read_terms()  # the contact terms of the new grasp (Pinocchio's data is unchanged)
         self._cache = {}
         self.tick += 1
 
@@ -195,14 +189,20 @@ class State:
         pin.computeAllTerms(model, data, q, v)
         pin.updateFramePlacements(model, data)
         self.potential_energy = float(data.potential_energy)
-        # the rest in one compiled call on views of Pinocchio's data
-        outputs = self._new_outputs()
-        pinocchio_terms(self.v, *self._data_views, *outputs)
-        self.M, self.h, self.g, self._T_object, *pads = outputs
-        self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
-        self._update_contacts()
+        self._read_terms()
         self._cache = {}
         self.tick += 1
+
+    def _read_terms(self) -> None:
+        """Everything else in one compiled call on views of Pinocchio's data
+        (:func:`wbc.kernels.state_terms`), into fresh arrays."""
+        outputs = self._new_outputs()
+        state_terms(self.v, *self._data_views, *self._contact_constants(), *outputs)
+        (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
+        self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
+        self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
+        self.contact_velocity, self.contact_drift, self.contact_error = stacked
+        self._T_world_contact, self.v_object = T_wc, v_object
 
     def _views_of_data(self) -> _DataViews:
         """The arguments of :func:`wbc.kernels.pinocchio_terms` that stay fixed:
@@ -240,19 +240,22 @@ class State:
         )
 
     def _load_kernel(self) -> None:
-        """Load :func:`~wbc.kernels.pinocchio_terms` for this robot's number of pads
+        """Load :func:`~wbc.kernels.state_terms` for this robot's number of pads
         (a tuple length is part of a kernel's type), on scratch outputs."""
         v = np.zeros(self.model.nv)
         v.setflags(write=False)  # as update() passes it
-        pinocchio_terms(v, *self._data_views, *self._new_outputs())
+        state_terms(v, *self._data_views, *self._contact_constants(), *self._new_outputs())
 
     def _new_outputs(self) -> tuple[np.ndarray, ...]:
-        """Fresh outputs of :func:`~wbc.kernels.pinocchio_terms`: ``M``, ``h``, ``g``,
-        the object pose and, per pad, pose, Jacobian, twist and drift."""
-        P, nv = len(self.robot.pads), self.model.nv
+        """Fresh outputs of :func:`~wbc.kernels.state_terms`: ``M``, ``h``, ``g``,
+        the object pose; per pad, pose, Jacobian, twist and drift; the stacked
+        contact and object Jacobians, the contacts' velocity, drift and error,
+        their poses and the object twist."""
+        P, k, nv = len(self.robot.pads), len(self.grasp), self.model.nv
         return (
             np.empty((nv, nv)), np.empty(nv), np.empty(nv), np.empty((4, 4)),
             np.empty((P, 4, 4)), np.empty((P, 6, nv)), np.empty((P, 6)), np.empty((P, 6)),
+            np.empty((6 * k + 6, nv)), np.empty((3, 6 * k)), np.empty((k, 4, 4)), np.empty(6),
         )  # fmt: skip
 
     @property
@@ -371,14 +374,17 @@ class State:
         vx, vy, vz, wx, wy, wz = self.v_object.tolist()
         return np.array([wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx, 0.0, 0.0, 0.0])
 
-    def _grasp_constants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Stacked per grasp contact, fixed while the grasp lasts: pad index ``(k,)``,
-        ``T_object_contact`` ``(k, 4, 4)``, ``Ad(T_object_contact⁻¹)`` ``(k, 6, 6)`` and
-        the contact frame's own Jacobian ``(k, 6, nv)``."""
+    def _contact_constants(self) -> tuple:
+        """The arguments of :func:`~wbc.kernels.state_terms` fixed while the grasp
+        lasts: whether there is an object, its free-flyer's index in ``v``, and
+        per grasp contact the pad index ``(k,)``, ``T_object_contact``
+        ``(k, 4, 4)``, ``Ad(T_object_contact⁻¹)`` ``(k, 6, 6)`` and the contact
+        frame's own Jacobian ``(k, 6, nv)``."""
         grasp, constants = self._grasp_cache
-        if grasp is not self.grasp:
+        if grasp is not self.grasp or not constants:
             k, nv = len(self.grasp), self.model.nv
-            i = self.robot.coordinates.object_v_pin
+            has_object = self.robot.has_object
+            i = self.robot.coordinates.object_v_pin if has_object else 0
             pad_index = np.array([self.robot.pads.index(c.pad) for c in self.grasp], dtype=np.int64)
             T_oc, Ad_co = np.empty((k, 4, 4)), np.empty((k, 6, 6))
             J_contact = np.zeros((k, 6, nv))
@@ -387,50 +393,9 @@ class State:
                 # the contact frame is rigidly attached to the object free-flyer
                 Ad_co[j] = c.T_object_contact.toActionMatrixInverse()
                 J_contact[j, :, i : i + 6] = Ad_co[j]
-            constants = (pad_index, T_oc, Ad_co, J_contact)
+            constants = (has_object, int(i), pad_index, T_oc, Ad_co, J_contact)
             self._grasp_cache = (self.grasp, constants)
         return constants
-
-    def _update_contacts(self) -> None:
-        """Object twist and Jacobian and the stacked contact terms, in one compiled call:
-        :attr:`J_contacts_object`, :attr:`contact_velocity`, :attr:`contact_drift`,
-        :attr:`contact_error` (:func:`wbc.kernels.grasp_contacts`)."""
-        k, nv = len(self.grasp), self.model.nv
-        J_co = np.empty((6 * k + 6, nv))
-        stacked = np.empty((3, 6 * k))
-        self._J_contacts_object = J_co
-        self.contact_velocity, self.contact_drift, self.contact_error = (
-            stacked[0],
-            stacked[1],
-            stacked[2],
-        )
-        self.J_object = J_co[6 * k :]
-        self.v_object = np.zeros(6)
-        self._T_world_contact = np.empty((k, 4, 4))
-        if not self.robot.has_object:
-            J_co.fill(0.0)
-            return
-        pad_index, T_oc, Ad_co, J_contact = self._grasp_constants()
-        T_pads, J_pads, v_pads, a_pads = self._pads
-        grasp_contacts(
-            self._T_object,
-            self.v,
-            self.robot.coordinates.object_v_pin,
-            T_pads,
-            J_pads,
-            v_pads,
-            a_pads,
-            pad_index,
-            T_oc,
-            Ad_co,
-            J_contact,
-            J_co,
-            self.contact_velocity,
-            self.contact_drift,
-            self.contact_error,
-            self._T_world_contact,
-            self.v_object,
-        )
 
     @property
     def contacts(self) -> list[ContactTerms]:
