@@ -236,4 +236,4 @@ class QPController(Controller):
         ctx = self.formulation.context(state, self.dt)
         for item in (*self.tasks, *self.constraints):
             if getattr(type(item), "after_step", _NO_HOOK) is not _NO_HOOK:
-                item.after_step(ctx, self.info)
+                item.after_step(ctx, self.info)  # type: ignore[attr-defined]
