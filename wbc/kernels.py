@@ -18,9 +18,8 @@ where they are used:
 * :func:`working_set_solve` and :func:`active_sides`:
   :class:`wbc.solvers.ActiveSetShortcut`;
 * :func:`sparse_values`: the data of :class:`wbc.solvers.OSQPSolver`;
-* :func:`state_terms` (:func:`pinocchio_terms`, then :func:`grasp_contacts`):
-  the rigid-body terms, the object and the grasp-contact terms of
-  :class:`wbc.state.State`;
+* :func:`state_terms` (with :func:`grasp_contacts`): the rigid-body terms,
+  the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
   :func:`tank_row` and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
@@ -359,7 +358,7 @@ def _homogeneous_into(R: np.ndarray, p: np.ndarray, T: np.ndarray) -> None:
 
 
 @_jit
-def pinocchio_terms(
+def state_terms(
     v: np.ndarray,
     M_upper: np.ndarray,
     nle: np.ndarray,
@@ -372,6 +371,12 @@ def pinocchio_terms(
     pad_support: np.ndarray,
     object_rotation: np.ndarray,
     object_translation: np.ndarray,
+    has_object: bool,
+    object_v: int,
+    pad_index: np.ndarray,
+    T_object_contact: np.ndarray,
+    Ad_contact_object: np.ndarray,
+    J_contact: np.ndarray,
     M: np.ndarray,
     h: np.ndarray,
     g: np.ndarray,
@@ -380,11 +385,16 @@ def pinocchio_terms(
     J_pads: np.ndarray,
     v_pads: np.ndarray,
     a_pads: np.ndarray,
+    J_out: np.ndarray,
+    contact_stack: np.ndarray,
+    T_world_contact: np.ndarray,
+    v_object: np.ndarray,
 ) -> None:
-    r"""Every per-tick term of :meth:`wbc.state.State.update` read off Pinocchio's data.
+    r"""Every per-tick term of :class:`wbc.state.State` read off Pinocchio's data.
 
-    The arguments are views of a ``pinocchio.Data`` after ``computeAllTerms``
-    and ``updateFramePlacements``; this replaces three Pinocchio calls per pad.
+    The Pinocchio arguments are views of a ``pinocchio.Data`` after
+    ``computeAllTerms`` and ``updateFramePlacements``; this replaces three
+    Pinocchio calls per pad.
     With ``(R, p)`` the pad's pose and ``(v_c, ω_c)`` column ``c`` of the
     world-frame joint Jacobian ``data.J``, the pad's LOCAL Jacobian column is
     ``(Rᵀ(v_c − p × ω_c), Rᵀω_c)`` on the joints that support the pad and zero
@@ -408,6 +418,13 @@ def pinocchio_terms(
         T_object: Written with the object pose ``(4, 4)``.
         T_pads, J_pads, v_pads, a_pads: Written, per pad: pose ``(P, 4, 4)``,
             LOCAL Jacobian ``(P, 6, nv)``, twist ``(P, 6)``, acceleration ``(P, 6)``.
+        has_object, object_v, pad_index, T_object_contact, Ad_contact_object,
+        J_contact, J_out, T_world_contact, v_object: Those of
+            :func:`grasp_contacts`, run on the pad terms above when
+            ``has_object``; without an object (no contact) ``J_out``
+            ``(6, nv)`` and ``v_object`` are zeroed.
+        contact_stack: Written ``(3, 6 k)``: the ``velocity``, ``drift`` and
+            ``error`` of :func:`grasp_contacts`.
     """
     n = M_upper.shape[0]
     for i in range(n):
@@ -443,6 +460,15 @@ def pinocchio_terms(
             for c in range(6):
                 s += pad_from_joint[k, r, c] * a[c]
             a_pads[k, r] = s
+    if not has_object:
+        J_out[:] = 0.0
+        v_object[:] = 0.0
+        return
+    grasp_contacts(
+        T_object, v, object_v, T_pads, J_pads, v_pads, a_pads, pad_index, T_object_contact,
+        Ad_contact_object, J_contact, J_out, contact_stack[0], contact_stack[1],
+        contact_stack[2], T_world_contact, v_object,
+    )  # fmt: skip
 
 
 @_jit
@@ -620,63 +646,6 @@ def grasp_contacts(
             drift[rows],
         )
         se3_log(M, error[rows])
-
-
-@_jit
-def state_terms(
-    v: np.ndarray,
-    M_upper: np.ndarray,
-    nle: np.ndarray,
-    gravity: np.ndarray,
-    J_world: np.ndarray,
-    pad_rotation: tuple,
-    pad_translation: tuple,
-    joint_acceleration: tuple,
-    pad_from_joint: np.ndarray,
-    pad_support: np.ndarray,
-    object_rotation: np.ndarray,
-    object_translation: np.ndarray,
-    has_object: bool,
-    object_v: int,
-    pad_index: np.ndarray,
-    T_object_contact: np.ndarray,
-    Ad_contact_object: np.ndarray,
-    J_contact: np.ndarray,
-    M: np.ndarray,
-    h: np.ndarray,
-    g: np.ndarray,
-    T_object: np.ndarray,
-    T_pads: np.ndarray,
-    J_pads: np.ndarray,
-    v_pads: np.ndarray,
-    a_pads: np.ndarray,
-    J_out: np.ndarray,
-    contact_stack: np.ndarray,
-    T_world_contact: np.ndarray,
-    v_object: np.ndarray,
-) -> None:
-    """Every per-tick term of :class:`wbc.state.State`: :func:`pinocchio_terms`, then
-    :func:`grasp_contacts` on its outputs (one call from Python).
-
-    Without an object (``has_object`` false, no contact), ``J_out`` ``(6, nv)``
-    and ``v_object`` are zeroed. ``contact_stack`` ``(3, 6 k)`` holds the
-    ``velocity``, ``drift`` and ``error`` of :func:`grasp_contacts`; the other
-    arguments are theirs.
-    """
-    pinocchio_terms(
-        v, M_upper, nle, gravity, J_world, pad_rotation, pad_translation, joint_acceleration,
-        pad_from_joint, pad_support, object_rotation, object_translation, M, h, g, T_object,
-        T_pads, J_pads, v_pads, a_pads,
-    )  # fmt: skip
-    if not has_object:
-        J_out[:] = 0.0
-        v_object[:] = 0.0
-        return
-    grasp_contacts(
-        T_object, v, object_v, T_pads, J_pads, v_pads, a_pads, pad_index, T_object_contact,
-        Ad_contact_object, J_contact, J_out, contact_stack[0], contact_stack[1],
-        contact_stack[2], T_world_contact, v_object,
-    )  # fmt: skip
 
 
 @_jit

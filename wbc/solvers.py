@@ -545,7 +545,8 @@ class OSQPSolver(Solver):
         AC = np.vstack([qp.A, qp.C]) if m else np.zeros((0, n))
         P_mask = np.triu(qp.H != 0.0) | np.eye(n, dtype=bool)
         AC_mask = AC != 0.0
-        if self._masks is not None and self._dims == (n, qp.n_eq, qp.n_in):
+        same_dims = self._dims == (n, qp.n_eq, qp.n_in)  # then grow the stored pattern
+        if self._masks is not None and same_dims:
             P_mask |= self._masks[0]
             AC_mask |= self._masks[1]
         self._masks = (P_mask, AC_mask)
@@ -560,7 +561,7 @@ class OSQPSolver(Solver):
         Amat = spa.csc_matrix((self._Ax.copy(), *_csc_pattern(AC_mask)), shape=(m, n))
         solver = self._osqp_module.OSQP()
         solver.setup(P, qp.g.copy(), Amat, self._l.copy(), self._u.copy(), **self.settings)
-        if self._iterate is not None and self._dims == (n, qp.n_eq, qp.n_in):
+        if self._iterate is not None and same_dims:
             solver.warm_start(x=self._iterate[0], y=self._iterate[1])
         self._solver = solver
         self._dims = (n, qp.n_eq, qp.n_in)

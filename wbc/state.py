@@ -205,7 +205,7 @@ class State:
         self._T_world_contact, self.v_object = T_wc, v_object
 
     def _views_of_data(self) -> _DataViews:
-        """The arguments of :func:`wbc.kernels.pinocchio_terms` that stay fixed:
+        """The arguments of :func:`wbc.kernels.state_terms` that stay fixed:
         views of :attr:`data` (Pinocchio writes them in place), the pads'
         placements in their parent joints and their supporting columns."""
         model, data = self.model, self.data
@@ -381,7 +381,7 @@ class State:
         ``(k, 4, 4)``, ``Ad(T_object_contact⁻¹)`` ``(k, 6, 6)`` and the contact
         frame's own Jacobian ``(k, 6, nv)``."""
         grasp, constants = self._grasp_cache
-        if grasp is not self.grasp or not constants:
+        if grasp is not self.grasp:
             k, nv = len(self.grasp), self.model.nv
             has_object = self.robot.has_object
             i = self.robot.coordinates.object_v_pin if has_object else 0
