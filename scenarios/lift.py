@@ -6,6 +6,7 @@ Run: ``python scenarios/lift.py`` or ``wbc run lift``.
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 
@@ -32,9 +33,9 @@ class Lift(GraspScenario):
     settle_time = 0.3
     hold_time = 1.0
 
-    @property
+    @cached_property
     def phases(self) -> dict[str, float]:
-        """Start time of each phase [s]."""
+        """Start time of each phase [s] (of the parameters, fixed at construction)."""
         p = self.params
         lift = self.squeeze_time
         circle = lift + p["lift_time"] + self.settle_time
@@ -46,34 +47,29 @@ class Lift(GraspScenario):
         return self.phases["end"]
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Box position, velocity and acceleration targets at ``t`` (world)."""
+        """Box position ``(3,)``, twist ``(6,)`` and twist derivative ``(6,)`` targets
+        at ``t`` (world frame; the box does not rotate)."""
         p, ph = self.params, self.phases
-        p0 = self.initial_object.translation
-        pos, vel, acc = p0.copy(), np.zeros(3), np.zeros(3)
-        s, ds, dds = min_jerk((t - ph["lift"]) / p["lift_time"])
-        pos[2] += p["lift_height"] * s
-        vel[2] = p["lift_height"] * ds / p["lift_time"]
-        acc[2] = p["lift_height"] * dds / p["lift_time"] ** 2
+        vel, acc = np.zeros(6), np.zeros(6)
+        h, T_lift = p["lift_height"], p["lift_time"]
+        s, ds, dds = min_jerk((t - ph["lift"]) / T_lift)
+        # math: scalars, once a cycle
+        z, vel[2], acc[2] = h * s, h * ds / T_lift, h * dds / T_lift**2
         T = p["circle_time"]
         s, ds, dds = min_jerk((t - ph["circle"]) / T)
         theta, dtheta, ddtheta = 2 * math.pi * s, 2 * math.pi * ds / T, 2 * math.pi * dds / T**2
         r = p["circle_radius"]
-        cos, sin = math.cos(theta), math.sin(theta)  # math: scalars, once a cycle
+        cos, sin = math.cos(theta), math.sin(theta)
         # circle through the start point: centre at p0 - (r, 0)
-        pos[0] += r * (cos - 1.0)
-        pos[1] += r * sin
-        vel[0] = -r * sin * dtheta
-        vel[1] = r * cos * dtheta
+        pos = self.initial_object.translation + (r * (cos - 1.0), r * sin, z)
+        vel[0], vel[1] = -r * sin * dtheta, r * cos * dtheta
         acc[0] = -r * (cos * dtheta**2 + sin * ddtheta)
         acc[1] = r * (-sin * dtheta**2 + cos * ddtheta)
         return pos, vel, acc
 
     def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:
         self.internal.set_squeeze(self.squeeze_setpoint(t, self.squeeze_time))
-        pos, vel, acc = self.reference(t)
-        velocity, acceleration = np.zeros(6), np.zeros(6)  # twists: no rotation
-        velocity[:3], acceleration[:3] = vel, acc
-        self.set_reference(pos, velocity, acceleration)
+        self.set_reference(*self.reference(t))
 
     def metrics(self, log: Log) -> list[Metric]:
         t = log["t"]

@@ -8,6 +8,8 @@ Run: ``python scenarios/push.py`` or ``wbc run push``.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import pinocchio as pin
 
@@ -47,8 +49,9 @@ class Push(GraspScenario):
     #: The steady displacement is averaged over the last part of each push [s].
     steady_window = 0.5
 
-    @property
+    @cached_property
     def phases(self) -> dict[str, float]:
+        """Start time of each phase [s] (of the parameters, fixed at construction)."""
         p = self.params
         force = self.squeeze_time + self.lift_time + self.settle_time
         torque = force + p["push_time"] + self.release_time
@@ -65,22 +68,16 @@ class Push(GraspScenario):
     def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:
         p, ph = self.params, self.phases
         self.internal.set_squeeze(self.squeeze_setpoint(t, self.squeeze_time))
-        s, ds, dds = min_jerk((t - self.squeeze_time) / self.lift_time)
-        pos = self.initial_object.translation.copy()
-        pos[2] += p["hold_height"] * s
-        vel = np.zeros(6)
-        acc = np.zeros(6)
-        vel[2] = p["hold_height"] * ds / self.lift_time
-        acc[2] = p["hold_height"] * dds / self.lift_time**2
-        self.set_reference(pos, vel, acc)
+        h, T = p["hold_height"], self.lift_time
+        s, ds, dds = min_jerk((t - self.squeeze_time) / T)
+        vel, acc = np.zeros(6), np.zeros(6)
+        vel[2], acc[2] = h * ds / T, h * dds / T**2
+        self.set_reference(self.initial_object.translation + (0.0, 0.0, h * s), vel, acc)
         if p["stiffen_to"] > 0 and t >= ph["force"] + 1.0:
             self.impedance.set_stiffness(translational=p["stiffen_to"])
-        force, torque = np.zeros(3), np.zeros(3)
-        if ph["force"] <= t < ph["force"] + p["push_time"]:
-            force[0] = p["push_force"]
-        if ph["torque"] <= t < ph["torque"] + p["push_time"]:
-            torque[2] = p["push_torque"]
-        self.push(world, force, torque)
+        force = p["push_force"] if ph["force"] <= t < ph["force"] + p["push_time"] else 0.0
+        torque = p["push_torque"] if ph["torque"] <= t < ph["torque"] + p["push_time"] else 0.0
+        self.push(world, np.array([force, 0.0, 0.0]), np.array([0.0, 0.0, torque]))
 
     def _windows(self, t: np.ndarray, start: float) -> tuple[np.ndarray, np.ndarray]:
         """Masks of the steady window before a push and at the end of it."""

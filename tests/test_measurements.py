@@ -201,3 +201,21 @@ def test_log_columns_keep_their_dtypes_and_copy_arrays() -> None:
     assert log.n == 3
     with pytest.raises(KeyError, match="no column 'q'"):
         log["q"]
+
+
+def test_log_array_columns_grow_promote_and_check_shapes() -> None:
+    log = Log()
+    n = 2500  # beyond the first capacity, twice
+    for k in range(n):
+        log.append(k=k, row=np.full(2, k, dtype=np.int64))
+    np.testing.assert_array_equal(log["k"], np.arange(n))
+    np.testing.assert_array_equal(log["row"], np.repeat(np.arange(n), 2).reshape(n, 2))
+    assert log["row"].dtype == np.int64
+    log.append(k=n, row=np.array([0.5, 1.5]))  # a float row promotes the int column
+    assert log["row"].dtype == np.float64 and log.n == n + 1
+    np.testing.assert_array_equal(log["row"][-2:], [[n - 1, n - 1], [0.5, 1.5]])
+    with pytest.raises(ConfigurationError, match=r"column 'row' holds values of shape \(2,\)"):
+        log.append(k=0, row=np.zeros(3))
+    with pytest.raises(ConfigurationError, match=r"shape \(2,\), got shape \(1,\)"):
+        log.append(k=0, row=[1.0])  # no silent broadcast
+    assert log.n == n + 1 and log["k"].shape == (n + 1,)  # no partial row
