@@ -105,6 +105,9 @@ class Controller(abc.ABC):
         self.fallback_damping = float(fallback_damping)
         self.clip_tolerance = float(clip_tolerance)
         self.info = StepInfo(tau=np.zeros(robot.na))
+        # the torques a step's info holds until the step sets its own (read-only, shared)
+        self._no_tau = np.zeros(robot.na)
+        self._no_tau.flags.writeable = False
 
     def reset(self, state: State) -> None:  # noqa: B027 - optional hook
         """Called once before the first step."""
@@ -125,12 +128,12 @@ class Controller(abc.ABC):
     def step(self, state: State) -> np.ndarray:
         """Torques to send: the law's, or the safe torque if the law fails."""
         t0 = time.perf_counter()
-        self.info = StepInfo(tau=np.zeros(self.robot.na))
+        self.info = StepInfo(tau=self._no_tau)
         try:
             raw = np.ascontiguousarray(self.compute(state), dtype=float)
-            if raw.shape != (self.robot.na,):
+            if raw.shape != self._no_tau.shape:
                 raise WbcError(f"{self.name} returned torques of shape {raw.shape}")
-            tau = np.empty(self.robot.na)
+            tau = np.empty(raw.shape)
             finite, excess = clip_torques(raw, self.robot.torque_limit, tau)
             if not finite:
                 raise WbcError(f"{self.name} returned non-finite torques")

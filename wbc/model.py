@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import mujoco
@@ -276,9 +277,9 @@ class RobotModel:
         """Pinocchio velocity dimension."""
         return int(self.model.nv)
 
-    @property
+    @cached_property
     def na(self) -> int:
-        """Number of actuated joints."""
+        """Number of actuated joints (read per control cycle: kept after the first)."""
         return int(self.actuated_v.size)
 
     @property
