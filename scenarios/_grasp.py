@@ -297,6 +297,7 @@ class GraspScenario(Scenario):
             )
         )
         self._external = np.zeros(6)
+        self._no_wrenches = np.zeros((len(state.grasp), 6))  # logged for a law without any
         return world, state, controller
 
     # ------------------------------------------------------------ schedule helpers
@@ -325,49 +326,66 @@ class GraspScenario(Scenario):
     # ------------------------------------------------------------ logging
 
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
+        """What MuJoCo measured and the controller did this cycle, as it is: the
+        metrics derive cone margins, slip and squeeze from it after the run
+        (:meth:`measured`), so the control loop pays for no more than the copies."""
         R_object, p_object = world.object_frame()
         target_position, target_rotation = self._reference
-        measured = world.contact_wrenches(state)
-        # tangential slip and normal offset of each pad on the box [m]
-        offset = world.pad_offsets(state)
+        wrenches = controller.info.wrenches
         return dict(
             object_position=p_object,
             object_rotation=R_object,
             target_position=target_position,
             target_rotation=target_rotation,
-            wrench_measured=measured,
-            wrench_qp=controller.info.wrenches
-            if controller.info.wrenches.size
-            else np.zeros((2, 6)),
-            cone_margin=self._cone_margins(measured),
-            squeeze_measured=float(measured[:, 2].sum()) / len(measured),
+            wrench_measured=world.contact_wrenches(state),
+            wrench_qp=wrenches if wrenches.size else self._no_wrenches,
+            # origin of each contact frame in its pad's frame: x, y the tangential
+            # slip of the pad on the box since the grasp, z its normal offset [m]
+            pad_offset=world.pad_offsets(state),
             squeeze_setpoint=self.internal.squeeze,
-            slip=np.hypot(offset[:, 0], offset[:, 1]),
-            normal_offset=offset[:, 2],
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
             kinetic_energy=world.kinetic_energy(),
             external=self._external,  # the log copies arrays
         )
 
+    def measured(self, log: Log) -> dict[str, np.ndarray]:
+        """Per-cycle grasp quantities derived from the log's MuJoCo measurements.
+
+        Returns:
+            ``cone_margin`` ``(N, k)`` [-] of each pad's measured wrench in its
+            contact wrench cone (true friction, full pad); ``squeeze`` ``(N,)``
+            [N], the mean pad normal force; ``slip`` ``(N, k)`` [m], each pad's
+            tangential displacement on the box since the grasp.
+        """
+        wrenches = log["wrench_measured"]
+        n, k = wrenches.shape[:2]
+        offset = log["pad_offset"]
+        return {
+            "cone_margin": self._cone_margins(wrenches.reshape(n * k, 6)).reshape(n, k),
+            "squeeze": wrenches[:, :, 2].mean(axis=1),
+            "slip": np.hypot(offset[:, :, 0], offset[:, :, 1]),
+        }
+
     # ------------------------------------------------------------ metrics
 
     def grasp_metrics(self, log: Log, hold: np.ndarray) -> list[Metric]:
         """Metrics every box scenario shares (``hold``: mask of the holding cycles)."""
-        squeeze_error = np.abs(log["squeeze_measured"] - log["squeeze_setpoint"]) / np.maximum(
+        measured = self.measured(log)
+        squeeze_error = np.abs(measured["squeeze"] - log["squeeze_setpoint"]) / np.maximum(
             log["squeeze_setpoint"], 1e-9
         )
         return [
             at_most(
                 "slip_max",
-                1e3 * float(log["slip"].max()),
+                1e3 * float(measured["slip"].max()),
                 1.0,
                 "mm",
                 "largest tangential hand-box displacement since grasp (MuJoCo poses)",
             ),
             at_least(
                 "cone_margin_min",
-                masked_min(log["cone_margin"].min(axis=1), hold),
+                masked_min(measured["cone_margin"].min(axis=1), hold),
                 0.2,
                 "-",
                 "smallest contact wrench cone margin while holding (MuJoCo contact forces, "

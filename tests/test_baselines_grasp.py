@@ -160,7 +160,8 @@ def test_constrained_osc_lift_fails_only_where_it_has_no_cone(osc_lift: tuple) -
     metrics, log = osc_lift
     m = by_name(metrics)
     assert not m["slip_max"].ok
-    slip = log["slip"].max(axis=1)
+    offset = log["pad_offset"]  # tangential slip in x, y
+    slip = np.hypot(offset[:, :, 0], offset[:, :, 1]).max(axis=1)
     t = log["t"]
     early = slip[t <= 0.25].max()
     assert early >= 0.97 * slip.max()  # all of it during the squeeze ramp
