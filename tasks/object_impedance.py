@@ -76,6 +76,8 @@ class ObjectImpedance(AccelerationTask):
         self.reference_rate = 1.0  # share of the requested reference motion granted by the tank
         self.energy_gate: EnergyGate | None = None  # set by wbc.constraints.EnergyTank
         self.D = np.zeros((6, 6))
+        # eigenvectors of the last damping design, its next one's starting guess
+        self._basis = np.eye(6)
         self._e = np.zeros(6)  # pose error to the target in force ...
         self._error_key: tuple | None = None  # ... for this (state, tick)
         self._spring: tuple = (None, -1, 0.0, 0.0)  # (state, tick, ½eᵀKe, eᵀKė) of the last tick
@@ -231,6 +233,7 @@ class ObjectImpedance(AccelerationTask):
             g,
             e,
             D,
+            self._basis,
         )
         self._e, self.D, self._error_key = e, D, (state, state.tick)
         self._spring = (state, state.tick, V, P)

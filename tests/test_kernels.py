@@ -36,10 +36,18 @@ def test_impedance_terms_match_the_damping_design(zeta: float) -> None:
     K = np.diag([1000.0, 800.0, 1200.0, 30.0, 25.0, 40.0])
     Lambda = spd(rng, 6, 1.0)
     e, e_dot = rng.normal(size=6), rng.normal(size=6)
-    D, acc = kernels.impedance_terms(K, Lambda, zeta, e, e_dot)
+    basis = np.eye(6)
+    D, acc = kernels.impedance_terms(K, Lambda, zeta, e, e_dot, basis)
     D_ref = damping_from_ratio(K, Lambda, zeta)
     np.testing.assert_allclose(D, D_ref, rtol=0, atol=1e-9 * np.abs(K).max())
     np.testing.assert_allclose(acc, np.linalg.solve(Lambda, K @ e + D_ref @ e_dot), rtol=1e-8)
+    # the next tick starts from these eigenvectors: same design, to round-off
+    Lambda_next = Lambda + 1e-3 * spd(rng, 6, 1.0)
+    D_warm, acc_warm = kernels.impedance_terms(K, Lambda_next, zeta, e, e_dot, basis)
+    D_cold, acc_cold = kernels.impedance_terms(K, Lambda_next, zeta, e, e_dot, np.eye(6))
+    np.testing.assert_allclose(D_warm, D_cold, rtol=0, atol=1e-12 * np.abs(K).max())
+    np.testing.assert_allclose(acc_warm, acc_cold, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(D_warm, damping_from_ratio(K, Lambda_next, zeta), atol=1e-9 * 1e3)
 
 
 def test_null_space_projector() -> None:
@@ -307,6 +315,23 @@ def test_symmetric_eigen_matches_lapack(seed: int) -> None:
     # repeated eigenvalues (an isotropic stiffness in an isotropic inertia)
     w, V = kernels.symmetric_eigen(np.diag([5.0, 5.0, 5.0, 1.0, 1.0, 1.0]))
     np.testing.assert_array_equal(np.sort(w), [1.0, 1.0, 1.0, 5.0, 5.0, 5.0])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_symmetric_eigen_from_a_guess(seed: int) -> None:
+    """From the eigenvectors of a nearby matrix, a rough guess, or a guess that
+    lost orthonormality: the same decomposition as from scratch."""
+    rng = np.random.default_rng(200 + seed)
+    X = rng.normal(size=(6, 6))
+    A = X + X.T
+    _, V_near = kernels.symmetric_eigen(A + 1e-4 * (X @ X.T))
+    Q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    for guess in (V_near, Q, V_near + 1e-6 * rng.normal(size=(6, 6))):
+        V = guess.copy()
+        w = kernels.symmetric_eigen_from(A, V)
+        np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(V.T @ V, np.eye(6), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, rtol=0, atol=1e-13)
 
 
 def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern() -> None:

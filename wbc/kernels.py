@@ -199,13 +199,47 @@ def symmetric_eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigen-decomposition ``A = V diag(w) Vᵀ`` of a symmetric ``A`` (``V`` orthonormal).
 
     Cyclic Jacobi rotations (Golub & Van Loan §8.5), for the small matrices
-    of the control cycle (6×6: a few sweeps, about 1 µs, where LAPACK's
-    ``dsyevd`` through ``np.linalg.eigh`` costs several). Unsorted; the
+    of the control cycle (6×6: a few sweeps, about 3 µs, where LAPACK's
+    ``dsyevd`` through ``np.linalg.eigh`` costs more). Unsorted; the
     iteration stops when the off-diagonal part is below 1e-15 of ``‖A‖``.
     """
+    V = np.eye(A.shape[0])
+    return _jacobi(A.copy(), V), V
+
+
+@_jit
+def symmetric_eigen_from(A: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """:func:`symmetric_eigen` started from a guess ``V`` of the eigenvectors.
+
+    ``V`` (square, near orthonormal: the eigenvectors of a nearby matrix,
+    such as the same matrix one control tick earlier) is orthonormalised
+    (modified Gram–Schmidt), the Jacobi rotations then act on ``Vᵀ A V``,
+    which is almost diagonal: a sweep or two instead of several. On return
+    ``V`` holds the eigenvectors, ``A = V diag(w) Vᵀ``; returns ``w``.
+    """
     n = A.shape[0]
-    a = A.copy()
-    V = np.eye(n)
+    for j in range(n):
+        for k in range(j):
+            s = 0.0
+            for i in range(n):
+                s += V[i, k] * V[i, j]
+            for i in range(n):
+                V[i, j] -= s * V[i, k]
+        s = 0.0
+        for i in range(n):
+            s += V[i, j] * V[i, j]
+        s = 1.0 / np.sqrt(s)
+        for i in range(n):
+            V[i, j] *= s
+    return _jacobi(_mm(_mm(V.T, A), V), V)
+
+
+@_jit
+def _jacobi(a: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Cyclic Jacobi rotations on the symmetric ``a`` (overwritten) until its
+    off-diagonal part is below 1e-15 of its norm, accumulated into ``V``
+    (``V ← V J₁ J₂ …``); returns the diagonal."""
+    n = a.shape[0]
     total = 0.0
     for i in range(n):
         for j in range(n):
@@ -240,12 +274,17 @@ def symmetric_eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     w = np.empty(n)
     for i in range(n):
         w[i] = a[i, i]
-    return w, V
+    return w
 
 
 @_jit
 def impedance_terms(
-    K: np.ndarray, Lambda: np.ndarray, zeta: float, e: np.ndarray, e_dot: np.ndarray
+    K: np.ndarray,
+    Lambda: np.ndarray,
+    zeta: float,
+    e: np.ndarray,
+    e_dot: np.ndarray,
+    basis: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""Damping of ratio ``ζ`` and the acceleration ``Λ⁻¹ (K e + D ė)``.
 
@@ -259,6 +298,10 @@ def impedance_terms(
         zeta: Damping ratio ``ζ ≥ 0``.
         e: Error ``(n,)``.
         e_dot: Error rate ``(n,)``.
+        basis: Guess of ``W`` ``(n, n)``, orthonormal (the identity, or the
+            ``W`` of the previous control tick: ``Λ`` and ``K`` change
+            little between ticks, so the eigen-decomposition starts almost
+            done, :func:`symmetric_eigen_from`); overwritten with ``W``.
 
     Returns:
         ``(D, Λ⁻¹ (K e + D ė))``.
@@ -273,8 +316,8 @@ def impedance_terms(
                 s -= L[i, k] * Li[k, c]
             Li[i, c] = s / L[i, i]
     K_tilde = _mm(_mm(Li, K), Li.T)
-    omega2, W = symmetric_eigen(0.5 * (K_tilde + K_tilde.T))
-    LW = _mm(L, W)
+    omega2 = symmetric_eigen_from(0.5 * (K_tilde + K_tilde.T), basis)
+    LW = _mm(L, basis)
     scale = 2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0))
     D = _mm(LW * scale, LW.T)
     D = 0.5 * (D + D.T)
@@ -1076,6 +1119,7 @@ def object_impedance(
     g: np.ndarray,
     e: np.ndarray,
     D: np.ndarray,
+    basis: np.ndarray,
 ) -> tuple[float, bool, np.ndarray, float, float]:
     r"""One tick of :class:`wbc.tasks.ObjectImpedance`, its cost added to ``H``, ``g``.
 
@@ -1085,7 +1129,9 @@ def object_impedance(
     (``ramp``), then the pose error ``e``, the damping ``D`` of ratio ``ζ``
     (:func:`impedance_terms`) and ``½‖J_o q̈ + J̇_o v − ν̇_des‖²_W`` with
     ``ν̇_des = r a_d − Λ⁻¹(K e + D ė)``, ``ė = ν − r ν_d``. ``target``, ``K``,
-    ``books``, ``H``, ``g``, ``e`` and ``D`` are updated in place.
+    ``books``, ``H``, ``g``, ``e`` and ``D`` are updated in place, and
+    ``basis``, the eigenvectors of the damping design, warm-starts it
+    (:func:`impedance_terms`).
 
     Returns:
         ``(reference rate r, whether K has reached K_target, ν̇_des − J̇_o v,
@@ -1121,7 +1167,7 @@ def object_impedance(
             K_new = K + dK
             K[:] = 0.5 * (K_new + K_new.T)
     e_dot = v_object - rate * target_velocity
-    D_new, acceleration = impedance_terms(K, Lambda, zeta, e, e_dot)
+    D_new, acceleration = impedance_terms(K, Lambda, zeta, e, e_dot, basis)
     D[:] = D_new
     vx, vy, vz = v_object[0], v_object[1], v_object[2]
     wx, wy, wz = v_object[3], v_object[4], v_object[5]
@@ -1608,7 +1654,7 @@ def warm_up() -> None:
     H, g = np.zeros((12, 12)), np.zeros(12)
     object_impedance(
         T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
-        1.0, 1.0, z1 + 1.0, books, True, True, H, g, z1.copy(), e.copy(),
+        1.0, 1.0, z1 + 1.0, books, True, True, H, g, z1.copy(), e.copy(), e.copy(),
     )  # fmt: skip
     posture(e[:3].copy(), frozen, frozen, index[:3], index[:3], z1[:3], z1[:3], 1.0, 1.0, H, g)
     add_block(z2.copy(), z1.copy(), 0, e, 1.0, z1)
