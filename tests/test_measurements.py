@@ -211,8 +211,9 @@ def test_log_array_columns_grow_promote_and_check_shapes() -> None:
     np.testing.assert_array_equal(log["k"], np.arange(n))
     np.testing.assert_array_equal(log["row"], np.repeat(np.arange(n), 2).reshape(n, 2))
     assert log["row"].dtype == np.int64
-    log.append(k=n, row=np.array([0.5, 1.5]))  # a float row promotes the int column
-    assert log["row"].dtype == np.float64 and log.n == n + 1
+    log.append(row=np.array([0.5, 1.5]), k=n)  # a float row promotes the int column
+    assert log["row"].dtype == np.float64 and log.n == n + 1  # (keys in any order)
+    assert log["k"][-1] == n
     np.testing.assert_array_equal(log["row"][-2:], [[n - 1, n - 1], [0.5, 1.5]])
     with pytest.raises(ConfigurationError, match=r"column 'row' holds values of shape \(2,\)"):
         log.append(k=0, row=np.zeros(3))

@@ -18,6 +18,17 @@ _INITIAL_CAPACITY = 1024
 _SCALARS = frozenset({float, int, bool, np.float64, np.int64, np.bool_})
 
 
+class _Block:
+    """An array column: its storage ``(capacity, *shape)``, and the dtype and shape an
+    ndarray needs to be written unchecked."""
+
+    __slots__ = ("data", "dtype", "shape", "key")
+
+    def __init__(self, key: str, first: np.ndarray) -> None:
+        self.data = np.empty((_INITIAL_CAPACITY, *first.shape), first.dtype)
+        self.dtype, self.shape, self.key = first.dtype, first.shape, key
+
+
 class Log:
     """Columns of per-cycle values.
 
@@ -35,10 +46,9 @@ class Log:
 
     def __init__(self) -> None:
         self._lists: dict[str, list[Any]] = {}  # scalar columns
-        self._blocks: dict[str, np.ndarray] = {}  # array columns, (capacity, *shape)
-        # per array column: the (dtype, shape) an ndarray is written unchecked with
-        self._fast: dict[str, tuple[np.dtype, tuple[int, ...]]] = {}
-        self._keys: dict[str, None] = {}  # every column, in the first row's order
+        self._blocks: dict[str, _Block] = {}  # array columns
+        self._order: tuple[str, ...] = ()  # the first row's keys, in its order
+        self._slots: list[list[Any] | _Block] = []  # the columns, in that order
         self._arrays: dict[str, np.ndarray] = {}  # list columns as arrays, until the next row
         self._capacity = 0
         self.n = 0
@@ -50,29 +60,34 @@ class Log:
             ConfigurationError: If the keys differ from the first row's, or a
                 value's shape from its array column's.
         """
-        lists, blocks, fast, n = self._lists, self._blocks, self._fast, self.n
+        n = self.n
         if not n:
             self._start(values)
-        elif values.keys() != self._keys.keys():
-            missing = set(self._keys) ^ set(values)
-            raise ConfigurationError(f"log row keys differ from the first row's: {sorted(missing)}")
-        elif n == self._capacity:
-            for key, block in blocks.items():
-                blocks[key] = np.concatenate([block, np.empty_like(block)])
-            self._capacity *= 2
+        elif tuple(values) != self._order:
+            if values.keys() != set(self._order):
+                missing = set(self._order) ^ set(values)
+                raise ConfigurationError(
+                    f"log row keys differ from the first row's: {sorted(missing)}"
+                )
+            values = {key: values[key] for key in self._order}
+        if n == self._capacity:
+            self._grow()
         try:
-            for key, value in values.items():
-                column = lists.get(key)
-                if column is not None:
+            for value, slot in zip(values.values(), self._slots, strict=True):
+                if isinstance(slot, list):  # of scalars
                     if type(value) not in _SCALARS:  # kept as a copy, sorted out by numpy.array
                         value = np.array(value, copy=True)
-                    column.append(value)
+                    slot.append(value)
                     continue
-                if type(value) is not np.ndarray or (value.dtype, value.shape) != fast[key]:
-                    self._admit(key, value)
-                blocks[key][n] = value
+                if (
+                    type(value) is not np.ndarray
+                    or value.dtype != slot.dtype
+                    or value.shape != slot.shape
+                ):
+                    self._admit(slot, value)
+                slot.data[n] = value
         except Exception:
-            for column in lists.values():  # no partial row
+            for column in self._lists.values():  # no partial row
                 del column[n:]
             raise
         self.n = n + 1
@@ -82,53 +97,59 @@ class Log:
     def _start(self, values: dict[str, Any]) -> None:
         """Make the columns of the first row's keys."""
         self._capacity = _INITIAL_CAPACITY
-        self._keys = dict.fromkeys(values)
+        self._order = tuple(values)
         for key, value in values.items():
             if type(value) in _SCALARS:
-                self._lists[key] = []
+                column: list[Any] = []
+                self._lists[key] = column
+                self._slots.append(column)
             else:
-                first = np.asarray(value)
-                self._blocks[key] = np.empty((_INITIAL_CAPACITY, *first.shape), first.dtype)
-                self._fast[key] = (first.dtype, first.shape)
+                block = self._blocks[key] = _Block(key, np.asarray(value))
+                self._slots.append(block)
 
-    def _admit(self, key: str, value: Any) -> None:
-        """Promote array column ``key`` if ``value`` needs a wider dtype.
+    def _grow(self) -> None:
+        """Double every array column's room."""
+        for block in self._blocks.values():
+            block.data = np.concatenate([block.data, np.empty_like(block.data)])
+        self._capacity *= 2
+
+    @staticmethod
+    def _admit(block: _Block, value: Any) -> None:
+        """Promote an array column if ``value`` needs a wider dtype.
 
         Raises:
             ConfigurationError: If ``value``'s shape is not the column's.
         """
-        block = self._blocks[key]
         value = np.asarray(value)
-        if value.shape != block.shape[1:]:
+        if value.shape != block.shape:
             raise ConfigurationError(
-                f"log column {key!r} holds values of shape {block.shape[1:]}, "
+                f"log column {block.key!r} holds values of shape {block.shape}, "
                 f"got shape {value.shape}"
             )
         dtype = np.result_type(block.dtype, value.dtype)
         if dtype != block.dtype:
-            self._blocks[key] = block.astype(dtype)
-            self._fast[key] = (dtype, block.shape[1:])
+            block.data, block.dtype = block.data.astype(dtype), dtype
 
     def __getitem__(self, key: str) -> np.ndarray:
         """The column ``key``, shape ``(n_rows, ...)``."""
         if key in self._blocks:
-            return self._blocks[key][: self.n]
+            return self._blocks[key].data[: self.n]
         if key not in self._lists:
-            raise KeyError(f"no column {key!r} in the log; columns are {sorted(self._keys)}")
+            raise KeyError(f"no column {key!r} in the log; columns are {sorted(self._order)}")
         if key not in self._arrays:
             self._arrays[key] = np.array(self._lists[key])
         return self._arrays[key]
 
     def __contains__(self, key: object) -> bool:
-        return key in self._keys
+        return key in self._lists or key in self._blocks
 
     def keys(self) -> list[str]:
         """Column names."""
-        return list(self._keys)
+        return list(self._order)
 
     def save(self, path: str | Path) -> None:
         """Write every column to a compressed ``.npz`` file."""
-        arrays = {k: self[k] for k in self._keys}
+        arrays = {k: self[k] for k in self._order}
         np.savez_compressed(Path(path), **arrays)  # type: ignore[arg-type]
 
 
