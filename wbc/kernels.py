@@ -357,6 +357,31 @@ def kkt_residuals(
     All three are NaN if ``x`` is not finite.
     """
     n = x.shape[0]
+    Cx = np.empty(C.shape[0])
+    for i in range(C.shape[0]):
+        r = 0.0
+        for j in range(n):
+            r += C[i, j] * x[j]
+        Cx[i] = r
+    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, Cx)
+
+
+@_jit
+def _kkt_residuals(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    Cx: np.ndarray,
+) -> tuple[float, float, float]:
+    """:func:`kkt_residuals` with ``C x`` given (a caller that has it already)."""
+    n = x.shape[0]
     for j in range(n):
         if not np.isfinite(x[j]):
             return np.nan, np.nan, np.nan
@@ -373,16 +398,17 @@ def kkt_residuals(
         primal = max(primal, abs(r))
         gap += b[i] * y[i]
     for i in range(C.shape[0]):
-        r = 0.0
-        for j in range(n):
-            r += C[i, j] * x[j]
-            dual[j] += C[i, j] * z[i]
+        r = Cx[i]
+        zi = z[i]
+        if zi != 0.0:  # an inactive row adds nothing to Hx + g + Aᵀy + Cᵀz
+            for j in range(n):
+                dual[j] += C[i, j] * zi
         primal = max(primal, r - u[i], l[i] - r)
         # u·[z]⁺ + l·[z]⁻ over finite bounds
-        if z[i] > 0.0 and np.isfinite(u[i]):
-            gap += u[i] * z[i]
-        elif z[i] < 0.0 and np.isfinite(l[i]):
-            gap += l[i] * z[i]
+        if zi > 0.0 and np.isfinite(u[i]):
+            gap += u[i] * zi
+        elif zi < 0.0 and np.isfinite(l[i]):
+            gap += l[i] * zi
     dual_residual = 0.0
     for j in range(n):
         dual_residual = max(dual_residual, abs(dual[j]))
@@ -1554,7 +1580,12 @@ def working_set_solve(
         y[i] = nu[i]
     status = 0
     k = m_eq
+    Cx = np.empty(m_in)  # for the checks here and the residuals
     for i in range(m_in):
+        s = 0.0
+        for j in range(n):
+            s += C[i, j] * x[j]
+        Cx[i] = s
         if side[i] != 0:
             z[i] = nu[k]
             k += 1
@@ -1562,14 +1593,11 @@ def working_set_solve(
                 status = 3
         else:
             z[i] = 0.0
-            s = 0.0
-            for j in range(n):
-                s += C[i, j] * x[j]
             if (s > u[i] + tolerance or s < l[i] - tolerance) and status == 0:
                 status = 2
     if status != 0:
         return status, np.nan, np.nan, np.nan
-    primal, dual, gap = kkt_residuals(H, g, A, b, C, l, u, x, y, z)
+    primal, dual, gap = _kkt_residuals(H, g, A, b, C, l, u, x, y, z, Cx)
     # round-off grows with the problem's numbers
     if not (
         primal <= tolerance * (1.0 + bound_scale(b, l, u))

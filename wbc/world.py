@@ -71,6 +71,14 @@ class MujocoWorld(World):
         )
         self._pad_geom_ids = {p.name: self.model.geom(p.geom).id for p in robot.pads}
         self._pad_site_ids = {p.name: self.model.site(p.site).id for p in robot.pads}
+        # the actuators' controls, as a slice where their ids run in order (a
+        # view of MjData's buffer, which stays put: written every cycle)
+        ids = robot.actuator_ids
+        contiguous = ids.size > 0 and np.array_equal(ids, np.arange(ids[0], ids[0] + ids.size))
+        self._controls = self.data.ctrl
+        self._actuators: slice | np.ndarray = (
+            slice(int(ids[0]), int(ids[0]) + ids.size) if contiguous else ids
+        )
         self._grasp: tuple[GraspContact, ...] = ()
         self._grasp_geometry = _GraspGeometry.of(
             (), self._pad_geom_ids, self._pad_site_ids, self.model.ngeom
@@ -119,7 +127,7 @@ class MujocoWorld(World):
         return self.robot.coordinates.state_from_mujoco(self.data.qpos, self.data.qvel)
 
     def write(self, tau: np.ndarray) -> None:
-        self.data.ctrl[self.robot.actuator_ids] = tau
+        self._controls[self._actuators] = tau
 
     def set_object_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
         """External wrench on the object at its centre of mass, world frame [N, N·m]."""
