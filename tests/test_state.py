@@ -142,6 +142,25 @@ def test_released_object_inertia_is_the_box(grasp_state: State) -> None:
     np.testing.assert_allclose(state.object_inertia, object_own_inertia(state), atol=1e-12)
 
 
+def test_terms_are_overwritten_in_place_and_resized_with_the_grasp(grasp_state: State) -> None:
+    """Like Pinocchio's ``Data``: the next update writes the same arrays (no
+    allocation per tick); a grasp of another size gets arrays of its size."""
+    rng = np.random.default_rng(12)
+    state = grasped_state(grasp_state, np.zeros(20), np.zeros(20))
+    M, J_c, drift, q = state.M, state.J_contacts, state.contact_drift, state.q
+    M_before = M.copy()
+    state.update(
+        pin.integrate(state.model, state.q, 0.1 * rng.normal(size=20)), rng.normal(size=20)
+    )
+    assert state.M is M and np.shares_memory(state.J_contacts, J_c)
+    assert state.contact_drift is drift and np.abs(drift).max() > 0.0
+    assert not np.allclose(M, M_before)  # the new tick's values
+    assert state.q is not q  # q and v are each tick's copies
+    state.set_grasp(["left"])
+    assert state.J_contacts.shape == (6, 20) and state.contact_drift.shape == (6,)
+    assert state.J_object.shape == (6, 20)
+
+
 # ---------------------------------------------------------------- rigid-body terms
 
 

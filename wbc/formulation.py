@@ -34,7 +34,7 @@ from .state import State
 from .task import Task
 
 
-@dataclass
+@dataclass(slots=True)
 class RowBlock:
     """Where one constraint's rows sit in the assembled QP."""
 
@@ -43,7 +43,7 @@ class RowBlock:
     rows: slice
 
 
-@dataclass
+@dataclass(slots=True)
 class Assembly:
     """An assembled QP with its context and row map."""
 

@@ -69,7 +69,7 @@ class Layout:
         raise AttributeError(name)
 
 
-@dataclass
+@dataclass(slots=True)
 class Context:
     """Everything a task or constraint reads in one tick.
 

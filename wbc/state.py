@@ -85,7 +85,11 @@ class PadKinematics:
 class State:
     """Robot state of one control tick and the rigid-body terms derived from it.
 
-    Call :meth:`update` once per tick; then read the attributes.
+    Call :meth:`update` once per tick; then read the attributes. The arrays
+    of the rigid-body terms (``M``, ``h``, ``g``, the pad, object and contact
+    terms) are, like Pinocchio's ``Data``, overwritten in place by the next
+    :meth:`update` (no allocation per tick); copy what must outlive its tick.
+    ``q`` and ``v`` are each tick's own copies.
 
     Attributes:
         robot: The setup.
@@ -121,6 +125,7 @@ class State:
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.model.nv)
         self._grasp_cache: tuple = (None, ())  # (grasp, _contact_constants())
+        self._outputs: tuple[np.ndarray, ...] = ()  # of state_terms, reused while they fit
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
@@ -195,14 +200,17 @@ class State:
 
     def _read_terms(self) -> None:
         """Everything else in one compiled call on views of Pinocchio's data
-        (:func:`wbc.kernels.state_terms`), into fresh arrays."""
-        outputs = self._new_outputs()
+        (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
+        (new ones when the grasp's size changed)."""
+        outputs = self._outputs
+        if not outputs or outputs[9].shape[1] != 6 * len(self.grasp):  # the contact stack
+            outputs = self._outputs = self._new_outputs()
+            (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
+            self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
+            self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
+            self.contact_velocity, self.contact_drift, self.contact_error = stacked
+            self._T_world_contact, self.v_object = T_wc, v_object
         state_terms(self.v, *self._data_views, *self._contact_constants(), *outputs)
-        (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
-        self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
-        self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
-        self.contact_velocity, self.contact_drift, self.contact_error = stacked
-        self._T_world_contact, self.v_object = T_wc, v_object
 
     def _views_of_data(self) -> _DataViews:
         """The arguments of :func:`wbc.kernels.state_terms` that stay fixed:
