@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
-from wbc.kernels import object_impedance, quadratic_form
+from wbc.kernels import object_impedance, quadratic_form, spring_energy
 from wbc.kernels import pose_error as pose_error_kernel
 from wbc.layout import Context
 from wbc.state import State
@@ -154,8 +154,11 @@ class ObjectImpedance(AccelerationTask):
         state, tick, V, _ = self._spring
         if state is ctx.state and tick == ctx.state.tick:
             return V
-        e = self.error(ctx)
-        return 0.5 * quadratic_form(self.K, e, e)
+        if self._target is None:
+            self.reset(ctx)
+        assert self._target is not None
+        _check_object(ctx.state)
+        return spring_energy(ctx.state.T_world_object_homogeneous, self._target, self.K)
 
     def power(self, ctx: Context) -> float:
         """Power of the virtual spring ``eᵀ K ė`` [W] at the current velocity."""

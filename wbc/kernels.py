@@ -1092,6 +1092,14 @@ def quadratic_form(K: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 
 @_jit
+def spring_energy(T: np.ndarray, T_target: np.ndarray, K: np.ndarray) -> float:
+    """``½ eᵀ K e`` of the pose error ``e`` of ``T`` to ``T_target`` (:func:`pose_error`)."""
+    e = np.empty(6)
+    pose_error(T, T_target, e)
+    return 0.5 * quadratic_form(K, e, e)
+
+
+@_jit
 def tank_row(
     v: np.ndarray,
     g: np.ndarray,
@@ -1677,6 +1685,7 @@ def warm_up() -> None:
     books = np.array([1.0, 0.0, 0.0, 0.0])
     gate_energy(books, 0.5)
     quadratic_form(e, z1, z1)
+    spring_energy(np.eye(4), np.eye(4), e)
     tank_row(frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 1.0, np.zeros(12))
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
