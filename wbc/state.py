@@ -125,7 +125,9 @@ class State:
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.model.nv)
         self._grasp_cache: tuple = (None, ())  # (grasp, _contact_constants())
-        self._outputs: tuple[np.ndarray, ...] = ()  # of state_terms, reused while they fit
+        # the outputs of state_terms, reused while the grasp keeps its number of contacts
+        self._outputs: tuple[np.ndarray, ...] = ()
+        self._outputs_contacts = -1
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
@@ -203,8 +205,9 @@ class State:
         (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
         (new ones when the grasp's size changed)."""
         outputs = self._outputs
-        if not outputs or outputs[9].shape[1] != 6 * len(self.grasp):  # the contact stack
+        if self._outputs_contacts != len(self.grasp):
             outputs = self._outputs = self._new_outputs()
+            self._outputs_contacts = len(self.grasp)
             (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
             self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
             self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
