@@ -64,7 +64,7 @@ def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 @_jit
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``A @ x`` in loops (see :func:`_mm`)."""
+    """``A @ x`` in loops (see :func:`_mm`), each row summed in column order."""
     n, k = A.shape
     out = np.empty(n)
     for i in range(n):
@@ -356,14 +356,7 @@ def kkt_residuals(
 
     All three are NaN if ``x`` is not finite.
     """
-    n = x.shape[0]
-    Cx = np.empty(C.shape[0])
-    for i in range(C.shape[0]):
-        r = 0.0
-        for j in range(n):
-            r += C[i, j] * x[j]
-        Cx[i] = r
-    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, Cx)
+    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, _mv(C, x))
 
 
 @_jit
@@ -1588,12 +1581,8 @@ def working_set_solve(
         y[i] = nu[i]
     status = 0
     k = m_eq
-    Cx = np.empty(m_in)  # for the checks here and the residuals
+    Cx = _mv(C, x)  # for the checks here and the residuals
     for i in range(m_in):
-        s = 0.0
-        for j in range(n):
-            s += C[i, j] * x[j]
-        Cx[i] = s
         if side[i] != 0:
             z[i] = nu[k]
             k += 1
@@ -1601,7 +1590,7 @@ def working_set_solve(
                 status = 3
         else:
             z[i] = 0.0
-            if (s > u[i] + tolerance or s < l[i] - tolerance) and status == 0:
+            if (Cx[i] > u[i] + tolerance or Cx[i] < l[i] - tolerance) and status == 0:
                 status = 2
     if status != 0:
         return status, np.nan, np.nan, np.nan
@@ -1625,11 +1614,9 @@ def active_sides(
     ``−1`` if ``z_i < 0`` and ``C_i x ≤ l_i + 1e-6 (1 + |l_i|)``, else ``0``
     (an infinite bound is never active).
     """
-    n = x.shape[0]
+    Cx = _mv(C, x)
     for i in range(C.shape[0]):
-        s = 0.0
-        for j in range(n):
-            s += C[i, j] * x[j]
+        s = Cx[i]
         side = 0
         if z[i] > 0.0 and np.isfinite(u[i]) and s >= u[i] - 1e-6 * (1.0 + abs(u[i])):
             side = 1
