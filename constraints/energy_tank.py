@@ -37,7 +37,7 @@ import numpy as np
 
 from wbc.constraint import Constraint, Inequality
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import tank_row
+from wbc.kernels import tank_row, tank_work
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -103,7 +103,7 @@ class EnergyTank(Constraint):
         self.enabled = bool(enabled)
         self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
-        self._last: tuple[np.ndarray, float] | None = None  # (q_a, U) at the last compute
+        self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
         self._V = 0.0
         self._no_lower_bound = np.array([-np.inf])  # the row is one-sided
         for spring in self.springs:
@@ -169,10 +169,15 @@ class EnergyTank(Constraint):
         """Book the energy of the step just taken (measured motion, applied torque)."""
         if self._last is None:
             return
-        q_a, U = self._last
-        tau = np.asarray(info.tau)  # type: ignore[attr-defined]
+        q, U = self._last
+        tau = np.ascontiguousarray(info.tau, dtype=np.float64)  # type: ignore[attr-defined]
         state = ctx.state
-        work = float(tau @ (state.q_actuated - q_a)) - (state.potential_energy - U)
+        q_index = state.robot.actuated_q
+        if tau.shape != q_index.shape:
+            raise ConfigurationError(
+                f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
+            )
+        work = tank_work(tau, state.q, q, q_index) - (state.potential_energy - U)
         V = self.spring_energy(ctx)
         self._book(-(work + V - self._V))
         self._V = V
@@ -187,7 +192,7 @@ class EnergyTank(Constraint):
         self._V = V
         self.gate.new_tick()
         books = self.gate.books
-        self._last = (state.q_actuated, state.potential_energy)  # a fresh array each tick
+        self._last = (state.q, state.potential_energy)  # q: the tick's own copy
         if not self.enabled:
             return Inequality.empty(ctx.layout.n)
         # never ask for more than "inject nothing": if the zero-order-hold error

@@ -131,7 +131,10 @@ def test_rows_of_the_assembly(solved: Solved) -> None:
 
 def test_torque_is_the_affine_map_of_x(solved: Solved) -> None:
     ctx, x, state = solved.assembly.ctx, solved.x, solved.state
-    np.testing.assert_array_equal(solved.tau, ctx.tau_matrix @ x + ctx.tau_offset)
+    # the controller's torque is exactly the map's; the map is T x + t₀ up to
+    # the round-off of its summation order (one compiled loop, not BLAS)
+    np.testing.assert_array_equal(solved.tau, ctx.torques(x))
+    np.testing.assert_allclose(solved.tau, ctx.tau_matrix @ x + ctx.tau_offset, rtol=1e-14, atol=0)
     np.testing.assert_array_equal(solved.controller.info.tau, solved.tau)
     # the actuated rows of the dynamics, written out
     qdd, lam = x[:20], x[20:]
@@ -139,6 +142,16 @@ def test_torque_is_the_affine_map_of_x(solved: Solved) -> None:
     np.testing.assert_allclose(solved.tau, f[solved.actuated], rtol=0, atol=1e-10)
     np.testing.assert_allclose(solved.controller.info.qdd, qdd, atol=0)
     np.testing.assert_allclose(solved.controller.info.wrenches, lam.reshape(2, 6), atol=0)
+
+
+def test_torque_map_names_a_decision_vector_of_the_wrong_size(solved: Solved) -> None:
+    from wbc.exceptions import ConfigurationError
+
+    ctx = solved.assembly.ctx
+    with pytest.raises(ConfigurationError, match=r"x has shape \(31,\), expected \(32,\)"):
+        ctx.torques(np.zeros(31))
+    # any array-like of the right size is taken, as float64
+    np.testing.assert_array_equal(ctx.torques(list(solved.x)), solved.tau)
 
 
 def test_full_dynamics_hold(solved: Solved) -> None:

@@ -30,6 +30,14 @@ def test_closed_chain_inertia_rejects_an_indefinite_inertia() -> None:
         kernels.closed_chain_inertia(M, np.eye(8)[:6])
 
 
+def test_closed_chain_inertia_rejects_jacobians_that_lost_rank() -> None:
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(18, 20))
+    J[3] = J[1]  # a contact row repeated: J M⁻¹ Jᵀ is singular up to round-off
+    with pytest.raises(np.linalg.LinAlgError, match="rank loss"):
+        kernels.closed_chain_inertia(spd(rng, 20), J)
+
+
 @pytest.mark.parametrize("zeta", [0.0, 0.3, 1.0])
 def test_impedance_terms_match_the_damping_design(zeta: float) -> None:
     rng = np.random.default_rng(1)

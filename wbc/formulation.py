@@ -27,7 +27,7 @@ import numpy as np
 
 from .constraint import Constraint, Equality, Inequality
 from .exceptions import ConfigurationError
-from .kernels import dynamics_rows, grasp_rows
+from .kernels import dynamics_rows, equality_rows
 from .layout import Context, Layout
 from .qp import QuadraticProgram
 from .state import State
@@ -123,19 +123,18 @@ class Formulation:
         columns are not (they are zero: the caller zeroes them once).
         """
         state = ctx.state
-        un = state.robot.unactuated_v
-        m = un.size
-        J_c = state.J_contacts
-        dynamics_rows(state.M, state.h, J_c, un, -1.0, A, b)
-        grasp_rows(
-            J_c,
+        equality_rows(
+            state.M,
+            state.h,
+            state.J_contacts,
+            state.robot.unactuated_v,
             state.contact_drift,
             state.contact_velocity,
             state.contact_error,
             self.contact_damping,
             self.contact_stiffness,
-            A[m:],
-            b[m:],
+            A,
+            b,
         )
 
     def equalities(self, ctx: Context) -> list[tuple[str, Equality]]:

@@ -12,7 +12,8 @@ where they are used:
   :func:`wbc.damping.damping_from_ratio` and the acceleration of
   :class:`wbc.tasks.ObjectImpedance`;
 * :func:`null_space_projector`: :meth:`wbc.tasks.Posture.projector`;
-* :func:`dynamics_rows` and :func:`grasp_rows`: the equality rows of
+* :func:`dynamics_rows`, :func:`grasp_rows` and :func:`equality_rows`
+  (both in one call): the torque map and the equality rows of
   :class:`wbc.formulation.Formulation`;
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
 * :func:`working_set_solve` and :func:`active_sides`:
@@ -22,7 +23,9 @@ where they are used:
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
-  :func:`tank_row` and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
+  :func:`tank_row`, :func:`tank_work` (:class:`wbc.constraints.EnergyTank`)
+  and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
+* :func:`affine`: the torque map :meth:`wbc.layout.Context.torques`;
 * SE(3) algebra: :func:`log3`, :func:`pose_error`, :func:`se3_log`,
   :func:`se3_exp`, :func:`se3_interpolate`, :func:`se3_is_approx`, and
   :func:`symmetric_eigen` for small symmetric matrices.
@@ -44,7 +47,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_jit = njit(cache=True, nogil=True)
+_jit = njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
 
 
 @_jit
@@ -112,6 +115,24 @@ def _cholesky(A: np.ndarray) -> np.ndarray:
 
 
 @_jit
+def _gram_cholesky(A: np.ndarray) -> np.ndarray:
+    """:func:`_cholesky` of a Gram matrix ``A = B Bᵀ``, whose pivots are exactly
+    zero only in exact arithmetic when ``B`` loses rank: a pivot at or below
+    ``1e-12`` times the largest diagonal entry counts as zero.
+
+    Raises:
+        numpy.linalg.LinAlgError: If ``B`` has (numerically) lost rank.
+    """
+    scale = 0.0
+    for i in range(A.shape[0]):
+        scale = max(scale, A[i, i])
+    L = np.zeros(A.shape)
+    if not _cholesky_into(A, L, 1e-12 * scale):
+        raise np.linalg.LinAlgError("matrix is not positive definite (rank loss)")
+    return L
+
+
+@_jit
 def _forward_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``L⁻¹ B`` for a lower-triangular ``L``; ``B`` is ``(n, m)``."""
     n, m = B.shape
@@ -119,8 +140,9 @@ def _forward_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     for i in range(n):  # row by row (contiguous rows, no temporaries)
         for k in range(i):
             a = L[i, k]
-            for c in range(m):
-                X[i, c] -= a * X[k, c]
+            if a != 0.0:  # the zero blocks of a block-diagonal M or a sparse H
+                for c in range(m):
+                    X[i, c] -= a * X[k, c]
         d = 1.0 / L[i, i]
         for c in range(m):
             X[i, c] *= d
@@ -134,8 +156,9 @@ def _backward_solve_into(L: np.ndarray, X: np.ndarray) -> None:
     for i in range(n - 1, -1, -1):
         for k in range(i + 1, n):
             a = L[k, i]
-            for c in range(m):
-                X[i, c] -= a * X[k, c]
+            if a != 0.0:
+                for c in range(m):
+                    X[i, c] -= a * X[k, c]
         d = 1.0 / L[i, i]
         for c in range(m):
             X[i, c] *= d
@@ -173,15 +196,19 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     """
     B = _forward_solve(_cholesky(M), J.T.copy())  # (nv, m)
     m, nv = J.shape
-    G = np.empty((m, m))
-    for i in range(m):  # BᵀB, its lower triangle mirrored
-        for j in range(i + 1):
-            acc = 0.0
-            for k in range(nv):
-                acc += B[k, i] * B[k, j]
-            G[i, j] = acc
-            G[j, i] = acc
-    L_oo = _cholesky(G)[m - 6 :, m - 6 :].copy()
+    # BᵀB by rows of B: each entry summed over k in order, the zeros of B
+    # (an arm's rows outside its own contact's columns) skipped
+    G = np.zeros((m, m))
+    for k in range(nv):
+        for i in range(m):
+            b = B[k, i]
+            if b != 0.0:
+                for j in range(i + 1):
+                    G[i, j] += b * B[k, j]
+    for i in range(m):  # the lower triangle mirrored
+        for j in range(i):
+            G[j, i] = G[i, j]
+    L_oo = _gram_cholesky(G)[m - 6 :, m - 6 :].copy()
     W = _forward_solve(L_oo, np.eye(6))  # L_oo⁻¹
     out = np.empty((6, 6))
     for i in range(6):  # Wᵀ W, exactly symmetric
@@ -334,7 +361,7 @@ def null_space_projector(J: np.ndarray) -> np.ndarray:
     """
     nv = J.shape[1]
     JJt = J @ J.T
-    X = _cholesky_solve(_cholesky(JJt), J.copy())
+    X = _cholesky_solve(_gram_cholesky(JJt), J.copy())
     N = np.eye(nv) - J.T @ X
     return 0.5 * (N + N.T)
 
@@ -850,6 +877,31 @@ def grasp_rows(
 
 
 @_jit
+def equality_rows(
+    M: np.ndarray,
+    h: np.ndarray,
+    J_contacts: np.ndarray,
+    unactuated: np.ndarray,
+    drift: np.ndarray,
+    velocity: np.ndarray,
+    error: np.ndarray,
+    damping: float,
+    stiffness: float,
+    A: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """The equality rows of :class:`wbc.formulation.Formulation` in one call.
+
+    The unactuated dynamics rows (:func:`dynamics_rows` with ``sign = −1``)
+    first, then the no-slip rows (:func:`grasp_rows`) below them, in the
+    first ``nv`` columns (the no-slip rows' ``λ`` columns are left as they are).
+    """
+    m = unactuated.shape[0]
+    dynamics_rows(M, h, J_contacts, unactuated, -1.0, A, b)
+    grasp_rows(J_contacts, drift, velocity, error, damping, stiffness, A[m:], b[m:])
+
+
+@_jit
 def state_from_mujoco(
     qpos: np.ndarray,
     qvel: np.ndarray,
@@ -1090,6 +1142,28 @@ def spring_energy(T: np.ndarray, T_target: np.ndarray, K: np.ndarray) -> float:
     e = np.empty(6)
     pose_error(T, T_target, e)
     return 0.5 * quadratic_form(K, e, e)
+
+
+@_jit
+def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.ndarray) -> float:
+    """``τᵀ (q_a − q_a,before)``: the work of torques held over a step [J].
+
+    ``q_a = q[q_index]``, the actuated positions in actuator order, as ``tau``.
+    """
+    work = 0.0
+    for k in range(q_index.shape[0]):
+        i = q_index[k]
+        work += tau[k] * (q[i] - q_before[i])
+    return work
+
+
+@_jit
+def affine(A: np.ndarray, x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``A x + c`` (``(n,)``, a new array), each row of ``A x`` summed in column order."""
+    out = _mv(A, x)
+    for i in range(out.shape[0]):
+        out[i] += c[i]
+    return out
 
 
 @_jit
@@ -1655,7 +1729,7 @@ def warm_up() -> None:
     closed_chain_inertia(e, e)
     null_space_projector(e[:3].copy())
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
-    grasp_rows(z2, z1, z1, z1, 1.0, 1.0, np.zeros((6, 12)), z1.copy())
+    equality_rows(e, z1, z2, index, z1, z1, z1, 1.0, 1.0, np.zeros((12, 12)), np.zeros(12))
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
     working_set_solve(
         e, z1, z2, z1, z2, z1, z1, np.zeros(6, dtype=np.int8), 1e-9, z1.copy(), z1.copy(), z1.copy()
@@ -1674,6 +1748,8 @@ def warm_up() -> None:
     quadratic_form(e, z1, z1)
     spring_energy(np.eye(4), np.eye(4), e)
     tank_row(frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 1.0, np.zeros(12))
+    tank_work(z1, frozen, frozen, index)
+    affine(z2, z1, z1)
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
     object_impedance(

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .kernels import affine
 from .state import State
 
 
@@ -88,5 +89,14 @@ class Context:
     dt: float
 
     def torques(self, x: np.ndarray) -> np.ndarray:
-        """Joint torques ``(na,)`` of a decision vector."""
-        return self.tau_matrix @ x + self.tau_offset
+        """Joint torques ``(na,)`` of a decision vector ``x`` ``(n,)`` (one compiled call).
+
+        Raises:
+            ConfigurationError: If ``x`` does not have shape ``(n,)``.
+        """
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (self.tau_matrix.shape[1],):
+            raise ConfigurationError(
+                f"x has shape {x.shape}, expected ({self.tau_matrix.shape[1]},)"
+            )
+        return affine(self.tau_matrix, x, self.tau_offset)
