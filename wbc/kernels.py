@@ -39,7 +39,11 @@ and is not raises :class:`numpy.linalg.LinAlgError`, as NumPy would.
 
 Compiled code is cached on disk (``cache=True``, in ``__pycache__`` beside
 this file), so only the first run on a machine pays the compilation (about
-20 s).
+20 s). The kernels may reorder sums and fuse multiply-adds (Numba's
+``fastmath`` flags ``reassoc`` and ``contract`` only, so that LLVM can
+vectorise the reductions): results differ from a strict left-to-right
+evaluation by round-off, while NaN and inf keep their IEEE meaning, on which
+the finiteness checks and the Cholesky pivot tests rely.
 """
 
 from __future__ import annotations
