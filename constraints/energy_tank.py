@@ -37,7 +37,7 @@ import numpy as np
 
 from wbc.constraint import Constraint, Inequality
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import tank_row, tank_work
+from wbc.kernels import book_energy, tank_tick, tank_work
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -149,15 +149,9 @@ class EnergyTank(Constraint):
             P += spring.power(ctx)
         return float(P)
 
-    def _book(self, delta: float) -> float:
-        """Add ``delta`` [J] to the level, spill what exceeds the cap; the new level."""
-        books = self.gate.books
-        level = float(books[LEVEL]) + delta
-        if level > self.maximum:
-            self.dissipated += level - self.maximum
-            level = self.maximum
-        books[LEVEL] = level
-        return level
+    def _book(self, delta: float) -> None:
+        """Add ``delta`` [J] to the level, spill what exceeds the cap."""
+        self.dissipated += book_energy(self.gate.books, delta, self.maximum)
 
     def reset(self, ctx: Context) -> None:
         self.energy = self.initial
@@ -188,24 +182,28 @@ class EnergyTank(Constraint):
         state = ctx.state
         # spring energy changed since the last booking by stiffness or reference updates
         V = self.spring_energy(ctx)
-        level = self._book(self._V - V)
-        self._V = V
-        self.gate.new_tick()
-        books = self.gate.books
+        delta, self._V = self._V - V, V
         self._last = (state.q, state.potential_energy)  # q: the tick's own copy
         if not self.enabled:
+            self._book(delta)
+            self.gate.new_tick()
             return Inequality.empty(ctx.layout.n)
-        # never ask for more than "inject nothing": if the zero-order-hold error
-        # left the tank a hair under its floor, the row stays feasible
-        budget = max(level - books[FLOOR] - books[MARGIN], 0.0) / ctx.dt
+        # one compiled call books delta, starts the gate's tick and writes the
+        # row; the budget is never below "inject nothing": if the zero-order-hold
+        # error left the tank a hair under its floor, the row stays feasible
         row = np.empty((1, ctx.layout.n))
-        rhs = tank_row(
+        spilled, rhs = tank_tick(
+            self.gate.books,
+            delta,
+            self.maximum,
+            ctx.dt,
             state.v,
             state.g,
             state.robot.actuated_v,
             ctx.tau_matrix,
             ctx.tau_offset,
-            budget - self.spring_power(ctx),
+            self.spring_power(ctx),
             row[0],
         )
+        self.dissipated += spilled
         return Inequality(row, self._no_lower_bound, np.array([rhs]))

@@ -11,6 +11,7 @@ import numpy as np
 
 from wbc.constraint import Constraint, Inequality
 from wbc.exceptions import ConfigurationError
+from wbc.kernels import torque_bounds
 from wbc.layout import Context
 
 
@@ -29,7 +30,7 @@ class TorqueLimits(Constraint):
         if not 0 < scale <= 1:
             raise ConfigurationError(f"torque limit scale must be in (0, 1], got {scale!r}")
         self.scale = float(scale)
-        self.limits = None if limits is None else np.asarray(limits, dtype=float)
+        self.limits = None if limits is None else np.array(limits, dtype=float)  # a C-ordered copy
         if self.limits is not None and (
             not np.all(np.isfinite(self.limits)) or np.any(self.limits <= 0)
         ):
@@ -41,5 +42,6 @@ class TorqueLimits(Constraint):
             raise ConfigurationError(
                 f"torque limits have shape {limits.shape}, expected {ctx.tau_offset.shape}"
             )
-        bound = self.scale * limits
-        return Inequality(ctx.tau_matrix, -bound - ctx.tau_offset, bound - ctx.tau_offset)
+        lower, upper = np.empty(limits.shape), np.empty(limits.shape)
+        torque_bounds(limits, self.scale, ctx.tau_offset, lower, upper)
+        return Inequality(ctx.tau_matrix, lower, upper)

@@ -203,7 +203,8 @@ class ObjectImpedance(AccelerationTask):
             self.reset(ctx)
         state = ctx.state
         assert self._target is not None and self._requested is not None
-        _check_object(state)
+        if not state.robot.has_object:
+            _check_object(state)  # raises
         gate = self.energy_gate
         if gate is None:
             books, gated = _NO_BOOKS, False

@@ -23,7 +23,9 @@ where they are used:
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
-  :func:`tank_row`, :func:`tank_work` (:class:`wbc.constraints.EnergyTank`)
+  :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_work`
+  (:class:`wbc.constraints.EnergyTank`), :func:`torque_bounds`
+  (:class:`wbc.constraints.TorqueLimits`)
   and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
 * :func:`affine`: the torque map :meth:`wbc.layout.Context.torques`;
 * SE(3) algebra: :func:`log3`, :func:`pose_error`, :func:`se3_log`,
@@ -1149,6 +1151,57 @@ def spring_energy(T: np.ndarray, T_target: np.ndarray, K: np.ndarray) -> float:
 
 
 @_jit
+def torque_bounds(
+    limits: np.ndarray, scale: float, tau_offset: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> None:
+    """``−τ_max − t₀ ≤ T x ≤ τ_max − t₀`` with ``τ_max = scale · limits``
+    (:class:`wbc.constraints.TorqueLimits`) into ``lower``, ``upper``."""
+    for i in range(limits.shape[0]):
+        bound = scale * limits[i]
+        lower[i] = -bound - tau_offset[i]
+        upper[i] = bound - tau_offset[i]
+
+
+@_jit
+def book_energy(books: np.ndarray, delta: float, maximum: float) -> float:
+    """Add ``delta`` [J] to the tank level ``books[0]``, capped at ``maximum``;
+    returns the energy spilled at the cap (:class:`wbc.constraints.EnergyTank`)."""
+    level = books[0] + delta
+    spilled = 0.0
+    if level > maximum:
+        spilled = level - maximum
+        level = maximum
+    books[0] = level
+    return spilled
+
+
+@_jit
+def tank_tick(
+    books: np.ndarray,
+    delta: float,
+    maximum: float,
+    dt: float,
+    v: np.ndarray,
+    g: np.ndarray,
+    v_index: np.ndarray,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    spring_power: float,
+    row: np.ndarray,
+) -> tuple[float, float]:
+    """One tick of :class:`wbc.constraints.EnergyTank`: book ``delta`` [J]
+    (:func:`book_energy`), start the gate's tick (nothing granted) and write
+    the tank row (:func:`tank_row`) for the budget ``max(T − T_min − δ, 0) / dt``
+    less ``spring_power``; returns ``(spilled, rhs)``.
+    """
+    spilled = book_energy(books, delta, maximum)
+    books[3] = 0.0
+    budget = max(books[0] - books[1] - books[2], 0.0) / dt
+    rhs = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - spring_power, row)
+    return spilled, rhs
+
+
+@_jit
 def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.ndarray) -> float:
     """``τᵀ (q_a − q_a,before)``: the work of torques held over a step [J].
 
@@ -1751,8 +1804,11 @@ def warm_up() -> None:
     gate_energy(books, 0.5)
     quadratic_form(e, z1, z1)
     spring_energy(np.eye(4), np.eye(4), e)
-    tank_row(frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 1.0, np.zeros(12))
     tank_work(z1, frozen, frozen, index)
+    tank_tick(books.copy(), 0.0, 1.0, 1.0, frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 0.0,
+              np.zeros(12))  # fmt: skip
+    book_energy(books.copy(), 0.0, 1.0)
+    torque_bounds(z1, 1.0, z1, z1.copy(), z1.copy())
     affine(z2, z1, z1)
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)

@@ -128,6 +128,7 @@ class State:
         # the outputs of state_terms, reused while the grasp keeps its number of contacts
         self._outputs: tuple[np.ndarray, ...] = ()
         self._outputs_contacts = -1
+        self._arguments: tuple = (None, ())  # (grasp, the fixed arguments of state_terms)
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
@@ -204,7 +205,6 @@ class State:
         """Everything else in one compiled call on views of Pinocchio's data
         (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
         (new ones when the grasp's size changed)."""
-        outputs = self._outputs
         if self._outputs_contacts != len(self.grasp):
             outputs = self._outputs = self._new_outputs()
             self._outputs_contacts = len(self.grasp)
@@ -213,7 +213,11 @@ class State:
             self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
             self.contact_velocity, self.contact_drift, self.contact_error = stacked
             self._T_world_contact, self.v_object = T_wc, v_object
-        state_terms(self.v, *self._data_views, *self._contact_constants(), *outputs)
+        grasp, arguments = self._arguments
+        if grasp is not self.grasp:  # every argument but v, kept while the grasp lasts
+            arguments = (*self._data_views, *self._contact_constants(), *self._outputs)
+            self._arguments = (self.grasp, arguments)
+        state_terms(self.v, *arguments)
 
     def _views_of_data(self) -> _DataViews:
         """The arguments of :func:`wbc.kernels.state_terms` that stay fixed:
