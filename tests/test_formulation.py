@@ -300,3 +300,43 @@ def test_a_constraint_of_the_wrong_width_is_named(grasp_state: State, kind: str)
     )
     with pytest.raises(ConfigurationError, match=f"'bad'.*\\(2, {n - 1}\\).*n = {n}"):
         formulation.assemble(ctx, [], [_Rows(rows, "bad")])
+
+
+def test_a_constraint_that_returns_no_rows_object_is_named(grasp_state: State) -> None:
+    from wbc.exceptions import ConfigurationError
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    with pytest.raises(ConfigurationError, match="'bad' returned tuple, expected"):
+        formulation.assemble(ctx, [], [_Rows((np.ones((1, ctx.layout.n)), np.ones(1)), "bad")])
+
+
+def test_bounds_of_the_wrong_length_are_named(grasp_state: State) -> None:
+    from wbc.constraint import Inequality
+    from wbc.exceptions import ConfigurationError
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    n = ctx.layout.n
+    good = _Rows(Inequality(np.ones((2, n)), np.zeros(2), np.ones(2)), "good")
+    formulation.assemble(ctx, [], [good])
+    # the same row count, one bound short: caught although C kept its shape
+    bad = _Rows(Inequality(np.ones((2, n)), np.zeros(2), np.ones(1)), "good")
+    with pytest.raises(ConfigurationError, match=r"'good'.*u \(1,\) for n"):
+        formulation.assemble(ctx, [], [bad])
+
+
+def test_rows_that_change_kind_move_to_the_other_block(grasp_state: State) -> None:
+    from wbc.constraint import Equality, Inequality
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    n = ctx.layout.n
+    first = formulation.assemble(
+        ctx, [], [_Rows(Inequality(np.ones((2, n)), np.zeros(2), np.ones(2)), "flip")]
+    )
+    m_eq = first.qp.A.shape[0]
+    assert first.qp.C.shape == (2, n)
+    second = formulation.assemble(
+        ctx, [], [_Rows(Equality(2 * np.ones((2, n)), np.ones(2)), "flip")]
+    )
+    assert second.qp.C.shape == (0, n) and second.qp.A.shape == (m_eq + 2, n)
+    np.testing.assert_array_equal(second.qp.A[m_eq:], 2.0)
+    assert {b.name: b.kind for b in second.blocks}["flip"] == "eq"

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -177,51 +178,71 @@ class Formulation:
         for task in tasks:
             task.add_to(ctx, H, g)
 
+        computed: list[Any] = [constraint.compute(ctx) for constraint in constraints]
         m_own = self._dynamics_rows(ctx.state)
-        eqs: list[tuple[str, Equality]] = []
-        ins: list[tuple[str, Inequality]] = []
-        eq_rows: list[tuple[str, int]] = []
-        in_rows: list[tuple[str, int]] = []
-        for constraint in constraints:
-            rows = constraint.compute(ctx)
-            name = constraint.name
-            if isinstance(rows, Equality):
-                m = rows.b.shape[0]
-                if rows.A.shape != (m, n):
-                    raise ConfigurationError(
-                        f"constraint {name!r} returned A {rows.A.shape}, "
-                        f"b {rows.b.shape} for n = {n}"
-                    )
-                eqs.append((name, rows))
-                eq_rows.append((name, m))
-            else:
-                m = rows.C.shape[0]
-                if rows.C.shape != (m, n) or rows.l.shape != (m,) or rows.u.shape != (m,):
-                    raise ConfigurationError(
-                        f"constraint {name!r} returned C {rows.C.shape}, "
-                        f"l {rows.l.shape}, u {rows.u.shape} for n = {n}"
-                    )
-                ins.append((name, rows))
-                in_rows.append((name, m))
-        key = (m_own, ctx.layout.contact_names, tuple(eq_rows), tuple(in_rows))
-        if buffers.rows_key != key:
-            buffers.set_rows(key, self._row_names(ctx))  # zeroed
+        try:  # the rows were checked and laid out for this key
+            key = (
+                m_own,
+                ctx.layout.contact_names,
+                [constraint.name for constraint in constraints],
+                [type(rows) for rows in computed],
+                [a.shape for rows in computed for a in rows],
+            )
+        except (AttributeError, TypeError):
+            key = None  # not arrays: _checked_rows names the constraint
+        if key is None or buffers.rows_key != key:
+            items = _checked_rows(n, constraints, computed)
+            buffers.set_rows(key, self._row_names(ctx), items)  # zeroed
         A, b, C, l, u = buffers.A, buffers.b, buffers.C, buffers.l, buffers.u
         self._write_equalities(ctx, A, b)
-        start = m_own
-        for _, e in eqs:
-            stop = start + e.A.shape[0]
-            A[start:stop] = e.A
-            b[start:stop] = e.b
-            start = stop
-        start = 0
-        for _, i in ins:
-            stop = start + i.C.shape[0]
-            C[start:stop] = i.C
-            l[start:stop] = i.l
-            u[start:stop] = i.u
-            start = stop
+        # each kind's rows in one copy per array, by field: Equality (A, b), Inequality (C, l, u)
+        if buffers.equalities:
+            eqs = [computed[i] for i in buffers.equalities]
+            np.concatenate([e[0] for e in eqs], out=A[m_own:])
+            np.concatenate([e[1] for e in eqs], out=b[m_own:])
+        if buffers.inequalities:
+            ins = [computed[i] for i in buffers.inequalities]
+            np.concatenate([i[0] for i in ins], out=C)
+            np.concatenate([i[1] for i in ins], out=l)
+            np.concatenate([i[2] for i in ins], out=u)
         return Assembly(buffers.qp, ctx, buffers.blocks)
+
+
+def _checked_rows(
+    n: int, constraints: Sequence[Constraint], computed: list
+) -> list[tuple[str, str, int]]:
+    """``(name, kind, rows)`` of each constraint's result, checked against ``n``.
+
+    Raises:
+        ConfigurationError: Naming the constraint whose result is not an
+            :class:`Equality` or :class:`Inequality` of arrays fitting ``x``.
+    """
+    items = []
+    for constraint, rows in zip(constraints, computed, strict=True):
+        name = constraint.name
+        if isinstance(rows, Equality):
+            shape_A, shape_b = np.shape(rows.A), np.shape(rows.b)
+            m = shape_b[0] if len(shape_b) == 1 else -1
+            if shape_A != (m, n):
+                raise ConfigurationError(
+                    f"constraint {name!r} returned A {shape_A}, b {shape_b} for n = {n}"
+                )
+            items.append((name, "eq", m))
+        elif isinstance(rows, Inequality):
+            shape_C, shape_l, shape_u = np.shape(rows.C), np.shape(rows.l), np.shape(rows.u)
+            m = shape_C[0] if len(shape_C) == 2 else -1
+            if shape_C != (m, n) or shape_l != (m,) or shape_u != (m,):
+                raise ConfigurationError(
+                    f"constraint {name!r} returned C {shape_C}, l {shape_l}, "
+                    f"u {shape_u} for n = {n}"
+                )
+            items.append((name, "in", m))
+        else:
+            raise ConfigurationError(
+                f"constraint {name!r} returned {type(rows).__name__}, "
+                "expected wbc.constraint.Equality or Inequality"
+            )
+    return items
 
 
 class _Buffers:
@@ -232,20 +253,27 @@ class _Buffers:
         self.H = self.H0.copy()
         self.g = np.zeros(n)
         self.rows_key: tuple | None = None
-        self.set_rows(None, [])
+        self.set_rows(None, [], [])
 
-    def set_rows(self, key: tuple | None, own: list[tuple[str, int]]) -> None:
+    def set_rows(
+        self, key: tuple | None, own: list[tuple[str, int]], items: list[tuple[str, str, int]]
+    ) -> None:
+        """Zeroed row buffers for the formulation's own rows and the constraints' ``items``."""
         n = self.H.shape[0]
-        _, _, eqs, ins = key if key is not None else (0, (), (), ())
+        eqs = [(name, m) for name, kind, m in items if kind == "eq"]
+        ins = [(name, m) for name, kind, m in items if kind == "in"]
+        #: indices of the constraints with equality and inequality rows, in order
+        self.equalities = [k for k, (_, kind, _) in enumerate(items) if kind == "eq"]
+        self.inequalities = [k for k, (_, kind, _) in enumerate(items) if kind == "in"]
         m_eq = sum(m for _, m in own) + sum(m for _, m in eqs)
         m_in = sum(m for _, m in ins)
         self.A, self.b = np.zeros((m_eq, n)), np.zeros(m_eq)
         self.C, self.l, self.u = np.zeros((m_in, n)), np.zeros(m_in), np.zeros(m_in)
         self.qp = QuadraticProgram(self.H, self.g, self.A, self.b, self.C, self.l, self.u)
         self.blocks: list[RowBlock] = []
-        for kind, items in (("eq", [*own, *eqs]), ("in", ins)):
+        for kind, rows in (("eq", [*own, *eqs]), ("in", ins)):
             start = 0
-            for name, m in items:
+            for name, m in rows:
                 self.blocks.append(RowBlock(name, kind, slice(start, start + m)))
                 start += m
         self.rows_key = key
