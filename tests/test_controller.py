@@ -237,3 +237,36 @@ def test_a_pad_cannot_be_grasped_twice(new_grasp_scene) -> None:
     scene = new_grasp_scene()
     with pytest.raises(ConfigurationError, match=r"more than once.*'left'"):
         scene.state.set_grasp(["left", "left"])
+
+
+def test_after_step_hooks_follow_the_stack(grasp_state: State) -> None:
+    """A constraint added to (or removed from) the stack between steps gets
+    (or no longer gets) its after_step call."""
+    from wbc.constraint import Constraint, Inequality
+    from wbc.tasks import Regularization
+
+    class Counting(Constraint):
+        name = "counting"
+
+        def __init__(self) -> None:
+            self.calls = 0
+
+        def compute(self, ctx):
+            return Inequality.empty(ctx.layout.n)
+
+        def after_step(self, ctx, info) -> None:
+            self.calls += 1
+
+    controller = QPController(grasp_state.robot, [Regularization()], [])
+    controller.reset(grasp_state)
+    first, second = Counting(), Counting()
+    for constraints, expected in (
+        ([], (0, 0)),
+        ([first], (1, 0)),
+        ([first, second], (2, 1)),
+        ([second], (2, 2)),
+    ):
+        controller.constraints = constraints
+        controller.step(grasp_state)
+        controller.after_step(grasp_state)
+        assert (first.calls, second.calls) == expected

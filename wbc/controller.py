@@ -196,6 +196,8 @@ class QPController(Controller):
         )
         self.last_assembly: Assembly | None = None
         self.last_result: SolverResult | None = None
+        # (ids of the stack's items, those with an after_step hook)
+        self._hooks: tuple[tuple[int, ...], list] = ((), [])
         warm_up()  # no control cycle loads a compiled kernel
 
     @property
@@ -237,6 +239,10 @@ class QPController(Controller):
         if self.last_assembly is None:
             return
         ctx = self.formulation.context(state, self.dt)
-        for item in (*self.tasks, *self.constraints):
-            if getattr(type(item), "after_step", _NO_HOOK) is not _NO_HOOK:
-                item.after_step(ctx, self.info)  # type: ignore[attr-defined]
+        items = (*self.tasks, *self.constraints)
+        key = tuple(map(id, items))  # the stack's items, by identity (they are alive)
+        if self._hooks[0] != key:
+            hooks = [i for i in items if getattr(type(i), "after_step", _NO_HOOK) is not _NO_HOOK]
+            self._hooks = (key, hooks)
+        for item in self._hooks[1]:
+            item.after_step(ctx, self.info)

@@ -45,7 +45,9 @@ this file), so only the first run on a machine pays the compilation (about
 ``fastmath`` flags ``reassoc`` and ``contract`` only, so that LLVM can
 vectorise the reductions): results differ from a strict left-to-right
 evaluation by round-off, while NaN and inf keep their IEEE meaning, on which
-the finiteness checks and the Cholesky pivot tests rely.
+the finiteness checks and the Cholesky pivot tests rely. They keep the GIL
+(no ``nogil``): each runs for microseconds, and releasing and taking the GIL
+back would add about 40 ns to every call.
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_jit = njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+_jit = njit(cache=True, fastmath={"reassoc", "contract"})
 
 
 @_jit
