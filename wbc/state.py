@@ -120,6 +120,7 @@ class State:
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        self._q_shape, self._v_shape = (self.model.nq,), (self.model.nv,)  # read once
         self.grasp: tuple[GraspContact, ...] = ()
         self.t = 0.0
         self.q = pin.neutral(self.model)
@@ -179,10 +180,10 @@ class State:
         model, data = self.model, self.data
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
-        if q.shape != (model.nq,):
-            raise StateError(f"q has shape {q.shape}, expected ({model.nq},)")
-        if v.shape != (model.nv,):
-            raise StateError(f"v has shape {v.shape}, expected ({model.nv},)")
+        if q.shape != self._q_shape:
+            raise StateError(f"q has shape {q.shape}, expected {self._q_shape}")
+        if v.shape != self._v_shape:
+            raise StateError(f"v has shape {v.shape}, expected {self._v_shape}")
         if not all_finite(q, v):
             bad = "q" if not np.all(np.isfinite(q)) else "v"
             raise StateError(f"{bad} contains NaN or inf: {q if bad == 'q' else v}")
