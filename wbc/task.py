@@ -191,7 +191,7 @@ def cached_vector(owner: object, slot: str, value: float | np.ndarray, m: int) -
     another object or ``m`` changes, so a per-tick call costs no allocation.
     """
     cached = getattr(owner, slot, None)
-    if cached is None or cached[0] is not value or cached[1].shape != (m,):
+    if cached is None or cached[0] is not value or len(cached[1]) != m:
         v = np.asarray(value, dtype=float)
         cached = (value, np.full(m, float(v)) if v.ndim == 0 else v)
         setattr(owner, slot, cached)
