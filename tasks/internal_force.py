@@ -44,7 +44,8 @@ class InternalForce(Task):
     def __init__(self, squeeze: float, *, weight: float = 1e-2, rest_weight: float = 1e-3) -> None:
         super().__init__(weight=weight)
         self.rest_weight = float(rest_weight)
-        # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR)
+        # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR,
+        #  and for add_to the squeeze row and its weight as a float)
         self._rows: tuple = (None, None)
         self.squeeze = 0.0
         self.set_squeeze(squeeze)
@@ -59,17 +60,31 @@ class InternalForce(Task):
         """Rows ``[ŝᵀ; E_rᵀ]``, squeeze scale ``ŝᵀn``, weights, and ``RᵀWR`` of this grasp."""
         # null(G) is fixed in contact coordinates while the grasp lasts (G only
         # rotates with the object), so the rows are computed once per grasp
-        grasp, weights, *cached = self._rows
-        if grasp is not ctx.state.grasp or weights != (self.weight, self.rest_weight):
-            basis = internal_wrench_basis(ctx.state.G)
-            normal = np.zeros(6 * ctx.layout.n_contacts)
-            normal[2::6] = 1.0
-            rows = np.ascontiguousarray(np.vstack([basis.squeeze, basis.rest.T]))
-            w = np.full(rows.shape[0], self.rest_weight)
-            w[0] = self.weight
-            cached = [rows, float(basis.squeeze @ normal), w, rows.T @ (rows * w[:, None])]
-            self._rows = (ctx.state.grasp, (self.weight, self.rest_weight), *cached)
-        return tuple(cached)
+        self._update_rows(ctx)
+        return self._rows[2:6]
+
+    def _update_rows(self, ctx: Context) -> None:
+        """Recompute :attr:`_rows` if the grasp or the weights changed."""
+        cached = self._rows
+        if cached[0] is ctx.state.grasp and cached[1] == (self.weight, self.rest_weight):
+            return
+        basis = internal_wrench_basis(ctx.state.G)
+        normal = np.zeros(6 * ctx.layout.n_contacts)
+        normal[2::6] = 1.0
+        rows = np.ascontiguousarray(np.vstack([basis.squeeze, basis.rest.T]))
+        w = np.full(rows.shape[0], self.rest_weight)
+        w[0] = self.weight
+        scale = float(basis.squeeze @ normal)
+        self._rows = (
+            ctx.state.grasp,
+            (self.weight, self.rest_weight),
+            rows,
+            scale,
+            w,
+            rows.T @ (rows * w[:, None]),
+            rows[0],
+            float(w[0]),
+        )
 
     def compute(self, ctx: Context) -> Objective:
         layout = ctx.layout
@@ -87,5 +102,6 @@ class InternalForce(Task):
         layout = ctx.layout
         if layout.n_contacts < 2:
             return
-        rows, scale, w, RtWR = self._grasp_rows(ctx)
-        add_block(H, g, layout.nv, RtWR, w[0] * self.squeeze * scale, rows[0])
+        self._update_rows(ctx)
+        _, _, _, scale, _, RtWR, squeeze_row, w0 = self._rows
+        add_block(H, g, layout.nv, RtWR, w0 * self.squeeze * scale, squeeze_row)
