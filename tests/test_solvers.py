@@ -337,14 +337,38 @@ def test_iteration_limit_is_reported(name: str) -> None:
     assert result.status == "max_iter"
 
 
-@pytest.mark.parametrize("name", ALL_BACKENDS)
-@pytest.mark.parametrize("block", ["g", "b", "l", "A", "C"])
-def test_malformed_problem_is_a_configuration_error(name: str, block: str) -> None:
+@pytest.mark.parametrize("block", ["H", "g", "b", "l", "u", "A", "C"])
+def test_a_malformed_problem_is_refused_when_made(block: str) -> None:
     qp = random_qp(50)
     blocks = {k: getattr(qp, k) for k in ("H", "g", "A", "b", "C", "l", "u")}
     blocks[block] = blocks[block][..., :-1]  # drop the last column / entry
     with pytest.raises(ConfigurationError, match=f"QP block {block} has shape"):
-        backend(name).solve(QuadraticProgram(**blocks))
+        QuadraticProgram(**blocks)
+    blocks[block] = blocks[block].tolist()
+    with pytest.raises(ConfigurationError, match=f"QP block {block} must be a numpy array"):
+        QuadraticProgram(**blocks)
+
+
+def test_a_problems_blocks_cannot_be_replaced() -> None:
+    import dataclasses
+
+    qp = random_qp(50)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        qp.g = np.zeros(qp.n + 1)  # type: ignore[misc]
+    qp.g[:] = 0.0  # values are written in place, as the assembly does
+
+
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+@pytest.mark.parametrize("block", ["g", "b", "l", "A", "C"])
+def test_malformed_problem_object_is_a_configuration_error(name: str, block: str) -> None:
+    """Another object with a QP's fields is checked by every backend before its solve."""
+    from types import SimpleNamespace
+
+    qp = random_qp(50)
+    blocks = {k: getattr(qp, k) for k in ("H", "g", "A", "b", "C", "l", "u")}
+    blocks[block] = blocks[block][..., :-1]  # drop the last column / entry
+    with pytest.raises(ConfigurationError, match=f"QP block {block} has shape"):
+        backend(name).solve(SimpleNamespace(**blocks))  # type: ignore[arg-type]
 
 
 def test_osqp_solved_inaccurate_is_a_failure() -> None:

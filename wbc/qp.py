@@ -18,9 +18,13 @@ import numpy as np
 from .exceptions import ConfigurationError
 
 
-@dataclass
+@dataclass(frozen=True)
 class QuadraticProgram:
     """Dense QP ``min ½xᵀHx + gᵀx  s.t.  Ax = b,  l ≤ Cx ≤ u``.
+
+    The blocks' shapes are checked when the problem is made (a backend's
+    compiled code trusts them), and the blocks cannot be replaced afterwards
+    (their values can be overwritten in place, as the assembly does every tick).
 
     Attributes:
         H: Hessian, symmetric positive semi-definite, shape ``(n, n)``.
@@ -39,6 +43,9 @@ class QuadraticProgram:
     C: np.ndarray
     l: np.ndarray
     u: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.check_shapes()
 
     @property
     def n(self) -> int:
@@ -67,21 +74,34 @@ class QuadraticProgram:
             self.u.copy(),
         )
 
-    def check(self) -> None:
-        """Raise :class:`ConfigurationError` if shapes disagree or values are not finite."""
-        n = self.n
+    def check_shapes(self) -> None:
+        """Raise :class:`ConfigurationError` naming the first block whose shape disagrees."""
+        for name in ("H", "g", "A", "b", "C", "l", "u"):
+            block = getattr(self, name)
+            if not isinstance(block, np.ndarray):
+                raise ConfigurationError(
+                    f"QP block {name} must be a numpy array, got {type(block).__name__}"
+                )
+        H, A, C = self.H.shape, self.A.shape, self.C.shape
+        n = H[0] if len(H) == 2 else -1
+        m_eq = A[0] if len(A) == 2 else -1
+        m_in = C[0] if len(C) == 2 else -1
         shapes = {
-            "H": (self.H.shape, (n, n)),
+            "H": (H, (n, n)),
             "g": (self.g.shape, (n,)),
-            "A": (self.A.shape, (self.A.shape[0], n)),
-            "b": (self.b.shape, (self.A.shape[0],)),
-            "C": (self.C.shape, (self.C.shape[0], n)),
-            "l": (self.l.shape, (self.C.shape[0],)),
-            "u": (self.u.shape, (self.C.shape[0],)),
+            "A": (A, (m_eq, n)),
+            "b": (self.b.shape, (m_eq,)),
+            "C": (C, (m_in, n)),
+            "l": (self.l.shape, (m_in,)),
+            "u": (self.u.shape, (m_in,)),
         }
         for name, (got, want) in shapes.items():
             if got != want:
                 raise ConfigurationError(f"QP block {name} has shape {got}, expected {want}")
+
+    def check(self) -> None:
+        """Raise :class:`ConfigurationError` if shapes disagree or values are not finite."""
+        self.check_shapes()
         for name in ("H", "g", "A", "b", "C"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ConfigurationError(f"QP block {name} contains NaN or inf")

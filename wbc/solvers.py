@@ -140,29 +140,15 @@ def _bound_scale(qp: QuadraticProgram) -> float:
 def _check_shapes(qp: QuadraticProgram) -> None:
     """Raise :class:`ConfigurationError` naming the block whose shape is wrong.
 
-    Only shapes are checked (~1 µs): a wrong shape can crash a C extension,
-    whereas NaN values merely make the solve fail. :meth:`QuadraticProgram.check`
-    also checks values but costs about as much as a warm solve.
+    Only shapes matter here: a wrong shape can crash a C extension or a
+    compiled kernel, whereas NaN values merely make the solve fail. A
+    :class:`QuadraticProgram` checked its shapes when it was made and cannot
+    have its blocks replaced, so only another object is checked here
+    (:meth:`QuadraticProgram.check` also checks values, at about the cost of
+    a warm solve).
     """
-    n = qp.H.shape[0] if qp.H.ndim == 2 else -1
-    A, C = qp.A.shape, qp.C.shape
-    if (
-        qp.H.shape == (n, n)
-        and qp.g.shape == (n,)
-        and len(A) == 2
-        and A[1] == n
-        and qp.b.shape == (A[0],)
-        and len(C) == 2
-        and C[1] == n
-        and qp.l.shape == (C[0],)
-        and qp.u.shape == (C[0],)
-    ):
-        return
-    qp.check()
-    raise ConfigurationError(  # pragma: no cover - qp.check() raises first
-        f"QP blocks have inconsistent shapes: H {qp.H.shape}, g {qp.g.shape}, A {A}, "
-        f"b {qp.b.shape}, C {C}, l {qp.l.shape}, u {qp.u.shape}"
-    )
+    if type(qp) is not QuadraticProgram:
+        QuadraticProgram.check_shapes(qp)
 
 
 def _snake(status: str) -> str:
