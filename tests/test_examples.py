@@ -42,3 +42,18 @@ def test_cycle_anatomy_benchmark_runs() -> None:
     ).stdout
     for line in ("State.update", "QP solve", "repeated", "behind the shortcut", "alone: proxsuite"):
         assert line in out
+
+
+def test_compiled_share_benchmark_runs() -> None:
+    """``benchmarks/compiled_share.py`` (README numbers) still runs and accounts for the
+    cycle's compiled calls; its timings are not judged."""
+    out = subprocess.run(
+        [sys.executable, "benchmarks/compiled_share.py", "--seconds", "0.05"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    for call in ("working_set_solve", "computeAllTerms", "state_terms", "object_impedance"):
+        assert re.search(rf"^{call}\s+1\.000\s", out, re.MULTILINE), out
+    assert "is the Python between them" in out
