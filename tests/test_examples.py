@@ -31,15 +31,20 @@ def test_quickstart_lifts_the_box_5cm() -> None:
     assert abs(rise - 0.05) < 2e-3
 
 
-def test_cycle_anatomy_benchmark_runs() -> None:
-    """``benchmarks/cycle_anatomy.py`` (README numbers) still runs; its timings are not judged."""
-    out = subprocess.run(
-        [sys.executable, "benchmarks/cycle_anatomy.py", "--seconds", "0.05"],
+def _benchmark(script: str) -> str:
+    """The output of a short run of ``benchmarks/<script>``."""
+    return subprocess.run(
+        [sys.executable, f"benchmarks/{script}", "--seconds", "0.05"],
         cwd=ROOT,
         capture_output=True,
         text=True,
         check=True,
     ).stdout
+
+
+def test_cycle_anatomy_benchmark_runs() -> None:
+    """``benchmarks/cycle_anatomy.py`` (README numbers) still runs; its timings are not judged."""
+    out = _benchmark("cycle_anatomy.py")
     for line in ("State.update", "QP solve", "repeated", "behind the shortcut", "alone: proxsuite"):
         assert line in out
 
@@ -47,13 +52,7 @@ def test_cycle_anatomy_benchmark_runs() -> None:
 def test_compiled_share_benchmark_runs() -> None:
     """``benchmarks/compiled_share.py`` (README numbers) still runs and accounts for the
     cycle's compiled calls; its timings are not judged."""
-    out = subprocess.run(
-        [sys.executable, "benchmarks/compiled_share.py", "--seconds", "0.05"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
+    out = _benchmark("compiled_share.py")
     for call in ("working_set_solve", "computeAllTerms", "state_terms", "object_impedance"):
         assert re.search(rf"^{call}\s+1\.000\s", out, re.MULTILINE), out
     assert "is the Python between them" in out
