@@ -141,3 +141,7 @@ def test_bench_measures_the_real_time_factor_on_its_own_run(
     assert run["real_time_factor"] == pytest.approx(run["duration"] / run["wall_time"])
     target = next(t for t in report["targets"] if "real-time" in t["name"])
     assert target["measured"] == run["real_time_factor"]
+    # the p99 target is the table's run; its note adds the longer run's p99
+    p99 = next(t for t in report["targets"] if "cycle p99" in t["name"])
+    assert p99["measured"] == report["runs"][0]["time_us"]["cycle"]["p99"]
+    assert f"{run['cycle_p99_us']:.0f} µs over the 0.08 s run" in p99["note"]

@@ -338,7 +338,9 @@ def evaluate_targets(
     """The issue's targets for each benchmarked scenario that has a default-solver run.
 
     ``real_time`` maps a scenario to the ``real_time_factor`` and ``duration``
-    of a dedicated real-time run; without one, the timing run's are used.
+    of a dedicated real-time run; without one, the timing run's are used. The
+    p99 target is judged on the timing run (the table's), and its note also
+    gives the real-time run's ``cycle_p99_us`` when there is one.
     """
     real_time = real_time or {}
     targets = []
@@ -349,6 +351,10 @@ def evaluate_targets(
             continue
         cycle = ref["time_us"]["cycle"]
         cat = ref["compute_all_terms_us"]
+        rt = real_time.get(scenario, ref)
+        p99_note = f"= {cycle['p99'] / cat:.1f} x computeAllTerms"
+        if "cycle_p99_us" in rt:
+            p99_note += f"; {rt['cycle_p99_us']:.0f} µs over the {rt['duration']:.3g} s run"
         targets.append(
             _target(
                 f"{scenario}: cycle median, {DEFAULT_SOLVER}",
@@ -366,7 +372,7 @@ def evaluate_targets(
                 TARGET_CYCLE_P99,
                 "<=",
                 "µs",
-                f"= {cycle['p99'] / cat:.1f} x computeAllTerms",
+                p99_note,
             )
         )
         osqp = by_key.get((scenario, "osqp"))
@@ -380,7 +386,6 @@ def evaluate_targets(
                     "x",
                 )
             )
-        rt = real_time.get(scenario, ref)
         note = f"a {rt['duration']:.3g} s run"
         if rt["duration"] < REAL_TIME_DURATION:
             note += f"; the target is for a {REAL_TIME_DURATION:.3g} s run"
@@ -467,6 +472,8 @@ def run_bench(
                 "duration": r["duration"],
                 "wall_time": r["wall_time"],
                 "real_time_factor": r["real_time_factor"],
+                # the longer run samples the steady-state tail better
+                "cycle_p99_us": r["time_us"]["cycle"]["p99"],
             }
     rows = []
     if scaling:
