@@ -367,11 +367,28 @@ def null_space_projector(J: np.ndarray) -> np.ndarray:
     Raises:
         numpy.linalg.LinAlgError: If ``J Jᵀ`` is not positive definite (rank loss).
     """
-    nv = J.shape[1]
-    JJt = J @ J.T
-    X = _cholesky_solve(_gram_cholesky(JJt), J.copy())
-    N = np.eye(nv) - J.T @ X
-    return 0.5 * (N + N.T)
+    m, nv = J.shape
+    # with J Jᵀ = L Lᵀ and Y = L⁻¹J, Jᵀ(JJᵀ)⁻¹J = YᵀY = Σ_k y_k y_kᵀ over Y's rows:
+    # rank-one updates along contiguous rows, and N exactly symmetric
+    JJt = np.empty((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(nv):
+                acc += J[i, k] * J[j, k]
+            JJt[i, j] = acc
+            JJt[j, i] = acc
+    Y = _forward_solve(_gram_cholesky(JJt), J)
+    N = np.zeros((nv, nv))
+    for k in range(m):
+        for a in range(nv):
+            y = Y[k, a]
+            if y != 0.0:
+                for b in range(nv):
+                    N[a, b] -= y * Y[k, b]
+    for a in range(nv):
+        N[a, a] += 1.0
+    return N
 
 
 @_jit
