@@ -430,9 +430,10 @@ def _kkt_residuals(
     for j in range(n):
         if not np.isfinite(x[j]):
             return np.nan, np.nan, np.nan
-    dual = H @ x + g
+    dual = _mv(H, x)  # H x + g, in loops (a BLAS call costs more at these sizes)
     gap = 0.0
     for j in range(n):
+        dual[j] += g[j]
         gap += x[j] * dual[j]
     primal = 0.0
     for i in range(A.shape[0]):
@@ -1031,7 +1032,7 @@ def _skew_square_terms(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     S = np.zeros((3, 3))
     S[0, 1], S[0, 2], S[1, 2] = -w[2], w[1], -w[0]
     S[1, 0], S[2, 0], S[2, 1] = w[2], -w[1], w[0]
-    return S, S @ S
+    return S, _mm(S, S)
 
 
 @_jit
@@ -1111,8 +1112,7 @@ def se3_interpolate(T0: np.ndarray, T1: np.ndarray, fraction: float, out: np.nda
         xi[k] *= fraction
     step = np.empty((4, 4))
     se3_exp(xi, step)
-    res = T0 @ step
-    out[:] = res
+    out[:] = _mm(T0, step)
 
 
 @_jit
@@ -1453,7 +1453,7 @@ def measured_contact_wrenches(
     world = np.zeros((k_count, 6))
     origin = np.empty((k_count, 3))
     for k in range(k_count):
-        origin[k] = R_object @ p_oc[k] + p_object
+        origin[k] = _mv(R_object, p_oc[k]) + p_object
     local = np.empty(6)
     for i in range(geom.shape[0]):
         g1, g2 = geom[i, 0], geom[i, 1]
@@ -1491,7 +1491,7 @@ def measured_contact_wrenches(
         world[k, 4] += tau[1] + a[2] * f[0] - a[0] * f[2]
         world[k, 5] += tau[2] + a[0] * f[1] - a[1] * f[0]
     for k in range(k_count):
-        R = R_object @ R_oc[k]
+        R = _mm(R_object, R_oc[k])
         for c in range(3):
             out[k, c] = R[0, c] * world[k, 0] + R[1, c] * world[k, 1] + R[2, c] * world[k, 2]
             out[k, 3 + c] = R[0, c] * world[k, 3] + R[1, c] * world[k, 4] + R[2, c] * world[k, 5]
@@ -1520,7 +1520,7 @@ def pad_offsets(
     """
     for k in range(out.shape[0]):
         s = site_ids[k]
-        d = R_object @ p_oc[k] + p_object - site_xpos[s]
+        d = _mv(R_object, p_oc[k]) + p_object - site_xpos[s]
         for c in range(3):  # R_padᵀ d, R_pad row-major in site_xmat
             out[k, c] = (
                 site_xmat[s, c] * d[0] + site_xmat[s, 3 + c] * d[1] + site_xmat[s, 6 + c] * d[2]
