@@ -78,6 +78,7 @@ class ObjectImpedance(AccelerationTask):
         self.D = np.zeros((6, 6))
         # eigenvectors of the last damping design, its next one's starting guess
         self._basis = np.eye(6)
+        self._acceleration = np.empty(6)  # ν̇_des − J̇_o v of the last tick, written in place
         self._e = np.zeros(6)  # pose error to the target in force ...
         self._error_key: tuple | None = None  # ... for this (state, tick)
         self._spring: tuple = (None, -1, 0.0, 0.0)  # (state, tick, ½eᵀKe, eᵀKė) of the last tick
@@ -197,7 +198,7 @@ class ObjectImpedance(AccelerationTask):
         * ``D`` of the damping ratio and ``Λ_c⁻¹ (K e + D ė)`` (seed 003).
 
         Returns:
-            ``ν̇_des − J̇_o v`` ``(6,)``.
+            ``ν̇_des − J̇_o v`` ``(6,)`` (the task's own array, overwritten next tick).
         """
         if self._target is None:
             self.reset(ctx)
@@ -216,7 +217,8 @@ class ObjectImpedance(AccelerationTask):
                 f"got {type(gate).__name__}"
             )
         e, D = np.empty(6), np.empty((6, 6))
-        self.reference_rate, self._stiffness_reached, r, V, P = object_impedance(
+        r = self._acceleration
+        self.reference_rate, self._stiffness_reached, V, P = object_impedance(
             state.T_world_object_homogeneous,
             state.v_object,
             state.J_object,
@@ -238,6 +240,7 @@ class ObjectImpedance(AccelerationTask):
             e,
             D,
             self._basis,
+            r,
         )
         self._e, self.D, self._error_key = e, D, (state, state.tick)
         self._spring = (state, state.tick, V, P)

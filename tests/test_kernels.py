@@ -21,13 +21,15 @@ def test_closed_chain_inertia_is_the_object_block_of_the_inverse() -> None:
     M = spd(rng, 20)
     J = rng.normal(size=(18, 20))
     expected = np.linalg.inv(J @ np.linalg.solve(M, J.T))[-6:, -6:]
-    np.testing.assert_allclose(kernels.closed_chain_inertia(M, J), expected, rtol=1e-9)
+    out = np.empty((6, 6))
+    kernels.closed_chain_inertia(M, J, out)
+    np.testing.assert_allclose(out, expected, rtol=1e-9)
 
 
 def test_closed_chain_inertia_rejects_an_indefinite_inertia() -> None:
     M = -np.eye(8)
     with pytest.raises(np.linalg.LinAlgError):
-        kernels.closed_chain_inertia(M, np.eye(8)[:6])
+        kernels.closed_chain_inertia(M, np.eye(8)[:6], np.empty((6, 6)))
 
 
 def test_closed_chain_inertia_rejects_jacobians_that_lost_rank() -> None:
@@ -35,7 +37,7 @@ def test_closed_chain_inertia_rejects_jacobians_that_lost_rank() -> None:
     J = rng.normal(size=(18, 20))
     J[3] = J[1]  # a contact row repeated: J M⁻¹ Jᵀ is singular up to round-off
     with pytest.raises(np.linalg.LinAlgError, match="rank loss"):
-        kernels.closed_chain_inertia(spd(rng, 20), J)
+        kernels.closed_chain_inertia(spd(rng, 20), J, np.empty((6, 6)))
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.3, 1.0])

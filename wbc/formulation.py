@@ -28,7 +28,7 @@ import numpy as np
 
 from .constraint import Constraint, Equality, Inequality
 from .exceptions import ConfigurationError
-from .kernels import dynamics_rows, equality_rows
+from .kernels import dynamics_rows, equality_rows, reset_cost
 from .layout import Context, Layout
 from .qp import QuadraticProgram
 from .state import State
@@ -173,8 +173,7 @@ class Formulation:
         if buffers is None or buffers.H.shape[0] != n:
             buffers = self._buffers = _Buffers(n, self.regularization)
         H, g = buffers.H, buffers.g
-        np.copyto(H, buffers.H0)
-        g.fill(0.0)
+        reset_cost(H, g, self.regularization)  # the Tikhonov term, H = εI, g = 0
         for task in tasks:
             task.add_to(ctx, H, g)
 
@@ -249,8 +248,7 @@ class _Buffers:
     """Preallocated arrays of the assembled QP, reused every tick while its shape holds."""
 
     def __init__(self, n: int, regularization: float) -> None:
-        self.H0 = regularization * np.eye(n)
-        self.H = self.H0.copy()
+        self.H = regularization * np.eye(n)
         self.g = np.zeros(n)
         self.rows_key: tuple | None = None
         self.set_rows(None, [], [])

@@ -28,6 +28,7 @@ where they are used:
   (:class:`wbc.constraints.TorqueLimits`)
   and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
 * :func:`affine`: the torque map :meth:`wbc.layout.Context.torques`;
+* :func:`reset_cost`: the cost before the tasks add theirs (:class:`wbc.formulation.Formulation`);
 * SE(3) algebra: :func:`log3`, :func:`pose_error`, :func:`se3_log`,
   :func:`se3_exp`, :func:`se3_interpolate`, :func:`se3_is_approx`, and
   :func:`symmetric_eigen` for small symmetric matrices.
@@ -181,8 +182,8 @@ def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
-    """Object block of ``(J M⁻¹ Jᵀ)⁻¹`` for ``J = [J_c; J_o]`` (``J_o`` its last 6 rows).
+def closed_chain_inertia(M: np.ndarray, J: np.ndarray, out: np.ndarray) -> None:
+    """Object block of ``(J M⁻¹ Jᵀ)⁻¹`` into ``out``; ``J = [J_c; J_o]``, ``J_o`` its last 6 rows.
 
     That block is ``(J_o P J_oᵀ)⁻¹`` (inverse of a Schur complement), the
     closed-chain apparent inertia ``Λ_c`` of :attr:`wbc.state.State.object_inertia`.
@@ -194,9 +195,7 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
     Args:
         M: Joint-space inertia, symmetric positive definite, ``(nv, nv)``.
         J: Contact Jacobians over the object Jacobian, ``(m, nv)``, ``m ≥ 6``.
-
-    Returns:
-        ``Λ_c``, symmetric, ``(6, 6)``.
+        out: Written with ``Λ_c``, symmetric, ``(6, 6)``.
 
     Raises:
         numpy.linalg.LinAlgError: If ``M`` or ``J M⁻¹ Jᵀ`` is not positive
@@ -218,7 +217,6 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
             G[j, i] = G[i, j]
     L_oo = _gram_cholesky(G)[m - 6 :, m - 6 :].copy()
     W = _forward_solve(L_oo, np.eye(6))  # L_oo⁻¹
-    out = np.empty((6, 6))
     for i in range(6):  # Wᵀ W, exactly symmetric
         for j in range(i + 1):
             acc = 0.0
@@ -226,7 +224,6 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
                 acc += W[k, i] * W[k, j]
             out[i, j] = acc
             out[j, i] = acc
-    return out
 
 
 @_jit
@@ -993,6 +990,17 @@ def add_least_squares(
 
 
 @_jit
+def reset_cost(H: np.ndarray, g: np.ndarray, diagonal: float) -> None:
+    """``H ← diagonal · I``, ``g ← 0`` in place: the cost before the tasks add theirs."""
+    n = H.shape[0]
+    for i in range(n):
+        for j in range(n):
+            H[i, j] = 0.0
+        H[i, i] = diagonal
+        g[i] = 0.0
+
+
+@_jit
 def add_regularization(
     H: np.ndarray,
     g: np.ndarray,
@@ -1234,12 +1242,14 @@ def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.
 
 
 @_jit
-def affine(A: np.ndarray, x: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``A x + c`` (``(n,)``, a new array), each row of ``A x`` summed in column order."""
-    out = _mv(A, x)
-    for i in range(out.shape[0]):
-        out[i] += c[i]
-    return out
+def affine(A: np.ndarray, x: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
+    """``A x + c`` into ``out`` ``(n,)``, each row of ``A x`` summed in column order."""
+    n, k = A.shape
+    for i in range(n):
+        s = 0.0
+        for p in range(k):
+            s += A[i, p] * x[p]
+        out[i] = s + c[i]
 
 
 @_jit
@@ -1297,7 +1307,8 @@ def object_impedance(
     e: np.ndarray,
     D: np.ndarray,
     basis: np.ndarray,
-) -> tuple[float, bool, np.ndarray, float, float]:
+    r: np.ndarray,
+) -> tuple[float, bool, float, float]:
     r"""One tick of :class:`wbc.tasks.ObjectImpedance`, its cost added to ``H``, ``g``.
 
     In order: move ``target`` toward ``requested`` as far as the tank pays
@@ -1310,10 +1321,12 @@ def object_impedance(
     ``basis``, the eigenvectors of the damping design, warm-starts it
     (:func:`impedance_terms`).
 
+    ``ν̇_des − J̇_o v`` is written into ``r`` ``(6,)``.
+
     Returns:
-        ``(reference rate r, whether K has reached K_target, ν̇_des − J̇_o v,
-        spring energy ½ eᵀKe, spring power eᵀKė)`` with the ``K``, ``e`` and
-        ``ė`` of the tick.
+        ``(reference rate, whether K has reached K_target, spring energy
+        ½ eᵀKe, spring power eᵀKė)`` with the ``K``, ``e`` and ``ė`` of the
+        tick.
     """
     rate = 1.0
     pose_error(T_object, target, e)
@@ -1348,12 +1361,13 @@ def object_impedance(
     D[:] = D_new
     vx, vy, vz = v_object[0], v_object[1], v_object[2]
     wx, wy, wz = v_object[3], v_object[4], v_object[5]
-    r = rate * target_acceleration - acceleration
+    for i in range(6):
+        r[i] = rate * target_acceleration[i] - acceleration[i]
     r[0] -= wy * vz - wz * vy  # − J̇_o v = −(ω × ṗ, 0)
     r[1] -= wz * vx - wx * vz
     r[2] -= wx * vy - wy * vx
     add_least_squares(H, g, J_object, r, weights)
-    return rate, reached, r, 0.5 * quadratic_form(K, e, e), quadratic_form(K, e, e_dot)
+    return rate, reached, 0.5 * quadratic_form(K, e, e), quadratic_form(K, e, e_dot)
 
 
 @_jit
@@ -1802,7 +1816,7 @@ def warm_up() -> None:
     all_finite(z1, z1)
     finite(z1)
     bound_scale(z1, z1, z1)
-    closed_chain_inertia(e, e)
+    closed_chain_inertia(e, e, e.copy())
     null_space_projector(e[:3].copy())
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     equality_rows(e, z1, z2, index, z1, z1, z1, 1.0, 1.0, np.zeros((12, 12)), np.zeros(12))
@@ -1819,6 +1833,7 @@ def warm_up() -> None:
     largest_ratio(z1, z1 + 1.0)
     pose_error(np.eye(4), np.eye(4), z1.copy())
     add_regularization(z2.copy(), z1.copy(), 3, 1.0, 1.0, 1.0, e, z1)
+    reset_cost(z2.copy(), z1.copy(), 1.0)
     books = np.array([1.0, 0.0, 0.0, 0.0])
     gate_energy(books, 0.5)
     quadratic_form(e, z1, z1)
@@ -1828,12 +1843,12 @@ def warm_up() -> None:
               np.zeros(12))  # fmt: skip
     book_energy(books.copy(), 0.0, 1.0)
     torque_bounds(z1, 1.0, z1, z1.copy(), z1.copy())
-    affine(z2, z1, z1)
+    affine(z2, z1, z1, z1.copy())
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
     object_impedance(
         T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
-        1.0, 1.0, z1 + 1.0, books, True, True, H, g, z1.copy(), e.copy(), e.copy(),
+        1.0, 1.0, z1 + 1.0, books, True, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(),
     )  # fmt: skip
     posture(e[:3].copy(), frozen, frozen, index[:3], index[:3], z1[:3], z1[:3], 1.0, 1.0, H, g)
     add_block(z2.copy(), z1.copy(), 0, e, 1.0, z1)

@@ -99,4 +99,6 @@ class Context:
             raise ConfigurationError(
                 f"x has shape {x.shape}, expected ({self.tau_matrix.shape[1]},)"
             )
-        return affine(self.tau_matrix, x, self.tau_offset)
+        tau = np.empty(self.tau_matrix.shape[0])
+        affine(self.tau_matrix, x, self.tau_offset, tau)
+        return tau

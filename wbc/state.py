@@ -137,6 +137,7 @@ class State:
         # per pad: T_world_pad (4, 4), J_pad, v_pad, a_pad_drift; none before update()
         self._pads = (np.zeros((0, 4, 4)), np.zeros((0, 6, self.model.nv)), *np.zeros((2, 0, 6)))
         self._T_object = np.eye(4)
+        self._object_inertia = np.empty((6, 6))  # Λ_c, written when first read in a tick
         self._data_views = self._views_of_data()
         self._load_kernel()
         self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
@@ -318,12 +319,14 @@ class State:
         (world-aligned) when the hands hold it and the torques are fixed: the
         object's own inertia plus what the arms add through the grasp.
         ``P = M⁻¹ − M⁻¹J_cᵀ(J_c M⁻¹ J_cᵀ)⁻¹J_c M⁻¹`` is the response ``q̈ = P f``
-        of the grasped system to a generalized force ``f``.
+        of the grasped system to a generalized force ``f``. Computed once per
+        tick, into the same array every tick (like the other terms).
         """
         if "Lambda_c" not in self._cache:
             # (J_o P J_oᵀ)⁻¹ is the object block of (J M⁻¹ Jᵀ)⁻¹ with J = [J_c; J_o]
-            # (inverse of a Schur complement): one solve with M, one 18×18 inverse.
-            self._cache["Lambda_c"] = closed_chain_inertia(self.M, self.J_contacts_object)
+            # (inverse of a Schur complement): one solve with M, one 18×18 factor.
+            closed_chain_inertia(self.M, self.J_contacts_object, self._object_inertia)
+            self._cache["Lambda_c"] = self._object_inertia
         return self._cache["Lambda_c"]
 
     @property
