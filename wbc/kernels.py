@@ -77,13 +77,8 @@ def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 @_jit
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``A @ x`` in loops (see :func:`_mm`), each row summed in column order."""
-    n, k = A.shape
-    out = np.empty(n)
-    for i in range(n):
-        s = 0.0
-        for p in range(k):
-            s += A[i, p] * x[p]
-        out[i] = s
+    out = np.zeros(A.shape[0])
+    affine(A, x, out, out)
     return out
 
 
@@ -427,10 +422,10 @@ def _kkt_residuals(
     for j in range(n):
         if not np.isfinite(x[j]):
             return np.nan, np.nan, np.nan
-    dual = _mv(H, x)  # H x + g, in loops (a BLAS call costs more at these sizes)
+    dual = np.empty(n)
+    affine(H, x, g, dual)  # H x + g, in loops (a BLAS call costs more at these sizes)
     gap = 0.0
     for j in range(n):
-        dual[j] += g[j]
         gap += x[j] * dual[j]
     primal = 0.0
     for i in range(A.shape[0]):
@@ -1243,7 +1238,8 @@ def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.
 
 @_jit
 def affine(A: np.ndarray, x: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
-    """``A x + c`` into ``out`` ``(n,)``, each row of ``A x`` summed in column order."""
+    """``A x + c`` into ``out`` ``(n,)``, each row of ``A x`` summed in column order
+    (``c`` may be ``out`` itself)."""
     n, k = A.shape
     for i in range(n):
         s = 0.0
