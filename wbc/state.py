@@ -206,20 +206,23 @@ class State:
     def _read_terms(self) -> None:
         """Everything else in one compiled call on views of Pinocchio's data
         (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
-        (new ones when the grasp's size changed)."""
-        if self._outputs_contacts != len(self.grasp):
-            outputs = self._outputs = self._new_outputs()
-            self._outputs_contacts = len(self.grasp)
-            (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
-            self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
-            self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
-            self.contact_velocity, self.contact_drift, self.contact_error = stacked
-            self._T_world_contact, self.v_object = T_wc, v_object
+        (new ones when a new grasp has another number of contacts)."""
         grasp, arguments = self._arguments
         if grasp is not self.grasp:  # every argument but v, kept while the grasp lasts
+            if self._outputs_contacts != len(self.grasp):
+                self._adopt_outputs(self._new_outputs())
             arguments = (*self._data_views, *self._contact_constants(), *self._outputs)
             self._arguments = (self.grasp, arguments)
         state_terms(self.v, *arguments)
+
+    def _adopt_outputs(self, outputs: tuple[np.ndarray, ...]) -> None:
+        """Make the outputs of :func:`~wbc.kernels.state_terms` the state's terms."""
+        self._outputs, self._outputs_contacts = outputs, len(self.grasp)
+        (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
+        self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
+        self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
+        self.contact_velocity, self.contact_drift, self.contact_error = stacked
+        self._T_world_contact, self.v_object = T_wc, v_object
 
     def _views_of_data(self) -> _DataViews:
         """The arguments of :func:`wbc.kernels.state_terms` that stay fixed:
