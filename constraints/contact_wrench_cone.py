@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.constraint import Constraint, Inequality
+from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
 from wbc.wrench_cone import contact_wrench_cone, friction_pyramid, inner_friction_coefficient
 
 
-class ContactWrenchCone(Constraint):
+class ContactWrenchCone(InequalityConstraint):
     """``U λ_i ≤ 0`` for every grasp contact.
 
     Args:
@@ -56,7 +56,8 @@ class ContactWrenchCone(Constraint):
         self.mu = inner_friction_coefficient(friction, n_facets=4, safety=friction_safety)
         self.pad_shrink = float(pad_shrink)
         self.model = model
-        self._rows: tuple = (None, None)  # (key, rows) of the last layout
+        self._rows: tuple = (None, None)  # (key, C) of the last layout
+        self._written: tuple = (None, None)  # (view, C): the rows last written into that view
 
     def matrix(self, half_length: float, half_width: float) -> np.ndarray:
         """Rows ``U`` for a pad of the given half-sizes [m]."""
@@ -66,19 +67,28 @@ class ContactWrenchCone(Constraint):
             self.mu, self.pad_shrink * half_length, self.pad_shrink * half_width
         )
 
-    def compute(self, ctx: Context) -> Inequality:
+    def _rows_of(self, ctx: Context) -> np.ndarray:
+        """``C`` of all contacts ``(m, n)``, fixed while the grasp and the settings last."""
         layout = ctx.layout
         key = (ctx.state.grasp, layout.n, self.model, self.mu, self.pad_shrink)
-        if self._rows[0] == key:  # fixed while the grasp lasts
-            return self._rows[1]
-        blocks = []
-        for k, contact in enumerate(ctx.state.grasp):
-            U = self.matrix(contact.pad.half_length, contact.pad.half_width)
-            C = np.zeros((U.shape[0], layout.n))
-            C[:, layout.wrench(k)] = U
-            blocks.append(C)
-        if not blocks:
-            return Inequality.empty(layout.n)
-        C = np.vstack(blocks)
-        self._rows = (key, Inequality.upper(C, np.zeros(C.shape[0])))
+        if self._rows[0] != key:
+            blocks = [np.zeros((0, layout.n))]
+            for k, contact in enumerate(ctx.state.grasp):
+                U = self.matrix(contact.pad.half_length, contact.pad.half_width)
+                blocks.append(np.zeros((U.shape[0], layout.n)))
+                blocks[-1][:, layout.wrench(k)] = U
+            self._rows = (key, np.vstack(blocks))
         return self._rows[1]
+
+    def row_count(self, ctx: Context) -> int:
+        return self._rows_of(ctx).shape[0]
+
+    def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
+        rows = self._rows_of(ctx)
+        written_to, written = self._written
+        if written_to is C and written is rows:  # these views already hold these rows
+            return
+        C[:] = rows
+        l[:] = -np.inf
+        u[:] = 0.0
+        self._written = (C, rows)

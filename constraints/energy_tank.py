@@ -35,7 +35,7 @@ from typing import Protocol
 
 import numpy as np
 
-from wbc.constraint import Constraint, Inequality
+from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.kernels import book_energy, tank_tick, tank_work
 from wbc.layout import Context
@@ -58,7 +58,7 @@ class Spring(Protocol):
         ...
 
 
-class EnergyTank(Constraint):
+class EnergyTank(InequalityConstraint):
     """Energy tank constraint and its state.
 
     Args:
@@ -105,7 +105,6 @@ class EnergyTank(Constraint):
         self.dissipated = 0.0  # [J] spilled at the cap
         self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
         self._V = 0.0
-        self._no_lower_bound = np.array([-np.inf])  # the row is one-sided
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -178,7 +177,10 @@ class EnergyTank(Constraint):
 
     # ------------------------------------------------------------ row
 
-    def compute(self, ctx: Context) -> Inequality:
+    def row_count(self, ctx: Context) -> int:
+        return 1 if self.enabled else 0
+
+    def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
         state = ctx.state
         # spring energy changed since the last booking by stiffness or reference updates
         V = self.spring_energy(ctx)
@@ -187,12 +189,11 @@ class EnergyTank(Constraint):
         if not self.enabled:
             self._book(delta)
             self.gate.new_tick()
-            return Inequality.empty(ctx.layout.n)
+            return
         # one compiled call books delta, starts the gate's tick and writes the
         # row; the budget is never below "inject nothing": if the zero-order-hold
         # error left the tank a hair under its floor, the row stays feasible
-        row = np.empty((1, ctx.layout.n))
-        spilled, rhs = tank_tick(
+        self.dissipated += tank_tick(
             self.gate.books,
             delta,
             self.maximum,
@@ -203,7 +204,7 @@ class EnergyTank(Constraint):
             ctx.tau_matrix,
             ctx.tau_offset,
             self.spring_power(ctx),
-            row[0],
+            C,
+            l,
+            u,
         )
-        self.dissipated += spilled
-        return Inequality(row, self._no_lower_bound, np.array([rhs]))

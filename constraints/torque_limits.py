@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.constraint import Constraint, Inequality
+from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import torque_bounds
+from wbc.kernels import torque_rows
 from wbc.layout import Context
 
 
-class TorqueLimits(Constraint):
+class TorqueLimits(InequalityConstraint):
     """Torque limits of the actuated joints.
 
     Keyword Args:
@@ -36,12 +36,13 @@ class TorqueLimits(Constraint):
         ):
             raise ConfigurationError(f"torque limits must be finite and > 0, got {self.limits}")
 
-    def compute(self, ctx: Context) -> Inequality:
+    def row_count(self, ctx: Context) -> int:
+        return ctx.tau_offset.shape[0]
+
+    def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
         limits = ctx.state.robot.torque_limit if self.limits is None else self.limits
         if limits.shape != ctx.tau_offset.shape:
             raise ConfigurationError(
                 f"torque limits have shape {limits.shape}, expected {ctx.tau_offset.shape}"
             )
-        lower, upper = np.empty(limits.shape), np.empty(limits.shape)
-        torque_bounds(limits, self.scale, ctx.tau_offset, lower, upper)
-        return Inequality(ctx.tau_matrix, lower, upper)
+        torque_rows(limits, self.scale, ctx.tau_matrix, ctx.tau_offset, C, l, u)

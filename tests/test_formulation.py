@@ -340,3 +340,84 @@ def test_rows_that_change_kind_move_to_the_other_block(grasp_state: State) -> No
     assert second.qp.C.shape == (0, n) and second.qp.A.shape == (m_eq + 2, n)
     np.testing.assert_array_equal(second.qp.A[m_eq:], 2.0)
     assert {b.name: b.kind for b in second.blocks}["flip"] == "eq"
+
+
+class _Copied:
+    """A plain constraint delegating to another's ``compute``: the copy path."""
+
+    def __init__(self, constraint) -> None:
+        self.constraint, self.name = constraint, constraint.name
+
+    def compute(self, ctx):
+        return self.constraint.compute(ctx)
+
+
+def _built_in_constraints():
+    from wbc.constraints import ContactWrenchCone, NormalForceLimits, TorqueLimits
+    from wbc.tasks import ObjectImpedance
+
+    spring = ObjectImpedance(800.0, 20.0)
+    return spring, {
+        "cone": ContactWrenchCone(0.8),
+        "normal": NormalForceLimits(2.0, maximum=60.0),
+        "torque": TorqueLimits(scale=0.95),
+        "tank": EnergyTank([spring], initial=0.5),
+    }
+
+
+def test_rows_written_in_place_equal_the_copied_ones(grasp_state: State) -> None:
+    """The built-ins write their rows into the QP's buffers; the same stacks
+    through ``compute`` and a copy give the same QP, bit for bit, also when
+    the stack changes and the rows move (the views are new and zero)."""
+    from wbc.formulation import Formulation
+
+    ctx = Formulation().context(grasp_state, 1e-3)
+    spring_a, a = _built_in_constraints()
+    spring_b, b = _built_in_constraints()
+    in_place, copied = Formulation(), Formulation()
+    for names in (
+        ["cone", "normal", "torque", "tank"],
+        ["cone", "normal", "torque", "tank"],  # the same layout: unchanged rows are kept
+        ["torque", "cone"],
+        ["normal", "tank", "cone", "torque"],
+    ):
+        one = in_place.assemble(ctx, [spring_a], [a[k] for k in names])
+        two = copied.assemble(ctx, [spring_b], [_Copied(b[k]) for k in names])
+        assert [(k.name, k.kind, k.rows) for k in one.blocks] == [
+            (k.name, k.kind, k.rows) for k in two.blocks
+        ]
+        for block in ("H", "g", "A", "b", "C", "l", "u"):
+            np.testing.assert_array_equal(getattr(one.qp, block), getattr(two.qp, block))
+        assert a["tank"].energy == b["tank"].energy
+
+
+def test_compute_returns_the_rows_compute_into_writes(grasp_state: State) -> None:
+    from wbc.formulation import Formulation
+
+    ctx = Formulation().context(grasp_state, 1e-3)
+    _, a = _built_in_constraints()
+    _, b = _built_in_constraints()
+    n = ctx.layout.n
+    for key in a:
+        rows = a[key].compute(ctx)
+        m = b[key].row_count(ctx)
+        C, l, u = np.zeros((m, n)), np.zeros(m), np.zeros(m)
+        b[key].compute_into(ctx, C, l, u)
+        assert rows.C.shape == (m, n) and m > 0, key
+        for got, want in zip((C, l, u), rows, strict=True):
+            np.testing.assert_array_equal(got, want)
+
+
+def test_a_wrong_row_count_is_named(grasp_state: State) -> None:
+    from wbc.constraints import TorqueLimits
+    from wbc.exceptions import ConfigurationError
+
+    class Miscounted(TorqueLimits):
+        name = "miscounted"
+
+        def row_count(self, ctx):
+            return -1
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    with pytest.raises(ConfigurationError, match="'miscounted' counted -1 rows"):
+        formulation.assemble(ctx, [], [Miscounted()])

@@ -7,7 +7,7 @@ and sends the joint torques to a :class:`World` (MuJoCo here).
 """
 
 from . import _env  # noqa: F401 - first: sets MUJOCO_GL and BLAS threads
-from .constraint import Constraint, Equality, Inequality
+from .constraint import Constraint, Equality, Inequality, InequalityConstraint
 from .controller import Controller, QPController, StepInfo
 from .exceptions import ConfigurationError, NoSolutionFound, StateError, WbcError
 from .formulation import Formulation
@@ -32,6 +32,7 @@ __all__ = [
     "Equality",
     "Formulation",
     "Inequality",
+    "InequalityConstraint",
     "Layout",
     "MujocoWorld",
     "NoSolutionFound",

@@ -3,6 +3,10 @@
 A constraint returns an :class:`Equality` ``A x = b`` or an
 :class:`Inequality` ``l ≤ C x ≤ u`` (``±inf`` for one-sided rows). "No
 rows" is an empty value, never ``None``.
+
+An :class:`InequalityConstraint` also writes its rows straight into the
+assembled QP's buffers (:meth:`~InequalityConstraint.compute_into`), which
+spares the copy; the built-in constraints are all of this kind.
 """
 
 from __future__ import annotations
@@ -58,3 +62,42 @@ class Constraint(abc.ABC):
 
     def after_step(self, ctx: Context, info: object) -> None:  # noqa: B027 - optional hook
         """Called after each simulation step with measured quantities (e.g. energy tank)."""
+
+
+class InequalityConstraint(Constraint):
+    """A constraint of inequality rows that it can write in place.
+
+    Subclasses say how many rows they have at a tick (:meth:`row_count`) and
+    write them (:meth:`compute_into`); :meth:`compute` returns the same rows
+    in new arrays. When every constraint of a stack is of this kind,
+    :class:`wbc.formulation.Formulation` lays out the rows from the counts
+    and has each constraint write into views of the QP's buffers; otherwise
+    it calls :meth:`compute` of every constraint and copies the rows.
+    """
+
+    @abc.abstractmethod
+    def row_count(self, ctx: Context) -> int:
+        """Number of rows at this tick (no side effect; may be called more than once)."""
+
+    @abc.abstractmethod
+    def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
+        """Do the tick's work of :meth:`compute` and write its rows ``l ≤ C x ≤ u``.
+
+        Args:
+            ctx: The tick.
+            C: ``(m, n)`` with ``m =`` :meth:`row_count`.
+            l, u: ``(m,)``.
+
+        The formulation passes the same views every tick while the QP's
+        layout holds; they then still hold what this constraint wrote at the
+        previous tick (nothing else writes them), so rows that did not
+        change need not be written again. New views (after a new layout)
+        are zero. A constraint does its tick's work (e.g. the energy tank's
+        booking) in exactly one of :meth:`compute` and this method per tick.
+        """
+
+    def compute(self, ctx: Context) -> Inequality:
+        m = self.row_count(ctx)
+        rows = Inequality(np.zeros((m, ctx.layout.n)), np.zeros(m), np.zeros(m))
+        self.compute_into(ctx, *rows)
+        return rows

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .constraint import Constraint, Equality, Inequality
+from .constraint import Constraint, Equality, Inequality, InequalityConstraint
 from .exceptions import ConfigurationError
 from .kernels import dynamics_rows, equality_rows, reset_cost
 from .layout import Context, Layout
@@ -163,7 +163,10 @@ class Formulation:
 
         The arrays of the returned :class:`QuadraticProgram` are buffers that
         the next call overwrites (no allocation per tick); keep
-        :meth:`QuadraticProgram.copy` of a problem that must outlive its tick.
+        :meth:`QuadraticProgram.copy` of a problem that must outlive its tick,
+        and do not write into them: the rows of an
+        :class:`~wbc.constraint.InequalityConstraint` that did not change since
+        the last tick are not written again.
 
         Raises:
             ConfigurationError: If a task's or constraint's rows do not fit ``x``.
@@ -177,8 +180,41 @@ class Formulation:
         for task in tasks:
             task.add_to(ctx, H, g)
 
-        computed: list[Any] = [constraint.compute(ctx) for constraint in constraints]
         m_own = self._dynamics_rows(ctx.state)
+        if all(isinstance(constraint, InequalityConstraint) for constraint in constraints):
+            self._write_in_place(ctx, buffers, m_own, constraints)  # type: ignore[arg-type]
+        else:
+            self._copy_rows(ctx, buffers, m_own, constraints)
+        self._write_equalities(ctx, buffers.A, buffers.b)
+        return Assembly(buffers.qp, ctx, buffers.blocks)
+
+    def _write_in_place(
+        self,
+        ctx: Context,
+        buffers: _Buffers,
+        m_own: int,
+        constraints: Sequence[InequalityConstraint],
+    ) -> None:
+        """Lay the rows out from the constraints' counts; each writes its own."""
+        counts = [constraint.row_count(ctx) for constraint in constraints]
+        key = (m_own, ctx.layout.contact_names, [c.name for c in constraints], counts)
+        if buffers.rows_key != key:
+            for constraint, m in zip(constraints, counts, strict=True):
+                if not isinstance(m, int) or m < 0:
+                    raise ConfigurationError(
+                        f"constraint {constraint.name!r} counted {m!r} rows, expected an int >= 0"
+                    )
+            items = [(c.name, "in", m) for c, m in zip(constraints, counts, strict=True)]
+            buffers.set_rows(key, self._row_names(ctx), items)  # zeroed, with views
+        for constraint, rows in zip(constraints, buffers.views, strict=True):
+            constraint.compute_into(ctx, *rows)
+
+    def _copy_rows(
+        self, ctx: Context, buffers: _Buffers, m_own: int, constraints: Sequence[Constraint]
+    ) -> None:
+        """Each constraint's :meth:`~wbc.constraint.Constraint.compute`, copied in."""
+        n = ctx.layout.n
+        computed: list[Any] = [constraint.compute(ctx) for constraint in constraints]
         try:  # the rows were checked and laid out for this key
             key = (
                 m_own,
@@ -193,7 +229,6 @@ class Formulation:
             items = _checked_rows(n, constraints, computed)
             buffers.set_rows(key, self._row_names(ctx), items)  # zeroed
         A, b, C, l, u = buffers.A, buffers.b, buffers.C, buffers.l, buffers.u
-        self._write_equalities(ctx, A, b)
         # each kind's rows in one copy per array, by field: Equality (A, b), Inequality (C, l, u)
         if buffers.equalities:
             eqs = [computed[i] for i in buffers.equalities]
@@ -204,7 +239,6 @@ class Formulation:
             np.concatenate([i[0] for i in ins], out=C)
             np.concatenate([i[1] for i in ins], out=l)
             np.concatenate([i[2] for i in ins], out=u)
-        return Assembly(buffers.qp, ctx, buffers.blocks)
 
 
 def _checked_rows(
@@ -274,4 +308,10 @@ class _Buffers:
             for name, m in rows:
                 self.blocks.append(RowBlock(name, kind, slice(start, start + m)))
                 start += m
+        #: per inequality block, views ``(C, l, u)`` of its rows (kept while the layout holds)
+        self.views = [
+            (self.C[block.rows], self.l[block.rows], self.u[block.rows])
+            for block in self.blocks
+            if block.kind == "in"
+        ]
         self.rows_key = key

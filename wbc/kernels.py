@@ -24,7 +24,7 @@ where they are used:
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
   :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_work`
-  (:class:`wbc.constraints.EnergyTank`), :func:`torque_bounds`
+  (:class:`wbc.constraints.EnergyTank`), :func:`torque_rows`
   (:class:`wbc.constraints.TorqueLimits`)
   and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
 * :func:`affine`: the torque map :meth:`wbc.layout.Context.torques`;
@@ -1173,15 +1173,24 @@ def spring_energy(T: np.ndarray, T_target: np.ndarray, K: np.ndarray) -> float:
 
 
 @_jit
-def torque_bounds(
-    limits: np.ndarray, scale: float, tau_offset: np.ndarray, lower: np.ndarray, upper: np.ndarray
+def torque_rows(
+    limits: np.ndarray,
+    scale: float,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
 ) -> None:
-    """``−τ_max − t₀ ≤ T x ≤ τ_max − t₀`` with ``τ_max = scale · limits``
-    (:class:`wbc.constraints.TorqueLimits`) into ``lower``, ``upper``."""
+    """The rows ``−τ_max − t₀ ≤ T x ≤ τ_max − t₀`` with ``τ_max = scale · limits``
+    (:class:`wbc.constraints.TorqueLimits`): ``T`` into ``C``, the bounds into
+    ``lower``, ``upper``."""
     for i in range(limits.shape[0]):
         bound = scale * limits[i]
         lower[i] = -bound - tau_offset[i]
         upper[i] = bound - tau_offset[i]
+        for j in range(C.shape[1]):
+            C[i, j] = tau_matrix[i, j]
 
 
 @_jit
@@ -1209,18 +1218,22 @@ def tank_tick(
     tau_matrix: np.ndarray,
     tau_offset: np.ndarray,
     spring_power: float,
-    row: np.ndarray,
-) -> tuple[float, float]:
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> float:
     """One tick of :class:`wbc.constraints.EnergyTank`: book ``delta`` [J]
     (:func:`book_energy`), start the gate's tick (nothing granted) and write
     the tank row (:func:`tank_row`) for the budget ``max(T − T_min − δ, 0) / dt``
-    less ``spring_power``; returns ``(spilled, rhs)``.
+    less ``spring_power`` into ``C`` ``(1, n)``, ``lower`` and ``upper``
+    ``(1,)`` (``lower = −inf``); returns the energy spilled at the cap.
     """
     spilled = book_energy(books, delta, maximum)
     books[3] = 0.0
     budget = max(books[0] - books[1] - books[2], 0.0) / dt
-    rhs = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - spring_power, row)
-    return spilled, rhs
+    lower[0] = -np.inf
+    upper[0] = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - spring_power, C[0])
+    return spilled
 
 
 @_jit
@@ -1836,9 +1849,9 @@ def warm_up() -> None:
     spring_energy(np.eye(4), np.eye(4), e)
     tank_work(z1, frozen, frozen, index)
     tank_tick(books.copy(), 0.0, 1.0, 1.0, frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 0.0,
-              np.zeros(12))  # fmt: skip
+              np.zeros((1, 12)), z1[:1].copy(), z1[:1].copy())  # fmt: skip
     book_energy(books.copy(), 0.0, 1.0)
-    torque_bounds(z1, 1.0, z1, z1.copy(), z1.copy())
+    torque_rows(z1, 1.0, np.zeros((6, 12)), z1, np.zeros((6, 12)), z1.copy(), z1.copy())
     affine(z2, z1, z1, z1.copy())
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
