@@ -133,6 +133,7 @@ class State:
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
+        self._J_contacts = self.J_object[:0]
         self._T_world_contact = np.zeros((0, 4, 4))
         # per pad: T_world_pad (4, 4), J_pad, v_pad, a_pad_drift; none before update()
         self._pads = (np.zeros((0, 4, 4)), np.zeros((0, 6, self.model.nv)), *np.zeros((2, 0, 6)))
@@ -220,7 +221,8 @@ class State:
         self._outputs, self._outputs_contacts = outputs, len(self.grasp)
         (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
         self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
-        self._J_contacts_object, self.J_object = J_co, J_co[6 * len(self.grasp) :]
+        k = 6 * len(self.grasp)
+        self._J_contacts_object, self._J_contacts, self.J_object = J_co, J_co[:k], J_co[k:]
         self.contact_velocity, self.contact_drift, self.contact_error = stacked
         self._T_world_contact, self.v_object = T_wc, v_object
 
@@ -312,7 +314,7 @@ class State:
     @property
     def J_contacts(self) -> np.ndarray:
         """Stacked contact Jacobians ``(6 k, nv)`` (the ``J`` of :attr:`contacts` are views)."""
-        return self._J_contacts_object[: 6 * len(self.grasp)]
+        return self._J_contacts
 
     @property
     def object_inertia(self) -> np.ndarray:
