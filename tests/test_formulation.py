@@ -36,7 +36,7 @@ import pytest
 from wbc.constraints import EnergyTank
 from wbc.controller import QPController
 from wbc.damping import damping_from_ratio
-from wbc.formulation import Assembly
+from wbc.formulation import Assembly, Formulation
 from wbc.state import State
 from wbc.tasks import Regularization, pose_error
 from wbc.wrench_cone import contact_wrench_cone, inner_friction_coefficient
@@ -421,3 +421,21 @@ def test_a_wrong_row_count_is_named(grasp_state: State) -> None:
     formulation, ctx = _formulation_and_context(grasp_state)
     with pytest.raises(ConfigurationError, match="'miscounted' counted -1 rows"):
         formulation.assemble(ctx, [], [Miscounted()])
+
+
+def test_a_subclass_that_overrides_compute_is_assembled_through_it(grasp_state: State) -> None:
+    from wbc.constraint import Inequality
+    from wbc.constraints import TorqueLimits
+
+    class Halved(TorqueLimits):
+        name = "halved"
+
+        def compute(self, ctx):
+            C, l, u = super().compute(ctx)
+            return Inequality(C, 0.5 * l, 0.5 * u)
+
+    formulation, ctx = _formulation_and_context(grasp_state)
+    halved = formulation.assemble(ctx, [], [Halved()]).qp.copy()
+    plain = Formulation().assemble(ctx, [], [TorqueLimits()]).qp
+    np.testing.assert_array_equal(halved.C, plain.C)
+    np.testing.assert_array_equal(halved.u, 0.5 * plain.u)

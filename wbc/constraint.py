@@ -72,7 +72,9 @@ class InequalityConstraint(Constraint):
     in new arrays. When every constraint of a stack is of this kind,
     :class:`wbc.formulation.Formulation` lays out the rows from the counts
     and has each constraint write into views of the QP's buffers; otherwise
-    it calls :meth:`compute` of every constraint and copies the rows.
+    it calls :meth:`compute` of every constraint and copies the rows. A
+    subclass that overrides :meth:`compute` is assembled through its
+    :meth:`compute`.
     """
 
     @abc.abstractmethod

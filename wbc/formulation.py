@@ -53,8 +53,18 @@ class Assembly:
     blocks: list[RowBlock] = field(default_factory=list)
 
 
+#: :meth:`InequalityConstraint.compute`: a constraint that has not overridden it
+#: computes exactly what its ``compute_into`` writes
+_IN_PLACE = InequalityConstraint.compute
+
+
 class Formulation:
     """Builds the grasp QP each tick.
+
+    When every constraint of the stack is an
+    :class:`~wbc.constraint.InequalityConstraint` (that does not override
+    ``compute``), each writes its rows into the QP's buffers; otherwise every
+    constraint's ``compute`` is called and its rows are copied in.
 
     Keyword Args:
         contact_stiffness: Baumgarte gain ``K_p`` on the hand–object pose drift [1/s²].
@@ -181,7 +191,7 @@ class Formulation:
             task.add_to(ctx, H, g)
 
         m_own = self._dynamics_rows(ctx.state)
-        if all(isinstance(constraint, InequalityConstraint) for constraint in constraints):
+        if all(type(constraint).compute is _IN_PLACE for constraint in constraints):
             self._write_in_place(ctx, buffers, m_own, constraints)  # type: ignore[arg-type]
         else:
             self._copy_rows(ctx, buffers, m_own, constraints)
