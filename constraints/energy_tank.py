@@ -37,7 +37,7 @@ import numpy as np
 
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import book_energy, tank_tick, tank_work
+from wbc.kernels import book_energy, tank_step, tank_tick
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -170,9 +170,18 @@ class EnergyTank(InequalityConstraint):
             raise ConfigurationError(
                 f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
             )
-        work = tank_work(tau, state.q, q, q_index) - (state.potential_energy - U)
         V = self.spring_energy(ctx)
-        self._book(-(work + V - self._V))
+        self.dissipated += tank_step(
+            tau,
+            state.q,
+            q,
+            q_index,
+            state.potential_energy - U,
+            V,
+            self._V,
+            self.gate.books,
+            self.maximum,
+        )
         self._V = V
 
     # ------------------------------------------------------------ row

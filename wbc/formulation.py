@@ -191,10 +191,14 @@ class Formulation:
             task.add_to(ctx, H, g)
 
         m_own = self._dynamics_rows(ctx.state)
-        if all(type(constraint).compute is _IN_PLACE for constraint in constraints):
-            self._write_in_place(ctx, buffers, m_own, constraints)  # type: ignore[arg-type]
+        counts: list[int] = []  # the rows' counts, if every constraint writes in place
+        for constraint in constraints:
+            if type(constraint).compute is not _IN_PLACE:
+                self._copy_rows(ctx, buffers, m_own, constraints)
+                break
+            counts.append(constraint.row_count(ctx))  # type: ignore[attr-defined]
         else:
-            self._copy_rows(ctx, buffers, m_own, constraints)
+            self._write_in_place(ctx, buffers, m_own, constraints, counts)  # type: ignore[arg-type]
         self._write_equalities(ctx, buffers.A, buffers.b)
         return Assembly(buffers.qp, ctx, buffers.blocks)
 
@@ -204,9 +208,9 @@ class Formulation:
         buffers: _Buffers,
         m_own: int,
         constraints: Sequence[InequalityConstraint],
+        counts: list[int],
     ) -> None:
         """Lay the rows out from the constraints' counts; each writes its own."""
-        counts = [constraint.row_count(ctx) for constraint in constraints]
         key = (m_own, ctx.layout.contact_names, [c.name for c in constraints], counts)
         if buffers.rows_key != key:
             for constraint, m in zip(constraints, counts, strict=True):

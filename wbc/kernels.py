@@ -23,7 +23,7 @@ where they are used:
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
-  :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_work`
+  :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_step`
   (:class:`wbc.constraints.EnergyTank`), :func:`torque_rows`
   (:class:`wbc.constraints.TorqueLimits`)
   and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
@@ -1250,6 +1250,28 @@ def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.
 
 
 @_jit
+def tank_step(
+    tau: np.ndarray,
+    q: np.ndarray,
+    q_before: np.ndarray,
+    q_index: np.ndarray,
+    potential_change: float,
+    spring_energy: float,
+    spring_energy_before: float,
+    books: np.ndarray,
+    maximum: float,
+) -> float:
+    """Book the step just taken into the tank level ``books[0]``
+    (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W − ΔU + ΔV)`` with
+    ``W`` = :func:`tank_work`, ``ΔU`` = ``potential_change`` and
+    ``ΔV = spring_energy − spring_energy_before``, capped at ``maximum``
+    (:func:`book_energy`); returns the energy spilled at the cap.
+    """
+    work = tank_work(tau, q, q_before, q_index) - potential_change
+    return book_energy(books, -(work + spring_energy - spring_energy_before), maximum)
+
+
+@_jit
 def affine(A: np.ndarray, x: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
     """``A x + c`` into ``out`` ``(n,)``, each row of ``A x`` summed in column order
     (``c`` may be ``out`` itself)."""
@@ -1847,7 +1869,7 @@ def warm_up() -> None:
     gate_energy(books, 0.5)
     quadratic_form(e, z1, z1)
     spring_energy(np.eye(4), np.eye(4), e)
-    tank_work(z1, frozen, frozen, index)
+    tank_step(z1, frozen, frozen, index, 0.0, 0.0, 0.0, books.copy(), 1.0)
     tank_tick(books.copy(), 0.0, 1.0, 1.0, frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 0.0,
               np.zeros((1, 12)), z1[:1].copy(), z1[:1].copy())  # fmt: skip
     book_energy(books.copy(), 0.0, 1.0)

@@ -894,10 +894,10 @@ class ActiveSetShortcut(Solver):
         _check_shapes(qp)
         t0 = time.perf_counter()
         self.calls += 1
-        side = self._side
-        if side.shape != (qp.n_in,):
-            side = self._side = np.zeros(qp.n_in, dtype=np.int8)
-        x, y, z = np.empty(qp.n), np.empty(qp.n_eq), np.empty(qp.n_in)
+        side, n_in = self._side, qp.C.shape[0]
+        if side.shape[0] != n_in:
+            side = self._side = np.zeros(n_in, dtype=np.int8)
+        x, y, z = np.empty(qp.H.shape[0]), np.empty(qp.A.shape[0]), np.empty(n_in)
         tol = self.tolerance
         status, primal, dual, gap = working_set_solve(
             qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, side, tol, x, y, z
