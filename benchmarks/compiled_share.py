@@ -3,10 +3,12 @@
     python benchmarks/compiled_share.py [--scenario lift] [--seconds 3] [--solver proxsuite]
 
 Runs the scenario closed loop (``simulate``, as ``wbc run``) with every
-compiled kernel of :mod:`wbc.kernels` that the cycle calls from Python, and
-Pinocchio's ``computeAllTerms`` and ``updateFramePlacements``, wrapped in a
-timer. It prints, per callee, the calls per cycle and the median time of one
-call (dispatch included), then the sum of those medians against the median
+compiled kernel of :mod:`wbc.kernels` that the cycle calls from Python, the
+one compiled call of the assembly's plan (:mod:`wbc.compiled`; the first
+cycle, which binds it, calls its kernels one by one), and Pinocchio's
+``computeAllTerms`` and ``updateFramePlacements``, wrapped in a timer. It
+prints, per callee, the calls per cycle and the median time of one call
+(dispatch included), then the sum of those medians against the median
 cycle (``t_model + t_after + t_step``): what is left is the Python between
 the compiled calls. The timers themselves add about 0.1 µs a call, which the
 sum includes; ``on_tick`` and ``record`` are outside the cycle and their
@@ -38,6 +40,7 @@ def _timed(func, key: str, times: Timings, inside: list[bool]):  # noqa: ANN001,
         times[key].append(time.perf_counter() - t0)
         return out
 
+    call.__wrapped__ = func  # type: ignore[attr-defined] # a plan binds the kernel itself
     return call
 
 
@@ -56,8 +59,18 @@ def measure(name: str, seconds: float, solver: str) -> tuple[dict[str, tuple[flo
         for attr, value in list(vars(module).items()):
             if isinstance(value, CPUDispatcher):
                 setattr(module, attr, _timed(value, attr, times, inside))
+    import wbc.compiled
     import wbc.state
 
+    generate = wbc.compiled.fused
+
+    def fused(spec, n_bound):  # noqa: ANN001, ANN202 - a plan's one compiled call, timed
+        function = generate(spec, n_bound)
+        call = _timed(function, f"fused assembly ({len(spec)} calls)", times, inside)
+        call.compile = function.compile  # type: ignore[attr-defined]
+        return call
+
+    wbc.compiled.fused = fused  # type: ignore[assignment]
     for attr in ("computeAllTerms", "updateFramePlacements"):
         setattr(wbc.state.pin, attr, _timed(getattr(pin, attr), attr, times, inside))
 

@@ -35,9 +35,10 @@ from typing import Protocol
 
 import numpy as np
 
+from wbc.compiled import Tick, quietly
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import book_energy, tank_step, tank_tick
+from wbc.kernels import book_energy, tank_step, tank_tick, tank_tick_springs
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -104,7 +105,7 @@ class EnergyTank(InequalityConstraint):
         self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
         self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
-        self._V = 0.0
+        self._booked = np.zeros(1)  # V of the springs at the last booking (the kernels write it)
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -132,7 +133,7 @@ class EnergyTank(InequalityConstraint):
     @property
     def booked_spring_energy(self) -> float:
         """``V`` [J] of the springs at the last booking (the tick's row or ``after_step``)."""
-        return self._V
+        return float(self._booked[0])
 
     def spring_energy(self, ctx: Context) -> float:
         """``V`` [J]: sum of the springs' energies."""
@@ -150,13 +151,14 @@ class EnergyTank(InequalityConstraint):
 
     def _book(self, delta: float) -> None:
         """Add ``delta`` [J] to the level, spill what exceeds the cap."""
-        self.dissipated += book_energy(self.gate.books, delta, self.maximum)
+        spilled = book_energy(self.gate.books, delta, self.maximum)
+        quietly(self, "dissipated", self.dissipated + spilled)
 
     def reset(self, ctx: Context) -> None:
         self.energy = self.initial
         self.dissipated = 0.0
         self._last = None
-        self._V = self.spring_energy(ctx)
+        self._booked[0] = self.spring_energy(ctx)
 
     def after_step(self, ctx: Context, info: object) -> None:
         """Book the energy of the step just taken (measured motion, applied torque)."""
@@ -171,30 +173,74 @@ class EnergyTank(InequalityConstraint):
                 f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
             )
         V = self.spring_energy(ctx)
-        self.dissipated += tank_step(
+        spilled = tank_step(
             tau,
             state.q,
             q,
             q_index,
             state.potential_energy - U,
             V,
-            self._V,
+            self._booked[0],
             self.gate.books,
             self.maximum,
         )
-        self._V = V
+        quietly(self, "dissipated", self.dissipated + spilled)  # bookkeeping, not a setting
+        self._booked[0] = V
 
     # ------------------------------------------------------------ row
 
     def row_count(self, ctx: Context) -> int:
         return 1 if self.enabled else 0
 
+    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick | None:
+        """The row in one compiled call (:func:`wbc.kernels.tank_tick_springs`) when
+        the tank is enabled and every spring's compiled call of this tick
+        writes its energy and power (:meth:`wbc.tasks.ObjectImpedance.ticked`);
+        else ``None`` (:meth:`compute_into` asks the springs)."""
+        state = ctx.state
+        terms = []
+        for spring in self.springs:
+            ticked = getattr(spring, "ticked", None)
+            if ticked is None or not ticked(state):
+                return None
+            terms.append(spring.terms)  # type: ignore[attr-defined]
+        if not self.enabled or not terms:  # (Numba cannot iterate an empty tuple)
+            return None
+        call = (
+            tank_tick_springs,
+            (
+                self.gate.books,
+                self._booked,
+                tuple(terms),
+                self.maximum,
+                ctx.dt,
+                state.v,
+                state.g,
+                state.robot.actuated_v,
+                ctx.tau_matrix,
+                ctx.tau_offset,
+                C,
+                l,
+                u,
+            ),
+        )
+
+        return Tick((call,), self._finish)
+
+    def _finish(self, ctx: Context, results: tuple) -> None:
+        quietly(self, "dissipated", self.dissipated + results[0])
+        quietly(self, "_last", (ctx.state.q, ctx.state.potential_energy))  # q: the tick's own copy
+
     def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
+        tick = self.tick_into(ctx, C, l, u)
+        if tick is not None:
+            tick.run(ctx)
+            return
         state = ctx.state
         # spring energy changed since the last booking by stiffness or reference updates
         V = self.spring_energy(ctx)
-        delta, self._V = self._V - V, V
-        self._last = (state.q, state.potential_energy)  # q: the tick's own copy
+        delta, self._booked[0] = self._booked[0] - V, V
+        quietly(self, "_last", (state.q, state.potential_energy))  # q: the tick's own copy
         if not self.enabled:
             self._book(delta)
             self.gate.new_tick()
@@ -202,7 +248,7 @@ class EnergyTank(InequalityConstraint):
         # one compiled call books delta, starts the gate's tick and writes the
         # row; the budget is never below "inject nothing": if the zero-order-hold
         # error left the tank a hair under its floor, the row stays feasible
-        self.dissipated += tank_tick(
+        spilled = tank_tick(
             self.gate.books,
             delta,
             self.maximum,
@@ -217,3 +263,4 @@ class EnergyTank(InequalityConstraint):
             l,
             u,
         )
+        quietly(self, "dissipated", self.dissipated + spilled)

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from wbc.compiled import Tick
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import internal_wrench_basis
 from wbc.kernels import add_block
@@ -47,8 +48,20 @@ class InternalForce(Task):
         # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR,
         #  and for add_to the squeeze row and its weight as a float)
         self._rows: tuple = (None, None)
-        self.squeeze = 0.0
+        self._squeeze = np.zeros(1)  # read by the compiled call every tick
         self.set_squeeze(squeeze)
+
+    #: a new setpoint is not a new setting of the compiled call (wbc.compiled.Versioned)
+    _live = frozenset({"squeeze"})
+
+    @property
+    def squeeze(self) -> float:
+        """The setpoint ``s_d`` [N]."""
+        return float(self._squeeze[0])
+
+    @squeeze.setter
+    def squeeze(self, value: float) -> None:
+        self._squeeze[0] = value
 
     def set_squeeze(self, squeeze: float) -> None:
         """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
@@ -98,10 +111,14 @@ class InternalForce(Task):
         return Objective(A, b, w.copy())
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        # only the wrench block, with RᵀWR fixed while the grasp lasts
+        self.tick(ctx, H, g).run(ctx)
+
+    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
+        """Only the wrench block, with ``RᵀWR`` fixed while the grasp lasts
+        (:func:`wbc.kernels.add_block`); nothing with fewer than two contacts."""
         layout = ctx.layout
         if layout.n_contacts < 2:
-            return
+            return Tick()
         self._update_rows(ctx)
         _, _, _, scale, _, RtWR, squeeze_row, w0 = self._rows
-        add_block(H, g, layout.nv, RtWR, w0 * self.squeeze * scale, squeeze_row)
+        return Tick(((add_block, (H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)),))

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from wbc.compiled import Tick, quietly
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
 from wbc.kernels import object_impedance, quadratic_form, spring_energy
@@ -68,22 +69,29 @@ class ObjectImpedance(AccelerationTask):
         self.stiffness_rate = check_rate(stiffness_rate, "stiffness_rate")
         self.K = spatial_stiffness(translational_stiffness, rotational_stiffness)
         self.K_target = self.K.copy()
-        self._stiffness_reached = True  # K == K_target (skips the check every tick)
         self._target: np.ndarray | None = None  # homogeneous reference in force
         self._requested: np.ndarray | None = None  # homogeneous reference asked for
         self.target_velocity = np.zeros(6)
         self.target_acceleration = np.zeros(6)
-        self.reference_rate = 1.0  # share of the requested reference motion granted by the tank
         self.energy_gate: EnergyGate | None = None  # set by wbc.constraints.EnergyTank
-        self.D = np.zeros((6, 6))
+        self.D = np.zeros((6, 6))  # of the last tick, written in place
         # eigenvectors of the last damping design, its next one's starting guess
         self._basis = np.eye(6)
         self._acceleration = np.empty(6)  # ν̇_des − J̇_o v of the last tick, written in place
         self._e = np.zeros(6)  # pose error to the target in force ...
         self._error_key: tuple | None = None  # ... for this (state, tick)
-        self._spring: tuple = (None, -1, 0.0, 0.0)  # (state, tick, ½eᵀKe, eᵀKė) of the last tick
+        #: the last tick's reference rate, stiffness flag (1: K reached K_target, which the
+        #: next tick need not check; 0: not, or a new one was asked for), ½eᵀKe and eᵀKė,
+        #: written by its compiled call (``(4,)``)
+        self.terms = np.array([1.0, 1.0, 0.0, 0.0])
+        self._ticked: tuple = (None, -1)  # (state, tick) of the terms
 
     # ------------------------------------------------------------ reference
+
+    @property
+    def reference_rate(self) -> float:
+        """Share of the requested reference motion the tank granted at the last tick."""
+        return float(self.terms[0])
 
     @property
     def target(self) -> pin.SE3 | None:
@@ -106,13 +114,18 @@ class ObjectImpedance(AccelerationTask):
         With an energy tank the reference in force moves toward it only as far
         as the tank pays, at the next tick (:attr:`reference_rate`).
         """
-        T, self.target_velocity, self.target_acceleration = check_pose_reference(
-            T_world_target, velocity, acceleration
-        )
-        self._requested = T.homogeneous
-        if self._target is None or self.energy_gate is None:
+        T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
+        if self._requested is None:
+            self._requested = T.homogeneous
+        else:  # in place: a new reference is not a new setting (wbc.compiled.Versioned)
+            self._requested[:] = T.homogeneous
+        self.target_velocity[:] = twist
+        self.target_acceleration[:] = rate
+        if self._target is None:
             self._target = self._requested.copy()
-            self._error_key = None
+        elif self.energy_gate is None:
+            self._target[:] = self._requested
+        quietly(self, "_error_key", None)
 
     def set_stiffness(
         self,
@@ -121,7 +134,7 @@ class ObjectImpedance(AccelerationTask):
     ) -> None:
         """Request a new stiffness; it is reached at :attr:`stiffness_rate`, gated by the tank."""
         spatial_stiffness(translational, rotational, out=self.K_target)
-        self._stiffness_reached = False
+        self.terms[1] = 0.0  # not reached: the next tick compares and ramps
 
     def reset(self, ctx: Context) -> None:
         if self._target is None:
@@ -141,9 +154,8 @@ class ObjectImpedance(AccelerationTask):
         if key is None or key[0] is not state or key[1] != state.tick:
             assert self._target is not None
             _check_object(state)
-            self._e = np.empty(6)
             pose_error_kernel(state.T_world_object_homogeneous, self._target, self._e)
-            self._error_key = (state, state.tick)
+            quietly(self, "_error_key", (state, state.tick))
         return self._e
 
     def error_rate(self, ctx: Context) -> np.ndarray:
@@ -152,9 +164,8 @@ class ObjectImpedance(AccelerationTask):
 
     def potential_energy(self, ctx: Context) -> float:
         """Energy of the virtual spring ``½ eᵀ K e`` [J]."""
-        state, tick, V, _ = self._spring
-        if state is ctx.state and tick == ctx.state.tick:
-            return V
+        if self.ticked(ctx.state):
+            return float(self.terms[2])
         if self._target is None:
             self.reset(ctx)
         assert self._target is not None
@@ -163,9 +174,8 @@ class ObjectImpedance(AccelerationTask):
 
     def power(self, ctx: Context) -> float:
         """Power of the virtual spring ``eᵀ K ė`` [W] at the current velocity."""
-        state, tick, _, P = self._spring
-        if state is ctx.state and tick == ctx.state.tick:
-            return P
+        if self.ticked(ctx.state):
+            return float(self.terms[3])
         return quadratic_form(self.K, self.error(ctx), self.error_rate(ctx))
 
     # ------------------------------------------------------------ task
@@ -178,15 +188,17 @@ class ObjectImpedance(AccelerationTask):
 
     def desired_acceleration(self, ctx: Context) -> np.ndarray:
         nv = ctx.layout.nv
-        return self._tick(ctx, np.zeros((nv, nv)), np.zeros(nv)) + self.drift(ctx)
+        self.tick(ctx, np.zeros((nv, nv)), np.zeros(nv)).run(ctx)
+        return self._acceleration + self.drift(ctx)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        self._tick(ctx, H, g)
+        self.tick(ctx, H, g).run(ctx)
 
-    def _tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
         """Advance the reference and the stiffness, then add the cost to ``H``, ``g``.
 
-        One compiled call (:func:`wbc.kernels.object_impedance`):
+        One compiled call (:func:`wbc.kernels.object_impedance`), after the
+        closed-chain inertia's if the state has not computed it this tick:
 
         * the reference in force moves to the requested one as far as the
           tank pays for the spring energy it adds; the granted share also
@@ -197,8 +209,9 @@ class ObjectImpedance(AccelerationTask):
           :attr:`stiffness_rate` · dt per entry, gated the same way;
         * ``D`` of the damping ratio and ``Λ_c⁻¹ (K e + D ė)`` (seed 003).
 
-        Returns:
-            ``ν̇_des − J̇_o v`` ``(6,)`` (the task's own array, overwritten next tick).
+        ``ν̇_des − J̇_o v`` goes into the task's own array (overwritten next
+        tick), the reference rate, the stiffness flag, the spring energy and
+        its power into :attr:`terms`.
         """
         if self._target is None:
             self.reset(ctx)
@@ -216,35 +229,50 @@ class ObjectImpedance(AccelerationTask):
                 f"energy_gate of {self.name!r} must be a wbc.tank.EnergyGate or None, "
                 f"got {type(gate).__name__}"
             )
-        e, D = np.empty(6), np.empty((6, 6))
-        r = self._acceleration
-        self.reference_rate, self._stiffness_reached, V, P = object_impedance(
-            state.T_world_object_homogeneous,
-            state.v_object,
-            state.J_object,
-            state.object_inertia,
-            self._target,
-            self._requested,
-            self.target_velocity,
-            self.target_acceleration,
-            self.K,
-            self.K_target,
-            self.stiffness_rate * ctx.dt,
-            self.damping_ratio,
-            self._row_weights(6),
-            books,
-            gated,
-            not self._stiffness_reached,
-            H,
-            g,
-            e,
-            D,
-            self._basis,
-            r,
+        inertia = state.object_inertia_calls()
+        call = (
+            object_impedance,
+            (
+                state.T_world_object_homogeneous,
+                state.v_object,
+                state.J_object,
+                state.object_inertia_array,
+                self._target,
+                self._requested,
+                self.target_velocity,
+                self.target_acceleration,
+                self.K,
+                self.K_target,
+                self.stiffness_rate * ctx.dt,
+                self.damping_ratio,
+                self._row_weights(6),
+                books,
+                gated,
+                H,
+                g,
+                self._e,
+                self.D,
+                self._basis,
+                self._acceleration,
+                self.terms,
+            ),
         )
-        self._e, self.D, self._error_key = e, D, (state, state.tick)
-        self._spring = (state, state.tick, V, P)
-        return r
+        quietly(self, "_ticked", (state, state.tick))  # its calls come before the tank's
+        return Tick((*inertia, call), self._finish)
+
+    def _finish(self, ctx: Context, results: tuple) -> None:
+        """Read the tick's outputs off :attr:`terms` (:meth:`tick`)."""
+        state = ctx.state
+        state.object_inertia_computed()
+        stamp = (state, state.tick)
+        quietly(self, "_error_key", stamp)
+        quietly(self, "_ticked", stamp)  # also when a plan made the calls
+
+    def ticked(self, state: State) -> bool:
+        """Whether :attr:`terms` are those of ``state``'s tick: the last tick's calls
+        ran on it, or are prepared for it in an assembly that has not made them yet
+        (an energy tank reads them in its own call, after this task's)."""
+        return self._ticked == (state, state.tick)
 
 
 def _check_object(state: State) -> None:

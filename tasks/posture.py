@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from wbc.compiled import Tick
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
 from wbc.kernels import null_space_projector
@@ -122,33 +123,49 @@ class Posture(Task):
         return Objective(A, N @ qdd_des, self.weight)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        # N is symmetric and idempotent (NᵀN = N): H_qq += w N, g_q −= w N q̈_des,
-        # in one compiled call; the pseudo-inverse path if the Jacobians lost rank
+        tick = self.tick(ctx, H, g)
+        if tick is None:
+            A, b, w = self.compute(ctx)
+            add_objective(H, g, A, b, w, self.name)
+        else:
+            tick.run(ctx)
+
+    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick | None:
+        """The cost as one compiled call, or ``None`` for a weight per row.
+
+        ``N`` is symmetric and idempotent (``NᵀN = N``): ``H_qq += w N``,
+        ``g_q −= w N q̈_des`` (:func:`wbc.kernels.posture`). If the Jacobians
+        have lost rank the call adds nothing, and its finish adds the cost
+        with the pseudo-inverse projector instead.
+        """
         if self.target is None:
             self.reset(ctx)
         assert self.target is not None
         weight = self.weight
+        if not isinstance(weight, (float, int)):  # a scalar (check_weight makes it a float)
+            return None
         state = ctx.state
-        if isinstance(weight, (float, int)):  # a scalar (check_weight makes it a float)
-            robot = state.robot
-            stiffness = cached_vector(self, "_per_joint", self.stiffness, robot.na)
-            J = self._constrained_jacobian(ctx)
-            try:
-                posture_kernel(
-                    J,
-                    state.q,
-                    state.v,
-                    robot.actuated_q,
-                    robot.actuated_v,
-                    self.target,
-                    stiffness,
-                    self.damping_ratio,
-                    float(weight),
-                    H,
-                    g,
-                )
-                return
-            except np.linalg.LinAlgError:
-                pass
-        A, b, w = self.compute(ctx)
-        add_objective(H, g, A, b, w, self.name)
+        robot = state.robot
+        call = (
+            posture_kernel,
+            (
+                self._constrained_jacobian(ctx),
+                state.q,
+                state.v,
+                robot.actuated_q,
+                robot.actuated_v,
+                self.target,
+                cached_vector(self, "_per_joint", self.stiffness, robot.na),
+                self.damping_ratio,
+                float(weight),
+                H,
+                g,
+            ),
+        )
+
+        def finish(ctx: Context, results: tuple) -> None:
+            if not results[0]:  # rank loss: N = I − J⁺J by the pseudo-inverse
+                A, b, w = self.compute(ctx)
+                add_objective(H, g, A, b, w, self.name)
+
+        return Tick((call,), finish)

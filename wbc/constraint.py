@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .compiled import Tick, Versioned
 from .layout import Context
 
 
@@ -44,7 +45,7 @@ class Inequality(NamedTuple):
         return cls(np.zeros((0, n)), np.zeros(0), np.zeros(0))
 
 
-class Constraint(abc.ABC):
+class Constraint(Versioned, abc.ABC):
     """Rows of the QP.
 
     Attributes:
@@ -97,6 +98,17 @@ class InequalityConstraint(Constraint):
         are zero. A constraint does its tick's work (e.g. the energy tank's
         booking) in exactly one of :meth:`compute` and this method per tick.
         """
+
+    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick | None:
+        """:meth:`compute_into` as compiled calls (:class:`wbc.compiled.Tick`), or ``None``.
+
+        The counterpart of :meth:`wbc.task.Task.tick`: used instead of
+        :meth:`compute_into` unless a subclass overrides :meth:`compute_into`
+        or :meth:`compute` below the class that defines it. ``None`` (the
+        default) means :meth:`compute_into`, called after every earlier
+        item's calls.
+        """
+        return None
 
     def compute(self, ctx: Context) -> Inequality:
         m = self.row_count(ctx)

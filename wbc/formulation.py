@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .compiled import Plan, Tick, run_ticks, uses_tick, version
 from .constraint import Constraint, Equality, Inequality, InequalityConstraint
 from .exceptions import ConfigurationError
 from .kernels import dynamics_rows, equality_rows, reset_cost
@@ -56,6 +57,9 @@ class Assembly:
 #: :meth:`InequalityConstraint.compute`: a constraint that has not overridden it
 #: computes exactly what its ``compute_into`` writes
 _IN_PLACE = InequalityConstraint.compute
+#: the methods a task's and a constraint's tick stand for (wbc.compiled.uses_tick)
+_TASK = ("add_to",)
+_CONSTRAINT = ("compute_into", "compute")
 
 
 class Formulation:
@@ -71,6 +75,11 @@ class Formulation:
         contact_damping: Baumgarte gain ``K_d`` on the relative twist [1/s].
         regularization: Weight of the Tikhonov term on ``x`` that keeps the
             Hessian positive definite.
+        fuse: Make the compiled calls of the stack's ticks (:meth:`wbc.task.Task.tick`,
+            :meth:`wbc.constraint.InequalityConstraint.tick_into`) in one compiled
+            call (:mod:`wbc.compiled`; compiled once per machine and sequence of
+            calls, a few seconds, then loaded from Numba's cache); ``False``
+            makes them one by one from Python, with the same results.
     """
 
     def __init__(
@@ -79,6 +88,7 @@ class Formulation:
         contact_stiffness: float = 100.0,
         contact_damping: float = 20.0,
         regularization: float = 1e-8,
+        fuse: bool = True,
     ) -> None:
         for name, value in (
             ("contact_stiffness", contact_stiffness),
@@ -91,6 +101,9 @@ class Formulation:
         self.contact_stiffness = float(contact_stiffness)
         self.contact_damping = float(contact_damping)
         self.regularization = float(regularization)
+        self.fuse = bool(fuse)
+        # (key, plan) of the last tick's stack; no plan if it could not be bound
+        self._plan: tuple[tuple | None, Plan | None] = (None, None)
         self._context: Context | None = None
         self._context_tick = -1
         self._layout: Layout | None = None
@@ -133,8 +146,12 @@ class Formulation:
         Every entry of the dynamics rows is written; the no-slip rows' ``λ``
         columns are not (they are zero: the caller zeroes them once).
         """
+        self._equalities_tick(ctx, A, b).run(ctx)
+
+    def _equalities_tick(self, ctx: Context, A: np.ndarray, b: np.ndarray) -> Tick:
+        """:meth:`_write_equalities` as a compiled call (:func:`wbc.kernels.equality_rows`)."""
         state = ctx.state
-        equality_rows(
+        args = (
             state.M,
             state.h,
             state.J_contacts,
@@ -147,6 +164,7 @@ class Formulation:
             A,
             b,
         )
+        return Tick(((equality_rows, args),))
 
     def equalities(self, ctx: Context) -> list[tuple[str, Equality]]:
         """Dynamics of the unactuated coordinates and the no-slip rows."""
@@ -186,31 +204,83 @@ class Formulation:
         if buffers is None or buffers.H.shape[0] != n:
             buffers = self._buffers = _Buffers(n, self.regularization)
         H, g = buffers.H, buffers.g
-        reset_cost(H, g, self.regularization)  # the Tikhonov term, H = εI, g = 0
+        bound = self.fuse  # whether to bind this tick's calls into a plan
+        if bound:  # the plan of the last tick, if nothing it was bound for changed
+            key, plan = self._plan
+            if key == self._plan_key(ctx, tasks, constraints):
+                if plan is not None:
+                    plan.run(ctx)
+                    return Assembly(buffers.qp, ctx, buffers.blocks)
+                bound = False  # the same stack did not bind: not again
+        # the Tikhonov term, H = εI, g = 0, then the tasks
+        ticks = [Tick(((reset_cost, (H, g, self.regularization)),))]
         for task in tasks:
-            task.add_to(ctx, H, g)
+            tick = task.tick(ctx, H, g) if uses_tick(type(task), "tick", _TASK) else None
+            if tick is None:  # its add_to runs after the earlier ticks' calls
+                bound = _flush(ctx, ticks)
+                task.add_to(ctx, H, g)
+            else:
+                ticks.append(tick)
 
         m_own = self._dynamics_rows(ctx.state)
         counts: list[int] = []  # the rows' counts, if every constraint writes in place
         for constraint in constraints:
             if type(constraint).compute is not _IN_PLACE:
+                bound = _flush(ctx, ticks)
                 self._copy_rows(ctx, buffers, m_own, constraints)
                 break
             counts.append(constraint.row_count(ctx))  # type: ignore[attr-defined]
         else:
-            self._write_in_place(ctx, buffers, m_own, constraints, counts)  # type: ignore[arg-type]
-        self._write_equalities(ctx, buffers.A, buffers.b)
+            self._lay_out(ctx, buffers, m_own, constraints, counts)
+            for constraint, rows in zip(constraints, buffers.views, strict=True):
+                tick = (
+                    constraint.tick_into(ctx, *rows)  # type: ignore[attr-defined]
+                    if uses_tick(type(constraint), "tick_into", _CONSTRAINT)
+                    else None
+                )
+                if tick is None:
+                    bound = _flush(ctx, ticks)
+                    constraint.compute_into(ctx, *rows)  # type: ignore[attr-defined]
+                else:
+                    ticks.append(tick)
+        ticks.append(self._equalities_tick(ctx, buffers.A, buffers.b))
+        run_ticks(ctx, ticks)
+        if self.fuse:  # if every item made its tick's calls, bind them for the next ticks
+            key = self._plan_key(ctx, tasks, constraints)
+            self._plan = (key, Plan.bind(ticks, ctx, key) if bound else None)
         return Assembly(buffers.qp, ctx, buffers.blocks)
 
-    def _write_in_place(
+    def _plan_key(
+        self, ctx: Context, tasks: Sequence[Task], constraints: Sequence[Constraint]
+    ) -> tuple:
+        """What a :class:`~wbc.compiled.Plan` is valid for: no setting of any item
+        changed (:func:`wbc.compiled.version`), the same state terms, layout,
+        buffers and items, the same own settings. Arrays by identity (the plan
+        keeps them alive)."""
+        state = ctx.state
+        return (
+            version(),
+            state,
+            id(state.M),
+            ctx.layout,
+            ctx.dt,
+            id(self._buffers.H) if self._buffers is not None else 0,
+            tuple(map(id, tasks)),
+            tuple(map(id, constraints)),
+            self.regularization,
+            self.contact_damping,
+            self.contact_stiffness,
+        )
+
+    def _lay_out(
         self,
         ctx: Context,
         buffers: _Buffers,
         m_own: int,
-        constraints: Sequence[InequalityConstraint],
+        constraints: Sequence[Constraint],
         counts: list[int],
     ) -> None:
-        """Lay the rows out from the constraints' counts; each writes its own."""
+        """Lay the rows out from the constraints' counts (each then writes its own)."""
         key = (m_own, ctx.layout.contact_names, [c.name for c in constraints], counts)
         if buffers.rows_key != key:
             for constraint, m in zip(constraints, counts, strict=True):
@@ -220,8 +290,6 @@ class Formulation:
                     )
             items = [(c.name, "in", m) for c, m in zip(constraints, counts, strict=True)]
             buffers.set_rows(key, self._row_names(ctx), items)  # zeroed, with views
-        for constraint, rows in zip(constraints, buffers.views, strict=True):
-            constraint.compute_into(ctx, *rows)
 
     def _copy_rows(
         self, ctx: Context, buffers: _Buffers, m_own: int, constraints: Sequence[Constraint]
@@ -253,6 +321,14 @@ class Formulation:
             np.concatenate([i[0] for i in ins], out=C)
             np.concatenate([i[1] for i in ins], out=l)
             np.concatenate([i[2] for i in ins], out=u)
+
+
+def _flush(ctx: Context, ticks: list[Tick]) -> bool:
+    """Make the prepared ticks' calls and finish them (an item without a tick
+    comes next, so the stack is not bound into a plan); returns False."""
+    run_ticks(ctx, ticks)
+    ticks.clear()
+    return False
 
 
 def _checked_rows(

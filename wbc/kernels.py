@@ -359,10 +359,21 @@ def null_space_projector(J: np.ndarray) -> np.ndarray:
     Raises:
         numpy.linalg.LinAlgError: If ``J Jᵀ`` is not positive definite (rank loss).
     """
+    N = np.zeros((J.shape[1], J.shape[1]))
+    if not _null_space_projector_into(J, N):
+        raise np.linalg.LinAlgError("matrix is not positive definite (rank loss)")
+    return N
+
+
+@_jit
+def _null_space_projector_into(J: np.ndarray, N: np.ndarray) -> bool:
+    """:func:`null_space_projector` into the zero ``N``; False (``N`` untouched)
+    if ``J`` has (numerically) lost row rank (:func:`_gram_cholesky`'s test)."""
     m, nv = J.shape
     # with J Jᵀ = L Lᵀ and Y = L⁻¹J, Jᵀ(JJᵀ)⁻¹J = YᵀY = Σ_k y_k y_kᵀ over Y's rows:
     # rank-one updates along contiguous rows, and N exactly symmetric
     JJt = np.empty((m, m))
+    scale = 0.0
     for i in range(m):
         for j in range(i + 1):
             acc = 0.0
@@ -370,8 +381,11 @@ def null_space_projector(J: np.ndarray) -> np.ndarray:
                 acc += J[i, k] * J[j, k]
             JJt[i, j] = acc
             JJt[j, i] = acc
-    Y = _forward_solve(_gram_cholesky(JJt), J)
-    N = np.zeros((nv, nv))
+        scale = max(scale, JJt[i, i])
+    L = np.zeros((m, m))
+    if not _cholesky_into(JJt, L, 1e-12 * scale):
+        return False
+    Y = _forward_solve(L, J)
     for k in range(m):
         for a in range(nv):
             y = Y[k, a]
@@ -380,7 +394,7 @@ def null_space_projector(J: np.ndarray) -> np.ndarray:
                     N[a, b] -= y * Y[k, b]
     for a in range(nv):
         N[a, a] += 1.0
-    return N
+    return True
 
 
 @_jit
@@ -1237,6 +1251,41 @@ def tank_tick(
 
 
 @_jit
+def tank_tick_springs(
+    books: np.ndarray,
+    booked: np.ndarray,
+    springs: tuple,
+    maximum: float,
+    dt: float,
+    v: np.ndarray,
+    g: np.ndarray,
+    v_index: np.ndarray,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> float:
+    """:func:`tank_tick` with the spring energy and power of this tick read off
+    the springs' ``terms`` (``terms[2]``, ``terms[3]``, written by their kernels
+    earlier in the same assembly, :func:`object_impedance`): ``delta`` is the
+    spring energy ``booked[0]`` at the last booking less the current one, which
+    then becomes ``booked[0]``. Returns the energy spilled at the cap.
+    """
+    V = 0.0
+    P = 0.0
+    for terms in springs:
+        V += terms[2]
+    for terms in springs:
+        P += terms[3]
+    delta = booked[0] - V
+    booked[0] = V
+    return tank_tick(
+        books, delta, maximum, dt, v, g, v_index, tau_matrix, tau_offset, P, C, lower, upper
+    )
+
+
+@_jit
 def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.ndarray) -> float:
     """``τᵀ (q_a − q_a,before)``: the work of torques held over a step [J].
 
@@ -1332,32 +1381,32 @@ def object_impedance(
     weights: np.ndarray,
     books: np.ndarray,
     gated: bool,
-    ramp: bool,
     H: np.ndarray,
     g: np.ndarray,
     e: np.ndarray,
     D: np.ndarray,
     basis: np.ndarray,
     r: np.ndarray,
-) -> tuple[float, bool, float, float]:
+    terms: np.ndarray,
+) -> None:
     r"""One tick of :class:`wbc.tasks.ObjectImpedance`, its cost added to ``H``, ``g``.
 
     In order: move ``target`` toward ``requested`` as far as the tank pays
     (``gated``; the granted share is the reference rate), move ``K`` toward
     ``K_target`` by at most ``stiffness_step`` per entry, gated the same way
-    (``ramp``), then the pose error ``e``, the damping ``D`` of ratio ``ζ``
+    (if ``terms[1]`` is 0: ``K`` had not reached ``K_target``, or a new one was
+    asked for), then the pose error ``e``, the damping ``D`` of ratio ``ζ``
     (:func:`impedance_terms`) and ``½‖J_o q̈ + J̇_o v − ν̇_des‖²_W`` with
     ``ν̇_des = r a_d − Λ⁻¹(K e + D ė)``, ``ė = ν − r ν_d``. ``target``, ``K``,
     ``books``, ``H``, ``g``, ``e`` and ``D`` are updated in place, and
     ``basis``, the eigenvectors of the damping design, warm-starts it
     (:func:`impedance_terms`).
 
-    ``ν̇_des − J̇_o v`` is written into ``r`` ``(6,)``.
-
-    Returns:
-        ``(reference rate, whether K has reached K_target, spring energy
-        ½ eᵀKe, spring power eᵀKė)`` with the ``K``, ``e`` and ``ė`` of the
-        tick.
+    ``ν̇_des − J̇_o v`` is written into ``r`` ``(6,)``, and into ``terms``
+    ``(4,)``: the reference rate, whether ``K`` has reached ``K_target``
+    (1 or 0), the spring energy ``½ eᵀKe`` and the spring power ``eᵀKė``,
+    with the ``K``, ``e`` and ``ė`` of the tick (the energy tank's kernel
+    reads the last two, :func:`tank_tick_springs`).
     """
     rate = 1.0
     pose_error(T_object, target, e)
@@ -1371,6 +1420,7 @@ def object_impedance(
         else:
             se3_interpolate(target.copy(), requested, rate, target)
             pose_error(T_object, target, e)
+    ramp = terms[1] == 0.0  # K had not reached K_target at the last tick, or it changed
     reached = not ramp
     if ramp:
         reached = True
@@ -1398,7 +1448,10 @@ def object_impedance(
     r[1] -= wz * vx - wx * vz
     r[2] -= wx * vy - wy * vx
     add_least_squares(H, g, J_object, r, weights)
-    return rate, reached, 0.5 * quadratic_form(K, e, e), quadratic_form(K, e, e_dot)
+    terms[0] = rate
+    terms[1] = 1.0 if reached else 0.0
+    terms[2] = 0.5 * quadratic_form(K, e, e)
+    terms[3] = quadratic_form(K, e, e_dot)
 
 
 @_jit
@@ -1414,7 +1467,7 @@ def posture(
     weight: float,
     H: np.ndarray,
     g: np.ndarray,
-) -> None:
+) -> bool:
     r"""``½ w ‖N (q̈ − q̈_des)‖²`` of :class:`wbc.tasks.Posture` added to ``H``, ``g``.
 
     ``N = I − Jᵀ(JJᵀ)⁻¹J`` (:func:`null_space_projector`) is symmetric and
@@ -1422,12 +1475,16 @@ def posture(
     ``q̈_des`` is ``−K (q − q₀) − 2ζ√K q̇`` on the actuated velocities
     ``v_index`` (positions ``q_index``), zero elsewhere.
 
-    Raises:
-        numpy.linalg.LinAlgError: If ``J`` has lost row rank (``H``, ``g``
-        untouched).
+    Returns:
+        False (with ``H``, ``g`` untouched) if ``J`` has lost row rank, else True.
     """
     nv = v.shape[0]
-    N = null_space_projector(J) if J.shape[0] > 0 else np.eye(nv)
+    if J.shape[0] == 0:
+        N = np.eye(nv)
+    else:
+        N = np.zeros((nv, nv))
+        if not _null_space_projector_into(J, N):
+            return False
     qdd = np.zeros(nv)
     for k in range(v_index.shape[0]):
         kk = stiffness[k]
@@ -1439,13 +1496,23 @@ def posture(
             H[a, b] += weight * N[a, b]
             s += N[a, b] * qdd[b]
         g[a] -= weight * s
+    return True
 
 
 @_jit
 def add_block(
-    H: np.ndarray, g: np.ndarray, start: int, H_block: np.ndarray, scale: float, g_block: np.ndarray
+    H: np.ndarray,
+    g: np.ndarray,
+    start: int,
+    H_block: np.ndarray,
+    weight: float,
+    setpoint: np.ndarray,
+    scale: float,
+    g_block: np.ndarray,
 ) -> None:
-    """``H[s:s+m, s:s+m] += H_block``, ``g[s:s+m] −= scale · g_block`` in place (``s = start``)."""
+    """``H[s:s+m, s:s+m] += H_block``, ``g[s:s+m] −= c · g_block`` in place
+    (``s = start``, ``c = weight · setpoint[0] · scale``)."""
+    scale = weight * setpoint[0] * scale
     m = H_block.shape[0]
     for a in range(m):
         g[start + a] -= scale * g_block[a]
@@ -1877,12 +1944,16 @@ def warm_up() -> None:
     affine(z2, z1, z1, z1.copy())
     T = np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
+    terms = np.zeros(4)
     object_impedance(
         T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
-        1.0, 1.0, z1 + 1.0, books, True, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(),
+        1.0, 1.0, z1 + 1.0, books, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(), terms,
     )  # fmt: skip
+    tank_tick_springs(books.copy(), np.zeros(1), (terms,), 1.0, 1.0, frozen, z1, index[:3],
+                      np.zeros((3, 12)), z1[:3], np.zeros((1, 12)), z1[:1].copy(),
+                      z1[:1].copy())  # fmt: skip
     posture(e[:3].copy(), frozen, frozen, index[:3], index[:3], z1[:3], z1[:3], 1.0, 1.0, H, g)
-    add_block(z2.copy(), z1.copy(), 0, e, 1.0, z1)
+    add_block(z2.copy(), z1.copy(), 0, e, 1.0, z1[:1], 1.0, z1)
     qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
     state_from_mujoco(
         qpos,

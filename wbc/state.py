@@ -335,6 +335,23 @@ class State:
         return self._cache["Lambda_c"]
 
     @property
+    def object_inertia_array(self) -> np.ndarray:
+        """The array :attr:`object_inertia` is written into (this tick's only once computed)."""
+        return self._object_inertia
+
+    def object_inertia_calls(self) -> tuple:
+        """The kernel call (:mod:`wbc.compiled`) that writes :attr:`object_inertia`
+        into :attr:`object_inertia_array`, or none if it is computed this tick
+        already; call :meth:`object_inertia_computed` once it is made."""
+        if "Lambda_c" in self._cache:
+            return ()
+        return ((closed_chain_inertia, (self.M, self.J_contacts_object, self._object_inertia)),)
+
+    def object_inertia_computed(self) -> None:
+        """Record that :attr:`object_inertia_array` holds this tick's value."""
+        self._cache["Lambda_c"] = self._object_inertia
+
+    @property
     def J_contacts_object(self) -> np.ndarray:
         """Contact Jacobians stacked over the object Jacobian ``(6 k + 6, nv)``."""
         return self._J_contacts_object

@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .compiled import Tick, Versioned
 from .exceptions import ConfigurationError
 from .kernels import add_least_squares, finite
 from .kernels import pose_error as pose_error_kernel
@@ -114,7 +115,7 @@ def add_objective(
     g -= WA.T @ b
 
 
-class Task(abc.ABC):
+class Task(Versioned, abc.ABC):
     """A least-squares term of the QP.
 
     Attributes:
@@ -142,6 +143,22 @@ class Task(abc.ABC):
         """
         A, b, w = self.compute(ctx)
         add_objective(H, g, A, b, w, self.name)
+
+    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick | None:
+        """This tick's :meth:`add_to` as compiled calls (:class:`wbc.compiled.Tick`), or ``None``.
+
+        A task that can describe its tick this way (the built-ins) lets the
+        formulation bind the calls of the whole stack into one compiled call
+        that serves the next ticks while no setting changes (see
+        :mod:`wbc.compiled` for what the calls and their arguments must
+        be). Its preparation must not depend on what another item adds in
+        the same tick; its calls run after the earlier items' calls. The
+        formulation calls it instead of :meth:`add_to` unless a subclass
+        overrides :meth:`add_to` below the class that defines it; ``None``
+        (the default) means :meth:`add_to`, which then must not repeat a side
+        effect of this method.
+        """
+        return None
 
     def reset(self, ctx: Context) -> None:  # noqa: B027 - optional hook
         """Called once when the controller starts (e.g. to latch a reference)."""
