@@ -411,6 +411,14 @@ def test_bad_options_are_configuration_errors(name: str) -> None:
         make_solver(name, feasibility_tol=0)
 
 
+def test_osqp_checks_termination_every_ten_iterations_unless_told() -> None:
+    backend("osqp")  # skip if missing
+    assert make_solver("osqp", shortcut=False).settings["check_termination"] == 10
+    assert make_solver("osqp", check_termination=25).backend.settings["check_termination"] == 25
+    with pytest.raises(ConfigurationError, match="check_termination=0"):
+        make_solver("osqp", check_termination=0)
+
+
 def test_reset_drops_the_warm_start() -> None:
     solver = make_solver("proxsuite", shortcut=False)
     qp = random_qp(70)

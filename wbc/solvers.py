@@ -445,6 +445,10 @@ class OSQPSolver(Solver):
             the grasp QPs that made a solve about a quarter slower with the
             same iterations and solutions; pass ``scaling=10`` for badly
             scaled problems.
+        check_termination: Iterations between OSQP's convergence checks. ``10``
+            (not OSQP's 25): the grasp QPs converge within about 15 iterations
+            from the previous cycle's iterate, so OSQP stops at 20 instead of
+            25 (a solve about 7 % faster, the same polished solutions).
         verbose: Let OSQP print its iterations.
         feasibility_tol: See :class:`Solver`.
         **settings: Further OSQP settings (``rho``, ``sigma``,
@@ -465,6 +469,7 @@ class OSQPSolver(Solver):
         polishing: bool = True,
         adaptive_rho: bool = True,
         scaling: int = 0,
+        check_termination: int = 10,
         verbose: bool = False,
         feasibility_tol: float = 1e-6,
         **settings: Any,
@@ -477,6 +482,7 @@ class OSQPSolver(Solver):
 
         _check_tolerances(eps_abs, eps_rel)
         _check_positive_int("max_iter", max_iter)
+        _check_positive_int("check_termination", check_termination)
         ext = osqp.OSQP().ext
         known = {k for k in ext.OSQPSettings.__dict__ if not k.startswith("_")}
         known |= {"solver_type", "cg_preconditioner"}
@@ -491,6 +497,7 @@ class OSQPSolver(Solver):
             "verbose": bool(verbose),
             "warm_starting": True,
             "scaling": int(scaling),
+            "check_termination": int(check_termination),
             **settings,
         }
         self._status = {
