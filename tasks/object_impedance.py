@@ -198,7 +198,7 @@ class ObjectImpedance(AccelerationTask):
         """Advance the reference and the stiffness, then add the cost to ``H``, ``g``.
 
         One compiled call (:func:`wbc.kernels.object_impedance`), after the
-        closed-chain inertia's if the state has not computed it this tick:
+        closed-chain inertia's (:meth:`wbc.state.State.object_inertia_call`):
 
         * the reference in force moves to the requested one as far as the
           tank pays for the spring energy it adds; the granted share also
@@ -229,7 +229,6 @@ class ObjectImpedance(AccelerationTask):
                 f"energy_gate of {self.name!r} must be a wbc.tank.EnergyGate or None, "
                 f"got {type(gate).__name__}"
             )
-        inertia = state.object_inertia_calls()
         call = (
             object_impedance,
             (
@@ -258,7 +257,7 @@ class ObjectImpedance(AccelerationTask):
             ),
         )
         quietly(self, "_ticked", (state, state.tick))  # its calls come before the tank's
-        return Tick((*inertia, call), self._finish)
+        return Tick((state.object_inertia_call(), call), self._finish)
 
     def _finish(self, ctx: Context, results: tuple) -> None:
         """Read the tick's outputs off :attr:`terms` (:meth:`tick`)."""

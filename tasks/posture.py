@@ -146,10 +146,11 @@ class Posture(Task):
             return None
         state = ctx.state
         robot = state.robot
+        J = self._constrained_jacobian(ctx)
         call = (
             posture_kernel,
             (
-                self._constrained_jacobian(ctx),
+                J,
                 state.q,
                 state.v,
                 robot.actuated_q,
@@ -168,4 +169,6 @@ class Posture(Task):
                 A, b, w = self.compute(ctx)
                 add_objective(H, g, A, b, w, self.name)
 
-        return Tick((call,), finish)
+        # stacked anew each tick unless it is the state's own contact (and object) Jacobian
+        fixed = J is state.J_contacts or J is state.J_contacts_object
+        return Tick((call,), finish, bindable=fixed)

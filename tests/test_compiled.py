@@ -192,3 +192,27 @@ def test_the_controller_keeps_its_safety_contract_with_a_plan(
     tau = controller.step(scene.state)
     assert not controller.info.fallback
     assert np.all(np.abs(tau) <= controller.robot.torque_limit)
+
+
+def test_the_inertia_read_before_the_binding_tick_is_still_computed_every_tick(
+    new_grasp_scene: Callable[[], GraspScene],
+) -> None:
+    """A term the state had cached when the plan was bound is a call of the plan."""
+    fused, plain = _pair(new_grasp_scene)
+    for scene in (fused, plain):
+        scene.state.object_inertia  # noqa: B018 - cached before the first assembly
+    _step_both(fused, plain, 10)
+    assert _plan(fused) is not None
+
+
+def test_a_jacobian_stacked_anew_each_tick_is_not_bound(
+    new_grasp_scene: Callable[[], GraspScene],
+) -> None:
+    from wbc.tasks import Posture
+
+    fused, plain = _pair(new_grasp_scene)
+    for scene in (fused, plain):  # the object and the impedance again: a stacked Jacobian
+        impedance = scene.scenario.impedance
+        scene.controller.tasks[2] = Posture(25.0, null_space_of=[impedance, impedance])
+    _step_both(fused, plain, 5)
+    assert _plan(fused) is None

@@ -84,10 +84,13 @@ class Tick:
             (a tuple, in order) once every call of the assembly has been
             made; it must read the tick from ``ctx``, not from the tick it was
             made in. ``None`` if there is nothing to do.
+        bindable: False if an argument is made anew for this tick (the
+            calls are then made from Python, and the stack is not bound).
     """
 
     calls: tuple[Call, ...] = ()
     finish: Callable[[Any, tuple], None] | None = None
+    bindable: bool = True
 
     def run(self, ctx: Any) -> None:
         """Make the calls from Python, then finish."""
@@ -122,6 +125,8 @@ class Plan:
     """
 
     def __init__(self, ticks: Sequence[Tick], ctx: Any, key: tuple) -> None:
+        if not all(tick.bindable for tick in ticks):
+            raise ValueError("a tick has an argument made anew for its tick")
         self.key = key
         self.runs = 0  #: ticks it served
         self.ticks = list(ticks)

@@ -247,6 +247,7 @@ class Formulation:
         run_ticks(ctx, ticks)
         if self.fuse:  # if every item made its tick's calls, bind them for the next ticks
             key = self._plan_key(ctx, tasks, constraints)
+            bound = bound and all(tick.bindable for tick in ticks)
             self._plan = (key, Plan.bind(ticks, ctx, key) if bound else None)
         return Assembly(buffers.qp, ctx, buffers.blocks)
 

@@ -339,13 +339,12 @@ class State:
         """The array :attr:`object_inertia` is written into (this tick's only once computed)."""
         return self._object_inertia
 
-    def object_inertia_calls(self) -> tuple:
+    def object_inertia_call(self) -> tuple:
         """The kernel call (:mod:`wbc.compiled`) that writes :attr:`object_inertia`
-        into :attr:`object_inertia_array`, or none if it is computed this tick
-        already; call :meth:`object_inertia_computed` once it is made."""
-        if "Lambda_c" in self._cache:
-            return ()
-        return ((closed_chain_inertia, (self.M, self.J_contacts_object, self._object_inertia)),)
+        into :attr:`object_inertia_array` (also if computed this tick already:
+        a plan makes it every tick); call :meth:`object_inertia_computed` once
+        it is made."""
+        return (closed_chain_inertia, (self.M, self.J_contacts_object, self._object_inertia))
 
     def object_inertia_computed(self) -> None:
         """Record that :attr:`object_inertia_array` holds this tick's value."""
