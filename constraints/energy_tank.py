@@ -38,7 +38,7 @@ import numpy as np
 from wbc.compiled import Tick, quietly
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import book_energy, tank_step, tank_tick, tank_tick_springs
+from wbc.kernels import book_energy, tank_step, tank_tick
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -193,10 +193,10 @@ class EnergyTank(InequalityConstraint):
         return 1 if self.enabled else 0
 
     def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick | None:
-        """The row in one compiled call (:func:`wbc.kernels.tank_tick_springs`) when
-        the tank is enabled and every spring's compiled call of this tick
-        writes its energy and power (:meth:`wbc.tasks.ObjectImpedance.ticked`);
-        else ``None`` (:meth:`compute_into` asks the springs)."""
+        """The row in one compiled call (:func:`wbc.kernels.tank_tick`) when the
+        tank is enabled and every spring's compiled call of this tick writes
+        its energy and power (:meth:`wbc.tasks.ObjectImpedance.ticked`); else
+        ``None`` (:meth:`compute_into` asks the springs)."""
         state = ctx.state
         terms = []
         for spring in self.springs:
@@ -206,51 +206,22 @@ class EnergyTank(InequalityConstraint):
             terms.append(spring.terms)  # type: ignore[attr-defined]
         if not self.enabled or not terms:  # (Numba cannot iterate an empty tuple)
             return None
-        call = (
-            tank_tick_springs,
-            (
-                self.gate.books,
-                self._booked,
-                tuple(terms),
-                self.maximum,
-                ctx.dt,
-                state.v,
-                state.g,
-                state.robot.actuated_v,
-                ctx.tau_matrix,
-                ctx.tau_offset,
-                C,
-                l,
-                u,
-            ),
-        )
+        return self._tick(ctx, tuple(terms), C, l, u)
 
-        return Tick((call,), self._finish)
-
-    def _finish(self, ctx: Context, results: tuple) -> None:
-        quietly(self, "dissipated", self.dissipated + results[0])
-        quietly(self, "_last", (ctx.state.q, ctx.state.potential_energy))  # q: the tick's own copy
-
-    def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
-        tick = self.tick_into(ctx, C, l, u)
-        if tick is not None:
-            tick.run(ctx)
-            return
+    def _tick(
+        self, ctx: Context, terms: tuple, C: np.ndarray, l: np.ndarray, u: np.ndarray
+    ) -> Tick:
+        """The row's call on the springs' ``terms`` (``[·, ·, V, P]`` each)."""
         state = ctx.state
-        # spring energy changed since the last booking by stiffness or reference updates
-        V = self.spring_energy(ctx)
-        delta, self._booked[0] = self._booked[0] - V, V
-        quietly(self, "_last", (state.q, state.potential_energy))  # q: the tick's own copy
-        if not self.enabled:
-            self._book(delta)
-            self.gate.new_tick()
-            return
-        # one compiled call books delta, starts the gate's tick and writes the
-        # row; the budget is never below "inject nothing": if the zero-order-hold
-        # error left the tank a hair under its floor, the row stays feasible
-        spilled = tank_tick(
+        # one compiled call books the spring energy that stiffness or reference
+        # updates changed since the last booking, starts the gate's tick and
+        # writes the row; the budget is never below "inject nothing": if the
+        # zero-order-hold error left the tank a hair under its floor, the row
+        # stays feasible
+        args = (
             self.gate.books,
-            delta,
+            self._booked,
+            terms,
             self.maximum,
             ctx.dt,
             state.v,
@@ -258,9 +229,27 @@ class EnergyTank(InequalityConstraint):
             state.robot.actuated_v,
             ctx.tau_matrix,
             ctx.tau_offset,
-            self.spring_power(ctx),
             C,
             l,
             u,
         )
-        quietly(self, "dissipated", self.dissipated + spilled)
+        return Tick(((tank_tick, args),), self._finish)
+
+    def _finish(self, ctx: Context, results: tuple) -> None:
+        quietly(self, "dissipated", self.dissipated + results[0])
+        quietly(self, "_last", (ctx.state.q, ctx.state.potential_energy))  # q: the tick's own copy
+
+    def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
+        tick = self.tick_into(ctx, C, l, u)
+        if tick is None and self.enabled:  # springs that are asked (Spring)
+            spring = np.array([0.0, 0.0, self.spring_energy(ctx), self.spring_power(ctx)])
+            tick = self._tick(ctx, (spring,), C, l, u)
+        if tick is not None:
+            tick.run(ctx)
+            return
+        state = ctx.state  # disabled: only the books
+        V = self.spring_energy(ctx)
+        delta, self._booked[0] = self._booked[0] - V, V
+        quietly(self, "_last", (state.q, state.potential_energy))  # q: the tick's own copy
+        self._book(delta)
+        self.gate.new_tick()

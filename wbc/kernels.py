@@ -1223,36 +1223,6 @@ def book_energy(books: np.ndarray, delta: float, maximum: float) -> float:
 @_jit
 def tank_tick(
     books: np.ndarray,
-    delta: float,
-    maximum: float,
-    dt: float,
-    v: np.ndarray,
-    g: np.ndarray,
-    v_index: np.ndarray,
-    tau_matrix: np.ndarray,
-    tau_offset: np.ndarray,
-    spring_power: float,
-    C: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-) -> float:
-    """One tick of :class:`wbc.constraints.EnergyTank`: book ``delta`` [J]
-    (:func:`book_energy`), start the gate's tick (nothing granted) and write
-    the tank row (:func:`tank_row`) for the budget ``max(T − T_min − δ, 0) / dt``
-    less ``spring_power`` into ``C`` ``(1, n)``, ``lower`` and ``upper``
-    ``(1,)`` (``lower = −inf``); returns the energy spilled at the cap.
-    """
-    spilled = book_energy(books, delta, maximum)
-    books[3] = 0.0
-    budget = max(books[0] - books[1] - books[2], 0.0) / dt
-    lower[0] = -np.inf
-    upper[0] = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - spring_power, C[0])
-    return spilled
-
-
-@_jit
-def tank_tick_springs(
-    books: np.ndarray,
     booked: np.ndarray,
     springs: tuple,
     maximum: float,
@@ -1266,11 +1236,17 @@ def tank_tick_springs(
     lower: np.ndarray,
     upper: np.ndarray,
 ) -> float:
-    """:func:`tank_tick` with the spring energy and power of this tick read off
-    the springs' ``terms`` (``terms[2]``, ``terms[3]``, written by their kernels
-    earlier in the same assembly, :func:`object_impedance`): ``delta`` is the
-    spring energy ``booked[0]`` at the last booking less the current one, which
-    then becomes ``booked[0]``. Returns the energy spilled at the cap.
+    """One tick of :class:`wbc.constraints.EnergyTank`.
+
+    The spring energy ``V`` and power ``P`` of this tick are the sums of the
+    springs' ``terms[2]`` and ``terms[3]`` (written by their kernels earlier
+    in the same assembly, :func:`object_impedance`). Books ``delta``, the
+    spring energy ``booked[0]`` at the last booking less ``V`` (which then
+    becomes ``booked[0]``), capped at ``maximum`` (:func:`book_energy`),
+    starts the gate's tick (nothing granted) and writes the tank row
+    (:func:`tank_row`) for the budget ``max(T − T_min − δ, 0) / dt`` less
+    ``P`` into ``C`` ``(1, n)``, ``lower`` and ``upper`` ``(1,)``
+    (``lower = −inf``). Returns the energy spilled at the cap.
     """
     V = 0.0
     P = 0.0
@@ -1280,9 +1256,12 @@ def tank_tick_springs(
         P += terms[3]
     delta = booked[0] - V
     booked[0] = V
-    return tank_tick(
-        books, delta, maximum, dt, v, g, v_index, tau_matrix, tau_offset, P, C, lower, upper
-    )
+    spilled = book_energy(books, delta, maximum)
+    books[3] = 0.0
+    budget = max(books[0] - books[1] - books[2], 0.0) / dt
+    lower[0] = -np.inf
+    upper[0] = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - P, C[0])
+    return spilled
 
 
 @_jit
@@ -1406,7 +1385,7 @@ def object_impedance(
     ``(4,)``: the reference rate, whether ``K`` has reached ``K_target``
     (1 or 0), the spring energy ``½ eᵀKe`` and the spring power ``eᵀKė``,
     with the ``K``, ``e`` and ``ė`` of the tick (the energy tank's kernel
-    reads the last two, :func:`tank_tick_springs`).
+    reads the last two, :func:`tank_tick`).
     """
     rate = 1.0
     pose_error(T_object, target, e)
@@ -1937,8 +1916,6 @@ def warm_up() -> None:
     quadratic_form(e, z1, z1)
     spring_energy(np.eye(4), np.eye(4), e)
     tank_step(z1, frozen, frozen, index, 0.0, 0.0, 0.0, books.copy(), 1.0)
-    tank_tick(books.copy(), 0.0, 1.0, 1.0, frozen, z1, index[:3], np.zeros((3, 12)), z1[:3], 0.0,
-              np.zeros((1, 12)), z1[:1].copy(), z1[:1].copy())  # fmt: skip
     book_energy(books.copy(), 0.0, 1.0)
     torque_rows(z1, 1.0, np.zeros((6, 12)), z1, np.zeros((6, 12)), z1.copy(), z1.copy())
     affine(z2, z1, z1, z1.copy())
@@ -1949,7 +1926,7 @@ def warm_up() -> None:
         T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
         1.0, 1.0, z1 + 1.0, books, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(), terms,
     )  # fmt: skip
-    tank_tick_springs(books.copy(), np.zeros(1), (terms,), 1.0, 1.0, frozen, z1, index[:3],
+    tank_tick(books.copy(), np.zeros(1), (terms,), 1.0, 1.0, frozen, z1, index[:3],
                       np.zeros((3, 12)), z1[:3], np.zeros((1, 12)), z1[:1].copy(),
                       z1[:1].copy())  # fmt: skip
     posture(e[:3].copy(), frozen, frozen, index[:3], index[:3], z1[:3], z1[:3], 1.0, 1.0, H, g)
