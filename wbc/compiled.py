@@ -94,9 +94,7 @@ class Tick:
 
     def run(self, ctx: Any) -> None:
         """Make the calls from Python, then finish."""
-        results = tuple([kernel(*args) for kernel, args in self.calls])
-        if self.finish is not None:
-            self.finish(ctx, results)
+        run_ticks(ctx, (self,))
 
 
 def run_ticks(ctx: Any, ticks: Sequence[Tick]) -> None:
@@ -166,9 +164,11 @@ class Plan:
 
     @classmethod
     def bind(cls, ticks: Sequence[Tick], ctx: Any, key: tuple) -> Plan | None:
-        """The plan of ``ticks``, or ``None`` (with a warning) if they cannot be
-        bound: a kernel a generated module cannot import, or arguments Numba
-        cannot compile for."""
+        """The plan of ``ticks``; ``None`` if a tick is not bindable, or (with a
+        warning) if they cannot be bound: a kernel a generated module cannot
+        import, or arguments Numba cannot compile for."""
+        if not all(tick.bindable for tick in ticks):
+            return None
         try:
             return cls(ticks, ctx, key)
         except Exception as exc:  # noqa: BLE001 - any failure leaves the calls to Python

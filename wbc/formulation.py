@@ -207,7 +207,7 @@ class Formulation:
         bound = self.fuse  # whether to bind this tick's calls into a plan
         if bound:  # the plan of the last tick, if nothing it was bound for changed
             key, plan = self._plan
-            if key == self._plan_key(ctx, tasks, constraints):
+            if key == self._plan_key(ctx, buffers, tasks, constraints):
                 if plan is not None:
                     plan.run(ctx)
                     return Assembly(buffers.qp, ctx, buffers.blocks)
@@ -217,7 +217,8 @@ class Formulation:
         for task in tasks:
             tick = task.tick(ctx, H, g) if uses_tick(type(task), "tick", _TASK) else None
             if tick is None:  # its add_to runs after the earlier ticks' calls
-                bound = _flush(ctx, ticks)
+                _flush(ctx, ticks)
+                bound = False
                 task.add_to(ctx, H, g)
             else:
                 ticks.append(tick)
@@ -226,7 +227,8 @@ class Formulation:
         counts: list[int] = []  # the rows' counts, if every constraint writes in place
         for constraint in constraints:
             if type(constraint).compute is not _IN_PLACE:
-                bound = _flush(ctx, ticks)
+                _flush(ctx, ticks)
+                bound = False
                 self._copy_rows(ctx, buffers, m_own, constraints)
                 break
             counts.append(constraint.row_count(ctx))  # type: ignore[attr-defined]
@@ -239,20 +241,24 @@ class Formulation:
                     else None
                 )
                 if tick is None:
-                    bound = _flush(ctx, ticks)
+                    _flush(ctx, ticks)
+                    bound = False
                     constraint.compute_into(ctx, *rows)  # type: ignore[attr-defined]
                 else:
                     ticks.append(tick)
         ticks.append(self._equalities_tick(ctx, buffers.A, buffers.b))
         run_ticks(ctx, ticks)
         if self.fuse:  # if every item made its tick's calls, bind them for the next ticks
-            key = self._plan_key(ctx, tasks, constraints)
-            bound = bound and all(tick.bindable for tick in ticks)
+            key = self._plan_key(ctx, buffers, tasks, constraints)
             self._plan = (key, Plan.bind(ticks, ctx, key) if bound else None)
         return Assembly(buffers.qp, ctx, buffers.blocks)
 
     def _plan_key(
-        self, ctx: Context, tasks: Sequence[Task], constraints: Sequence[Constraint]
+        self,
+        ctx: Context,
+        buffers: _Buffers,
+        tasks: Sequence[Task],
+        constraints: Sequence[Constraint],
     ) -> tuple:
         """What a :class:`~wbc.compiled.Plan` is valid for: no setting of any item
         changed (:func:`wbc.compiled.version`), the same state terms, layout,
@@ -265,7 +271,7 @@ class Formulation:
             id(state.M),
             ctx.layout,
             ctx.dt,
-            id(self._buffers.H) if self._buffers is not None else 0,
+            id(buffers.H),
             tuple(map(id, tasks)),
             tuple(map(id, constraints)),
             self.regularization,
@@ -324,12 +330,11 @@ class Formulation:
             np.concatenate([i[2] for i in ins], out=u)
 
 
-def _flush(ctx: Context, ticks: list[Tick]) -> bool:
-    """Make the prepared ticks' calls and finish them (an item without a tick
-    comes next, so the stack is not bound into a plan); returns False."""
+def _flush(ctx: Context, ticks: list[Tick]) -> None:
+    """Make the prepared ticks' calls and finish them, then forget them (an
+    item without a tick comes next: the stack is not bound into a plan)."""
     run_ticks(ctx, ticks)
     ticks.clear()
-    return False
 
 
 def _checked_rows(

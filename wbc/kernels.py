@@ -127,13 +127,19 @@ def _gram_cholesky(A: np.ndarray) -> np.ndarray:
     Raises:
         numpy.linalg.LinAlgError: If ``B`` has (numerically) lost rank.
     """
+    L = np.zeros(A.shape)
+    if not _gram_cholesky_into(A, L):
+        raise np.linalg.LinAlgError("matrix is not positive definite (rank loss)")
+    return L
+
+
+@_jit
+def _gram_cholesky_into(A: np.ndarray, L: np.ndarray) -> bool:
+    """:func:`_gram_cholesky` into the zeroed ``L``; False on a rank loss."""
     scale = 0.0
     for i in range(A.shape[0]):
         scale = max(scale, A[i, i])
-    L = np.zeros(A.shape)
-    if not _cholesky_into(A, L, 1e-12 * scale):
-        raise np.linalg.LinAlgError("matrix is not positive definite (rank loss)")
-    return L
+    return _cholesky_into(A, L, 1e-12 * scale)
 
 
 @_jit
@@ -373,7 +379,6 @@ def _null_space_projector_into(J: np.ndarray, N: np.ndarray) -> bool:
     # with J Jᵀ = L Lᵀ and Y = L⁻¹J, Jᵀ(JJᵀ)⁻¹J = YᵀY = Σ_k y_k y_kᵀ over Y's rows:
     # rank-one updates along contiguous rows, and N exactly symmetric
     JJt = np.empty((m, m))
-    scale = 0.0
     for i in range(m):
         for j in range(i + 1):
             acc = 0.0
@@ -381,9 +386,8 @@ def _null_space_projector_into(J: np.ndarray, N: np.ndarray) -> bool:
                 acc += J[i, k] * J[j, k]
             JJt[i, j] = acc
             JJt[j, i] = acc
-        scale = max(scale, JJt[i, i])
     L = np.zeros((m, m))
-    if not _cholesky_into(JJt, L, 1e-12 * scale):
+    if not _gram_cholesky_into(JJt, L):
         return False
     Y = _forward_solve(L, J)
     for k in range(m):
@@ -1802,11 +1806,8 @@ def working_set_solve(
             for q in range(p + 1):
                 S[p, q] += bp * Yw[i, q]
     Ls = np.zeros((m, m))
-    scale = 0.0
-    for p in range(m):
-        scale = max(scale, S[p, p])
     # a dependent row leaves a pivot at round-off level: treat it as singular
-    if not _cholesky_into(S, Ls, 1e-12 * scale):
+    if not _gram_cholesky_into(S, Ls):
         return 1, np.nan, np.nan, np.nan
     nu = _cholesky_solve(Ls, -r.reshape(m, 1))[:, 0]  # S ν = −r
     X = np.empty((n, 1))

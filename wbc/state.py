@@ -330,8 +330,9 @@ class State:
         if "Lambda_c" not in self._cache:
             # (J_o P J_oᵀ)⁻¹ is the object block of (J M⁻¹ Jᵀ)⁻¹ with J = [J_c; J_o]
             # (inverse of a Schur complement): one solve with M, one 18×18 factor.
-            closed_chain_inertia(self.M, self.J_contacts_object, self._object_inertia)
-            self._cache["Lambda_c"] = self._object_inertia
+            kernel, args = self.object_inertia_call()
+            kernel(*args)
+            self.object_inertia_computed()
         return self._cache["Lambda_c"]
 
     @property
