@@ -64,13 +64,18 @@ def measure(name: str, seconds: float, solver: str) -> tuple[dict[str, tuple[flo
 
     generate = wbc.compiled.fused
 
-    def fused(spec, n_bound):  # noqa: ANN001, ANN202 - a plan's one compiled call, timed
-        function = generate(spec, n_bound)
-        call = _timed(function, f"fused assembly ({len(spec)} calls)", times, inside)
+    def fused(spec, packing, n_slots):  # noqa: ANN001, ANN202 - a plan's one compiled call, timed
+        function = generate(spec, packing, n_slots)
+        # a plan of one call is that kernel's call (State's state_terms), else the assembly's
+        name = f"fused assembly ({len(spec)} calls)"
+        if len(spec) == 1:
+            name = spec[0][0].rsplit(".", 1)[1]
+        call = _timed(function, name, times, inside)
         call.compile = function.compile  # type: ignore[attr-defined]
         return call
 
     wbc.compiled.fused = fused  # type: ignore[assignment]
+    state._arguments = (None, (), None)  # the state binds its plan again, on the timed kernel
     for attr in ("computeAllTerms", "updateFramePlacements"):
         setattr(wbc.state.pin, attr, _timed(getattr(pin, attr), attr, times, inside))
 

@@ -12,6 +12,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 from conftest import GraspScene
+from numba import njit
 
 import wbc.compiled as compiled
 from wbc.controller import QPController
@@ -173,12 +174,37 @@ def test_the_cache_directory_follows_the_environment(
 
 def test_a_fused_function_is_generated_once_per_sequence() -> None:
     spec = (("wbc.kernels.reset_cost", ("b0", "b1", "b2")),)
-    one, two = compiled.fused(spec, 3), compiled.fused(spec, 3)
+    packing = (("array", "float64", 2, "C"), ("array", "float64", 1, "C"), ("float",))
+    one, two = compiled.fused(spec, packing, 0), compiled.fused(spec, packing, 0)
     assert one is two
     H, g = np.zeros((3, 3)), np.ones(3)
-    assert one(None, None, None, None, H, g, 2.0) == (None,)
+    packed, arguments = compiled._pack((H, g, 2.0))
+    assert packed == packing
+    assert one(*arguments) == (None,)
     np.testing.assert_array_equal(H, 2.0 * np.eye(3))
     np.testing.assert_array_equal(g, 0.0)
+
+
+def test_a_plan_packs_arrays_numbers_and_tuples_and_passes_the_rest() -> None:
+    """Every kind of bound argument reaches the kernels as it was bound: contiguous
+    arrays of either order (written in place), tuples of them, numbers of each
+    type, and a strided view, which is passed as it is."""
+    F = np.asfortranarray(np.arange(6.0).reshape(2, 3))
+    strided = np.arange(12.0)[::2]
+    index = np.array([2, 0], dtype=np.int64)
+    flags = np.array([True, False])
+    bound = (F, (np.ones(2), np.full(3, 2.0)), 1.5, 3, True, strided, index, flags)
+    packing, arguments = compiled._pack(bound)
+    assert [kind[0] for kind in packing] == [
+        "array", "tuple", "float", "int", "bool", "object", "array", "array",
+    ]  # fmt: skip
+    assert packing[0] == ("array", "float64", 2, "F")
+    assert arguments[3] is strided
+    out = np.zeros(6)
+    plan = compiled.Plan([compiled.Tick(((_probe, (*bound, out)),))], (out,), None)
+    assert plan(out) == (3,) and plan.runs == 1
+    np.testing.assert_array_equal(out, [5.0, 8.0, 4.5, 1.0, 30.0, 3.0])
+    assert F[0, 0] == -1.0  # written in place, through its address
 
 
 def test_the_controller_keeps_its_safety_contract_with_a_plan(
@@ -216,3 +242,16 @@ def test_a_jacobian_stacked_anew_each_tick_is_not_bound(
         scene.controller.tasks[2] = Posture(25.0, null_space_of=[impedance, impedance])
     _step_both(fused, plain, 5)
     assert _plan(fused) is None
+
+
+@njit(cache=False)
+def _probe(F, pair, f, i, flag, strided, index, flags, out):  # noqa: ANN001, ANN202
+    """Reads each kind of argument a plan passes (test of _pack)."""
+    out[0] = F[1, 2]
+    out[1] = pair[0].sum() + pair[1].sum()
+    out[2] = f * i
+    out[3] = 1.0 if flag else 0.0
+    out[4] = strided.sum()
+    out[5] = index[0] + (1 if flags[0] else 0)
+    F[0, 0] = -1.0
+    return i

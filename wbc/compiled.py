@@ -32,7 +32,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from numba import typeof
+import numpy as np
+from numba import typeof, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 #: A kernel call: the kernel (a Numba dispatcher of :mod:`wbc.kernels`) and its arguments.
 Call = tuple[Any, tuple]
@@ -113,22 +116,32 @@ def _finish(ctx: Any, ticks: Sequence[Tick], results: tuple) -> None:
 
 
 class Plan:
-    """The calls of a stack's ticks bound into one compiled call.
+    """The calls of a sequence of ticks bound into one compiled call.
+
+    The bound arguments (all but the per-tick ``slots``) are packed once: each
+    contiguous array (or tuple of them) as its address and shape in one
+    integer array, each number in one array of floats or integers, and the
+    generated function (:func:`fused`) rebuilds them (:func:`_pointer`). So
+    a call passes a handful of arguments, whatever the number of arrays
+    bound: Numba's dispatch costs about 0.1 µs per argument it unboxes, 5 µs
+    on the 65 arguments of the grasp stack. The plan holds the bound arrays
+    (:attr:`bound`), so the addresses stay valid while it lives. Arguments of
+    any other kind are passed as they are.
 
     Args:
-        ticks: The ticks, as prepared at one tick ``ctx``.
-        ctx: That tick: its ``state.q``, ``state.v``, ``tau_matrix`` and
-            ``tau_offset`` are the arguments that :meth:`run` takes anew.
-        key: What the plan is valid for (compared by the formulation).
+        ticks: The ticks, as prepared at one tick.
+        slots: The arguments that :meth:`run` takes anew each tick (such as
+            the state's ``q`` and ``v``), by identity, as they are in ``ticks``.
+        key: What the plan is valid for (compared by its owner).
     """
 
-    def __init__(self, ticks: Sequence[Tick], ctx: Any, key: tuple) -> None:
+    def __init__(self, ticks: Sequence[Tick], slots: tuple, key: tuple | None) -> None:
         if not all(tick.bindable for tick in ticks):
             raise ValueError("a tick has an argument made anew for its tick")
         self.key = key
         self.runs = 0  #: ticks it served
         self.ticks = list(ticks)
-        per_tick = {id(a): i for i, a in enumerate(_per_tick(ctx))}
+        per_tick = {id(a): i for i, a in enumerate(slots)}
         bound: list[Any] = []
         index: dict[int, int] = {}
         spec = []
@@ -148,7 +161,8 @@ class Plan:
                 if reference is None:
                     raise ValueError(f"{kernel!r} is not a kernel a generated module can import")
                 spec.append((reference, tuple(refs)))
-        self.bound = tuple(bound)
+        self.bound = tuple(bound)  #: the bound arguments, kept alive
+        packing, self.arguments = _pack(self.bound)
         #: (finish, first, last result) of each tick that has one
         self.finishes = []
         start = 0
@@ -156,40 +170,114 @@ class Plan:
             if tick.finish is not None:
                 self.finishes.append((tick.finish, start, start + len(tick.calls)))
             start += len(tick.calls)
-        self.function = fused(tuple(spec), len(bound))
+        self.function = fused(tuple(spec), packing, len(slots))
         # compiled (or loaded from Numba's cache) now, not at the next tick
         self.function.compile(  # type: ignore[attr-defined]
-            tuple(typeof(a) for a in (*_per_tick(ctx), *self.bound))
+            tuple(typeof(a) for a in (*slots, *self.arguments))
         )
 
     @classmethod
-    def bind(cls, ticks: Sequence[Tick], ctx: Any, key: tuple) -> Plan | None:
+    def bind(cls, ticks: Sequence[Tick], slots: tuple, key: tuple | None) -> Plan | None:
         """The plan of ``ticks``; ``None`` if a tick is not bindable, or (with a
         warning) if they cannot be bound: a kernel a generated module cannot
         import, or arguments Numba cannot compile for."""
         if not all(tick.bindable for tick in ticks):
             return None
         try:
-            return cls(ticks, ctx, key)
+            return cls(ticks, slots, key)
         except Exception as exc:  # noqa: BLE001 - any failure leaves the calls to Python
             warnings.warn(
-                f"the stack's kernel calls are made one by one from Python: {exc}",
+                f"the kernel calls are made one by one from Python: {exc}",
                 RuntimeWarning,
                 stacklevel=3,
             )
             return None
 
-    def run(self, ctx: Any) -> None:
-        """Make the calls on this tick's ``q``, ``v`` and torque map, then finish."""
-        state = ctx.state
-        results = self.function(state.q, state.v, ctx.tau_matrix, ctx.tau_offset, *self.bound)
+    def __call__(self, *slots: Any) -> tuple:
+        """Make the calls on this tick's ``slots``; the tuple of their results."""
+        self.runs += 1
+        return self.function(*slots, *self.arguments)
+
+    def run(self, ctx: Any, *slots: Any) -> None:
+        """Make the calls on this tick's ``slots``, then finish the ticks with ``ctx``."""
+        results = self.function(*slots, *self.arguments)
         self.runs += 1
         for finish, start, end in self.finishes:
             finish(ctx, results[start:end])
 
 
-def _per_tick(ctx: Any) -> tuple:
-    return (ctx.state.q, ctx.state.v, ctx.tau_matrix, ctx.tau_offset)
+#: dtypes of the arrays a plan packs, by name (as the generated code spells them)
+_DTYPES = {"float64": "np.float64", "int64": "np.int64", "int8": "np.int8", "bool": "np.bool_"}
+
+
+def _array_packing(a: Any) -> tuple | None:
+    """``("array", dtype, ndim, order)`` of an array a plan packs, else ``None``."""
+    if not isinstance(a, np.ndarray) or a.ndim == 0 or a.dtype.name not in _DTYPES:
+        return None
+    if a.flags.c_contiguous:
+        return ("array", a.dtype.name, a.ndim, "C")
+    if a.flags.f_contiguous:
+        return ("array", a.dtype.name, a.ndim, "F")
+    return None
+
+
+def _pack(bound: tuple) -> tuple[tuple, tuple]:
+    """How each bound argument is passed, and the arguments that pass them.
+
+    Returns ``(packing, arguments)``: per bound argument one of
+    ``("array", dtype, ndim, order)``, ``("tuple", (array packings…))``,
+    ``("float",)``, ``("int",)``, ``("bool",)`` or ``("object",)`` (passed
+    as it is); and ``(addresses and shapes, floats, integers, *objects)``.
+    """
+    packing: list[tuple] = []
+    words: list[int] = []  # per array: its address, then its shape
+    floats: list[float] = []
+    ints: list[int] = []
+    objects: list[Any] = []
+
+    def add_array(a: np.ndarray) -> None:
+        words.append(a.ctypes.data)
+        words.extend(a.shape)
+
+    for a in bound:
+        kind = _array_packing(a)
+        if kind is not None:
+            packing.append(kind)
+            add_array(a)
+        elif isinstance(a, tuple) and a and all(_array_packing(e) for e in a):
+            packing.append(("tuple", tuple(_array_packing(e) for e in a)))
+            for e in a:
+                add_array(e)
+        elif isinstance(a, (bool, np.bool_)):
+            packing.append(("bool",))
+            ints.append(int(a))
+        elif isinstance(a, (int, np.integer)):
+            packing.append(("int",))
+            ints.append(int(a))
+        elif isinstance(a, (float, np.floating)):
+            packing.append(("float",))
+            floats.append(float(a))
+        else:
+            packing.append(("object",))
+            objects.append(a)
+    arguments = (
+        np.array(words, dtype=np.int64),
+        np.array(floats, dtype=np.float64),
+        np.array(ints, dtype=np.int64),
+        *objects,
+    )
+    return tuple(packing), arguments
+
+
+@intrinsic
+def _pointer(typingctx: Any, address: Any) -> Any:  # noqa: ARG001 - Numba's signature
+    """The ``void *`` at an integer address (for ``numba.carray`` in generated code)."""
+    signature = types.voidptr(address)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:  # noqa: ARG001
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return signature, codegen
 
 
 def kernel_reference(kernel: Any) -> str | None:
@@ -234,36 +322,68 @@ def uses_tick(cls: type, tick: str, others: tuple[str, ...]) -> bool:
 _fused: dict[tuple, Callable[..., tuple]] = {}
 
 
-def fused(spec: tuple[tuple[str, tuple[str, ...]], ...], n_bound: int) -> Callable[..., tuple]:
+def fused(
+    spec: tuple[tuple[str, tuple[str, ...]], ...], packing: tuple, n_slots: int
+) -> Callable[..., tuple]:
     """The compiled function of a sequence of kernel calls.
 
     ``spec`` lists each call as ``(module.kernel, argument references)``:
-    ``"s0"`` … ``"s3"`` for the per-tick arguments (``q``, ``v``,
-    ``tau_matrix``, ``tau_offset``), ``"bj"`` for the ``j``-th of the
-    ``n_bound`` bound ones. The function takes ``(s0, s1, s2, s3, b0, …)``
-    and returns the tuple of the calls' results. Generated once per spec and
-    process, compiled once per spec, argument types and machine.
+    ``"s0"`` … for the ``n_slots`` per-tick arguments, ``"bj"`` for the
+    ``j``-th bound one, passed as ``packing[j]`` says (:func:`_pack`). The
+    function takes ``(s0, …, words, floats, ints, *objects)`` and returns
+    the tuple of the calls' results. Generated once per spec and process,
+    compiled once per spec, argument types and machine (not per shape: the
+    shapes are data).
     """
-    key = (spec, n_bound)
+    key = (spec, packing, n_slots)
     function = _fused.get(key)
     if function is None:
-        function = _fused[key] = _load(_source(spec, n_bound))
+        function = _fused[key] = _load(_source(spec, packing, n_slots))
     return function
 
 
-def _source(spec: tuple[tuple[str, tuple[str, ...]], ...], n_bound: int) -> str:
+def _source(spec: tuple[tuple[str, tuple[str, ...]], ...], packing: tuple, n_slots: int) -> str:
     """The source of the module defining the fused function of ``spec``."""
-    parameters = ["s0", "s1", "s2", "s3"] + [f"b{j}" for j in range(n_bound)]
+    objects = [f"o{j}" for j, kind in enumerate(packing) if kind[0] == "object"]
+    parameters = [f"s{i}" for i in range(n_slots)] + ["words", "floats", "ints", *objects]
     modules = sorted({reference.rsplit(".", 1)[0] for reference, _ in spec})
+    body = []
+    offset, n_float, n_int = 0, 0, 0
+
+    def array(kind: tuple) -> str:
+        nonlocal offset
+        _, dtype, ndim, order = kind
+        shape = "".join(f"words[{offset + 1 + d}], " for d in range(ndim))
+        make = "carray" if order == "C" else "farray"
+        offset += 1 + ndim
+        return f"{make}(_pointer(words[{offset - 1 - ndim}]), ({shape}), {_DTYPES[dtype]})"
+
+    for j, kind in enumerate(packing):
+        if kind[0] == "array":
+            value = array(kind)
+        elif kind[0] == "tuple":
+            value = "(" + "".join(f"{array(e)}, " for e in kind[1]) + ")"
+        elif kind[0] == "float":
+            value, n_float = f"floats[{n_float}]", n_float + 1
+        elif kind[0] == "int":
+            value, n_int = f"ints[{n_int}]", n_int + 1
+        elif kind[0] == "bool":
+            value, n_int = f"ints[{n_int}] != 0", n_int + 1
+        else:
+            value = f"o{j}"
+        body.append(f"    b{j} = {value}")
     lines = [
-        f"# generated by wbc.compiled; kernels: {_digest_of(modules)}",
-        "from numba import njit",
+        f"# generated by wbc.compiled; kernels: {_digest_of([*modules, __name__])}",
+        "import numpy as np",
+        "from numba import carray, farray, njit",
         "",
+        "from wbc.compiled import _pointer",
         *[f"import {module}" for module in modules],
         "",
         "",
         "@njit(cache=True)",
         f"def fused({', '.join(parameters)}):",
+        *body,
     ]
     for k, (reference, refs) in enumerate(spec):
         lines.append(f"    r{k} = {reference}({', '.join(refs)})")

@@ -113,7 +113,13 @@ class Formulation:
     # ------------------------------------------------------------------ ctx
 
     def context(self, state: State, dt: float) -> Context:
-        """Layout and torque map of this tick (computed once per tick and ``dt``)."""
+        """Layout and torque map of this tick (computed once per tick and ``dt``).
+
+        While the state and the layout hold, the same :class:`Context` serves
+        every tick, its torque map rewritten in place (as the QP's buffers
+        are, :meth:`assemble`): copy ``tau_matrix`` and ``tau_offset`` if they
+        must outlive the tick.
+        """
         cached = self._context
         if (
             cached is not None
@@ -127,13 +133,18 @@ class Formulation:
             self._layout_grasp = state.grasp
         layout = self._layout
         robot = state.robot
-        tau_matrix, tau_offset = np.empty((robot.na, layout.n)), np.empty(robot.na)
+        ctx = cached
+        if ctx is None or ctx.state is not state or ctx.layout is not layout:
+            tau_matrix, tau_offset = np.empty((robot.na, layout.n)), np.empty(robot.na)
+            ctx = self._context = Context(state, layout, tau_matrix, tau_offset, float(dt))
+        else:
+            ctx.dt = float(dt)
+        tau_matrix, tau_offset = ctx.tau_matrix, ctx.tau_offset
         dynamics_rows(
             state.M, state.h, state.J_contacts, robot.actuated_v, 1.0, tau_matrix, tau_offset
         )
-        self._context = Context(state, layout, tau_matrix, tau_offset, float(dt))
         self._context_tick = state.tick
-        return self._context
+        return ctx
 
     # ------------------------------------------------------------- assembly
 
@@ -209,7 +220,8 @@ class Formulation:
             key, plan = self._plan
             if key == self._plan_key(ctx, buffers, tasks, constraints):
                 if plan is not None:
-                    plan.run(ctx)
+                    state = ctx.state
+                    plan.run(ctx, state.q, state.v, ctx.tau_matrix, ctx.tau_offset)
                     return Assembly(buffers.qp, ctx, buffers.blocks)
                 bound = False  # the same stack did not bind: not again
         # the Tikhonov term, H = εI, g = 0, then the tasks
@@ -250,7 +262,8 @@ class Formulation:
         run_ticks(ctx, ticks)
         if self.fuse:  # if every item made its tick's calls, bind them for the next ticks
             key = self._plan_key(ctx, buffers, tasks, constraints)
-            self._plan = (key, Plan.bind(ticks, ctx, key) if bound else None)
+            slots = (ctx.state.q, ctx.state.v, ctx.tau_matrix, ctx.tau_offset)
+            self._plan = (key, Plan.bind(ticks, slots, key) if bound else None)
         return Assembly(buffers.qp, ctx, buffers.blocks)
 
     def _plan_key(

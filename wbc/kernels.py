@@ -1687,13 +1687,15 @@ def sparse_values(
     Ax: np.ndarray,
     l_out: np.ndarray,
     u_out: np.ndarray,
+    infinity: float,
 ) -> bool:
     """Values of a dense QP in a fixed CSC pattern (:class:`wbc.solvers.OSQPSolver`).
 
     Writes, column by column and in each column by ascending row, the entries
     of the upper triangle of ``H`` where ``P_mask`` is set into ``Px`` and
     those of ``[A; C]`` where ``AC_mask`` is set into ``Ax``; and the bounds
-    ``l = [b; lower]``, ``u = [b; upper]``.
+    ``l = [b; lower]``, ``u = [b; upper]``, clipped to ``[−infinity, infinity]``
+    (OSQP's ``OSQP_INFTY``, which it reads as no bound).
 
     Returns:
         Whether every entry outside the masks is zero (when not, ``Px`` and
@@ -1720,12 +1722,11 @@ def sparse_values(
                 pos += 1
             elif value != 0.0:
                 return False
-    for i in range(m_eq):
-        l_out[i] = b[i]
-        u_out[i] = b[i]
-    for i in range(m - m_eq):
-        l_out[m_eq + i] = lower[i]
-        u_out[m_eq + i] = upper[i]
+    for i in range(m):
+        lo = b[i] if i < m_eq else lower[i - m_eq]
+        up = b[i] if i < m_eq else upper[i - m_eq]
+        l_out[i] = -infinity if lo < -infinity else lo  # (a NaN bound stays NaN)
+        u_out[i] = infinity if up > infinity else up
     return True
 
 
@@ -1905,7 +1906,7 @@ def warm_up() -> None:
     active_sides(z2, z1, z1, z1, z1, np.zeros(6, dtype=np.int8))
     mask = np.ones((6, 6), dtype=np.bool_)
     sparse_values(e, z2, z2, z1, z1, z1, mask, np.ones((12, 6), dtype=np.bool_), np.zeros(21),
-                  np.zeros(72), np.zeros(12), np.zeros(12))  # fmt: skip
+                  np.zeros(72), np.zeros(12), np.zeros(12), 1e30)  # fmt: skip
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
     largest_ratio(z1, z1 + 1.0)

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, WbcError
 from .kernels import active_sides, bound_scale, sparse_values, working_set_solve
 from .kernels import kkt_residuals as kkt_residuals_kernel
 from .qp import QuadraticProgram
@@ -431,8 +431,12 @@ class OSQPSolver(Solver):
     (``benchmarks/cycle_anatomy.py``). Equality rows are ``b ≤ A x ≤ b``.
     OSQP warm-starts from its previous iterate (``warm_starting=True``);
     after a failed solve the iterate is reset to zero. ``±inf`` bounds are
-    fine (the wrapper clips them to ``±OSQP_INFTY = 1e30``). ``H`` is assumed
-    symmetric (only its upper triangle is read).
+    fine (clipped to ``±OSQP_INFTY = 1e30``). ``H`` is assumed
+    symmetric (only its upper triangle is read). The updates and solves go
+    to OSQP's extension object directly: the Python wrapper's ``update`` and
+    ``solve`` add about 30 µs a cycle (clipping, a cache of the data for
+    derivatives, a namespace of every info field), which is a quarter of
+    the solve on the grasp QPs.
 
     Args:
         eps_abs: OSQP absolute tolerance.
@@ -503,7 +507,9 @@ class OSQPSolver(Solver):
         self._status = {
             int(v): self._status_name(k) for k, v in osqp.SolverStatus.__members__.items()
         }
+        self._infinity = float(osqp.constant("OSQP_INFTY"))
         self._solver: Any = None
+        self._core: Any = None  # the wrapper's extension object (its update and solve)
         self._dims: tuple[int, int, int] | None = None
         self._masks: tuple[np.ndarray, np.ndarray] | None = None
         self._iterate: tuple[np.ndarray, np.ndarray] | None = None
@@ -525,6 +531,7 @@ class OSQPSolver(Solver):
     def reset(self) -> None:
         """Drop the OSQP workspace and its pattern; the next solve sets it up again."""
         self._solver = None
+        self._core = None
         self._dims = None
         self._masks = None
         self._iterate = None
@@ -547,7 +554,7 @@ class OSQPSolver(Solver):
         self._l, self._u = np.empty(m), np.empty(m)
         full = sparse_values(
             qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, P_mask, AC_mask, self._Px, self._Ax,
-            self._l, self._u,
+            self._l, self._u, self._infinity,
         )  # fmt: skip
         assert full  # the masks hold every nonzero of qp
         P = spa.csc_matrix((self._Px.copy(), *_csc_pattern(P_mask)), shape=(n, n))
@@ -557,8 +564,17 @@ class OSQPSolver(Solver):
         if self._iterate is not None and same_dims:
             solver.warm_start(x=self._iterate[0], y=self._iterate[1])
         self._solver = solver
+        self._core = solver._solver
         self._dims = (n, qp.n_eq, qp.n_in)
         self.setups += 1
+
+    def _update(self, q: np.ndarray) -> None:
+        """Hand OSQP this cycle's ``q`` and the gathered values and bounds."""
+        core = self._core
+        if core.update_data_vec(q, self._l, self._u) or core.update_data_mat(
+            self._Px, None, self._Ax, None
+        ):
+            raise WbcError("OSQP rejected the update of its data")
 
     def solve(self, qp: QuadraticProgram) -> SolverResult:
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
@@ -575,21 +591,23 @@ class OSQPSolver(Solver):
                 self._setup(qp)
             elif sparse_values(
                 qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, masks[0], masks[1], self._Px, self._Ax,
-                self._l, self._u,
+                self._l, self._u, self._infinity,
             ):  # fmt: skip
-                self._solver.update(q=qp.g, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
+                self._update(qp.g)
                 if fresh:
                     m = n_eq + qp.n_in
                     self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
             else:  # a nonzero outside the pattern: grow it
                 self._setup(qp)
-            out = self._solver.solve(raise_error=False)
-            x = np.array(out.x)
-            y_all = np.array(out.y)
-            status = self._status.get(int(out.info.status_val))
+            core = self._core
+            core.solve()
+            info, solution = core.info, core.solution
+            x = np.array(solution.x)
+            y_all = np.array(solution.y)
+            status = self._status.get(int(info.status_val))
             if status is None:
-                status = _snake(str(out.info.status))
-            iterations = out.info.iter
+                status = _snake(str(info.status))
+            iterations = info.iter
         except Exception as exc:  # backend failure must not escape solve()
             self.reset()
             return self._failure(qp, exc, t0)

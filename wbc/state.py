@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .compiled import Plan, Tick
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
 from .kernels import all_finite, closed_chain_inertia, state_terms, warm_up
@@ -129,7 +130,8 @@ class State:
         # the outputs of state_terms, reused while the grasp keeps its number of contacts
         self._outputs: tuple[np.ndarray, ...] = ()
         self._outputs_contacts = -1
-        self._arguments: tuple = (None, ())  # (grasp, the fixed arguments of state_terms)
+        # (grasp, the fixed arguments of state_terms, their plan: None if not bound)
+        self._arguments: tuple = (None, (), None)
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
@@ -207,14 +209,24 @@ class State:
     def _read_terms(self) -> None:
         """Everything else in one compiled call on views of Pinocchio's data
         (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
-        (new ones when a new grasp has another number of contacts)."""
-        grasp, arguments = self._arguments
+        (new ones when a new grasp has another number of contacts). Its 29
+        fixed arguments are bound into a :class:`~wbc.compiled.Plan` while the
+        grasp lasts (a call then passes ``v`` and three packed arrays)."""
+        grasp, arguments, plan = self._arguments
         if grasp is not self.grasp:  # every argument but v, kept while the grasp lasts
             if self._outputs_contacts != len(self.grasp):
                 self._adopt_outputs(self._new_outputs())
             arguments = (*self._data_views, *self._contact_constants(), *self._outputs)
-            self._arguments = (self.grasp, arguments)
-        state_terms(self.v, *arguments)
+            plan = self._plan(self.v, arguments)
+            self._arguments = (self.grasp, arguments, plan)
+        if plan is not None:
+            plan(self.v)
+        else:
+            state_terms(self.v, *arguments)
+
+    @staticmethod
+    def _plan(v: np.ndarray, arguments: tuple) -> Plan | None:
+        return Plan.bind([Tick(((state_terms, (v, *arguments)),))], (v,), None)
 
     def _adopt_outputs(self, outputs: tuple[np.ndarray, ...]) -> None:
         """Make the outputs of :func:`~wbc.kernels.state_terms` the state's terms."""
@@ -262,11 +274,14 @@ class State:
         )
 
     def _load_kernel(self) -> None:
-        """Load :func:`~wbc.kernels.state_terms` for this robot's number of pads
-        (a tuple length is part of a kernel's type), on scratch outputs."""
+        """Load :func:`~wbc.kernels.state_terms` and its plan for this robot's
+        number of pads (a tuple length is part of a kernel's type), on scratch
+        outputs: no update pays it."""
         v = np.zeros(self.model.nv)
         v.setflags(write=False)  # as update() passes it
-        state_terms(v, *self._data_views, *self._contact_constants(), *self._new_outputs())
+        arguments = (*self._data_views, *self._contact_constants(), *self._new_outputs())
+        state_terms(v, *arguments)
+        self._plan(v, arguments)
 
     def _new_outputs(self) -> tuple[np.ndarray, ...]:
         """Fresh outputs of :func:`~wbc.kernels.state_terms`: ``M``, ``h``, ``g``,
