@@ -160,26 +160,42 @@ def _forward_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def _backward_solve_into(L: np.ndarray, X: np.ndarray) -> None:
-    """``X ← L⁻ᵀ X`` in place for a lower-triangular ``L``; ``X`` is ``(n, m)``."""
-    n, m = X.shape
-    for i in range(n - 1, -1, -1):
-        for k in range(i + 1, n):
-            a = L[k, i]
-            if a != 0.0:
-                for c in range(m):
-                    X[i, c] -= a * X[k, c]
-        d = 1.0 / L[i, i]
-        for c in range(m):
-            X[i, c] *= d
+def _forward_rows_into(L: np.ndarray, B: np.ndarray) -> None:
+    """``B ← B L⁻ᵀ`` in place for a lower-triangular ``L``: each row ``b`` of the
+    ``(k, n)`` ``B`` becomes ``L⁻¹ b`` (dot products along contiguous rows, from
+    the row's first nonzero: a contact row is zero on the other arm's columns)."""
+    n = L.shape[0]
+    for r in range(B.shape[0]):
+        first = 0  # the leading zeros of a row stay zero
+        while first < n and B[r, first] == 0.0:
+            first += 1
+        for i in range(first, n):
+            s = B[r, i]
+            for k in range(first, i):
+                s -= L[i, k] * B[r, k]
+            B[r, i] = s / L[i, i]
 
 
 @_jit
-def _cholesky_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A⁻¹ B`` from the lower Cholesky factor ``L`` of ``A``; ``B`` is ``(n, m)``."""
-    X = _forward_solve(L, B)  # L Y = B
-    _backward_solve_into(L, X)  # Lᵀ X = Y
-    return X
+def _forward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
+    """``b ← L⁻¹ b`` in place for a lower-triangular ``L``."""
+    n = L.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * b[k]
+        b[i] = s / L[i, i]
+
+
+@_jit
+def _backward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
+    """``b ← L⁻ᵀ b`` in place for a lower-triangular ``L`` (by the rows of ``L``,
+    which are contiguous, not its columns)."""
+    for i in range(L.shape[0] - 1, -1, -1):
+        bi = b[i] / L[i, i]
+        b[i] = bi
+        for k in range(i):
+            b[k] -= L[i, k] * bi
 
 
 @_jit
@@ -1776,50 +1792,52 @@ def working_set_solve(
         if side[i] != 0:
             held += 1
     m = m_eq + held
-    # [Y | w] = L⁻¹ [Eᵀ | g]
-    B = np.empty((n, m + 1))
+    # the rows of [E; gᵀ], then L⁻¹ of each: [Yᵀ; wᵀ]
+    Y = np.empty((m + 1, n))
     e = np.empty(m)
     for i in range(m_eq):
         for j in range(n):
-            B[j, i] = A[i, j]
+            Y[i, j] = A[i, j]
         e[i] = b[i]
     k = m_eq
     for i in range(m_in):
         if side[i] != 0:
             for j in range(n):
-                B[j, k] = C[i, j]
+                Y[k, j] = C[i, j]
             e[k] = u[i] if side[i] > 0 else l[i]
             k += 1
     for j in range(n):
-        B[j, m] = g[j]
+        Y[m, j] = g[j]
     L = np.zeros((n, n))
     if not _cholesky_into(H, L, 0.0):
         return 1, np.nan, np.nan, np.nan
-    Yw = _forward_solve(L, B)
-    # S = YᵀY (lower triangle) and r = e + Yᵀw
-    S = np.zeros((m, m))
-    r = e.copy()
-    for i in range(n):
-        w = Yw[i, m]
-        for p in range(m):
-            bp = Yw[i, p]
-            r[p] += bp * w
-            for q in range(p + 1):
-                S[p, q] += bp * Yw[i, q]
+    _forward_rows_into(L, Y)
+    # S = YᵀY (lower triangle) and −r = −(e + Yᵀw)
+    S = np.empty((m, m))
+    nu = np.empty(m)
+    for p in range(m):
+        s = e[p]
+        for j in range(n):
+            s += Y[p, j] * Y[m, j]
+        nu[p] = -s
+        for q in range(p + 1):
+            s = 0.0
+            for j in range(n):
+                s += Y[p, j] * Y[q, j]
+            S[p, q] = s
     Ls = np.zeros((m, m))
     # a dependent row leaves a pivot at round-off level: treat it as singular
     if not _gram_cholesky_into(S, Ls):
         return 1, np.nan, np.nan, np.nan
-    nu = _cholesky_solve(Ls, -r.reshape(m, 1))[:, 0]  # S ν = −r
-    X = np.empty((n, 1))
-    for i in range(n):  # x = −L⁻ᵀ (w + Y ν)
-        s = Yw[i, m]
-        for p in range(m):
-            s += Yw[i, p] * nu[p]
-        X[i, 0] = -s
-    _backward_solve_into(L, X)
-    for i in range(n):
-        x[i] = X[i, 0]
+    _forward_vector_into(Ls, nu)  # S ν = −r
+    _backward_vector_into(Ls, nu)
+    for j in range(n):  # x = −L⁻ᵀ (w + Y ν)
+        x[j] = -Y[m, j]
+    for p in range(m):
+        a = nu[p]
+        for j in range(n):
+            x[j] -= a * Y[p, j]
+    _backward_vector_into(L, x)
     for i in range(m_eq):
         y[i] = nu[i]
     status = 0
