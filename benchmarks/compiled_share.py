@@ -4,8 +4,8 @@
 
 Runs the scenario closed loop (``simulate``, as ``wbc run``) with every
 compiled kernel of :mod:`wbc.kernels` that the cycle calls from Python, the
-one compiled call of the assembly's plan (:mod:`wbc.compiled`; the first
-cycle, which binds it, calls its kernels one by one), and Pinocchio's
+one compiled call of the assembly's plan and the state's (:mod:`wbc.compiled`;
+the controller's reset binds the assembly's), and Pinocchio's
 ``computeAllTerms`` and ``updateFramePlacements``, wrapped in a timer. It
 prints, per callee, the calls per cycle and the median time of one call
 (dispatch included), then the sum of those medians against the median

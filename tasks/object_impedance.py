@@ -84,7 +84,8 @@ class ObjectImpedance(AccelerationTask):
         #: next tick need not check; 0: not, or a new one was asked for), ½eᵀKe and eᵀKė,
         #: written by its compiled call (``(4,)``)
         self.terms = np.array([1.0, 1.0, 0.0, 0.0])
-        self._ticked: tuple = (None, -1)  # (state, tick) of the terms
+        self._ticked: tuple = (None, -1)  # (state, tick) the terms are prepared for
+        self._computed: tuple = (None, -1)  # (state, tick) the terms were computed at
 
     # ------------------------------------------------------------ reference
 
@@ -164,7 +165,8 @@ class ObjectImpedance(AccelerationTask):
 
     def potential_energy(self, ctx: Context) -> float:
         """Energy of the virtual spring ``½ eᵀ K e`` [J]."""
-        if self.ticked(ctx.state):
+        state = ctx.state
+        if self._computed == (state, state.tick):  # the tick's calls wrote it
             return float(self.terms[2])
         if self._target is None:
             self.reset(ctx)
@@ -174,7 +176,8 @@ class ObjectImpedance(AccelerationTask):
 
     def power(self, ctx: Context) -> float:
         """Power of the virtual spring ``eᵀ K ė`` [W] at the current velocity."""
-        if self.ticked(ctx.state):
+        state = ctx.state
+        if self._computed == (state, state.tick):
             return float(self.terms[3])
         return quadratic_form(self.K, self.error(ctx), self.error_rate(ctx))
 
@@ -266,11 +269,13 @@ class ObjectImpedance(AccelerationTask):
         stamp = (state, state.tick)
         quietly(self, "_error_key", stamp)
         quietly(self, "_ticked", stamp)  # also when a plan made the calls
+        quietly(self, "_computed", stamp)
 
     def ticked(self, state: State) -> bool:
         """Whether :attr:`terms` are those of ``state``'s tick: the last tick's calls
         ran on it, or are prepared for it in an assembly that has not made them yet
-        (an energy tank reads them in its own call, after this task's)."""
+        (an energy tank reads them in its own call, after this task's). Only
+        the former lets :meth:`potential_energy` and :meth:`power` read them."""
         return self._ticked == (state, state.tick)
 
 

@@ -16,6 +16,7 @@ from numba import njit
 
 import wbc.compiled as compiled
 from wbc.controller import QPController
+from wbc.kernels import spring_energy
 from wbc.tasks import Regularization
 
 
@@ -65,6 +66,58 @@ def test_a_plan_serves_the_grasp_stack_and_changes_no_bit(
         _step_both(fused, plain, 1)
     assert _plan(fused) is plan and plan.runs == runs + 30
     assert fused.scenario.tank.energy == plain.scenario.tank.energy
+
+
+def test_reset_binds_the_plan_that_serves_the_first_step(
+    new_grasp_scene: Callable[[], GraspScene],
+) -> None:
+    """QPController.reset prepares the stack and binds its plan without making a
+    call: the first step is already the plan's (and its bits are Python's)."""
+    fused, plain = _pair(new_grasp_scene)
+    plan = _plan(fused)
+    assert plan is not None and plan.runs == 0
+    _step_both(fused, plain, 1)
+    assert _plan(fused) is plan and plan.runs == 1
+    assert _plan(plain) is None  # its reset bound one too: dropped once fuse is off
+
+
+def test_a_prepared_tick_does_not_pass_for_a_computed_one(
+    new_grasp_scene: Callable[[], GraspScene],
+) -> None:
+    """Between reset (which prepares the ticks) and the first step, the impedance's
+    spring energy is computed afresh, not read off terms its call has not written."""
+    scene = new_grasp_scene()
+    impedance = scene.scenario.impedance
+    ctx = scene.controller.formulation.context(scene.state, scene.controller.dt)
+    assert impedance.ticked(scene.state)  # prepared for this tick, not computed
+    impedance.terms[2] = 123.0  # what its call has not written yet: not this tick's
+    expected = spring_energy(
+        scene.state.T_world_object_homogeneous, impedance.target.homogeneous, impedance.K
+    )
+    assert impedance.potential_energy(ctx) == expected != 123.0
+    scene.run(1)
+    assert _plan(scene).runs == 1  # type: ignore[union-attr]
+    ctx = scene.controller.formulation.context(scene.state, scene.controller.dt)
+    scene.controller.step(scene.state)  # its call writes the terms of this tick
+    assert impedance.potential_energy(ctx) == impedance.terms[2]
+
+
+def test_prepare_binds_nothing_for_a_stack_with_an_item_without_a_tick(
+    new_grasp_scene: Callable[[], GraspScene],
+) -> None:
+    class Plain(Regularization):
+        def add_to(self, ctx, H, g):  # noqa: ANN001, ANN202
+            raise AssertionError("prepare must not assemble")
+
+    scene = new_grasp_scene()
+    controller = scene.controller
+    controller.tasks.append(Plain())
+    ctx = controller.formulation.context(scene.state, controller.dt)
+    assert controller.formulation.prepare(ctx, controller.tasks, controller.constraints) is None
+    controller.formulation.fuse = False
+    assert (
+        controller.formulation.prepare(ctx, controller.tasks[:-1], controller.constraints) is None
+    )
 
 
 def test_a_changed_setting_binds_a_new_plan(new_grasp_scene: Callable[[], GraspScene]) -> None:
@@ -137,6 +190,9 @@ def test_a_kernel_a_module_cannot_import_is_called_from_python(
 def test_settings_count_as_changes_and_outputs_do_not() -> None:
     task = Regularization()
     before = compiled.version()
+    task.weights = (1.0, 2.0, 4.0)  # in no plan yet: no plan holds its settings
+    assert compiled.version() == before
+    compiled.mark_bound([task])
     task.weights = (1.0, 2.0, 3.0)
     assert compiled.version() == before + 1
     compiled.quietly(task, "weights", (1.0, 2.0, 4.0))
@@ -145,6 +201,7 @@ def test_settings_count_as_changes_and_outputs_do_not() -> None:
     from wbc.tasks import InternalForce
 
     squeeze = InternalForce(10.0)
+    compiled.mark_bound([squeeze])
     before = compiled.version()
     squeeze.set_squeeze(20.0)  # read by the compiled call from its array
     assert compiled.version() == before and squeeze.squeeze == 20.0

@@ -55,7 +55,7 @@ def test_compiled_share_benchmark_runs() -> None:
     out = _benchmark("compiled_share.py")
     for call in ("working_set_solve", "computeAllTerms", "state_terms"):
         assert re.search(rf"^{call}\s+1\.000\s", out, re.MULTILINE), out
-    # every cycle but the first, which binds the plan, assembles in one compiled call
-    assert re.search(r"^fused assembly \(\d+ calls\)\s+0\.9\d\d\s", out, re.MULTILINE), out
-    assert re.search(r"^object_impedance\s+0\.0\d\d\s", out, re.MULTILINE), out
+    # every cycle assembles in one compiled call: the controller's reset bound the plan
+    assert re.search(r"^fused assembly \(\d+ calls\)\s+1\.000\s", out, re.MULTILINE), out
+    assert not re.search(r"^object_impedance\s", out, re.MULTILINE), out
     assert "is the Python between them" in out

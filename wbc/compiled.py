@@ -50,23 +50,36 @@ def version() -> int:
 
 
 class Versioned:
-    """A mixin whose every attribute assignment counts as a change of settings.
+    """A mixin whose every attribute assignment counts as a change of settings,
+    once the object is an item of a bound plan.
 
     A :class:`Plan` binds the values of the settings it read; it is used
-    only while :func:`version` is the one it was bound at. A tick's own
-    bookkeeping (values that are outputs, not settings) is written with
-    :func:`quietly`.
+    only while :func:`version` is the one it was bound at. The formulation
+    marks the items of the stacks it binds (:func:`mark_bound`): before that,
+    no plan holds an object's settings, so constructing and configuring new
+    tasks leaves the plans of other stacks alone. A tick's own bookkeeping
+    (values that are outputs, not settings) is written with :func:`quietly`.
     """
 
     __slots__ = ()
 
     #: attributes whose new values the compiled calls read from arrays (not settings)
     _live: frozenset[str] = frozenset()
+    #: whether a plan was bound with this object in its stack (:func:`mark_bound`)
+    _in_plan: bool = False
 
     def __setattr__(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
-        if name not in self._live:
+        if self._in_plan and name not in self._live:
             _version[0] += 1
+
+
+def mark_bound(items: Sequence[object]) -> None:
+    """Mark ``items`` as items of a bound plan: from now on their
+    :class:`Versioned` settings count as changes."""
+    for item in items:
+        if isinstance(item, Versioned) and not item._in_plan:
+            object.__setattr__(item, "_in_plan", True)
 
 
 def quietly(owner: object, name: str, value: Any) -> None:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .compiled import Plan, Tick, run_ticks, uses_tick, version
+from .compiled import Plan, Tick, mark_bound, run_ticks, uses_tick, version
 from .constraint import Constraint, Equality, Inequality, InequalityConstraint
 from .exceptions import ConfigurationError
 from .kernels import dynamics_rows, equality_rows, reset_cost
@@ -210,11 +210,7 @@ class Formulation:
         Raises:
             ConfigurationError: If a task's or constraint's rows do not fit ``x``.
         """
-        n = ctx.layout.n
-        buffers = self._buffers
-        if buffers is None or buffers.H.shape[0] != n:
-            buffers = self._buffers = _Buffers(n, self.regularization)
-        H, g = buffers.H, buffers.g
+        buffers = self._buffers_for(ctx)
         bound = self.fuse  # whether to bind this tick's calls into a plan
         if bound:  # the plan of the last tick, if nothing it was bound for changed
             key, plan = self._plan
@@ -224,13 +220,92 @@ class Formulation:
                     plan.run(ctx, state.q, state.v, ctx.tau_matrix, ctx.tau_offset)
                     return Assembly(buffers.qp, ctx, buffers.blocks)
                 bound = False  # the same stack did not bind: not again
+        elif self._plan[1] is not None:
+            self._plan = (None, None)  # fuse was turned off: the plan is dropped
+        ticks, every_tick = self._prepare(ctx, buffers, tasks, constraints, dry=False)
+        assert ticks is not None
+        run_ticks(ctx, ticks)
+        if self.fuse:  # if every item made its tick's calls, bind them for the next ticks
+            self._bind(ctx, buffers, tasks, constraints, ticks if bound and every_tick else None)
+        return Assembly(buffers.qp, ctx, buffers.blocks)
+
+    def prepare(
+        self, ctx: Context, tasks: Sequence[Task], constraints: Sequence[Constraint]
+    ) -> Plan | None:
+        """Bind the plan of this stack now, without assembling (no kernel call is made).
+
+        The compiled function of a stack is generated and loaded (from Numba's
+        cache: tens of ms, or compiled: seconds) when its plan is bound, which
+        is otherwise at its first :meth:`assemble`: call this before a control
+        loop (:meth:`wbc.controller.QPController.reset` does) and no cycle
+        pays it. The ticks are prepared as an assembly prepares them (their
+        constant rows written, say); the plan then serves the first assembly
+        if nothing it was bound for changes in between.
+
+        Returns:
+            The plan; ``None`` with ``fuse=False``, if an item has no compiled
+            tick, or if the calls cannot be bound (with a warning).
+        """
+        if not self.fuse:
+            return None
+        buffers = self._buffers_for(ctx)
+        ticks, _ = self._prepare(ctx, buffers, tasks, constraints, dry=True)
+        if ticks is None:
+            return None
+        return self._bind(ctx, buffers, tasks, constraints, ticks)
+
+    def _buffers_for(self, ctx: Context) -> _Buffers:
+        buffers = self._buffers
+        if buffers is None or buffers.H.shape[0] != ctx.layout.n:
+            buffers = self._buffers = _Buffers(ctx.layout.n, self.regularization)
+        return buffers
+
+    def _bind(
+        self,
+        ctx: Context,
+        buffers: _Buffers,
+        tasks: Sequence[Task],
+        constraints: Sequence[Constraint],
+        ticks: list[Tick] | None,
+    ) -> Plan | None:
+        """The plan of ``ticks`` for the key of this tick (``None``: this stack
+        is not bound, and is not tried again while the key holds)."""
+        key = self._plan_key(ctx, buffers, tasks, constraints)
+        slots = (ctx.state.q, ctx.state.v, ctx.tau_matrix, ctx.tau_offset)
+        plan = None if ticks is None else Plan.bind(ticks, slots, key)
+        if plan is not None:
+            mark_bound(tasks)
+            mark_bound(constraints)
+        self._plan = (key, plan)
+        return plan
+
+    def _prepare(
+        self,
+        ctx: Context,
+        buffers: _Buffers,
+        tasks: Sequence[Task],
+        constraints: Sequence[Constraint],
+        *,
+        dry: bool,
+    ) -> tuple[list[Tick] | None, bool]:
+        """The ticks of the stack, in order, and whether every item made one.
+
+        In an assembly (``dry=False``) an item without a tick is assembled
+        from Python in its turn, after the calls of the ticks before it,
+        which are then not returned. ``dry=True`` (:meth:`prepare`) returns
+        ``(None, False)`` at the first such item instead.
+        """
+        H, g = buffers.H, buffers.g
+        every = True
         # the Tikhonov term, H = εI, g = 0, then the tasks
         ticks = [Tick(((reset_cost, (H, g, self.regularization)),))]
         for task in tasks:
             tick = task.tick(ctx, H, g) if uses_tick(type(task), "tick", _TASK) else None
             if tick is None:  # its add_to runs after the earlier ticks' calls
+                if dry:
+                    return None, False
                 _flush(ctx, ticks)
-                bound = False
+                every = False
                 task.add_to(ctx, H, g)
             else:
                 ticks.append(tick)
@@ -239,8 +314,10 @@ class Formulation:
         counts: list[int] = []  # the rows' counts, if every constraint writes in place
         for constraint in constraints:
             if type(constraint).compute is not _IN_PLACE:
+                if dry:
+                    return None, False
                 _flush(ctx, ticks)
-                bound = False
+                every = False
                 self._copy_rows(ctx, buffers, m_own, constraints)
                 break
             counts.append(constraint.row_count(ctx))  # type: ignore[attr-defined]
@@ -253,18 +330,15 @@ class Formulation:
                     else None
                 )
                 if tick is None:
+                    if dry:
+                        return None, False
                     _flush(ctx, ticks)
-                    bound = False
+                    every = False
                     constraint.compute_into(ctx, *rows)  # type: ignore[attr-defined]
                 else:
                     ticks.append(tick)
         ticks.append(self._equalities_tick(ctx, buffers.A, buffers.b))
-        run_ticks(ctx, ticks)
-        if self.fuse:  # if every item made its tick's calls, bind them for the next ticks
-            key = self._plan_key(ctx, buffers, tasks, constraints)
-            slots = (ctx.state.q, ctx.state.v, ctx.tau_matrix, ctx.tau_offset)
-            self._plan = (key, Plan.bind(ticks, slots, key) if bound else None)
-        return Assembly(buffers.qp, ctx, buffers.blocks)
+        return ticks, every
 
     def _plan_key(
         self,
