@@ -35,11 +35,12 @@ from typing import Protocol
 
 import numpy as np
 
-from wbc.compiled import Tick, quietly
+from wbc.compiled import Plan, Tick, quietly, version
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import book_energy, tank_step, tank_tick
+from wbc.kernels import book_energy, tank_after_step, tank_step, tank_tick
 from wbc.layout import Context
+from wbc.state import State
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
 
@@ -106,6 +107,8 @@ class EnergyTank(InequalityConstraint):
         self.dissipated = 0.0  # [J] spilled at the cap
         self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
         self._booked = np.zeros(1)  # V of the springs at the last booking (the kernels write it)
+        self._change = np.zeros(1)  # ΔU of the step being booked (read by the after-step plan)
+        self._after: tuple = (None, None)  # (key, plan) of the after-step booking
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -159,12 +162,19 @@ class EnergyTank(InequalityConstraint):
         self.dissipated = 0.0
         self._last = None
         self._booked[0] = self.spring_energy(ctx)
+        self._after_plan(ctx.state)  # bound now, so no step loads it
 
     def after_step(self, ctx: Context, info: object) -> None:
-        """Book the energy of the step just taken (measured motion, applied torque)."""
+        """Book the energy of the step just taken (measured motion, applied torque).
+
+        One compiled call (:func:`wbc.kernels.tank_after_step`, bound into a
+        :class:`~wbc.compiled.Plan`) when every spring gives its arrays
+        (``spring_arrays``, as :class:`wbc.tasks.ObjectImpedance` does); else
+        the springs are asked for their energy.
+        """
         if self._last is None:
             return
-        q, U = self._last
+        q_before, U = self._last
         tau = np.ascontiguousarray(info.tau, dtype=np.float64)  # type: ignore[attr-defined]
         state = ctx.state
         q_index = state.robot.actuated_q
@@ -172,20 +182,51 @@ class EnergyTank(InequalityConstraint):
             raise ConfigurationError(
                 f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
             )
-        V = self.spring_energy(ctx)
-        spilled = tank_step(
-            tau,
-            state.q,
-            q,
-            q_index,
-            state.potential_energy - U,
-            V,
-            self._booked[0],
-            self.gate.books,
-            self.maximum,
-        )
+        self._change[0] = state.potential_energy - U
+        plan = self._after_plan(state)
+        if plan is not None:
+            spilled = plan(tau, state.q, q_before)[0]
+        else:
+            V = self.spring_energy(ctx)
+            books, maximum = self.gate.books, self.maximum
+            booked, self._booked[0] = self._booked[0], V
+            spilled = tank_step(
+                tau, state.q, q_before, q_index, self._change[0], V, booked, books, maximum
+            )
         quietly(self, "dissipated", self.dissipated + spilled)  # bookkeeping, not a setting
-        self._booked[0] = V
+
+    def _after_plan(self, state: State) -> Plan | None:
+        """The after-step booking's plan for ``state`` and the springs' arrays, bound
+        while no setting changes (``None`` if a spring gives no arrays, or there is
+        no object)."""
+        key = (version(), state, tuple(map(id, self.springs)))
+        cached, plan = self._after
+        if cached == key:
+            return plan
+        arrays = [getattr(spring, "spring_arrays", _no_arrays)() for spring in self.springs]
+        plan = None
+        if arrays and state.robot.has_object and all(a is not None for a in arrays):
+            # stand-ins of this tick's torque, q and last q, of their types
+            tau = np.zeros(state.robot.na)
+            q, q_before = state.q.copy(), state.q.copy()
+            q.setflags(write=False)
+            q_before.setflags(write=False)
+            args = (
+                tau,
+                q,
+                q_before,
+                state.robot.actuated_q,
+                self._change,
+                state.T_world_object_homogeneous,
+                tuple(a[0] for a in arrays),  # type: ignore[index]
+                tuple(a[1] for a in arrays),  # type: ignore[index]
+                self._booked,
+                self.gate.books,
+                self.maximum,
+            )
+            plan = Plan.bind([Tick(((tank_after_step, args),))], (tau, q, q_before), None)
+        quietly(self, "_after", (key, plan))
+        return plan
 
     # ------------------------------------------------------------ row
 
@@ -253,3 +294,8 @@ class EnergyTank(InequalityConstraint):
         quietly(self, "_last", (state.q, state.potential_energy))  # q: the tick's own copy
         self._book(delta)
         self.gate.new_tick()
+
+
+def _no_arrays() -> None:
+    """``spring_arrays`` of a spring that has none (its energy is asked for)."""
+    return None

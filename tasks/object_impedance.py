@@ -271,6 +271,16 @@ class ObjectImpedance(AccelerationTask):
         quietly(self, "_ticked", stamp)  # also when a plan made the calls
         quietly(self, "_computed", stamp)
 
+    def spring_arrays(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The reference in force ``(4, 4)`` and the stiffness ``(6, 6)``: the
+        arrays of :meth:`potential_energy` at the state's object pose
+        (:func:`wbc.kernels.spring_energy`), kept and written in place while the
+        task's settings hold, for a compiled caller (:class:`wbc.constraints.EnergyTank`);
+        ``None`` before the first reference."""
+        if self._target is None:
+            return None
+        return self._target, self.K
+
     def ticked(self, state: State) -> bool:
         """Whether :attr:`terms` are those of ``state``'s tick: the last tick's calls
         ran on it, or are prepared for it in an assembly that has not made them yet

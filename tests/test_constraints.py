@@ -333,6 +333,41 @@ def test_tank_books_the_energy_of_a_step(grasp_state: State) -> None:
     assert case.tank.energy == pytest.approx(energy, abs=1e-12)
 
 
+def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy(
+    grasp_state: State,
+) -> None:
+    """The impedance gives its arrays (the booking is one compiled call); a spring
+    that only answers ``potential_energy`` is asked. Both book the same step alike."""
+
+    class Asked:
+        """A Spring by the protocol only: no spring_arrays."""
+
+        energy_gate: object = None
+
+        def __init__(self, task: ObjectImpedance) -> None:
+            self.task = task
+
+        def potential_energy(self, ctx: Context) -> float:
+            return self.task.potential_energy(ctx)
+
+        def power(self, ctx: Context) -> float:
+            return self.task.power(ctx)
+
+    case = TankCase(grasp_state, initial=1.0, minimum=0.1, maximum=2.0)
+    asked = EnergyTank([Asked(case.impedance)], initial=1.0, minimum=0.1, maximum=2.0)
+    ctx = context(case.before)
+    asked.reset(ctx)
+    asked.compute(ctx)
+    tau = np.random.default_rng(9).uniform(-5.0, 5.0, size=14)
+    case.step(tau)
+    asked.after_step(context(case.after), StepInfo(tau=tau))
+    assert case.tank._after[1] is not None and asked._after[1] is None  # the two paths
+    assert asked.energy == pytest.approx(case.tank.energy, rel=0, abs=1e-14)
+    assert asked.energy - case.energy_before == pytest.approx(
+        case.expected_booking(tau), rel=1e-9, abs=1e-12
+    )
+
+
 def test_tank_is_capped_and_the_excess_dissipated(grasp_state: State) -> None:
     case = TankCase(grasp_state, initial=1.9, minimum=0.1, maximum=2.0)
     dq = actuated_positions(case.after) - actuated_positions(case.before)

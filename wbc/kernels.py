@@ -23,8 +23,8 @@ where they are used:
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
   :func:`posture`, :func:`add_block` (:class:`wbc.tasks.InternalForce`),
-  :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_step`
-  (:class:`wbc.constraints.EnergyTank`), :func:`torque_rows`
+  :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_step`,
+  :func:`tank_after_step` (:class:`wbc.constraints.EnergyTank`), :func:`torque_rows`
   (:class:`wbc.constraints.TorqueLimits`)
   and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
 * :func:`affine`: the torque map :meth:`wbc.layout.Context.torques`;
@@ -1225,6 +1225,37 @@ def torque_rows(
         upper[i] = bound - tau_offset[i]
         for j in range(C.shape[1]):
             C[i, j] = tau_matrix[i, j]
+
+
+@_jit
+def tank_after_step(
+    tau: np.ndarray,
+    q: np.ndarray,
+    q_before: np.ndarray,
+    q_index: np.ndarray,
+    potential_change: np.ndarray,
+    T: np.ndarray,
+    targets: tuple,
+    stiffnesses: tuple,
+    booked: np.ndarray,
+    books: np.ndarray,
+    maximum: float,
+) -> float:
+    """:func:`tank_step` with the springs' energy computed here.
+
+    ``V = Σ_i`` :func:`spring_energy` ``(T, targets[i], stiffnesses[i])`` at
+    the object pose ``T`` is booked against ``booked[0]``, which then
+    becomes ``V``; ``ΔU = potential_change[0]``. Returns the energy spilled
+    at the cap (:meth:`wbc.constraints.EnergyTank.after_step`).
+    """
+    V = 0.0
+    for i in range(len(targets)):
+        V += spring_energy(T, targets[i], stiffnesses[i])
+    spilled = tank_step(
+        tau, q, q_before, q_index, potential_change[0], V, booked[0], books, maximum
+    )
+    booked[0] = V
+    return spilled
 
 
 @_jit
