@@ -419,6 +419,29 @@ def test_osqp_checks_termination_every_ten_iterations_unless_told() -> None:
         make_solver("osqp", check_termination=0)
 
 
+def test_osqp_gives_the_same_answers_through_its_public_api(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Updates and solves go to OSQP's extension object; an OSQP without one is
+    driven through its public update and solve, with the same results (infinite
+    bounds included: both clip them to OSQP_INFTY)."""
+    backend("osqp")  # skip if missing
+    from wbc.solvers import OSQPSolver
+
+    qps = [random_qp(seed) for seed in (80, 81, 82)]  # one pattern, three problems
+    direct = OSQPSolver()
+    direct_results = [direct.solve(qp) for qp in qps]
+    assert direct._core is not None
+    monkeypatch.setattr(OSQPSolver, "_extension", staticmethod(lambda solver: None))
+    public = OSQPSolver()
+    public_results = [public.solve(qp) for qp in qps]
+    assert public._core is None
+    for a, b in zip(direct_results, public_results, strict=True):
+        assert a.success and b.success and a.iterations == b.iterations
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.z, b.z)
+
+
 def test_reset_drops_the_warm_start() -> None:
     solver = make_solver("proxsuite", shortcut=False)
     qp = random_qp(70)

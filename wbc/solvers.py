@@ -433,7 +433,8 @@ class OSQPSolver(Solver):
     after a failed solve the iterate is reset to zero. ``±inf`` bounds are
     fine (clipped to ``±OSQP_INFTY = 1e30``). ``H`` is assumed
     symmetric (only its upper triangle is read). The updates and solves go
-    to OSQP's extension object directly: the Python wrapper's ``update`` and
+    to OSQP's extension object directly (``OSQP._solver`` of OSQP 1.x; the
+    public API if it has none): the Python wrapper's ``update`` and
     ``solve`` add about 30 µs a cycle (clipping, a cache of the data for
     derivatives, a namespace of every info field), which is a quarter of
     the solve on the grasp QPs.
@@ -564,17 +565,37 @@ class OSQPSolver(Solver):
         if self._iterate is not None and same_dims:
             solver.warm_start(x=self._iterate[0], y=self._iterate[1])
         self._solver = solver
-        self._core = solver._solver
+        self._core = self._extension(solver)
         self._dims = (n, qp.n_eq, qp.n_in)
         self.setups += 1
+
+    @staticmethod
+    def _extension(solver: Any) -> Any:
+        """The wrapper's extension object (OSQP 1.x's ``OSQP._solver``), or ``None``
+        if this OSQP has no such object: its public ``update`` and ``solve`` then serve."""
+        core = getattr(solver, "_solver", None)
+        names = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        return core if all(hasattr(type(core), name) for name in names) else None
 
     def _update(self, q: np.ndarray) -> None:
         """Hand OSQP this cycle's ``q`` and the gathered values and bounds."""
         core = self._core
-        if core.update_data_vec(q, self._l, self._u) or core.update_data_mat(
+        if core is None:
+            self._solver.update(q=q, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
+        elif core.update_data_vec(q, self._l, self._u) or core.update_data_mat(
             self._Px, None, self._Ax, None
         ):
             raise WbcError("OSQP rejected the update of its data")
+
+    def _run(self) -> tuple[np.ndarray, np.ndarray, Any]:
+        """Solve; copies of ``x`` and ``y``, and OSQP's info."""
+        core = self._core
+        if core is None:
+            out = self._solver.solve(raise_error=False)
+            return np.array(out.x), np.array(out.y), out.info
+        core.solve()
+        solution = core.solution
+        return np.array(solution.x), np.array(solution.y), core.info
 
     def solve(self, qp: QuadraticProgram) -> SolverResult:
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
@@ -599,11 +620,7 @@ class OSQPSolver(Solver):
                     self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
             else:  # a nonzero outside the pattern: grow it
                 self._setup(qp)
-            core = self._core
-            core.solve()
-            info, solution = core.info, core.solution
-            x = np.array(solution.x)
-            y_all = np.array(solution.y)
+            x, y_all, info = self._run()
             status = self._status.get(int(info.status_val))
             if status is None:
                 status = _snake(str(info.status))
