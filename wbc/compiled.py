@@ -15,6 +15,10 @@ item changes (:class:`Versioned`: any attribute assigned), or the stack, the
 grasp or the layout does; that tick is assembled from Python and binds a new
 plan.
 
+The same binding serves other fixed sequences of calls: the state's
+``state_terms`` (:class:`wbc.state.State`) and the energy tank's booking
+after the step (:class:`wbc.constraints.EnergyTank`), each one call.
+
 Generated functions are compiled by Numba once per machine and sequence of
 calls, a few seconds, and loaded from its cache afterwards (:func:`cache_dir`).
 """
@@ -92,10 +96,11 @@ class Tick:
     """One task's or constraint's share of an assembly.
 
     Attributes:
-        calls: Its kernel calls, in order. Arguments other than the state's
-            ``q``, ``v`` and the context's ``tau_matrix``, ``tau_offset``
-            must be objects that serve every tick while the item's settings
-            hold (arrays written in place, scalars of settings).
+        calls: Its kernel calls, in order. Arguments other than a plan's
+            slots (in an assembly: the state's ``q``, ``v`` and the context's
+            ``tau_matrix``, ``tau_offset``) must be objects that serve every
+            tick while the item's settings hold (arrays written in place,
+            scalars of settings).
         finish: Called as ``finish(ctx, results)`` with the calls' results
             (a tuple, in order) once every call of the assembly has been
             made; it must read the tick from ``ctx``, not from the tick it was
@@ -213,7 +218,7 @@ class Plan:
 
     def run(self, ctx: Any, *slots: Any) -> None:
         """Make the calls on this tick's ``slots``, then finish the ticks with ``ctx``."""
-        results = self.function(*slots, *self.arguments)
+        results = self.function(*slots, *self.arguments)  # (as __call__, one call fewer)
         self.runs += 1
         for finish, start, end in self.finishes:
             finish(ctx, results[start:end])
