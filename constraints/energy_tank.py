@@ -35,7 +35,7 @@ from typing import Protocol
 
 import numpy as np
 
-from wbc.compiled import Plan, Tick, quietly, version
+from wbc.compiled import Plan, Tick, mark_bound, quietly, version
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.kernels import book_energy, tank_after_step, tank_step, tank_tick
@@ -197,15 +197,18 @@ class EnergyTank(InequalityConstraint):
 
     def _after_plan(self, state: State) -> Plan | None:
         """The after-step booking's plan for ``state`` and the springs' arrays, bound
-        while no setting changes (``None`` if a spring gives no arrays, or there is
-        no object)."""
+        while no setting of the tank or a spring changes (``None`` if a spring
+        gives no arrays, or there is no object)."""
         key = (version(), state, tuple(map(id, self.springs)))
         cached, plan = self._after
         if cached == key:
             return plan
-        arrays = [getattr(spring, "spring_arrays", _no_arrays)() for spring in self.springs]
+        getters = [getattr(spring, "spring_arrays", None) for spring in self.springs]
         plan = None
-        if arrays and state.robot.has_object and all(a is not None for a in arrays):
+        if getters and state.robot.has_object and all(get is not None for get in getters):
+            arrays = [get() for get in getters]  # type: ignore[misc]
+            if any(a is None for a in arrays):
+                return None  # a spring without a reference yet: asked again next tick
             # stand-ins of this tick's torque, q and last q, of their types
             tau = np.zeros(state.robot.na)
             q, q_before = state.q.copy(), state.q.copy()
@@ -218,13 +221,15 @@ class EnergyTank(InequalityConstraint):
                 state.robot.actuated_q,
                 self._change,
                 state.T_world_object_homogeneous,
-                tuple(a[0] for a in arrays),  # type: ignore[index]
-                tuple(a[1] for a in arrays),  # type: ignore[index]
+                tuple(a[0] for a in arrays),
+                tuple(a[1] for a in arrays),
                 self._booked,
                 self.gate.books,
                 self.maximum,
             )
             plan = Plan.bind([Tick(((tank_after_step, args),))], (tau, q, q_before), None)
+            if plan is not None:  # it holds their settings: a change must count
+                mark_bound([self, *self.springs])
         quietly(self, "_after", (key, plan))
         return plan
 
@@ -294,8 +299,3 @@ class EnergyTank(InequalityConstraint):
         quietly(self, "_last", (state.q, state.potential_energy))  # q: the tick's own copy
         self._book(delta)
         self.gate.new_tick()
-
-
-def _no_arrays() -> None:
-    """``spring_arrays`` of a spring that has none (its energy is asked for)."""
-    return None

@@ -368,6 +368,23 @@ def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy
     )
 
 
+def test_a_setting_changed_after_the_booking_was_bound_is_booked_with(
+    grasp_state: State,
+) -> None:
+    """The after-step booking's plan holds the tank's cap: lowering it (with no
+    formulation's plan in the process of this tank) still caps the next booking."""
+    case = TankCase(grasp_state, initial=1.0, minimum=0.1, maximum=2.0)
+    dq = actuated_positions(case.after) - actuated_positions(case.before)
+    base = case.expected_booking(np.zeros(14))
+    tau = dq * (base - 0.5) / (dq @ dq)  # the step gives 0.5 J to the tank
+    case.step(tau)  # binds the booking's plan
+    assert case.tank._after[1] is not None
+    assert case.tank.energy == pytest.approx(1.5, rel=1e-9)
+    case.tank.maximum = 1.6
+    case.step(tau)  # the same step booked again: 2.0 J, over the new cap
+    assert case.tank.energy == 1.6
+
+
 def test_tank_is_capped_and_the_excess_dissipated(grasp_state: State) -> None:
     case = TankCase(grasp_state, initial=1.9, minimum=0.1, maximum=2.0)
     dq = actuated_positions(case.after) - actuated_positions(case.before)

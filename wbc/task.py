@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .compiled import Tick, Versioned
+from .compiled import Tick, Versioned, quietly
 from .exceptions import ConfigurationError
 from .kernels import add_least_squares, finite
 from .kernels import pose_error as pose_error_kernel
@@ -206,10 +206,12 @@ def cached_vector(owner: object, slot: str, value: float | np.ndarray, m: int) -
 
     The vector is kept in ``owner.<slot>`` and rebuilt only when ``value`` is
     another object or ``m`` changes, so a per-tick call costs no allocation.
+    It is written quietly (:func:`wbc.compiled.quietly`): a cache of a
+    setting is not a new setting.
     """
     cached = getattr(owner, slot, None)
     if cached is None or cached[0] is not value or len(cached[1]) != m:
         v = np.asarray(value, dtype=float)
         cached = (value, np.full(m, float(v)) if v.ndim == 0 else v)
-        setattr(owner, slot, cached)
+        quietly(owner, slot, cached)
     return cached[1]
