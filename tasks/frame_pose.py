@@ -35,10 +35,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from wbc.compiled import Tick, quietly
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
+from wbc.kernels import pad_pose as pad_pose_kernel
 from wbc.layout import Context
 from wbc.model import RobotModel
+from wbc.state import State
 from wbc.task import AccelerationTask, check_pose_reference, pose_error
 
 
@@ -92,11 +95,18 @@ class PadPose(AccelerationTask):
         self.pad = pad
         self.stiffness = _gain(stiffness, "stiffness")
         self.damping = 2.0 * self.damping_ratio * np.sqrt(self.stiffness)
-        self.target: pin.SE3 | None = None
+        self._target: np.ndarray | None = None  # homogeneous, written in place
         self.target_velocity = np.zeros(6)
         self.target_acceleration = np.zeros(6)
         self._index: int | None = None
         self._robot: RobotModel | None = None
+        self._J = np.zeros((6, 0))  # the world-aligned Jacobian its call writes
+        self._ticked: tuple = (None, -1)  # (state, tick) its call is prepared for
+
+    @property
+    def target(self) -> pin.SE3 | None:
+        """Desired pad pose (a copy; ``None`` before :meth:`set_target` or :meth:`reset`)."""
+        return None if self._target is None else pin.SE3(self._target)
 
     # ------------------------------------------------------------ reference
 
@@ -113,14 +123,18 @@ class PadPose(AccelerationTask):
             velocity: ``(ṗ_d, ω_d)`` ``(6,)`` [m/s, rad/s], world frame (default 0).
             acceleration: ``(p̈_d, ω̇_d)`` ``(6,)`` [m/s², rad/s²], world frame (default 0).
         """
-        self.target, self.target_velocity, self.target_acceleration = check_pose_reference(
-            T_world_target, velocity, acceleration
-        )
+        T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
+        if self._target is None:
+            self._target = T.homogeneous.copy()
+        else:  # in place: a new reference is not a new setting (wbc.compiled.Versioned)
+            self._target[:] = T.homogeneous
+        self.target_velocity[:] = twist
+        self.target_acceleration[:] = rate
 
     def reset(self, ctx: Context) -> None:
         """Check the pad exists; latch the current pad pose as target if none is set."""
         k = self._pad_index(ctx)
-        if self.target is None:
+        if self._target is None:
             self.set_target(ctx.state.T_world_pad[k])
 
     def _pad_index(self, ctx: Context) -> int:
@@ -146,10 +160,11 @@ class PadPose(AccelerationTask):
 
     def error(self, ctx: Context) -> np.ndarray:
         """``e = (p − p_d, log(R R_dᵀ))`` ``(6,)`` [m, rad], world frame."""
-        if self.target is None:
+        if self._target is None:
             self.reset(ctx)
-        assert self.target is not None
-        return pose_error(self.pose(ctx), self.target)
+        target = self.target
+        assert target is not None
+        return pose_error(self.pose(ctx), target)
 
     def error_rate(self, ctx: Context) -> np.ndarray:
         """``ė = (ṗ − ṗ_d, ω − ω_d)`` ``(6,)`` [m/s, rad/s]."""
@@ -172,3 +187,47 @@ class PadPose(AccelerationTask):
             - self.stiffness * self.error(ctx)
             - self.damping * self.error_rate(ctx)
         )
+
+    def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
+        self.tick(ctx, H, g).run(ctx)
+
+    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
+        """The cost ``½ ‖J q̈ + J̇v − a_des‖²_W`` as one compiled call
+        (:func:`wbc.kernels.pad_pose`), which also writes the Jacobian into
+        the task's own array (:meth:`tick_jacobian`)."""
+        if self._target is None:
+            self.reset(ctx)
+        k = self._pad_index(ctx)
+        state = ctx.state
+        nv = ctx.layout.nv
+        if self._J.shape != (6, nv):
+            quietly(self, "_J", np.zeros((6, nv)))  # an output, kept while nv holds
+        T_pads, J_pads, v_pads, a_pads = state.pad_arrays
+        call = (
+            pad_pose_kernel,
+            (
+                T_pads,
+                J_pads,
+                v_pads,
+                a_pads,
+                k,
+                self._target,
+                self.target_velocity,
+                self.target_acceleration,
+                self.stiffness,
+                self.damping,
+                self._row_weights(6),
+                self._J,
+                H,
+                g,
+            ),
+        )
+        quietly(self, "_ticked", (state, state.tick))  # its call comes before later items'
+        return Tick((call,))
+
+    def tick_jacobian(self, state: State) -> np.ndarray | None:
+        """The array that this tick's call writes the world-aligned Jacobian into,
+        if the call is prepared for ``state``'s tick (by an assembly, before the
+        items after this one: :class:`wbc.tasks.Posture` projects on it);
+        else ``None``."""
+        return self._J if self._ticked == (state, state.tick) else None

@@ -22,6 +22,7 @@ from wbc.gains import check_damping_ratio
 from wbc.kernels import null_space_projector
 from wbc.kernels import posture as posture_kernel
 from wbc.layout import Context
+from wbc.state import State
 from wbc.task import AccelerationTask, Objective, Task, add_objective, cached_vector
 
 
@@ -147,6 +148,13 @@ class Posture(Task):
         state = ctx.state
         robot = state.robot
         J = self._constrained_jacobian(ctx)
+        # stacked anew each tick unless it is the state's own contact (and object)
+        # Jacobian, or, with no contact, the one an earlier task's call writes
+        fixed = J is state.J_contacts or J is state.J_contacts_object
+        if not fixed and len(self.null_space_of) == 1 and state.J_contacts.shape[0] == 0:
+            kept = getattr(self.null_space_of[0], "tick_jacobian", _no_jacobian)(state)
+            if kept is not None:
+                J, fixed = kept, True
         call = (
             posture_kernel,
             (
@@ -169,6 +177,9 @@ class Posture(Task):
                 A, b, w = self.compute(ctx)
                 add_objective(H, g, A, b, w, self.name)
 
-        # stacked anew each tick unless it is the state's own contact (and object) Jacobian
-        fixed = J is state.J_contacts or J is state.J_contacts_object
         return Tick((call,), finish, bindable=fixed)
+
+
+def _no_jacobian(state: State) -> None:
+    """``tick_jacobian`` of a task that writes no Jacobian of its own."""
+    return None

@@ -410,6 +410,14 @@ class State:
         """LOCAL spatial acceleration of each pad at ``q̈ = 0``, ``(6,)`` (views)."""
         return list(self._pads[3])
 
+    @property
+    def pad_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per pad, stacked: pose ``(P, 4, 4)``, LOCAL Jacobian ``(P, 6, nv)``,
+        twist ``(P, 6)`` and drift ``(P, 6)``; the state's own arrays, written
+        in place each tick while the grasp keeps its number of contacts (for
+        compiled callers, :mod:`wbc.compiled`)."""
+        return self._pads
+
     def pad_kinematics(self, k: int) -> PadKinematics:
         """World-aligned Jacobian, twist and drift of pad ``k`` (computed once per tick)."""
         key = f"pad{k}"
