@@ -73,7 +73,11 @@ def _modes(K: np.ndarray, Lambda: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             "K must be positive semi-definite, smallest eigenvalue of K v = w^2 Lambda v "
             f"is {omega2[0]:.3g}"
         )
-    return np.sqrt(np.clip(omega2, 0.0, None)), V
+    # eigh's eigenvalues carry an absolute error of about n·eps·scale, whose
+    # square root would give a mode of zero stiffness a spurious frequency:
+    # values within the semi-definiteness tolerance of zero are zero
+    omega2 = np.where(omega2 <= _PSD_RTOL * scale, 0.0, omega2)
+    return np.sqrt(omega2), V
 
 
 def modal_frequencies(K: np.ndarray, Lambda: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
