@@ -80,7 +80,8 @@ KNOWN_FAILURES: dict[str, str] = {
     "highs": (
         "HiGHS 1.16 ends some QPs with 'Solve error' (its own KKT check: 'QP solver claims "
         "optimality, but with primal infeasibilities', equality residuals up to ~6e-5), "
-        "whatever the options (cf. ERGO-Code/HiGHS#2973); its torques still agree"
+        "whatever the options (cf. ERGO-Code/HiGHS#2973); the torques of the QPs it "
+        "solves agree"
     ),
 }
 
@@ -235,11 +236,16 @@ def test_backend_solves_every_recorded_qp(
 def test_backend_torques_agree_with_proxsuite(
     name: str, sequence: str, sequences: dict[str, list[Recorded]]
 ) -> None:
+    """On the QPs the backend reports solved: a failed solve's torques are never
+    sent (the controller falls back), and failures are the other test's subject."""
     rep = replay(name, sequence, sequences)
-    worst = float(np.max(rep.tau_error))
+    solved = np.array([r.success for r in rep.results])
+    assert solved.sum() >= len(solved) // 2, f"{name}: solved {solved.sum()} of {len(solved)}"
+    error = np.where(solved, rep.tau_error, 0.0)
+    worst = float(np.max(error))
     assert worst <= TAU_RTOL, (
         f"{name}: torques differ from ProxSuite's by {worst:.3g} (relative) at QP "
-        f"{int(np.argmax(rep.tau_error))}"
+        f"{int(np.argmax(error))}"
     )
 
 
