@@ -3,10 +3,9 @@
     python benchmarks/compiled_share.py [--scenario lift] [--seconds 3] [--solver proxsuite]
 
 Runs the scenario closed loop (``simulate``, as ``wbc run``) with every
-compiled kernel of :mod:`wbc.kernels` that the cycle calls from Python, the
-one compiled call of the assembly's plan and the state's (:mod:`wbc.compiled`;
-the controller's reset binds the assembly's), and Pinocchio's
-``computeAllTerms`` and ``updateFramePlacements``, wrapped in a timer. It
+compiled kernel that the cycle calls from Python (those imported by a
+``wbc`` module) and Pinocchio's ``computeAllTerms`` and
+``updateFramePlacements`` wrapped in a timer. It
 prints, per callee, the calls per cycle and the median time of one call
 (dispatch included), then the sum of those medians against the median
 cycle (``t_model + t_after + t_step``): what is left is the Python between
@@ -40,7 +39,6 @@ def _timed(func, key: str, times: Timings, inside: list[bool]):  # noqa: ANN001,
         times[key].append(time.perf_counter() - t0)
         return out
 
-    call.__wrapped__ = func  # type: ignore[attr-defined] # a plan binds the kernel itself
     return call
 
 
@@ -59,23 +57,8 @@ def measure(name: str, seconds: float, solver: str) -> tuple[dict[str, tuple[flo
         for attr, value in list(vars(module).items()):
             if isinstance(value, CPUDispatcher):
                 setattr(module, attr, _timed(value, attr, times, inside))
-    import wbc.compiled
     import wbc.state
 
-    generate = wbc.compiled.fused
-
-    def fused(spec, packing, n_slots):  # noqa: ANN001, ANN202 - a plan's one compiled call, timed
-        function = generate(spec, packing, n_slots)
-        # a plan of one call is that kernel's call (State's state_terms), else the assembly's
-        name = f"fused assembly ({len(spec)} calls)"
-        if len(spec) == 1:
-            name = spec[0][0].rsplit(".", 1)[1]
-        call = _timed(function, name, times, inside)
-        call.compile = function.compile  # type: ignore[attr-defined]
-        return call
-
-    wbc.compiled.fused = fused  # type: ignore[assignment]
-    state._arguments = (None, (), None)  # the state binds its plan again, on the timed kernel
     for attr in ("computeAllTerms", "updateFramePlacements"):
         setattr(wbc.state.pin, attr, _timed(getattr(pin, attr), attr, times, inside))
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.compiled import Tick, quietly
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
@@ -78,7 +77,7 @@ class ContactWrenchCone(InequalityConstraint):
                 U = self.matrix(contact.pad.half_length, contact.pad.half_width)
                 blocks.append(np.zeros((U.shape[0], layout.n)))
                 blocks[-1][:, layout.wrench(k)] = U
-            quietly(self, "_rows", (key, np.vstack(blocks)))
+            self._rows = (key, np.vstack(blocks))
         return self._rows[1]
 
     def row_count(self, ctx: Context) -> int:
@@ -92,9 +91,4 @@ class ContactWrenchCone(InequalityConstraint):
         C[:] = rows
         l[:] = -np.inf
         u[:] = 0.0
-        quietly(self, "_written", (C, rows))
-
-    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick:
-        """Fixed rows, written (when they changed) while the tick is prepared: no call."""
-        self.compute_into(ctx, C, l, u)
-        return Tick()
+        self._written = (C, rows)

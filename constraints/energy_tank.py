@@ -35,28 +35,30 @@ from typing import Protocol
 
 import numpy as np
 
-from wbc.compiled import Plan, Tick, mark_bound, quietly, version
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import book_energy, tank_after_step, tank_step, tank_tick
+from wbc.kernels import book_energy, tank_step, tank_tick
 from wbc.layout import Context
-from wbc.state import State
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
 
 class Spring(Protocol):
-    """A task with a virtual spring whose energy the tank accounts for."""
+    """A task with a virtual spring whose energy the tank accounts for.
+
+    The tank sets :attr:`energy_gate` (its :class:`wbc.tank.EnergyGate`, or
+    ``None`` when disabled); the spring asks it before it injects energy by a
+    change no decision variable controls. The tank's row of a tick reads the
+    spring's energy and power after the tasks have added their costs.
+    """
 
     energy_gate: object
 
-    def potential_energy(self, ctx: Context) -> float: ...
-
-    def error(self, ctx: Context) -> np.ndarray: ...
-
-    def error_rate(self, ctx: Context) -> np.ndarray: ...
+    def potential_energy(self, ctx: Context) -> float:
+        """``V`` [J], the spring's energy at this tick's state."""
+        ...
 
     def power(self, ctx: Context) -> float:
-        """``eᵀ K ė`` [W], the rate of :meth:`potential_energy` at the current velocity."""
+        """``V̇`` [W], the rate of :meth:`potential_energy` at the current velocity."""
         ...
 
 
@@ -64,8 +66,8 @@ class EnergyTank(InequalityConstraint):
     """Energy tank constraint and its state.
 
     Args:
-        springs: Tasks with a virtual spring (:class:`Spring`: ``potential_energy``,
-            ``power``, ``error``, ``error_rate``), e.g. :class:`wbc.tasks.ObjectImpedance`.
+        springs: Tasks with a virtual spring (:class:`Spring`: ``energy_gate``,
+            ``potential_energy``, ``power``), e.g. :class:`wbc.tasks.ObjectImpedance`.
 
     Keyword Args:
         initial: ``T(0)`` [J].
@@ -107,8 +109,6 @@ class EnergyTank(InequalityConstraint):
         self.dissipated = 0.0  # [J] spilled at the cap
         self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
         self._booked = np.zeros(1)  # V of the springs at the last booking (the kernels write it)
-        self._change = np.zeros(1)  # ΔU of the step being booked (read by the after-step plan)
-        self._after: tuple = (None, None)  # (key, plan) of the after-step booking
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -154,24 +154,17 @@ class EnergyTank(InequalityConstraint):
 
     def _book(self, delta: float) -> None:
         """Add ``delta`` [J] to the level, spill what exceeds the cap."""
-        spilled = book_energy(self.gate.books, delta, self.maximum)
-        quietly(self, "dissipated", self.dissipated + spilled)
+        self.dissipated += book_energy(self.gate.books, delta, self.maximum)
 
     def reset(self, ctx: Context) -> None:
         self.energy = self.initial
         self.dissipated = 0.0
         self._last = None
         self._booked[0] = self.spring_energy(ctx)
-        self._after_plan(ctx.state)  # bound now, so no step loads it
 
     def after_step(self, ctx: Context, info: object) -> None:
-        """Book the energy of the step just taken (measured motion, applied torque).
-
-        One compiled call (:func:`wbc.kernels.tank_after_step`, bound into a
-        :class:`~wbc.compiled.Plan`) when every spring gives its arrays
-        (``spring_arrays``, as :class:`wbc.tasks.ObjectImpedance` does); else
-        the springs are asked for their energy.
-        """
+        """Book the energy of the step just taken (measured motion, applied torque):
+        ``ΔT = −(τᵀ Δq_a − ΔU + ΔV)`` (:func:`wbc.kernels.tank_step`)."""
         if self._last is None:
             return
         q_before, U = self._last
@@ -182,120 +175,56 @@ class EnergyTank(InequalityConstraint):
             raise ConfigurationError(
                 f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
             )
-        self._change[0] = state.potential_energy - U
-        plan = self._after_plan(state)
-        if plan is not None:
-            spilled = plan(tau, state.q, q_before)[0]
-        else:
-            V = self.spring_energy(ctx)
-            books, maximum = self.gate.books, self.maximum
-            booked, self._booked[0] = self._booked[0], V
-            spilled = tank_step(
-                tau, state.q, q_before, q_index, self._change[0], V, booked, books, maximum
-            )
-        quietly(self, "dissipated", self.dissipated + spilled)  # bookkeeping, not a setting
-
-    def _after_plan(self, state: State) -> Plan | None:
-        """The after-step booking's plan for ``state`` and the springs' arrays, bound
-        while no setting of the tank or a spring changes (``None`` if a spring
-        gives no arrays, or there is no object)."""
-        key = (version(), state, tuple(map(id, self.springs)))
-        cached, plan = self._after
-        if cached == key:
-            return plan
-        getters = [getattr(spring, "spring_arrays", None) for spring in self.springs]
-        plan = None
-        if getters and state.robot.has_object and all(get is not None for get in getters):
-            arrays = [get() for get in getters]  # type: ignore[misc]
-            if any(a is None for a in arrays):
-                return None  # a spring without a reference yet: asked again next tick
-            # stand-ins of this tick's torque, q and last q, of their types
-            tau = np.zeros(state.robot.na)
-            q, q_before = state.q.copy(), state.q.copy()
-            q.setflags(write=False)
-            q_before.setflags(write=False)
-            args = (
-                tau,
-                q,
-                q_before,
-                state.robot.actuated_q,
-                self._change,
-                state.T_world_object_homogeneous,
-                tuple(a[0] for a in arrays),
-                tuple(a[1] for a in arrays),
-                self._booked,
-                self.gate.books,
-                self.maximum,
-            )
-            plan = Plan.bind([Tick(((tank_after_step, args),))], (tau, q, q_before), None)
-            if plan is not None:  # it holds their settings: a change must count
-                mark_bound([self, *self.springs])
-        quietly(self, "_after", (key, plan))
-        return plan
+        V = self.spring_energy(ctx)
+        booked, self._booked[0] = self._booked[0], V
+        self.dissipated += tank_step(
+            tau,
+            state.q,
+            q_before,
+            q_index,
+            state.potential_energy - U,
+            V,
+            booked,
+            self.gate.books,
+            self.maximum,
+        )
 
     # ------------------------------------------------------------ row
 
     def row_count(self, ctx: Context) -> int:
         return 1 if self.enabled else 0
 
-    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick | None:
-        """The row in one compiled call (:func:`wbc.kernels.tank_tick`) when the
-        tank is enabled and every spring's compiled call of this tick writes
-        its energy and power (:meth:`wbc.tasks.ObjectImpedance.ticked`); else
-        ``None`` (:meth:`compute_into` asks the springs)."""
-        state = ctx.state
-        terms = []
-        for spring in self.springs:
-            ticked = getattr(spring, "ticked", None)
-            if ticked is None or not ticked(state):
-                return None
-            terms.append(spring.terms)  # type: ignore[attr-defined]
-        if not self.enabled or not terms:  # (Numba cannot iterate an empty tuple)
-            return None
-        return self._tick(ctx, tuple(terms), C, l, u)
-
-    def _tick(
-        self, ctx: Context, terms: tuple, C: np.ndarray, l: np.ndarray, u: np.ndarray
-    ) -> Tick:
-        """The row's call on the springs' ``terms`` (``[·, ·, V, P]`` each)."""
-        state = ctx.state
-        # one compiled call books the spring energy that stiffness or reference
-        # updates changed since the last booking, starts the gate's tick and
-        # writes the row; the budget is never below "inject nothing": if the
-        # zero-order-hold error left the tank a hair under its floor, the row
-        # stays feasible
-        args = (
-            self.gate.books,
-            self._booked,
-            terms,
-            self.maximum,
-            ctx.dt,
-            state.v,
-            state.g,
-            state.robot.actuated_v,
-            ctx.tau_matrix,
-            ctx.tau_offset,
-            C,
-            l,
-            u,
-        )
-        return Tick(((tank_tick, args),), self._finish)
-
-    def _finish(self, ctx: Context, results: tuple) -> None:
-        quietly(self, "dissipated", self.dissipated + results[0])
-        quietly(self, "_last", (ctx.state.q, ctx.state.potential_energy))  # q: the tick's own copy
-
     def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
-        tick = self.tick_into(ctx, C, l, u)
-        if tick is None and self.enabled:  # springs that are asked (Spring)
-            spring = np.array([0.0, 0.0, self.spring_energy(ctx), self.spring_power(ctx)])
-            tick = self._tick(ctx, (spring,), C, l, u)
-        if tick is not None:
-            tick.run(ctx)
-            return
-        state = ctx.state  # disabled: only the books
+        """Book the springs' energy change since the last booking, start the
+        gate's tick and write the row (one call, :func:`wbc.kernels.tank_tick`).
+
+        The springs' energy and power are those of this tick, after the tasks
+        added their costs (a stiffness or reference update gated by the tank
+        is then booked here). The budget is never below "inject nothing": if
+        the zero-order-hold error left the tank a hair under its floor, the
+        row stays feasible. Disabled, the tank only keeps its books.
+        """
+        state = ctx.state
         V = self.spring_energy(ctx)
-        delta, self._booked[0] = self._booked[0] - V, V
-        quietly(self, "_last", (state.q, state.potential_energy))  # q: the tick's own copy
-        self._book(delta)
-        self.gate.new_tick()
+        if self.enabled:
+            self.dissipated += tank_tick(
+                self.gate.books,
+                self._booked,
+                V,
+                self.spring_power(ctx),
+                self.maximum,
+                ctx.dt,
+                state.v,
+                state.g,
+                state.robot.actuated_v,
+                ctx.tau_matrix,
+                ctx.tau_offset,
+                C,
+                l,
+                u,
+            )
+        else:
+            delta, self._booked[0] = self._booked[0] - V, V
+            self._book(delta)
+            self.gate.new_tick()
+        self._last = (state.q, state.potential_energy)  # q: the tick's own (read-only) copy

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.compiled import Tick, quietly
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
@@ -44,7 +43,7 @@ class NormalForceLimits(InequalityConstraint):
             C = np.zeros((k, layout.n))
             for i in range(k):
                 C[i, layout.wrench(i).start + FZ] = 1.0
-            quietly(self, "_rows", (key, (C, np.full(k, self.minimum), np.full(k, self.maximum))))
+            self._rows = (key, (C, np.full(k, self.minimum), np.full(k, self.maximum)))
         return self._rows[1]
 
     def row_count(self, ctx: Context) -> int:
@@ -56,9 +55,4 @@ class NormalForceLimits(InequalityConstraint):
         if written_to is C and written is rows:  # these views already hold these rows
             return
         C[:], l[:], u[:] = rows
-        quietly(self, "_written", (C, rows))
-
-    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick:
-        """Fixed rows, written (when they changed) while the tick is prepared: no call."""
-        self.compute_into(ctx, C, l, u)
-        return Tick()
+        self._written = (C, rows)

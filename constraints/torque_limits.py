@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.compiled import Tick
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.kernels import torque_rows
@@ -41,15 +40,11 @@ class TorqueLimits(InequalityConstraint):
         return ctx.tau_offset.shape[0]
 
     def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
-        self.tick_into(ctx, C, l, u).run(ctx)
-
-    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick:
-        """The torque map into ``C`` and the bounds in one compiled call
+        """The torque map into ``C`` and the bounds, in one kernel call
         (:func:`wbc.kernels.torque_rows`)."""
         limits = ctx.state.robot.torque_limit if self.limits is None else self.limits
         if limits.shape != ctx.tau_offset.shape:
             raise ConfigurationError(
                 f"torque limits have shape {limits.shape}, expected {ctx.tau_offset.shape}"
             )
-        args = (limits, self.scale, ctx.tau_matrix, ctx.tau_offset, C, l, u)
-        return Tick(((torque_rows, args),))
+        torque_rows(limits, self.scale, ctx.tau_matrix, ctx.tau_offset, C, l, u)

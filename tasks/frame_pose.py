@@ -35,13 +35,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from wbc.compiled import Tick, quietly
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
 from wbc.kernels import pad_pose as pad_pose_kernel
 from wbc.layout import Context
 from wbc.model import RobotModel
-from wbc.state import State
 from wbc.task import AccelerationTask, check_pose_reference, pose_error
 
 
@@ -101,7 +99,6 @@ class PadPose(AccelerationTask):
         self._index: int | None = None
         self._robot: RobotModel | None = None
         self._J = np.zeros((6, 0))  # the world-aligned Jacobian its call writes
-        self._ticked: tuple = (None, -1)  # (state, tick) its call is prepared for
 
     @property
     def target(self) -> pin.SE3 | None:
@@ -126,7 +123,7 @@ class PadPose(AccelerationTask):
         T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
         if self._target is None:
             self._target = T.homogeneous.copy()
-        else:  # in place: a new reference is not a new setting (wbc.compiled.Versioned)
+        else:
             self._target[:] = T.homogeneous
         self.target_velocity[:] = twist
         self.target_acceleration[:] = rate
@@ -189,45 +186,30 @@ class PadPose(AccelerationTask):
         )
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        self.tick(ctx, H, g).run(ctx)
-
-    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
-        """The cost ``½ ‖J q̈ + J̇v − a_des‖²_W`` as one compiled call
-        (:func:`wbc.kernels.pad_pose`), which also writes the Jacobian into
-        the task's own array (:meth:`tick_jacobian`)."""
+        """The cost ``½ ‖J q̈ + J̇v − a_des‖²_W`` in one kernel call
+        (:func:`wbc.kernels.pad_pose`, which writes the world-aligned Jacobian
+        into the task's own array on the way)."""
         if self._target is None:
             self.reset(ctx)
+        assert self._target is not None
         k = self._pad_index(ctx)
-        state = ctx.state
         nv = ctx.layout.nv
         if self._J.shape != (6, nv):
-            quietly(self, "_J", np.zeros((6, nv)))  # an output, kept while nv holds
-        T_pads, J_pads, v_pads, a_pads = state.pad_arrays
-        call = (
-            pad_pose_kernel,
-            (
-                T_pads,
-                J_pads,
-                v_pads,
-                a_pads,
-                k,
-                self._target,
-                self.target_velocity,
-                self.target_acceleration,
-                self.stiffness,
-                self.damping,
-                self._row_weights(6),
-                self._J,
-                H,
-                g,
-            ),
+            self._J = np.zeros((6, nv))
+        T_pads, J_pads, v_pads, a_pads = ctx.state.pad_arrays
+        pad_pose_kernel(
+            T_pads,
+            J_pads,
+            v_pads,
+            a_pads,
+            k,
+            self._target,
+            self.target_velocity,
+            self.target_acceleration,
+            self.stiffness,
+            self.damping,
+            self._row_weights(6),
+            self._J,
+            H,
+            g,
         )
-        quietly(self, "_ticked", (state, state.tick))  # its call comes before later items'
-        return Tick((call,))
-
-    def tick_jacobian(self, state: State) -> np.ndarray | None:
-        """The array that this tick's call writes the world-aligned Jacobian into,
-        if the call is prepared for ``state``'s tick (by an assembly, before the
-        items after this one: :class:`wbc.tasks.Posture` projects on it);
-        else ``None``."""
-        return self._J if self._ticked == (state, state.tick) else None

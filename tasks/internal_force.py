@@ -21,7 +21,6 @@ import math
 
 import numpy as np
 
-from wbc.compiled import Tick
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import internal_wrench_basis
 from wbc.kernels import add_block
@@ -48,11 +47,8 @@ class InternalForce(Task):
         # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR,
         #  and for add_to the squeeze row and its weight as a float)
         self._rows: tuple = (None, None)
-        self._squeeze = np.zeros(1)  # read by the compiled call every tick
+        self._squeeze = np.zeros(1)  # [N], read by the kernel every tick
         self.set_squeeze(squeeze)
-
-    #: a new setpoint is not a new setting of the compiled call (wbc.compiled.Versioned)
-    _live = frozenset({"squeeze"})
 
     @property
     def squeeze(self) -> float:
@@ -111,14 +107,11 @@ class InternalForce(Task):
         return Objective(A, b, w.copy())
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        self.tick(ctx, H, g).run(ctx)
-
-    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
         """Only the wrench block, with ``RᵀWR`` fixed while the grasp lasts
         (:func:`wbc.kernels.add_block`); nothing with fewer than two contacts."""
         layout = ctx.layout
         if layout.n_contacts < 2:
-            return Tick()
+            return
         self._update_rows(ctx)
         _, _, _, scale, _, RtWR, squeeze_row, w0 = self._rows
-        return Tick(((add_block, (H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)),))
+        add_block(H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)

@@ -27,7 +27,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from wbc.compiled import Tick, quietly
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
 from wbc.kernels import object_impedance, quadratic_form, spring_energy
@@ -82,9 +81,8 @@ class ObjectImpedance(AccelerationTask):
         self._error_key: tuple | None = None  # ... for this (state, tick)
         #: the last tick's reference rate, stiffness flag (1: K reached K_target, which the
         #: next tick need not check; 0: not, or a new one was asked for), ½eᵀKe and eᵀKė,
-        #: written by its compiled call (``(4,)``)
-        self.terms = np.array([1.0, 1.0, 0.0, 0.0])
-        self._ticked: tuple = (None, -1)  # (state, tick) the terms are prepared for
+        #: written by its kernel (``(4,)``)
+        self._terms = np.array([1.0, 1.0, 0.0, 0.0])
         self._computed: tuple = (None, -1)  # (state, tick) the terms were computed at
 
     # ------------------------------------------------------------ reference
@@ -92,7 +90,7 @@ class ObjectImpedance(AccelerationTask):
     @property
     def reference_rate(self) -> float:
         """Share of the requested reference motion the tank granted at the last tick."""
-        return float(self.terms[0])
+        return float(self._terms[0])
 
     @property
     def target(self) -> pin.SE3 | None:
@@ -118,7 +116,7 @@ class ObjectImpedance(AccelerationTask):
         T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
         if self._requested is None:
             self._requested = T.homogeneous
-        else:  # in place: a new reference is not a new setting (wbc.compiled.Versioned)
+        else:
             self._requested[:] = T.homogeneous
         self.target_velocity[:] = twist
         self.target_acceleration[:] = rate
@@ -126,7 +124,7 @@ class ObjectImpedance(AccelerationTask):
             self._target = self._requested.copy()
         elif self.energy_gate is None:
             self._target[:] = self._requested
-        quietly(self, "_error_key", None)
+        self._error_key = None
 
     def set_stiffness(
         self,
@@ -135,7 +133,7 @@ class ObjectImpedance(AccelerationTask):
     ) -> None:
         """Request a new stiffness; it is reached at :attr:`stiffness_rate`, gated by the tank."""
         spatial_stiffness(translational, rotational, out=self.K_target)
-        self.terms[1] = 0.0  # not reached: the next tick compares and ramps
+        self._terms[1] = 0.0  # not reached: the next tick compares and ramps
 
     def reset(self, ctx: Context) -> None:
         if self._target is None:
@@ -156,7 +154,7 @@ class ObjectImpedance(AccelerationTask):
             assert self._target is not None
             _check_object(state)
             pose_error_kernel(state.T_world_object_homogeneous, self._target, self._e)
-            quietly(self, "_error_key", (state, state.tick))
+            self._error_key = (state, state.tick)
         return self._e
 
     def error_rate(self, ctx: Context) -> np.ndarray:
@@ -166,8 +164,8 @@ class ObjectImpedance(AccelerationTask):
     def potential_energy(self, ctx: Context) -> float:
         """Energy of the virtual spring ``½ eᵀ K e`` [J]."""
         state = ctx.state
-        if self._computed == (state, state.tick):  # the tick's calls wrote it
-            return float(self.terms[2])
+        if self._computed == (state, state.tick):  # this tick's add_to wrote it
+            return float(self._terms[2])
         if self._target is None:
             self.reset(ctx)
         assert self._target is not None
@@ -178,7 +176,7 @@ class ObjectImpedance(AccelerationTask):
         """Power of the virtual spring ``eᵀ K ė`` [W] at the current velocity."""
         state = ctx.state
         if self._computed == (state, state.tick):
-            return float(self.terms[3])
+            return float(self._terms[3])
         return quadratic_form(self.K, self.error(ctx), self.error_rate(ctx))
 
     # ------------------------------------------------------------ task
@@ -190,18 +188,18 @@ class ObjectImpedance(AccelerationTask):
         return ctx.state.a_object_drift
 
     def desired_acceleration(self, ctx: Context) -> np.ndarray:
-        nv = ctx.layout.nv
-        self.tick(ctx, np.zeros((nv, nv)), np.zeros(nv)).run(ctx)
+        """``ν̇_des`` ``(6,)`` of this tick's :meth:`add_to` (run first if it has not)."""
+        state = ctx.state
+        if self._computed != (state, state.tick):
+            nv = ctx.layout.nv
+            self.add_to(ctx, np.zeros((nv, nv)), np.zeros(nv))
         return self._acceleration + self.drift(ctx)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        self.tick(ctx, H, g).run(ctx)
-
-    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
         """Advance the reference and the stiffness, then add the cost to ``H``, ``g``.
 
-        One compiled call (:func:`wbc.kernels.object_impedance`), after the
-        closed-chain inertia's (:meth:`wbc.state.State.object_inertia_call`):
+        One kernel call (:func:`wbc.kernels.object_impedance`), on the
+        closed-chain inertia of the tick (:attr:`wbc.state.State.object_inertia`):
 
         * the reference in force moves to the requested one as far as the
           tank pays for the spring energy it adds; the granted share also
@@ -213,15 +211,14 @@ class ObjectImpedance(AccelerationTask):
         * ``D`` of the damping ratio and ``Λ_c⁻¹ (K e + D ė)`` (seed 003).
 
         ``ν̇_des − J̇_o v`` goes into the task's own array (overwritten next
-        tick), the reference rate, the stiffness flag, the spring energy and
-        its power into :attr:`terms`.
+        tick); the reference rate, the stiffness flag, the spring energy and
+        its power (read by :meth:`potential_energy` and :meth:`power` in the same tick).
         """
         if self._target is None:
             self.reset(ctx)
         state = ctx.state
         assert self._target is not None and self._requested is not None
-        if not state.robot.has_object:
-            _check_object(state)  # raises
+        _check_object(state)
         gate = self.energy_gate
         if gate is None:
             books, gated = _NO_BOOKS, False
@@ -232,61 +229,31 @@ class ObjectImpedance(AccelerationTask):
                 f"energy_gate of {self.name!r} must be a wbc.tank.EnergyGate or None, "
                 f"got {type(gate).__name__}"
             )
-        call = (
-            object_impedance,
-            (
-                state.T_world_object_homogeneous,
-                state.v_object,
-                state.J_object,
-                state.object_inertia_array,
-                self._target,
-                self._requested,
-                self.target_velocity,
-                self.target_acceleration,
-                self.K,
-                self.K_target,
-                self.stiffness_rate * ctx.dt,
-                self.damping_ratio,
-                self._row_weights(6),
-                books,
-                gated,
-                H,
-                g,
-                self._e,
-                self.D,
-                self._basis,
-                self._acceleration,
-                self.terms,
-            ),
+        object_impedance(
+            state.T_world_object_homogeneous,
+            state.v_object,
+            state.J_object,
+            state.object_inertia,
+            self._target,
+            self._requested,
+            self.target_velocity,
+            self.target_acceleration,
+            self.K,
+            self.K_target,
+            self.stiffness_rate * ctx.dt,
+            self.damping_ratio,
+            self._row_weights(6),
+            books,
+            gated,
+            H,
+            g,
+            self._e,
+            self.D,
+            self._basis,
+            self._acceleration,
+            self._terms,
         )
-        quietly(self, "_ticked", (state, state.tick))  # its calls come before the tank's
-        return Tick((state.object_inertia_call(), call), self._finish)
-
-    def _finish(self, ctx: Context, results: tuple) -> None:
-        """Read the tick's outputs off :attr:`terms` (:meth:`tick`)."""
-        state = ctx.state
-        state.object_inertia_computed()
-        stamp = (state, state.tick)
-        quietly(self, "_error_key", stamp)
-        quietly(self, "_ticked", stamp)  # also when a plan made the calls
-        quietly(self, "_computed", stamp)
-
-    def spring_arrays(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """The reference in force ``(4, 4)`` and the stiffness ``(6, 6)``: the
-        arrays of :meth:`potential_energy` at the state's object pose
-        (:func:`wbc.kernels.spring_energy`), kept and written in place while the
-        task's settings hold, for a compiled caller (:class:`wbc.constraints.EnergyTank`);
-        ``None`` before the first reference."""
-        if self._target is None:
-            return None
-        return self._target, self.K
-
-    def ticked(self, state: State) -> bool:
-        """Whether :attr:`terms` are those of ``state``'s tick: the last tick's calls
-        ran on it, or are prepared for it in an assembly that has not made them yet
-        (an energy tank reads them in its own call, after this task's). Only
-        the former lets :meth:`potential_energy` and :meth:`power` read them."""
-        return self._ticked == (state, state.tick)
+        self._error_key = self._computed = (state, state.tick)
 
 
 def _check_object(state: State) -> None:

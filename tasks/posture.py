@@ -16,13 +16,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from wbc.compiled import Tick
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
 from wbc.kernels import null_space_projector
 from wbc.kernels import posture as posture_kernel
 from wbc.layout import Context
-from wbc.state import State
 from wbc.task import AccelerationTask, Objective, Task, add_objective, cached_vector
 
 
@@ -124,43 +122,23 @@ class Posture(Task):
         return Objective(A, N @ qdd_des, self.weight)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        tick = self.tick(ctx, H, g)
-        if tick is None:
-            A, b, w = self.compute(ctx)
-            add_objective(H, g, A, b, w, self.name)
-        else:
-            tick.run(ctx)
-
-    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick | None:
-        """The cost as one compiled call, or ``None`` for a weight per row.
+        """The cost in one kernel call (:func:`wbc.kernels.posture`).
 
         ``N`` is symmetric and idempotent (``NᵀN = N``): ``H_qq += w N``,
-        ``g_q −= w N q̈_des`` (:func:`wbc.kernels.posture`). If the Jacobians
-        have lost rank the call adds nothing, and its finish adds the cost
-        with the pseudo-inverse projector instead.
+        ``g_q −= w N q̈_des``. With a weight per joint, or if the Jacobians
+        have lost rank (the kernel adds nothing), the cost of :meth:`compute`
+        (the pseudo-inverse projector) is added instead.
         """
         if self.target is None:
             self.reset(ctx)
         assert self.target is not None
         weight = self.weight
-        if not isinstance(weight, (float, int)):  # a scalar (check_weight makes it a float)
-            return None
-        state = ctx.state
-        robot = state.robot
-        J = self._constrained_jacobian(ctx)
-        # stacked anew each tick unless it is the state's own contact (and object)
-        # Jacobian, or, with no contact, the one an earlier task's call writes
-        fixed = J is state.J_contacts or J is state.J_contacts_object
-        if not fixed and len(self.null_space_of) == 1 and state.J_contacts.shape[0] == 0:
-            kept = getattr(self.null_space_of[0], "tick_jacobian", _no_jacobian)(state)
-            if kept is not None:
-                J, fixed = kept, True
-        call = (
-            posture_kernel,
-            (
-                J,
-                state.q,
-                state.v,
+        if isinstance(weight, (float, int)):  # a scalar (check_weight makes it a float)
+            robot = ctx.state.robot
+            added = posture_kernel(
+                self._constrained_jacobian(ctx),
+                ctx.state.q,
+                ctx.state.v,
                 robot.actuated_q,
                 robot.actuated_v,
                 self.target,
@@ -169,17 +147,8 @@ class Posture(Task):
                 float(weight),
                 H,
                 g,
-            ),
-        )
-
-        def finish(ctx: Context, results: tuple) -> None:
-            if not results[0]:  # rank loss: N = I − J⁺J by the pseudo-inverse
-                A, b, w = self.compute(ctx)
-                add_objective(H, g, A, b, w, self.name)
-
-        return Tick((call,), finish, bindable=fixed)
-
-
-def _no_jacobian(state: State) -> None:
-    """``tick_jacobian`` of a task that writes no Jacobian of its own."""
-    return None
+            )
+            if added:
+                return
+        A, b, w = self.compute(ctx)
+        add_objective(H, g, A, b, w, self.name)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.compiled import Tick
 from wbc.exceptions import ConfigurationError
 from wbc.kernels import add_regularization
 from wbc.layout import Context
@@ -42,11 +41,7 @@ class Regularization(Task):
         return Objective(A, b, w)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        self.tick(ctx, H, g).run(ctx)
-
-    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick:
         """The diagonal on ``x``, plus ``w_τ ‖T x + t₀‖²`` through the torque map,
-        in one compiled call (:func:`wbc.kernels.add_regularization`)."""
+        in one kernel call (:func:`wbc.kernels.add_regularization`)."""
         w_q, w_l, w_t = self.weights
-        args = (H, g, ctx.layout.nv, w_q, w_l, w_t, ctx.tau_matrix, ctx.tau_offset)
-        return Tick(((add_regularization, args),))
+        add_regularization(H, g, ctx.layout.nv, w_q, w_l, w_t, ctx.tau_matrix, ctx.tau_offset)

@@ -251,7 +251,8 @@ def test_gated_stiffening_keeps_the_tank_above_its_floor(grasp_state: State) -> 
     for _ in range(3):
         tank.compute(ctx)
         impedance.set_stiffness(1e5)  # would add 44.55 J at once
-        impedance.desired_acceleration(ctx)
+        n = ctx.layout.n
+        impedance.add_to(ctx, np.zeros((n, n)), np.zeros(n))  # one tick of the task
     tank.compute(ctx)  # books the spring energy the stiffening added
     assert tank.energy >= tank.minimum
     assert tank.energy == pytest.approx(tank.minimum + 2 * tank.margin, abs=1e-9)
@@ -336,11 +337,11 @@ def test_tank_books_the_energy_of_a_step(grasp_state: State) -> None:
 def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy(
     grasp_state: State,
 ) -> None:
-    """The impedance gives its arrays (the booking is one compiled call); a spring
-    that only answers ``potential_energy`` is asked. Both book the same step alike."""
+    """A spring that only answers the protocol (``potential_energy``, ``power``)
+    books the same step as the impedance it wraps."""
 
     class Asked:
-        """A Spring by the protocol only: no spring_arrays."""
+        """A Spring by the protocol only."""
 
         energy_gate: object = None
 
@@ -361,24 +362,19 @@ def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy
     tau = np.random.default_rng(9).uniform(-5.0, 5.0, size=14)
     case.step(tau)
     asked.after_step(context(case.after), StepInfo(tau=tau))
-    assert case.tank._after[1] is not None and asked._after[1] is None  # the two paths
     assert asked.energy == pytest.approx(case.tank.energy, rel=0, abs=1e-14)
     assert asked.energy - case.energy_before == pytest.approx(
         case.expected_booking(tau), rel=1e-9, abs=1e-12
     )
 
 
-def test_a_setting_changed_after_the_booking_was_bound_is_booked_with(
-    grasp_state: State,
-) -> None:
-    """The after-step booking's plan holds the tank's cap: lowering it (with no
-    formulation's plan in the process of this tank) still caps the next booking."""
+def test_a_cap_lowered_between_steps_caps_the_next_booking(grasp_state: State) -> None:
+    """Settings are plain attributes: a lowered cap takes effect at the next booking."""
     case = TankCase(grasp_state, initial=1.0, minimum=0.1, maximum=2.0)
     dq = actuated_positions(case.after) - actuated_positions(case.before)
     base = case.expected_booking(np.zeros(14))
     tau = dq * (base - 0.5) / (dq @ dq)  # the step gives 0.5 J to the tank
-    case.step(tau)  # binds the booking's plan
-    assert case.tank._after[1] is not None
+    case.step(tau)
     assert case.tank.energy == pytest.approx(1.5, rel=1e-9)
     case.tank.maximum = 1.6
     case.step(tau)  # the same step booked again: 2.0 J, over the new cap

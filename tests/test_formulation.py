@@ -423,19 +423,44 @@ def test_a_wrong_row_count_is_named(grasp_state: State) -> None:
         formulation.assemble(ctx, [], [Miscounted()])
 
 
-def test_a_subclass_that_overrides_compute_is_assembled_through_it(grasp_state: State) -> None:
-    from wbc.constraint import Inequality
+def test_a_subclass_that_overrides_compute_into_is_assembled_through_it(
+    grasp_state: State,
+) -> None:
+    """``compute_into`` is the one method of an in-place constraint: a subclass's
+    override is what the QP gets, and ``compute`` follows it."""
     from wbc.constraints import TorqueLimits
 
     class Halved(TorqueLimits):
         name = "halved"
 
-        def compute(self, ctx):
-            C, l, u = super().compute(ctx)
-            return Inequality(C, 0.5 * l, 0.5 * u)
+        def compute_into(self, ctx, C, l, u):
+            super().compute_into(ctx, C, l, u)
+            l *= 0.5
+            u *= 0.5
 
     formulation, ctx = _formulation_and_context(grasp_state)
     halved = formulation.assemble(ctx, [], [Halved()]).qp.copy()
     plain = Formulation().assemble(ctx, [], [TorqueLimits()]).qp
     np.testing.assert_array_equal(halved.C, plain.C)
     np.testing.assert_array_equal(halved.u, 0.5 * plain.u)
+    np.testing.assert_array_equal(Halved().compute(ctx).u, halved.u)
+
+
+def test_a_stack_mixing_in_place_and_copied_constraints_gives_the_same_qp(
+    grasp_state: State,
+) -> None:
+    """A constraint written in NumPy (``compute``) among the built-ins costs only its
+    own copy: the others still write in place, and the QP is the same."""
+    spring_a, a = _built_in_constraints()
+    spring_b, b = _built_in_constraints()
+    formulation, ctx = _formulation_and_context(grasp_state)
+    mixed = formulation.assemble(
+        ctx, [spring_a], [a["cone"], _Copied(a["normal"]), a["torque"], a["tank"]]
+    ).qp.copy()
+    plain = (
+        Formulation()
+        .assemble(ctx, [spring_b], [b[k] for k in ("cone", "normal", "torque", "tank")])
+        .qp
+    )
+    for block in ("H", "g", "A", "b", "C", "l", "u"):
+        np.testing.assert_array_equal(getattr(mixed, block), getattr(plain, block))

@@ -157,9 +157,9 @@ def test_closed_loop_reaches_a_target_2cm_away(arm: RobotModel) -> None:
     assert float(log["tau_ratio"].max()) <= 1.0
 
 
-def test_the_compiled_tick_adds_the_cost_of_compute(arm: RobotModel) -> None:
-    """The tick's one compiled call (what the QP uses) adds the least-squares cost of
-    ``compute`` (J, J̇v and a_des from the state's pad kinematics) and writes J."""
+def test_add_to_adds_the_cost_of_compute(arm: RobotModel) -> None:
+    """The one kernel call of ``add_to`` (what the QP uses) adds the least-squares cost
+    of ``compute`` (J, J̇v and a_des from the state's pad kinematics)."""
     rng = np.random.default_rng(3)
     ctx = context(state_at(arm, home(arm) + 0.3 * rng.standard_normal(7), rng.standard_normal(7)))
     task = PadPose("hand", stiffness=np.array([100.0, 200.0, 300.0, 40.0, 50.0, 60.0]),
@@ -168,34 +168,25 @@ def test_the_compiled_tick_adds_the_cost_of_compute(arm: RobotModel) -> None:
     target = pin.SE3(pin.exp3(np.array([0.02, -0.01, 0.03])) @ T.rotation, T.translation + 0.01)
     task.set_target(target, rng.standard_normal(6), rng.standard_normal(6))
     H, g = np.zeros((7, 7)), np.zeros(7)
-    task.tick(ctx, H, g).run(ctx)
+    task.add_to(ctx, H, g)
     A, b, w = task.compute(ctx)
     W = np.diag(np.broadcast_to(w, (6,)))
     np.testing.assert_allclose(H, A.T @ W @ A, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(g, -A.T @ W @ b, rtol=1e-12, atol=1e-12)
-    kept = task.tick_jacobian(ctx.state)
-    assert kept is not None
-    np.testing.assert_allclose(kept, task.jacobian(ctx), rtol=0, atol=1e-14)
-    assert task.tick_jacobian(state_at(arm, home(arm), np.zeros(7))) is None  # not that tick's
 
 
-def test_the_reach_stack_is_one_plan_with_the_posture_on_the_pads_jacobian() -> None:
-    """PadPose has a compiled tick and the posture projects on the Jacobian that the
-    pad's call writes, so the single-arm stack binds a plan at reset that serves
-    every cycle; the reference moves every tick without rebinding it."""
+def test_the_reach_posture_lives_in_the_pads_null_space() -> None:
+    """In the closed loop of ``reach`` the posture projects on the null space of the
+    pad's Jacobian, so it cannot pull the pad off its reference."""
     from wbc.scenario import load_scenario
 
     scenario = load_scenario("reach")()
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)
     log = simulate(world, state, controller, duration=0.2, on_tick=scenario.on_tick)
     assert isinstance(controller, QPController)
-    plan = controller.formulation._plan[1]
-    assert plan is not None and plan.runs == log.n
     assert not log["fallback"].any()
     pad, posture = controller.tasks[0], controller.tasks[1]
     assert isinstance(pad, PadPose) and isinstance(posture, Posture)
-    # the posture's call reads the pad's own array, which the plan's call wrote this tick
     ctx = controller.formulation.context(state, controller.dt)
-    controller.step(state)
-    assert plan.runs == log.n + 1
-    np.testing.assert_allclose(pad._J, pad.jacobian(ctx), rtol=0, atol=1e-14)
+    J = pad.jacobian(ctx)
+    np.testing.assert_allclose(J @ posture.projector(ctx), 0.0, atol=1e-10 * np.abs(J).max())

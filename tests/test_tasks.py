@@ -119,6 +119,12 @@ def test_impedance_rejects_bad_targets() -> None:
         task.set_target(pin.SE3.Identity(), None, np.full(6, np.nan))
 
 
+def _cost(ctx) -> tuple[np.ndarray, np.ndarray]:
+    """A zero cost ``H``, ``g`` of the QP's size, for one :meth:`add_to`."""
+    n = ctx.layout.n
+    return np.zeros((n, n)), np.zeros(n)
+
+
 @pytest.mark.parametrize("grant", [0.0, 0.5, 1.0])
 def test_energy_gate_holds_or_releases_stiffness_and_target(
     grasp_state: State, grant: float
@@ -141,7 +147,7 @@ def test_energy_gate_holds_or_releases_stiffness_and_target(
     task.set_target(new_target)
     task.set_stiffness(2000.0, 60.0)
     assert task.target.isApprox(start, 1e-14)  # set_target alone does not move a gated target
-    task.desired_acceleration(ctx)
+    task.add_to(ctx, *_cost(ctx))  # one tick of the task
     assert task.reference_rate == pytest.approx(grant, abs=1e-12)
     assert gate.granted == pytest.approx(grant * dV_target, rel=1e-12, abs=1e-15)
     np.testing.assert_array_equal(task.K, K0)  # nothing left for the stiffness
@@ -157,7 +163,7 @@ def test_energy_gate_holds_or_releases_stiffness_and_target(
     e_held = pose_error(grasp_state.T_world_object, task.target)
     gate.books[0] += 10.0
     gate.new_tick()
-    task.desired_acceleration(ctx)
+    task.add_to(ctx, *_cost(ctx))  # one tick of the task
     assert task.reference_rate == 1.0 and task.target.isApprox(new_target, 1e-12)
     dV_rest = 0.5 * (e_new @ K0 @ e_new - e_held @ K0 @ e_held)
     dV_stiffness = 0.5 * e_new @ (task.K_target - K0) @ e_new

@@ -16,7 +16,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .compiled import Tick, Versioned
 from .layout import Context
 
 
@@ -45,7 +44,7 @@ class Inequality(NamedTuple):
         return cls(np.zeros((0, n)), np.zeros(0), np.zeros(0))
 
 
-class Constraint(Versioned, abc.ABC):
+class Constraint(abc.ABC):
     """Rows of the QP.
 
     Attributes:
@@ -70,12 +69,10 @@ class InequalityConstraint(Constraint):
 
     Subclasses say how many rows they have at a tick (:meth:`row_count`) and
     write them (:meth:`compute_into`); :meth:`compute` returns the same rows
-    in new arrays. When every constraint of a stack is of this kind,
+    in new arrays (for inspection and tests).
     :class:`wbc.formulation.Formulation` lays out the rows from the counts
-    and has each constraint write into views of the QP's buffers; otherwise
-    it calls :meth:`compute` of every constraint and copies the rows. A
-    subclass that overrides :meth:`compute` is assembled through its
-    :meth:`compute`.
+    and has each such constraint write into views of the QP's buffers; the
+    rows of any other constraint are copied in from its :meth:`compute`.
     """
 
     @abc.abstractmethod
@@ -98,17 +95,6 @@ class InequalityConstraint(Constraint):
         are zero. A constraint does its tick's work (e.g. the energy tank's
         booking) in exactly one of :meth:`compute` and this method per tick.
         """
-
-    def tick_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> Tick | None:
-        """:meth:`compute_into` as compiled calls (:class:`wbc.compiled.Tick`), or ``None``.
-
-        The counterpart of :meth:`wbc.task.Task.tick`: used instead of
-        :meth:`compute_into` unless a subclass overrides :meth:`compute_into`
-        or :meth:`compute` below the class that defines it. ``None`` (the
-        default) means :meth:`compute_into`, called after every earlier
-        item's calls.
-        """
-        return None
 
     def compute(self, ctx: Context) -> Inequality:
         m = self.row_count(ctx)

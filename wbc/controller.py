@@ -211,8 +211,6 @@ class QPController(Controller):
         for constraint in self.constraints:
             constraint.reset(ctx)
         self.solver.reset()
-        # the stack's plan bound now (wbc.compiled), so the first step does not load it
-        self.formulation.prepare(ctx, self.tasks, self.constraints)
 
     def compute(self, state: State) -> np.ndarray:
         t0 = time.perf_counter()

@@ -25,7 +25,7 @@ where they are used:
   :func:`posture`, :func:`pad_pose` (:class:`wbc.tasks.PadPose`),
   :func:`add_block` (:class:`wbc.tasks.InternalForce`),
   :func:`tank_tick` (with :func:`tank_row`), :func:`book_energy`, :func:`tank_step`,
-  :func:`tank_after_step` (:class:`wbc.constraints.EnergyTank`), :func:`torque_rows`
+  (:class:`wbc.constraints.EnergyTank`), :func:`torque_rows`
   (:class:`wbc.constraints.TorqueLimits`)
   and :func:`gate_energy` (:class:`wbc.tank.EnergyGate`);
 * :func:`affine`: the torque map :meth:`wbc.layout.Context.torques`;
@@ -1229,37 +1229,6 @@ def torque_rows(
 
 
 @_jit
-def tank_after_step(
-    tau: np.ndarray,
-    q: np.ndarray,
-    q_before: np.ndarray,
-    q_index: np.ndarray,
-    potential_change: np.ndarray,
-    T: np.ndarray,
-    targets: tuple,
-    stiffnesses: tuple,
-    booked: np.ndarray,
-    books: np.ndarray,
-    maximum: float,
-) -> float:
-    """:func:`tank_step` with the springs' energy computed here.
-
-    ``V = Σ_i`` :func:`spring_energy` ``(T, targets[i], stiffnesses[i])`` at
-    the object pose ``T`` is booked against ``booked[0]``, which then
-    becomes ``V``; ``ΔU = potential_change[0]``. Returns the energy spilled
-    at the cap (:meth:`wbc.constraints.EnergyTank.after_step`).
-    """
-    V = 0.0
-    for i in range(len(targets)):
-        V += spring_energy(T, targets[i], stiffnesses[i])
-    spilled = tank_step(
-        tau, q, q_before, q_index, potential_change[0], V, booked[0], books, maximum
-    )
-    booked[0] = V
-    return spilled
-
-
-@_jit
 def book_energy(books: np.ndarray, delta: float, maximum: float) -> float:
     """Add ``delta`` [J] to the tank level ``books[0]``, capped at ``maximum``;
     returns the energy spilled at the cap (:class:`wbc.constraints.EnergyTank`)."""
@@ -1276,7 +1245,8 @@ def book_energy(books: np.ndarray, delta: float, maximum: float) -> float:
 def tank_tick(
     books: np.ndarray,
     booked: np.ndarray,
-    springs: tuple,
+    V: float,
+    P: float,
     maximum: float,
     dt: float,
     v: np.ndarray,
@@ -1290,9 +1260,8 @@ def tank_tick(
 ) -> float:
     """One tick of :class:`wbc.constraints.EnergyTank`.
 
-    The spring energy ``V`` and power ``P`` of this tick are the sums of the
-    springs' ``terms[2]`` and ``terms[3]`` (written by their kernels earlier
-    in the same assembly, :func:`object_impedance`). Books ``delta``, the
+    ``V`` [J] and ``P`` [W] are the springs' energy and power at this tick.
+    Books ``delta``, the
     spring energy ``booked[0]`` at the last booking less ``V`` (which then
     becomes ``booked[0]``), capped at ``maximum`` (:func:`book_energy`),
     starts the gate's tick (nothing granted) and writes the tank row
@@ -1300,12 +1269,6 @@ def tank_tick(
     ``P`` into ``C`` ``(1, n)``, ``lower`` and ``upper`` ``(1,)``
     (``lower = −inf``). Returns the energy spilled at the cap.
     """
-    V = 0.0
-    P = 0.0
-    for terms in springs:
-        V += terms[2]
-    for terms in springs:
-        P += terms[3]
     delta = booked[0] - V
     booked[0] = V
     spilled = book_energy(books, delta, maximum)
@@ -2033,7 +1996,7 @@ def warm_up() -> None:
         T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
         1.0, 1.0, z1 + 1.0, books, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(), terms,
     )  # fmt: skip
-    tank_tick(books.copy(), np.zeros(1), (terms,), 1.0, 1.0, frozen, z1, index[:3],
+    tank_tick(books.copy(), np.zeros(1), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],
                       np.zeros((3, 12)), z1[:3], np.zeros((1, 12)), z1[:1].copy(),
                       z1[:1].copy())  # fmt: skip
     posture(e[:3].copy(), frozen, frozen, index[:3], index[:3], z1[:3], z1[:3], 1.0, 1.0, H, g)

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .compiled import Plan, Tick
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
 from .kernels import all_finite, closed_chain_inertia, state_terms, warm_up
@@ -130,8 +129,8 @@ class State:
         # the outputs of state_terms, reused while the grasp keeps its number of contacts
         self._outputs: tuple[np.ndarray, ...] = ()
         self._outputs_contacts = -1
-        # (grasp, the fixed arguments of state_terms, their plan: None if not bound)
-        self._arguments: tuple = (None, (), None)
+        # (grasp, the arguments of state_terms but v, kept while the grasp lasts)
+        self._arguments: tuple = (None, ())
         self.J_object = np.zeros((6, self.model.nv))
         self.v_object = np.zeros(6)
         self._J_contacts_object = self.J_object
@@ -207,26 +206,16 @@ class State:
         self.tick += 1
 
     def _read_terms(self) -> None:
-        """Everything else in one compiled call on views of Pinocchio's data
+        """Everything else in one kernel call on views of Pinocchio's data
         (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
-        (new ones when a new grasp has another number of contacts). Its 29
-        fixed arguments are bound into a :class:`~wbc.compiled.Plan` while the
-        grasp lasts (a call then passes ``v`` and three packed arrays)."""
-        grasp, arguments, plan = self._arguments
+        (new ones when a new grasp has another number of contacts)."""
+        grasp, arguments = self._arguments
         if grasp is not self.grasp:  # every argument but v, kept while the grasp lasts
             if self._outputs_contacts != len(self.grasp):
                 self._adopt_outputs(self._new_outputs())
             arguments = (*self._data_views, *self._contact_constants(), *self._outputs)
-            plan = self._plan(self.v, arguments)
-            self._arguments = (self.grasp, arguments, plan)
-        if plan is not None:
-            plan(self.v)
-        else:
-            state_terms(self.v, *arguments)
-
-    @staticmethod
-    def _plan(v: np.ndarray, arguments: tuple) -> Plan | None:
-        return Plan.bind([Tick(((state_terms, (v, *arguments)),))], (v,), None)
+            self._arguments = (self.grasp, arguments)
+        state_terms(self.v, *arguments)
 
     def _adopt_outputs(self, outputs: tuple[np.ndarray, ...]) -> None:
         """Make the outputs of :func:`~wbc.kernels.state_terms` the state's terms."""
@@ -274,14 +263,13 @@ class State:
         )
 
     def _load_kernel(self) -> None:
-        """Load :func:`~wbc.kernels.state_terms` and its plan for this robot's
-        number of pads (a tuple length is part of a kernel's type), on scratch
-        outputs: no update pays it."""
+        """Load :func:`~wbc.kernels.state_terms` for this robot's number of pads
+        (a tuple length is part of a kernel's type), on scratch outputs: no
+        update pays it."""
         v = np.zeros(self.model.nv)
         v.setflags(write=False)  # as update() passes it
         arguments = (*self._data_views, *self._contact_constants(), *self._new_outputs())
         state_terms(v, *arguments)
-        self._plan(v, arguments)
 
     def _new_outputs(self) -> tuple[np.ndarray, ...]:
         """Fresh outputs of :func:`~wbc.kernels.state_terms`: ``M``, ``h``, ``g``,
@@ -345,26 +333,9 @@ class State:
         if "Lambda_c" not in self._cache:
             # (J_o P J_oᵀ)⁻¹ is the object block of (J M⁻¹ Jᵀ)⁻¹ with J = [J_c; J_o]
             # (inverse of a Schur complement): one solve with M, one 18×18 factor.
-            kernel, args = self.object_inertia_call()
-            kernel(*args)
-            self.object_inertia_computed()
+            closed_chain_inertia(self.M, self.J_contacts_object, self._object_inertia)
+            self._cache["Lambda_c"] = self._object_inertia
         return self._cache["Lambda_c"]
-
-    @property
-    def object_inertia_array(self) -> np.ndarray:
-        """The array :attr:`object_inertia` is written into (this tick's only once computed)."""
-        return self._object_inertia
-
-    def object_inertia_call(self) -> tuple:
-        """The kernel call (:mod:`wbc.compiled`) that writes :attr:`object_inertia`
-        into :attr:`object_inertia_array` (also if computed this tick already:
-        a plan makes it every tick); call :meth:`object_inertia_computed` once
-        it is made."""
-        return (closed_chain_inertia, (self.M, self.J_contacts_object, self._object_inertia))
-
-    def object_inertia_computed(self) -> None:
-        """Record that :attr:`object_inertia_array` holds this tick's value."""
-        self._cache["Lambda_c"] = self._object_inertia
 
     @property
     def J_contacts_object(self) -> np.ndarray:
@@ -415,7 +386,7 @@ class State:
         """Per pad, stacked: pose ``(P, 4, 4)``, LOCAL Jacobian ``(P, 6, nv)``,
         twist ``(P, 6)`` and drift ``(P, 6)``; the state's own arrays, written
         in place each tick while the grasp keeps its number of contacts (for
-        compiled callers, :mod:`wbc.compiled`)."""
+        kernels)."""
         return self._pads
 
     def pad_kinematics(self, k: int) -> PadKinematics:

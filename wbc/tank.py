@@ -8,7 +8,7 @@ owns the gate, keeps its level in it and hands it to its springs as their
 ``energy_gate``.
 
 The books are one float array, ``(T, T_min, δ, granted)``, so a task written
-in Python calls the gate and a built-in task's compiled tick
+in Python calls the gate and a built-in task's kernel
 (:func:`wbc.kernels.object_impedance`) draws on the same books inside its
 kernel (:func:`wbc.kernels.gate_energy`): both see one tank.
 """

@@ -9,11 +9,15 @@ Two levels, as in mink: :class:`Task` only yields an :class:`Objective`;
 acceleration, ``A = J S_qdd``, ``b = a_des − J̇v``.
 
 The formulation adds each task to the QP's cost with :meth:`Task.add_to`,
-``H += AᵀWA`` and ``g −= AᵀWb`` in place. The default goes through
-:meth:`Task.compute`, so a new task only has to write ``compute``; a task
-with structure (a block of ``x`` only, rows that are fixed while the grasp
-lasts) overrides ``add_to`` to skip the full-width ``A`` (same sum, fewer
-operations: the control cycle is paid in Python calls).
+``H += AᵀWA`` and ``g −= AᵀWb`` in place, once per tick. The default goes
+through :meth:`Task.compute`, so a new task only has to write ``compute``
+(NumPy; it costs only itself). A built-in task with structure (a block of
+``x`` only, rows that are fixed while the grasp lasts) writes ``add_to`` as
+one call of its compiled kernel on ``H`` and ``g``; its ``compute`` gives the
+same cost in least-squares form, for inspection and tests.
+
+Settings are plain attributes: a change takes effect at the next tick and
+costs nothing else.
 """
 
 from __future__ import annotations
@@ -24,7 +28,6 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .compiled import Tick, Versioned, quietly
 from .exceptions import ConfigurationError
 from .kernels import add_least_squares, finite
 from .kernels import pose_error as pose_error_kernel
@@ -115,7 +118,7 @@ def add_objective(
     g -= WA.T @ b
 
 
-class Task(Versioned, abc.ABC):
+class Task(abc.ABC):
     """A least-squares term of the QP.
 
     Attributes:
@@ -143,22 +146,6 @@ class Task(Versioned, abc.ABC):
         """
         A, b, w = self.compute(ctx)
         add_objective(H, g, A, b, w, self.name)
-
-    def tick(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> Tick | None:
-        """This tick's :meth:`add_to` as compiled calls (:class:`wbc.compiled.Tick`), or ``None``.
-
-        A task that can describe its tick this way (the built-ins) lets the
-        formulation bind the calls of the whole stack into one compiled call
-        that serves the next ticks while no setting changes (see
-        :mod:`wbc.compiled` for what the calls and their arguments must
-        be). Its preparation must not depend on what another item adds in
-        the same tick; its calls run after the earlier items' calls. The
-        formulation calls it instead of :meth:`add_to` unless a subclass
-        overrides :meth:`add_to` below the class that defines it; ``None``
-        (the default) means :meth:`add_to`, which then must not repeat a side
-        effect of this method.
-        """
-        return None
 
     def reset(self, ctx: Context) -> None:  # noqa: B027 - optional hook
         """Called once when the controller starts (e.g. to latch a reference)."""
@@ -206,12 +193,10 @@ def cached_vector(owner: object, slot: str, value: float | np.ndarray, m: int) -
 
     The vector is kept in ``owner.<slot>`` and rebuilt only when ``value`` is
     another object or ``m`` changes, so a per-tick call costs no allocation.
-    It is written quietly (:func:`wbc.compiled.quietly`): a cache of a
-    setting is not a new setting.
     """
     cached = getattr(owner, slot, None)
     if cached is None or cached[0] is not value or len(cached[1]) != m:
         v = np.asarray(value, dtype=float)
         cached = (value, np.full(m, float(v)) if v.ndim == 0 else v)
-        quietly(owner, slot, cached)
+        setattr(owner, slot, cached)
     return cached[1]
