@@ -31,6 +31,21 @@ def test_quickstart_lifts_the_box_5cm() -> None:
     assert abs(rise - 0.05) < 2e-3
 
 
+def test_custom_task_runs_in_the_quickstart_stack() -> None:
+    """The newcomer's NumPy task (``examples/custom_task.py``) joins the quickstart
+    stack, and the box still rises 5 cm with no fallback."""
+    out = subprocess.run(
+        [sys.executable, "examples/custom_task.py"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    rise = float(re.search(r"box rose (-?[\d.]+) m", out).group(1))  # type: ignore[union-attr]
+    assert abs(rise - 0.05) < 2e-3
+    assert "fallback cycles 0" in out
+
+
 def _benchmark(script: str) -> str:
     """The output of a short run of ``benchmarks/<script>``."""
     return subprocess.run(
