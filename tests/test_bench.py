@@ -77,3 +77,35 @@ def test_default_row_is_the_shortcut_and_a_backend_row_the_backend_alone() -> No
     assert default["shortcut_share"] > 0.9  # every cycle but the first few
     assert alone["shortcut_share"] == 0.0
     assert alone["iterations"]["median"] >= 1 and default["iterations"]["median"] == 0
+
+
+def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
+    """The ``settings_every_tick`` row assigns the stack's stiffness, damping ratio
+    and squeeze their own values every tick: a plain attribute write, so the
+    torques are those of the untouched loop, bit for bit."""
+    from wbc.bench import _assign_settings
+    from wbc.scenario import load_scenario, simulate
+
+    logs = []
+    for touch in (False, True):
+        scenario = load_scenario("lift")()
+        world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+
+        def on_tick(t, state, world, scenario=scenario, controller=controller, touch=touch):
+            scenario.on_tick(t, state, world)
+            if touch:
+                _assign_settings(controller)
+
+        logs.append(simulate(world, state, controller, duration=0.3, on_tick=on_tick))
+    np.testing.assert_array_equal(logs[0]["tau"], logs[1]["tau"])
+
+
+def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
+    from wbc.bench import bench_cliffs
+
+    rows = bench_cliffs(duration=0.06)
+    for key in ("plain", "python_task", "settings_every_tick"):
+        assert rows[key]["cycle_median_us"] > 0.0
+    assert rows["python_task"]["own_cost_us"] > 0.0
+    for key in ("python_task", "settings_every_tick"):
+        assert np.isfinite(rows[key]["ratio"]) and rows[key]["ratio"] > 0.0

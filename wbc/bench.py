@@ -57,6 +57,7 @@ from .log import Log
 from .scenario import check_duration, load_scenario, simulate
 from .solvers import Solver, check_solver, make_solver
 from .state import State
+from .task import Objective, Task
 
 #: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
 #: the lift and, in ``push``, the first 0.5 s of the 10 N push (onset at 2 s).
@@ -87,6 +88,8 @@ TARGET_CYCLE_P99 = 250.0
 TARGET_OSQP_RATIO = 3.0
 TARGET_REAL_TIME = 4.0
 COMPUTE_ALL_TERMS_CALLS = 2000
+#: Rounds of the cliff rows (:func:`bench_cliffs`), each kind once per round.
+CLIFF_ROUNDS = 3
 #: The tail of the cycle times: cycles at or above this percentile ...
 TAIL_PERCENTILE = 99.0
 #: ... and the parts whose medians over those cycles the table shows.
@@ -276,6 +279,99 @@ def _report(
     return out
 
 
+# ---------------------------------------------------------------- cliffs
+
+
+class _NumPyTask(Task):
+    """A user's task in NumPy: damping of the object's spin, ``ω̇ = −d ω`` (the
+    task of ``examples/custom_task.py``), for the ``python_task`` cliff row."""
+
+    name = "numpy_spin_damping"
+
+    def __init__(self, damping: float = 5.0) -> None:
+        super().__init__(weight=0.1)
+        self.damping = damping  # [1/s]
+
+    def compute(self, ctx: Any) -> Objective:
+        state, layout = ctx.state, ctx.layout
+        A = np.zeros((3, layout.n))
+        A[:, layout.qdd] = state.J_object[3:]
+        return Objective(A, -self.damping * state.v_object[3:] - state.a_object_drift[3:], 0.1)
+
+
+def _assign_settings(controller: Controller) -> None:
+    """Assign the stack's stiffness, damping ratio and squeeze their own values
+    (what a user's schedule does every tick)."""
+    for task in getattr(controller, "tasks", ()):
+        if hasattr(task, "K_target") and hasattr(task, "set_stiffness"):
+            K = task.K_target
+            task.set_stiffness(K[:3, :3].copy(), K[3:, 3:].copy())
+        if hasattr(task, "damping_ratio"):
+            task.damping_ratio = float(task.damping_ratio)
+        if hasattr(task, "squeeze"):
+            task.squeeze = float(task.squeeze)
+
+
+def bench_cliffs(*, duration: float, seed: int = 0) -> dict[str, Any]:
+    """The cycle of ``lift`` with the default solver, plain and in the two ways a
+    user changes it: one more task written in NumPy (``python_task``) and the
+    settings assigned every tick (``settings_every_tick``).
+
+    Each ratio is the changed cycle's median over the plain one's, the NumPy
+    task's own cost (its ``add_to`` timed alone on the run's last tick) added
+    to the plain cycle: ``1.0`` means a change costs only its own arithmetic.
+    """
+
+    def run(kind: str, seconds: float) -> tuple[np.ndarray, Controller, State]:
+        scenario = load_scenario("lift")()
+        world, state, controller = scenario.setup(
+            solver=make_bench_solver(DEFAULT_SOLVER), seed=seed
+        )
+        on_tick = scenario.on_tick
+        if kind == "python_task":
+            controller.tasks.append(_NumPyTask())  # type: ignore[attr-defined]
+        elif kind == "settings_every_tick":
+
+            def on_tick(t: float, state: State, world: Any) -> None:
+                scenario.on_tick(t, state, world)
+                _assign_settings(controller)
+
+        log = simulate(
+            world, state, controller, duration=seconds, on_tick=on_tick, record=scenario.record
+        )
+        cycle = log["t_model"] + _column(log, "t_after") + log["t_step"]
+        return cycle[1:], controller, state
+
+    kinds = ("plain", "python_task", "settings_every_tick")
+    cycles: dict[str, list[np.ndarray]] = {kind: [] for kind in kinds}
+    rounds = CLIFF_ROUNDS  # the kinds alternate, so a drifting machine slows each alike
+    for _ in range(rounds):
+        for kind in kinds:
+            cycle, controller, state = run(kind, duration / rounds)
+            cycles[kind].append(cycle)
+            if kind == "python_task":
+                with_task = (controller, state)
+    controller, state = with_task
+    ctx = controller.formulation.context(state, controller.dt)  # type: ignore[attr-defined]
+    task = controller.tasks[-1]  # type: ignore[attr-defined]
+    H, g = np.zeros((ctx.layout.n, ctx.layout.n)), np.zeros(ctx.layout.n)
+    own = np.empty(2000)
+    for i in range(own.size):
+        t0 = time.perf_counter()
+        task.add_to(ctx, H, g)
+        own[i] = time.perf_counter() - t0
+    own_us = float(1e6 * np.median(own))
+    out: dict[str, Any] = {}
+    for kind in kinds:
+        stats = time_stats(np.concatenate(cycles[kind]))
+        out[kind] = {"cycle_median_us": stats["median"], "cycle_p99_us": stats["p99"]}
+    base = out["plain"]["cycle_median_us"]
+    out["python_task"]["own_cost_us"] = own_us
+    out["python_task"]["ratio"] = out["python_task"]["cycle_median_us"] / (base + own_us)
+    out["settings_every_tick"]["ratio"] = out["settings_every_tick"]["cycle_median_us"] / base
+    return out
+
+
 # ---------------------------------------------------------------- the bench
 
 
@@ -409,6 +505,7 @@ def run_bench(
     cone: str = "wrench_cone",
     *,
     scaling: bool = True,
+    cliffs: bool = True,
     real_time_duration: float = REAL_TIME_DURATION,
     seed: int = 0,
     progress: Progress | None = None,
@@ -427,6 +524,8 @@ def run_bench(
     Keyword Args:
         scaling: Also build the scaling table (single arm, grasp, grasp with
             friction pyramid; first solver of ``solvers``).
+        cliffs: Also time the two ways a user changes the stack
+            (:func:`bench_cliffs`).
         real_time_duration: Simulated time [s] of one more run per scenario
             with the default solver that measures the real-time factor target
             (:data:`REAL_TIME_DURATION`); ``0`` reads it off the timing run
@@ -499,6 +598,10 @@ def run_bench(
                     ),
                 )
             )
+    cliff_rows: dict[str, Any] = {}
+    if cliffs:
+        say(f"bench: cliffs, lift with {DEFAULT_SOLVER} (+ a NumPy task, settings every tick)")
+        cliff_rows = bench_cliffs(duration=duration, seed=seed)
     table = [
         {
             "label": label,
@@ -523,6 +626,7 @@ def run_bench(
         "runs": runs,
         "real_time": real_time,
         "scaling": table,
+        "cliffs": cliff_rows,
         "targets": evaluate_targets(runs, real_time),
         "bench_wall_time": time.perf_counter() - t0,
     }
@@ -605,6 +709,28 @@ def format_bench(report: dict[str, Any]) -> str:
                 f"{_fmt_us(row['model_us'])} {row['compute_all_terms_us']:6.2f}"
             )
         lines.append("(terms: rigid-body terms t_model; cAT: pinocchio.computeAllTerms)")
+    if report.get("cliffs"):
+        c = report["cliffs"]
+        lines += [
+            "",
+            "cliffs: lift with the default solver, changed as a user does (medians [µs])",
+            f"{'stack':<44} {'cycle':>9} {'p99':>9}  ratio",
+        ]
+        for key, label in (
+            ("plain", "plain"),
+            ("python_task", "+ one task in NumPy"),
+            ("settings_every_tick", "stiffness, damping ratio, squeeze every tick"),
+        ):
+            row = c[key]
+            ratio = f"{row['ratio']:.2f}" if "ratio" in row else ""
+            lines.append(
+                f"{label:<44} {_fmt_us(row['cycle_median_us'])} {_fmt_us(row['cycle_p99_us'])}"
+                f"  {ratio}"
+            )
+        lines.append(
+            f"(ratio: cycle over the plain cycle plus the NumPy task's own "
+            f"{c['python_task']['own_cost_us']:.1f} µs; 1.00 = a change costs only itself)"
+        )
     if report["targets"]:
         lines += [
             "",
@@ -627,6 +753,7 @@ def format_bench(report: dict[str, Any]) -> str:
 __all__ = [
     "DEFAULT_DURATION",
     "REAL_TIME_DURATION",
+    "bench_cliffs",
     "bench_scenario",
     "evaluate_targets",
     "format_bench",

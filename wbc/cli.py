@@ -95,6 +95,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         solvers=args.solver or ("default", "proxsuite", "osqp"),
         duration=args.duration,
         scaling=not args.no_scaling,
+        cliffs=not args.no_cliffs,
         real_time_duration=args.real_time_duration,
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
@@ -185,6 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", metavar="PATH", help="write the full report as JSON")
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")
+    p.add_argument(
+        "--no-cliffs",
+        action="store_true",
+        help="skip the cliff rows (lift plus a NumPy task; settings assigned every tick)",
+    )
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser(
