@@ -1,0 +1,579 @@
+"""Write ``docs/benchmarks.md`` and the README's benchmark table from fresh runs.
+
+Runs ``wbc bench --json`` and ``wbc compare SCENARIO --json`` (each in its own
+process, with this interpreter), then
+
+* writes ``docs/benchmarks.md``: the machine and versions, per-part medians,
+  the cycle's p90/p99/max, solver statistics, real-time factors, the scaling
+  table, the informational targets and the controller comparison;
+* prints the README's small table (cycle median / p99 per scenario for the
+  default solver and OSQP alone, and ``computeAllTerms``) as Markdown, and
+  rewrites it in ``README.md`` between ``<!-- bench:start -->`` and
+  ``<!-- bench:end -->``.
+
+Every file is written to a temporary file beside it, then moved into place
+(``os.replace``), so a reader never sees half a file. Numbers are whatever
+this machine measures; nothing is judged.
+
+    python benchmarks/write_docs.py                       # the full run, a few minutes
+    python benchmarks/write_docs.py --duration 0.05 --real-time-duration 0 \\
+        --compare-duration 0.05 --out-dir /tmp/docs --readme /tmp/README.md   # a smoke run
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+START = "<!-- bench:start -->"
+END = "<!-- bench:end -->"
+SCRIPT = "python benchmarks/write_docs.py"
+#: Solvers of the full tables, in this order; those not installed are left out.
+SOLVERS = ("default", "proxsuite", "osqp", "daqp")
+#: Scenarios of the bench and of the comparison.
+SCENARIOS = ("lift", "push")
+#: Timed parts of a cycle as ``wbc bench --json`` names them: (key, column title).
+PARTS = (
+    ("model", "terms"),
+    ("after", "after_step"),
+    ("assembly", "assembly"),
+    ("solve", "solve"),
+    ("rest", "rest of step"),
+    ("step", "step"),
+    ("cycle", "cycle"),
+)
+
+
+# ------------------------------------------------------------------ running
+
+
+def _wbc(args: Sequence[str]) -> None:
+    """Run ``wbc ARGS`` with this interpreter; its progress goes to our stderr."""
+    cmd = [sys.executable, "-m", "wbc.cli", *args]
+    print("$ wbc " + " ".join(args), file=sys.stderr, flush=True)
+    subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+
+
+def installed_solvers(wanted: Sequence[str]) -> list[str]:
+    """``wanted`` without the backends that are not installed (``default`` always stays)."""
+    from wbc.solvers import available_solvers
+
+    have = set(available_solvers())
+    return [s for s in wanted if s == "default" or s in have]
+
+
+def bench_args(args: argparse.Namespace, solvers: Sequence[str]) -> list[str]:
+    """The ``wbc bench`` arguments of this run (without ``--json``)."""
+    out = ["bench", "--scenario", *args.scenarios, "--solver", *solvers]
+    if args.duration is not None:
+        out += ["--duration", f"{args.duration:g}"]
+    out += ["--real-time-duration", f"{args.real_time_duration:g}"]
+    return out
+
+
+def compare_args(args: argparse.Namespace, scenario: str) -> list[str]:
+    """The ``wbc compare`` arguments of this run (without ``--json``)."""
+    out = ["compare", scenario]
+    if args.compare_duration is not None:
+        out += ["--duration", f"{args.compare_duration:g}"]
+    return out
+
+
+def measure(args: argparse.Namespace) -> tuple[dict[str, Any], list[dict[str, Any]], list[str]]:
+    """Run the bench and the comparisons; their JSON reports and the commands run."""
+    solvers = installed_solvers(args.solvers)
+    commands = []
+    with tempfile.TemporaryDirectory(prefix="wbc-docs-") as tmp:
+        argv = bench_args(args, solvers)
+        commands.append("wbc " + " ".join(argv))
+        _wbc([*argv, "--json", f"{tmp}/bench.json"])
+        bench = json.loads(Path(tmp, "bench.json").read_text())
+        compares = []
+        for scenario in [] if args.no_compare else args.scenarios:
+            argv = compare_args(args, scenario)
+            commands.append("wbc " + " ".join(argv))
+            _wbc([*argv, "--json", f"{tmp}/compare-{scenario}.json"])
+            compares.append(json.loads(Path(tmp, f"compare-{scenario}.json").read_text()))
+    return bench, compares, commands
+
+
+# ------------------------------------------------------------------ formatting
+
+
+def _num(value: Any, digits: int = 1) -> str:
+    """A number for a table cell: fixed digits, ``-`` for missing or non-finite."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+def _sig(value: Any) -> str:
+    """A number with three significant digits, ``-`` for missing or non-finite."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.3g}"
+
+
+def table(
+    head: Sequence[str], rows: Sequence[Sequence[str]], *, left: int = 1, text_last: bool = False
+) -> list[str]:
+    """A Markdown table; the first ``left`` columns (and the last, if ``text_last``) are
+    left-aligned, the numbers between them right-aligned."""
+    align = ["---"] * left + ["---:"] * (len(head) - left)
+    if text_last:
+        align[-1] = "---"
+    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(align) + " |"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return lines
+
+
+def machine_line(bench: dict[str, Any]) -> str:
+    """Platform, CPUs, Python and the thread variables of the bench's machine."""
+    m = bench["machine"]
+    env = "".join(f", {k}={v}" for k, v in m.get("threads_env", {}).items())
+    return f"{m['platform']}, {m['cpus']} CPUs, Python {m['python']}{env}"
+
+
+def versions_line(bench: dict[str, Any]) -> str:
+    v = bench["machine"]["versions"]
+    return ", ".join(f"{k} {v[k]}" for k in v if v[k])
+
+
+def _run(bench: dict[str, Any], scenario: str, solver: str) -> dict[str, Any] | None:
+    for r in bench["runs"]:
+        if r["scenario"] == scenario and r["solver"] == solver:
+            return r
+    return None
+
+
+def readme_table(bench: dict[str, Any]) -> str:
+    """The README's table and the line that says where it comes from (Markdown)."""
+    head = [
+        "scenario",
+        "default: median",
+        "default: p99",
+        "OSQP alone: median",
+        "OSQP alone: p99",
+        "computeAllTerms",
+    ]
+    rows = []
+    for scenario in bench["config"]["scenarios"]:
+        ref, osqp = _run(bench, scenario, "default"), _run(bench, scenario, "osqp")
+        cells = [scenario]
+        for r in (ref, osqp):
+            cycle = r["time_us"]["cycle"] if r else {}
+            cells += [f"{_num(cycle.get('median'))} µs", f"{_num(cycle.get('p99'))} µs"]
+        cat = (ref or osqp or {}).get("compute_all_terms_us")
+        cells.append(f"{_num(cat, 2)} µs")
+        rows.append(cells)
+    cfg = bench["config"]
+    lines = [
+        f"Per-cycle time of the controller (state update, QP assembly and solve, torques) "
+        f"over {cfg['duration']:g} s closed-loop runs.",
+        "",
+        *table(head, rows),
+        "",
+        f"Produced by `{SCRIPT}` (`wbc bench --solver {' '.join(cfg['solvers'])}`) on "
+        f"{machine_line(bench)}; full tables in [docs/benchmarks.md](docs/benchmarks.md).",
+    ]
+    return "\n".join(lines)
+
+
+def _git_describe() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def _compare_section(report: dict[str, Any]) -> list[str]:
+    units = report["units"]
+    runs = report["runs"]
+    extra: list[str] = []
+    for run in runs:
+        for key in run["columns"]:
+            if key not in units and key not in extra:
+                extra.append(key)
+    unit = {}
+    for run in runs:
+        for name in extra:
+            if name in run["metrics"]:
+                unit[name] = run["metrics"][name]["unit"]
+    head = ["controller", *(f"{n} [{unit.get(n, '')}]" for n in extra)]
+    head += [
+        "slip [mm]",
+        "cone margin",
+        "squeeze [%]",
+        "internal [N]",
+        "τ over limit [cycles / N·m]",
+        "energy audit [J]",
+        "cycle [µs]",
+        "metrics ok",
+    ]
+    rows = []
+    for run in runs:
+        if run["error"]:
+            rows.append([run["controller"], f"error: {run['error']}"] + [""] * (len(head) - 2))
+            continue
+        c = run["columns"]
+        rows.append(
+            [
+                run["controller"],
+                *(_sig(c.get(n)) for n in extra),
+                _sig(c["slip"]),
+                _sig(c["cone"]),
+                _sig(c["squeeze"]),
+                _sig(c["internal"]),
+                f"{int(c['tau_viol'])} / {_sig(c['tau_excess'])}",
+                _sig(c["energy"]),
+                _num(c["cycle_us"], 0),
+                f"{run['passed']}/{run['total']}",
+            ]
+        )
+    lines = [
+        f"### {report['scenario']} ({report['duration']:g} s; the QP controller with "
+        f"{report['solver']} behind the active-set shortcut)",
+        "",
+        *table(head, rows),
+    ]
+    failed = [f"{r['controller']}: {', '.join(r['failed'])}" for r in runs if r["failed"]]
+    if failed:
+        lines += ["", "Failed metrics: " + "; ".join(failed) + "."]
+    return lines
+
+
+def benchmarks_page(
+    bench: dict[str, Any], compares: Sequence[dict[str, Any]], commands: Sequence[str]
+) -> str:
+    """The whole of ``docs/benchmarks.md``."""
+    cfg = bench["config"]
+    revision = _git_describe()
+    out = [
+        "# Benchmarks",
+        "",
+        f"Generated by `{SCRIPT}` on {time.strftime('%Y-%m-%d')}"
+        + (f" at `{revision}`" if revision else "")
+        + "; do not edit by hand, run the script again. Times are per control cycle "
+        "in µs over the warm cycles of closed-loop MuJoCo runs (the first, cold cycle "
+        "is the column `first`); they are one run each and noisy.",
+        "",
+        f"* Machine: {machine_line(bench)}",
+        f"* Versions: {versions_line(bench)}",
+        f"* Runs: {cfg['duration']:g} s simulated per scenario and solver, seed {cfg['seed']}, "
+        f"cone model {cfg['cone']}",
+        "* Commands:",
+        *(f"  * `{c}`" for c in commands),
+        "",
+        "Solver `default` is the controller's default: ProxSuite behind the certified "
+        "active-set shortcut. Every other name is that backend alone, solving every cycle.",
+        "",
+        "## Where the cycle goes (medians)",
+        "",
+        "`terms`: state update and rigid-body terms (`t_model`); `after_step`: the "
+        "controller's hooks after the step (the tank's books, the tick's torque map); "
+        "`rest of step`: `Controller.step` minus assembly and solve; "
+        "`cycle` = terms + after_step + step.",
+        "",
+    ]
+    rows = [
+        [r["scenario"], r["solver"], *(_num(r["time_us"][k]["median"]) for k, _ in PARTS)]
+        for r in bench["runs"]
+    ]
+    out += table(["scenario", "solver", *(t for _, t in PARTS)], rows, left=2)
+    out += ["", "## Cycle time distribution", ""]
+    rows = []
+    for r in bench["runs"]:
+        c = r["time_us"]["cycle"]
+        rows.append(
+            [
+                r["scenario"],
+                r["solver"],
+                *(_num(c[k]) for k in ("median", "p90", "p99", "max", "first")),
+                _num(r["compute_all_terms_us"], 2),
+                _num(r["cycle_over_compute_all_terms"]),
+            ]
+        )
+    out += table(
+        [
+            "scenario",
+            "solver",
+            "median",
+            "p90",
+            "p99",
+            "max",
+            "first",
+            "computeAllTerms",
+            "cycle / cAT",
+        ],
+        rows,
+        left=2,
+    )
+    out += [
+        "",
+        "`cycle / cAT`: the cycle median over `pinocchio.computeAllTerms` timed in the "
+        "same run, the steadier figure across machines.",
+        "",
+        "## Solver statistics and the slowest cycles",
+        "",
+    ]
+    rows = []
+    for r in bench["runs"]:
+        tail = r["tail"]["median"]
+        res = r["residuals"]
+        rows.append(
+            [
+                r["scenario"],
+                r["solver"],
+                f"{r['iterations']['median']:.0f} / {r['iterations']['max']}",
+                _num(100 * r["solved_share"]),
+                str(r["fallback_cycles"]),
+                _num(100 * r["shortcut_share"]),
+                f"{res['primal']:.1e} / {res['dual']:.1e}",
+                " / ".join(
+                    _num(tail[k], 0) for k in ("model", "after", "assembly", "solve", "rest")
+                ),
+            ]
+        )
+    out += table(
+        [
+            "scenario",
+            "solver",
+            "iterations median / max",
+            "solved [%]",
+            "fallbacks",
+            "shortcut served [%]",
+            "worst residual primal / dual",
+            "slowest 1 %: terms / after / assembly / solve / rest [µs]",
+        ],
+        rows,
+        left=2,
+        text_last=True,
+    )
+    out += ["", "## Real-time factor", ""]
+    rows = []
+    for r in bench["runs"]:
+        parts = r["loop_parts_us"]
+        rows.append(
+            [
+                r["scenario"],
+                r["solver"],
+                f"{r['duration']:g}",
+                _num(r["real_time_factor"], 2),
+                _num(r["loop_us"], 0),
+                " / ".join(_num(parts[k], 0) for k in ("cycle", "on_tick", "record", "other")),
+            ]
+        )
+    for scenario, rt in bench.get("real_time", {}).items():
+        rows.append(
+            [
+                scenario,
+                "default",
+                f"{rt['duration']:g}",
+                _num(rt["real_time_factor"], 2),
+                "",
+                f"cycle p99 {_num(rt['cycle_p99_us'])} µs",
+            ]
+        )
+    out += table(
+        [
+            "scenario",
+            "solver",
+            "simulated [s]",
+            "real time [x]",
+            "loop [µs]",
+            "cycle / on_tick / record / other [µs, means]",
+        ],
+        rows,
+        left=2,
+        text_last=True,
+    )
+    out += [
+        "",
+        "`other` is MuJoCo's step, the log and the loop itself.",
+    ]
+    if bench["scaling"]:
+        out += ["", f"## Scaling ({bench['scaling'][0]['solver']}, medians [µs])", ""]
+        rows = [
+            [
+                row["label"],
+                *(str("-" if row[k] is None else row[k]) for k in ("nv", "n", "n_eq", "n_in")),
+                *(_num(row[f"{k}_us"]) for k in ("cycle", "assembly", "solve", "model")),
+                _num(row["compute_all_terms_us"], 2),
+            ]
+            for row in bench["scaling"]
+        ]
+        out += table(
+            [
+                "problem",
+                "nv",
+                "n",
+                "n_eq",
+                "n_in",
+                "cycle",
+                "assembly",
+                "solve",
+                "terms",
+                "computeAllTerms",
+            ],
+            rows,
+        )
+    if bench["targets"]:
+        out += ["", "## Targets (informational)", ""]
+        rows = []
+        for t in bench["targets"]:
+            sign = "≤" if t["comparison"] == "<=" else "≥"
+            rows.append(
+                [
+                    t["name"],
+                    f"{_sig(t['measured'])} {t['unit']}",
+                    f"{sign} {_sig(t['bound'])} {t['unit']}",
+                    "pass" if t["ok"] else "miss",
+                    t["note"],
+                ]
+            )
+        out += table(["target", "measured", "target", "result", "note"], rows, text_last=True)
+    if compares:
+        out += [
+            "",
+            "## Controllers side by side (`wbc compare`)",
+            "",
+            "Metrics measured in MuJoCo. `internal`: peak non-squeeze internal wrench "
+            "while holding; `τ over limit`: cycles in which the law's torque exceeded "
+            "a limit before clipping, and the largest excess; `energy audit`: energy put "
+            "into the storage beyond the tank's budget (≤ 0.01 J passes); `cycle`: "
+            "median `t_model + t_after + t_step`.",
+        ]
+        for report in compares:
+            out += ["", *_compare_section(report)]
+    return "\n".join(out) + "\n"
+
+
+# ------------------------------------------------------------------ writing
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in its folder and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def replace_between_markers(text: str, block: str) -> str:
+    """``text`` with what lies between :data:`START` and :data:`END` replaced by ``block``.
+
+    Raises:
+        ValueError: When the markers are missing, repeated or out of order.
+    """
+    if text.count(START) != 1 or text.count(END) != 1:
+        raise ValueError(f"expected one {START} and one {END}")
+    head, rest = text.split(START)
+    if END not in rest:
+        raise ValueError(f"{END} comes before {START}")
+    _, tail = rest.split(END)
+    return f"{head}{START}\n{block}\n{END}{tail}"
+
+
+# ------------------------------------------------------------------ main
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="simulated time per bench run [s] (default: wbc bench's, 2.5)",
+    )
+    p.add_argument(
+        "--real-time-duration",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="simulated time of the real-time-factor run per scenario (0: none; default 10)",
+    )
+    p.add_argument(
+        "--compare-duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time per wbc compare run [s] (default: the scenario's)",
+    )
+    p.add_argument("--no-compare", action="store_true", help="skip wbc compare")
+    p.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), metavar="NAME")
+    p.add_argument(
+        "--solvers",
+        nargs="+",
+        default=list(SOLVERS),
+        metavar="NAME",
+        help="bench solvers; uninstalled backends are skipped (default: %(default)s)",
+    )
+    p.add_argument(
+        "--out-dir",
+        type=Path,
+        default=ROOT / "docs",
+        help="folder of benchmarks.md (default: docs/)",
+    )
+    p.add_argument(
+        "--readme",
+        type=Path,
+        default=ROOT / "README.md",
+        help="README whose table between the bench markers is rewritten (default: README.md)",
+    )
+    p.add_argument("--no-readme", action="store_true", help="only print the README's table")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    readme_text = None
+    if not args.no_readme:  # check the markers before minutes of runs
+        readme_text = args.readme.read_text(encoding="utf-8")
+        try:
+            replace_between_markers(readme_text, "")
+        except ValueError as exc:
+            print(f"write_docs: {args.readme}: {exc}", file=sys.stderr)
+            return 2
+    bench, compares, commands = measure(args)
+    page = args.out_dir / "benchmarks.md"
+    write_atomic(page, benchmarks_page(bench, compares, commands))
+    print(f"wrote {page}", file=sys.stderr)
+    block = readme_table(bench)
+    print(block)
+    if readme_text is not None:
+        # read again: the README may have been edited during the runs
+        text = args.readme.read_text(encoding="utf-8")
+        write_atomic(args.readme, replace_between_markers(text, block))
+        print(f"rewrote the table in {args.readme}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

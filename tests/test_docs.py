@@ -1,0 +1,112 @@
+"""``benchmarks/write_docs.py`` writes the benchmark page and the README's table."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write_docs_module():
+    spec = importlib.util.spec_from_file_location("write_docs", ROOT / "benchmarks/write_docs.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_table_is_replaced_between_the_markers_only() -> None:
+    wd = _write_docs_module()
+    text = f"intro\n{wd.START}\nold table\n{wd.END}\nafter\n"
+    assert wd.replace_between_markers(text, "new") == f"intro\n{wd.START}\nnew\n{wd.END}\nafter\n"
+    with pytest.raises(ValueError, match="expected one"):
+        wd.replace_between_markers("no markers", "new")
+    with pytest.raises(ValueError, match="comes before"):
+        wd.replace_between_markers(f"{wd.END}\n{wd.START}\n", "new")
+
+
+def test_write_atomic_leaves_no_temporary_file(tmp_path: Path) -> None:
+    wd = _write_docs_module()
+    target = tmp_path / "sub" / "page.md"
+    wd.write_atomic(target, "one\n")
+    wd.write_atomic(target, "two\n")
+    assert target.read_text() == "two\n"
+    assert [p.name for p in target.parent.iterdir()] == ["page.md"]
+
+
+def test_write_docs_writes_the_page_and_the_readme_table(tmp_path: Path) -> None:
+    """A tiny run (0.05 s per run, lift only) writes every table; timings are not judged."""
+    wd = _write_docs_module()
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# wbc\n\n{wd.START}\nstale table\n{wd.END}\n\n## Limitations\n")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "benchmarks/write_docs.py",
+            "--duration",
+            "0.05",
+            "--real-time-duration",
+            "0",
+            "--compare-duration",
+            "0.05",
+            "--scenarios",
+            "lift",
+            "--solvers",
+            "default",
+            "osqp",
+            "--out-dir",
+            str(tmp_path / "docs"),
+            "--readme",
+            str(readme),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    head = "| scenario | default: median | default: p99 | OSQP alone: median | OSQP alone: p99 |"
+    assert head in out
+    assert "| lift | " in out
+
+    text = readme.read_text()
+    assert "stale table" not in text
+    assert head in text and "docs/benchmarks.md" in text
+    assert text.startswith(f"# wbc\n\n{wd.START}\n")
+    assert text.endswith(f"{wd.END}\n\n## Limitations\n")
+
+    page = (tmp_path / "docs" / "benchmarks.md").read_text()
+    for heading in (
+        "# Benchmarks",
+        "* Machine: ",
+        "* Versions: ",
+        "## Where the cycle goes (medians)",
+        "## Cycle time distribution",
+        "## Real-time factor",
+        "## Scaling",
+        "## Targets (informational)",
+        "## Controllers side by side (`wbc compare`)",
+        "### lift",
+    ):
+        assert heading in page, heading
+    for row in ("| lift | default |", "| lift | osqp |", "| qp |", "| constrained_osc |"):
+        assert row in page, row
+    assert [p.name for p in (tmp_path / "docs").iterdir()] == ["benchmarks.md"]
+
+
+def test_write_docs_refuses_a_readme_without_markers(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text("# no markers\n")
+    run = subprocess.run(
+        [sys.executable, "benchmarks/write_docs.py", "--readme", str(readme)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert "expected one <!-- bench:start -->" in run.stderr
+    assert readme.read_text() == "# no markers\n"
