@@ -183,7 +183,7 @@ def test_constrained_osc_with_a_friction_floor_meets_every_lift_metric() -> None
     metrics, _ = run("lift", "constrained_osc", friction_coefficient=mu)
     assert all(m.ok for m in metrics), failing(metrics)
     m = by_name(metrics)
-    # as close to the reference as the QP (README: 0.07 mm, 0.62 mm, 0.24 mm)
+    # as close to the reference as the QP (`wbc run lift`: 0.07 mm, 0.62 mm, 0.24 mm)
     assert m["height_error_max"].value < 0.5
     assert m["tracking_error_max"].value < 1.5
     assert m["slip_max"].value < 0.5

@@ -1,8 +1,10 @@
-"""``benchmarks/write_docs.py`` writes the benchmark page and the README's table."""
+"""The README stays a short page for users; ``benchmarks/write_docs.py`` writes the
+benchmark page and the README's table."""
 
 from __future__ import annotations
 
 import importlib.util
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -110,3 +112,70 @@ def test_write_docs_refuses_a_readme_without_markers(tmp_path: Path) -> None:
     assert run.returncode == 2
     assert "expected one <!-- bench:start -->" in run.stderr
     assert readme.read_text() == "# no markers\n"
+
+
+# ------------------------------------------------------------------ the README
+
+README_MAX_BYTES = 12_000
+
+
+def _readme() -> str:
+    return (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def _steps(command: str) -> list[str]:
+    """The shell steps of a ``a && b && c`` command line."""
+    return [step.strip() for step in command.split("&&")]
+
+
+def _ci_steps() -> list[str]:
+    """What ``.ci/run`` runs after its set-up lines, step by step."""
+    steps = []
+    for line in (ROOT / ".ci" / "run").read_text().splitlines():
+        line = line.strip()
+        if not line or line.startswith("#") or line.split()[0] in ("set", "cd", "rm"):
+            continue
+        steps += _steps(line)
+    return steps
+
+
+def _fresh_machine_commands() -> dict[str, str]:
+    section = re.search(r"^## Two commands for a fresh machine\n(.*?)^## ", _readme(), re.S | re.M)
+    assert section is not None
+    blocks = re.findall(r"^(.*?):\n\n```\n(.*?)\n```", section.group(1), re.S | re.M)
+    return {intro.strip(): command for intro, command in blocks}
+
+
+def test_readme_is_at_most_12_kb() -> None:
+    size = len((ROOT / "README.md").read_bytes())
+    assert size <= README_MAX_BYTES, f"README.md is {size} bytes (at most {README_MAX_BYTES})"
+
+
+def test_readme_has_exactly_two_fresh_machine_commands() -> None:
+    commands = _fresh_machine_commands()
+    assert len(commands) == 2, commands
+    assert all("\n" not in c for c in commands.values()), commands
+
+
+def test_readme_test_command_is_what_ci_runs() -> None:
+    """The README's test command is ``.ci/run`` without its constraints file."""
+    (command,) = [c for intro, c in _fresh_machine_commands().items() if "tests" in intro]
+    ci = [step.replace(" -c .ci/constraints.txt", "") for step in _ci_steps()]
+    assert _steps(command) == ci
+    assert any(step.startswith("pip install") for step in ci)
+    assert ci[-1] == "python -m pytest -q"
+
+
+def test_readme_main_job_command_sets_up_and_runs_lift() -> None:
+    (command,) = [c for intro, c in _fresh_machine_commands().items() if "main job" in intro]
+    steps, ci = _steps(command), _ci_steps()
+    assert steps[:2] == ci[:2]  # the same virtual environment
+    assert steps[2] == "pip install -e ."
+    assert steps[3:] == ["wbc run lift"]
+
+
+def test_readme_has_the_benchmark_markers_once() -> None:
+    wd = _write_docs_module()
+    text = _readme()
+    assert text.count(wd.START) == 1 and text.count(wd.END) == 1
+    assert text.index(wd.START) < text.index(wd.END)

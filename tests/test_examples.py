@@ -1,4 +1,4 @@
-"""The README's quickstart and benchmark scripts run and do what they say."""
+"""The README's quickstart and the benchmark scripts run and do what they say."""
 
 from __future__ import annotations
 
@@ -43,14 +43,14 @@ def _benchmark(script: str) -> str:
 
 
 def test_cycle_anatomy_benchmark_runs() -> None:
-    """``benchmarks/cycle_anatomy.py`` (README numbers) still runs; its timings are not judged."""
+    """``benchmarks/cycle_anatomy.py`` still runs; its timings are not judged."""
     out = _benchmark("cycle_anatomy.py")
     for line in ("State.update", "QP solve", "repeated", "behind the shortcut", "alone: proxsuite"):
         assert line in out
 
 
 def test_compiled_share_benchmark_runs() -> None:
-    """``benchmarks/compiled_share.py`` (README numbers) still runs and accounts for the
+    """``benchmarks/compiled_share.py`` still runs and accounts for the
     cycle's compiled calls; its timings are not judged."""
     out = _benchmark("compiled_share.py")
     for call in ("working_set_solve", "computeAllTerms", "state_terms"):
