@@ -84,6 +84,26 @@ def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 @_jit
+def _copy_vector(src: np.ndarray, out: np.ndarray) -> None:
+    """``out[:] = src`` for vectors of one length, entry by entry.
+
+    A slice assignment from an array compiles NumPy's shape-mismatch message
+    (string formatting: seconds of compile time per kernel); the callers
+    guarantee the shapes, so these loops have no check to compile.
+    """
+    for i in range(src.shape[0]):
+        out[i] = src[i]
+
+
+@_jit
+def _copy_matrix(src: np.ndarray, out: np.ndarray) -> None:
+    """``out[:, :] = src`` for matrices of one shape (see :func:`_copy_vector`)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            out[i, j] = src[i, j]
+
+
+@_jit
 def _cholesky_into(A: np.ndarray, L: np.ndarray, floor: float) -> bool:
     """Lower Cholesky factor of ``A`` into the zeroed ``L``; False if a pivot is ``≤ floor``."""
     n = A.shape[0]
@@ -1150,7 +1170,7 @@ def se3_interpolate(T0: np.ndarray, T1: np.ndarray, fraction: float, out: np.nda
         xi[k] *= fraction
     step = np.empty((4, 4))
     se3_exp(xi, step)
-    out[:] = _mm(T0, step)
+    _copy_matrix(_mm(T0, step), out)
 
 
 @_jit
@@ -1409,8 +1429,8 @@ def object_impedance(
         pose_error(T_object, requested, e_new)
         rate = gate_energy(books, 0.5 * (quadratic_form(K, e_new, e_new) - quadratic_form(K, e, e)))
         if rate == 1.0:  # the whole step is paid for
-            target[:] = requested
-            e[:] = e_new
+            _copy_matrix(requested, target)
+            _copy_vector(e_new, e)
         else:
             se3_interpolate(target.copy(), requested, rate, target)
             pose_error(T_object, target, e)
@@ -1430,10 +1450,12 @@ def object_impedance(
             if gated:
                 dK *= gate_energy(books, 0.5 * quadratic_form(dK, e, e))
             K_new = K + dK
-            K[:] = 0.5 * (K_new + K_new.T)
+            for i in range(6):
+                for j in range(6):
+                    K[i, j] = 0.5 * (K_new[i, j] + K_new[j, i])
     e_dot = v_object - rate * target_velocity
     D_new, acceleration = impedance_terms(K, Lambda, zeta, e, e_dot, basis)
-    D[:] = D_new
+    _copy_matrix(D_new, D)
     vx, vy, vz = v_object[0], v_object[1], v_object[2]
     wx, wy, wz = v_object[3], v_object[4], v_object[5]
     for i in range(6):
@@ -1614,7 +1636,9 @@ def measured_contact_wrenches(
     world = np.zeros((k_count, 6))
     origin = np.empty((k_count, 3))
     for k in range(k_count):
-        origin[k] = _mv(R_object, p_oc[k]) + p_object
+        o = _mv(R_object, p_oc[k])
+        for c in range(3):
+            origin[k, c] = o[c] + p_object[c]
     local = np.empty(6)
     for i in range(geom.shape[0]):
         g1, g2 = geom[i, 0], geom[i, 1]
