@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .io import atomic_write, write_bytes
 
 #: Rows an array column has room for before it first doubles.
 _INITIAL_CAPACITY = 1024
@@ -148,13 +149,20 @@ class Log:
         return list(self._order)
 
     def save(self, path: str | Path) -> None:
-        """Write every column to a compressed ``.npz`` file."""
+        """Write every column to a compressed ``.npz`` file, whole or not at all
+        (:func:`wbc.io.atomic_write`).
+
+        Raises:
+            OSError: If the file cannot be written.
+        """
         arrays = {k: self[k] for k in self._order}
-        np.savez_compressed(Path(path), **arrays)  # type: ignore[arg-type]
+        with atomic_write(path) as file:
+            np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
 
 
 def write_json(path: str | Path, payload: Mapping[str, Any]) -> None:
-    """Write a JSON file (numpy scalars converted)."""
+    """Write a JSON file (numpy scalars converted), whole or not at all
+    (:func:`wbc.io.atomic_write`)."""
 
     def default(obj: Any) -> Any:
         if isinstance(obj, np.generic):
@@ -163,4 +171,5 @@ def write_json(path: str | Path, payload: Mapping[str, Any]) -> None:
             return obj.tolist()
         raise TypeError(f"cannot serialise {type(obj)}")
 
-    Path(path).write_text(json.dumps(payload, indent=2, default=default) + "\n")
+    text = json.dumps(payload, indent=2, default=default) + "\n"  # fails before any write
+    write_bytes(path, text.encode())

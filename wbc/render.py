@@ -10,10 +10,17 @@ from pathlib import Path
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .io import write_bytes
 
 
 def write_png(path: str | os.PathLike[str], image: np.ndarray) -> None:
-    """Write an ``(h, w, 3)`` ``uint8`` RGB image as PNG (no imaging library needed)."""
+    """Write an ``(h, w, 3)`` ``uint8`` RGB image as PNG (no imaging library needed),
+    whole or not at all (:func:`wbc.io.atomic_write`).
+
+    Raises:
+        ConfigurationError: If ``image`` is not ``(h, w, 3)``.
+        OSError: If the file cannot be written.
+    """
     image = np.ascontiguousarray(image, dtype=np.uint8)
     if image.ndim != 3 or image.shape[2] != 3:
         raise ConfigurationError(f"expected an (h, w, 3) RGB image, got shape {image.shape}")
@@ -29,7 +36,7 @@ def write_png(path: str | os.PathLike[str], image: np.ndarray) -> None:
     png += chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
     png += chunk(b"IDAT", zlib.compress(raw, 9))
     png += chunk(b"IEND", b"")
-    Path(path).write_bytes(png)
+    write_bytes(path, png)
 
 
 def snapshot(
@@ -41,7 +48,7 @@ def snapshot(
     width: int = 640,
     height: int = 480,
 ) -> None:
-    """Render ``data`` from an MJCF camera and write it as PNG."""
+    """Render ``data`` from an MJCF camera and write it as PNG (see :func:`write_png`)."""
     import mujoco  # MUJOCO_GL is chosen in wbc/__init__.py
 
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
