@@ -80,3 +80,15 @@ def test_a_new_file_gets_the_usual_permissions(tmp_path: Path) -> None:
     finally:
         os.umask(mask)
     assert (tmp_path / "m.json").stat().st_mode & 0o777 == 0o644
+
+
+def test_a_path_is_used_as_given_or_refused(tmp_path: Path) -> None:
+    log = Log()
+    log.append(t=0.0)
+    with pytest.raises(ValueError, match=r"does not end in \.npz"):
+        log.save(tmp_path / "a.csv")
+    with pytest.raises(ValueError, match=r"PNG only.*does not end in \.png"):
+        write_png(tmp_path / "x.jpg", np.zeros((2, 2, 3), np.uint8))
+    assert _files(tmp_path) == []
+    log.save(tmp_path / "a.NPZ")
+    assert _files(tmp_path) == ["a.NPZ"]

@@ -149,12 +149,18 @@ class Log:
         return list(self._order)
 
     def save(self, path: str | Path) -> None:
-        """Write every column to a compressed ``.npz`` file, whole or not at all
-        (:func:`wbc.io.atomic_write`).
+        """Write every column to a compressed ``.npz`` file at ``path`` exactly,
+        whole or not at all (:func:`wbc.io.atomic_write`).
 
         Raises:
+            ConfigurationError: If ``path`` does not end in ``.npz`` (NumPy would
+                add the suffix: the file would not be where it was asked for).
             OSError: If the file cannot be written.
         """
+        if Path(path).suffix.lower() != ".npz":
+            raise ConfigurationError(
+                f"a log is an .npz file: {str(path)!r} does not end in .npz"
+            )
         arrays = {k: self[k] for k in self._order}
         with atomic_write(path) as file:
             np.savez_compressed(file, **arrays)  # type: ignore[arg-type]

@@ -18,9 +18,15 @@ def write_png(path: str | os.PathLike[str], image: np.ndarray) -> None:
     whole or not at all (:func:`wbc.io.atomic_write`).
 
     Raises:
-        ConfigurationError: If ``image`` is not ``(h, w, 3)``.
+        ConfigurationError: If ``path`` does not end in ``.png`` (PNG is the only
+            format written: another suffix would name the file's format wrongly),
+            or ``image`` is not ``(h, w, 3)``.
         OSError: If the file cannot be written.
     """
+    if Path(path).suffix.lower() != ".png":
+        raise ConfigurationError(
+            f"pictures are written as PNG only: {os.fspath(path)!r} does not end in .png"
+        )
     image = np.ascontiguousarray(image, dtype=np.uint8)
     if image.ndim != 3 or image.shape[2] != 3:
         raise ConfigurationError(f"expected an (h, w, 3) RGB image, got shape {image.shape}")
