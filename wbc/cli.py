@@ -11,11 +11,14 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
+# Only light modules here: `wbc --help` must not load MuJoCo, Pinocchio or
+# the compiled kernels. Each command imports what it needs.
 from .exceptions import WbcError
-from .log import write_json
-from .metrics import format_table
-from .world import MujocoWorld
+
+if TYPE_CHECKING:
+    from .world import MujocoWorld
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -42,6 +45,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from .log import write_json
+    from .metrics import format_table
     from .scenario import check_duration, load_scenario, parse_overrides
     from .solvers import make_solver
 
@@ -89,6 +94,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
+    from .log import write_json
 
     report = run_bench(
         scenarios=args.scenario or ("lift", "push"),
@@ -107,6 +113,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare, format_compare
+    from .log import write_json
     from .scenario import parse_overrides
 
     report = compare(
