@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +21,25 @@ def test_list_shows_scenarios_parameters_and_units(capsys: pytest.CaptureFixture
     assert "object_mass" in out and "kg" in out
     assert "squeeze" in out and "stiffness_translational" in out and "N/m" in out
     assert "proxsuite" in out and "osqp" in out
+
+
+def _wbc(*argv: str) -> subprocess.CompletedProcess[str]:
+    """``python -m wbc ARGV`` in a fresh interpreter."""
+    return subprocess.run(
+        [sys.executable, "-m", "wbc", *argv], capture_output=True, text=True, timeout=600
+    )
+
+
+def test_python_m_wbc_lists_the_scenarios() -> None:
+    done = _wbc("list")
+    assert done.returncode == 0, done.stderr
+    assert "lift:" in done.stdout and "object_mass" in done.stdout
+    assert done.stderr == ""
+
+
+def test_version_is_the_installed_package_version() -> None:
+    done = _wbc("--version")
+    assert (done.returncode, done.stdout) == (0, f"wbc {metadata.version('wbc')}\n")
 
 
 def test_run_writes_json_and_fails_on_a_failed_metric(
