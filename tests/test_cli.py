@@ -96,6 +96,12 @@ def test_set_overrides_a_parameter(tmp_path: Path) -> None:
         (["run", "nope"], "unknown scenario 'nope'"),
         (["run", "lift", "--set", "mass=2"], "unknown parameter 'mass'"),
         (["run", "lift", "--set", "squeeze"], "NAME=VALUE"),
+        (["run", "lift", "--set", "=3"], "NAME=VALUE"),
+        (
+            ["run", "lift", "--set", "squeeze=20", "--set", "tank=off", "--set", "squeeze=40"],
+            "--set squeeze is given twice (squeeze=20 and squeeze=40)",
+        ),
+        (["compare", "lift", "--set", "tank=on", "--set", "tank=off"], "--set tank is given twice"),
         (["run", "lift", "--solver", "gurobo", "--duration", "0.01"], "gurobo"),
         (["run", "lift", "--duration", "-1"], "duration must be > 0, got -1.0"),
         (["bench", "--solver", "gurobo"], "Unknown QP solver 'gurobo'"),
@@ -109,6 +115,7 @@ def test_errors_exit_2_with_a_message(
     assert main(argv) == 2
     out, err = capsys.readouterr()
     assert message in err
+    assert err.startswith("wbc: error: ") and err.count("\n") == 1  # one line, no traceback
     assert "running" not in out  # rejected before anything is built or announced
 
 

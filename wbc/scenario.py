@@ -377,11 +377,22 @@ def load_scenario(name_or_path: str) -> type[Scenario]:
 
 
 def parse_overrides(items: Sequence[str]) -> Mapping[str, str]:
-    """``["a=1", "b=x"]`` → ``{"a": "1", "b": "x"}``."""
-    out = {}
+    """``["a=1", "b=x"]`` → ``{"a": "1", "b": "x"}``.
+
+    Raises:
+        ConfigurationError: If an item is not ``NAME=VALUE`` with a name, or a
+            name is given twice (which one should win would be a guess).
+    """
+    out: dict[str, str] = {}
     for item in items:
-        if "=" not in item:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
             raise ConfigurationError(f"--set expects NAME=VALUE, got {item!r}")
-        key, value = item.split("=", 1)
-        out[key.strip()] = value.strip()
+        if key in out:
+            raise ConfigurationError(
+                f"--set {key} is given twice ({key}={out[key]} and {key}={value.strip()}); "
+                "give each parameter once"
+            )
+        out[key] = value.strip()
     return out
