@@ -174,3 +174,79 @@ def test_bench_measures_the_real_time_factor_on_its_own_run(
     p99 = next(t for t in report["targets"] if "cycle p99" in t["name"])
     assert p99["measured"] == report["runs"][0]["time_us"]["cycle"]["p99"]
     assert f"{run['cycle_p99_us']:.0f} µs over the 0.08 s run" in p99["note"]
+
+
+@pytest.mark.parametrize(
+    ("option", "name", "message"),
+    [
+        ("--json", "missing/m.json", "missing/m.json: folder {tmp}/missing does not exist"),
+        ("--json", "m.txt", "m.txt: the name must end in .json"),
+        ("--log", "missing/log.npz", "folder {tmp}/missing does not exist"),
+        ("--log", "a.csv", "a.csv: the name must end in .npz (the log is a NumPy .npz archive"),
+        ("--snapshot", "x.jpg", "x.jpg: the name must end in .png (pictures are PNG only"),
+        ("--snapshot", "file.txt/x.png", "{tmp}/file.txt is not a folder"),
+        ("--snapshot", "folder.png", "folder.png: is a folder"),
+    ],
+)
+def test_a_bad_output_path_is_refused_before_the_run(
+    tmp_path: Path, option: str, name: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "file.txt").write_text("")
+    (tmp_path / "folder.png").mkdir()
+    before = sorted(tmp_path.iterdir())
+    assert main(["run", "lift", "--duration", "0.05", option, str(tmp_path / name)]) == 2
+    out, err = capsys.readouterr()
+    assert err.startswith(f"wbc: error: {option} {tmp_path / name}: ")  # names the path
+    assert message.format(tmp=tmp_path) in err and err.count("\n") == 1
+    assert "running" not in out  # refused before the run
+    assert sorted(tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("command", [["bench", "--scenario", "lift"], ["compare", "lift"]])
+def test_bench_and_compare_check_their_json_path_first(
+    tmp_path: Path, command: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main([*command, "--json", str(tmp_path / "no" / "r.json")]) == 2
+    out, err = capsys.readouterr()
+    assert "does not exist" in err and err.count("\n") == 1 and out == ""
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--snapshot-at", "5", "--duration", "0.2"], "--snapshot-at 5: outside the run"),
+        (["--snapshot-at", "-0.1", "--duration", "0.2"], "which lasts [0, 0.2] s"),
+        (["--snapshot-at", "nan"], "--snapshot-at nan: outside the run"),
+    ],
+)
+def test_a_picture_time_outside_the_run_is_refused(
+    tmp_path: Path, argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "p.png"
+    assert main(["run", "lift", "--snapshot", str(path), *argv]) == 2
+    out, err = capsys.readouterr()
+    assert message in err and err.count("\n") == 1
+    assert "running" not in out and "written" not in out
+    assert not path.exists()
+
+
+def test_snapshot_at_without_a_path_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "lift", "--snapshot-at", "0.1"]) == 2
+    assert "--snapshot-at needs --snapshot" in capsys.readouterr().err
+
+
+def test_every_output_is_written_where_it_is_said_to_be(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    paths = {"--json": tmp_path / "m.json", "--log": tmp_path / "l.npz"}
+    paths["--snapshot"] = tmp_path / "p.png"
+    argv = ["run", "lift", "--duration", "0.05", "--snapshot-at", "0"]
+    main([*argv, *(str(x) for pair in paths.items() for x in pair)])
+    out = capsys.readouterr().out
+    assert f"metrics written to {paths['--json']}\n" in out
+    assert f"log written to {paths['--log']}\n" in out
+    assert f"written to {paths['--snapshot']}\n" in out and "picture at t = 0.001 s" in out
+    assert sorted(tmp_path.iterdir()) == sorted(paths.values())
+    assert json.loads(paths["--json"].read_text())["scenario"] == "lift"
+    assert len(np.load(paths["--log"])["t"]) == 50
+    assert paths["--snapshot"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -11,11 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 # Only light modules here: `wbc --help` must not load MuJoCo, Pinocchio or
 # the compiled kernels. Each command imports what it needs.
-from .exceptions import WbcError
+from .exceptions import ConfigurationError, WbcError
 
 if TYPE_CHECKING:
     from .world import MujocoWorld
@@ -44,7 +45,22 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _output(path: str | None, suffix: str, option: str) -> Path | None:
+    """``path`` checked before anything runs (folder, writable, suffix), or None."""
+    if path is None:
+        return None
+    from .io import check_output_path
+
+    return check_output_path(path, suffix, option)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
+    log_path = _output(args.log, ".npz", "--log")
+    picture_path = _output(args.snapshot, ".png", "--snapshot")
+    if args.snapshot_at is not None and picture_path is None:
+        raise ConfigurationError("--snapshot-at needs --snapshot PATH.png (where to write it)")
+
     from .log import write_json
     from .metrics import format_table
     from .scenario import check_duration, load_scenario, parse_overrides
@@ -55,22 +71,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
     solver = make_solver(args.solver, shortcut=not args.no_shortcut)  # checks the name
     duration = None if args.duration is None else check_duration(args.duration)
     shown = duration if duration is not None else scenario.default_duration
+    observer = None
+    picture: dict[str, float] = {}  # the time of the picture, once it is written
+    if picture_path is not None:
+        from .render import snapshot
+
+        at = shown if args.snapshot_at is None else args.snapshot_at
+        if not 0.0 <= at <= shown * (1.0 + 1e-9):  # also refuses NaN
+            raise ConfigurationError(
+                f"--snapshot-at {at:g}: outside the run, which lasts [0, {shown:g}] s"
+            )
+
+        def observer(t: float, world: MujocoWorld) -> None:
+            # the first cycle at or past the time (a run ends on the cycle nearest its end)
+            if not picture and t >= at - 0.5 * world.control_dt:
+                snapshot(world.model, world.data, picture_path)
+                picture["t"] = t
+
     how = "alone" if args.no_shortcut else "behind the active-set shortcut"
     print(
         f"running {cls.name} with solver {args.solver} ({how}) for {shown:.3g} s "
         f"(seed {args.seed})",
         flush=True,
     )
-    observer = None
-    if args.snapshot:
-        from .render import snapshot
-
-        at = args.snapshot_at if args.snapshot_at is not None else shown
-
-        def observer(t: float, world: MujocoWorld) -> None:
-            if abs(t - at) < 0.5 * world.control_dt:
-                snapshot(world.model, world.data, args.snapshot)
-
     result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
     print(format_table(result.metrics))
     summary = result.summary()
@@ -81,18 +104,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
         f"({summary['real_time_factor']:.2f}x real time)"
     )
-    if args.json:
-        write_json(args.json, summary)
-        print(f"metrics written to {args.json}")
-    if args.log:
-        result.log.save(args.log)
-        print(f"log written to {args.log}")
-    if args.snapshot:
-        print(f"picture written to {args.snapshot}")
+    if log_path is not None:
+        result.log.save(log_path)
+        print(f"log written to {log_path}")
+    if json_path is not None:
+        write_json(json_path, summary)
+        print(f"metrics written to {json_path}")
+    if picture:
+        print(f"picture at t = {picture['t']:.4g} s written to {picture_path}")
     return 0 if result.ok else 1
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
     from .bench import format_bench, run_bench
     from .log import write_json
 
@@ -105,13 +129,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_bench(report))
-    if args.json:
-        write_json(args.json, report)
-        print(f"bench report written to {args.json}")
+    if json_path is not None:
+        write_json(json_path, report)
+        print(f"bench report written to {json_path}")
     return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
     from .compare import compare, format_compare
     from .log import write_json
     from .scenario import parse_overrides
@@ -125,9 +150,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_compare(report))
-    if args.json:
-        write_json(args.json, report)
-        print(f"comparison written to {args.json}")
+    if json_path is not None:
+        write_json(json_path, report)
+        print(f"comparison written to {json_path}")
     return 0
 
 
@@ -169,11 +194,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--set", action="append", metavar="NAME=VALUE", help="override a scenario parameter"
     )
-    p.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
-    p.add_argument("--log", metavar="PATH", help="write the per-cycle log (.npz)")
-    p.add_argument("--snapshot", metavar="PATH", help="write a PNG picture of the scene")
+    p.add_argument("--json", metavar="PATH.json", help="write the metrics summary as JSON")
+    p.add_argument("--log", metavar="PATH.npz", help="write the per-cycle log (NumPy .npz)")
+    p.add_argument("--snapshot", metavar="PATH.png", help="write a PNG picture of the scene")
     p.add_argument(
-        "--snapshot-at", type=float, metavar="S", help="time of the picture [s] (default: end)"
+        "--snapshot-at",
+        type=float,
+        metavar="S",
+        help="time of the picture [s], within the run (default: its end)",
     )
     p.set_defaults(func=_cmd_run)
 
@@ -206,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulated time of the run per scenario that measures the real-time factor "
         "(default: 10; 0: read it off the timing run)",
     )
-    p.add_argument("--json", metavar="PATH", help="write the full report as JSON")
+    p.add_argument("--json", metavar="PATH.json", help="write the full report as JSON")
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")
     p.set_defaults(func=_cmd_bench)
 
@@ -217,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", help="scenario name (see `wbc list`) or path to a script")
     p.add_argument("--duration", type=float, default=None, help="simulated time per run [s]")
-    p.add_argument("--json", metavar="PATH", help="write the full comparison as JSON")
+    p.add_argument("--json", metavar="PATH.json", help="write the full comparison as JSON")
     p.add_argument("--solver", default="proxsuite", help="QP backend of the QP controller")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument(

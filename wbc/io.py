@@ -24,6 +24,14 @@ from typing import BinaryIO
 from .exceptions import ConfigurationError
 
 
+#: What a file of each suffix is, for the message that refuses another suffix.
+_FORMATS = {
+    ".json": "the file is JSON",
+    ".npz": "the log is a NumPy .npz archive",
+    ".png": "pictures are PNG only",
+}
+
+
 class OutputPathError(ConfigurationError):
     """An output path that cannot be written as given (message: the path and why)."""
 
@@ -48,9 +56,10 @@ def check_output_path(path: str | os.PathLike[str], suffix: str, what: str) -> P
         raise OutputPathError(f"{what}: empty path")
     target = Path(text)
     if target.suffix.lower() != suffix:
+        kind = _FORMATS.get(suffix, f"the file is {suffix}")
         raise OutputPathError(
-            f"{what} {text}: the file name must end in {suffix} "
-            f"(a {suffix[1:]} file is written there as named, nothing is added)"
+            f"{what} {text}: the name must end in {suffix} "
+            f"({kind}, written at exactly the path given)"
         )
     if target.is_dir():
         raise OutputPathError(f"{what} {text}: is a folder")
