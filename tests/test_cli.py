@@ -250,3 +250,83 @@ def test_every_output_is_written_where_it_is_said_to_be(
     assert json.loads(paths["--json"].read_text())["scenario"] == "lift"
     assert len(np.load(paths["--log"])["t"]) == 50
     assert paths["--snapshot"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_help_and_version_answer_in_process_and_list_the_exit_codes(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for line in ("0    done", "1    wbc run: a metric missed", "2    bad input", "3    a fault"):
+        assert line in out
+    assert "130  interrupted" in out
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"wbc {metadata.version('wbc')}\n"
+    assert main(["run"]) == 2  # argparse's usage error
+
+
+_BROKEN = '''
+import numpy as np
+from lift import SCENARIO as Lift
+
+
+class Broken(Lift):
+    name = "broken"
+
+    def on_tick(self, t, state, world):
+        super().on_tick(t, state, world)
+        if t > 0.005:
+            {fault}
+
+
+SCENARIO = Broken
+'''
+
+
+@pytest.mark.parametrize(
+    ("fault", "message"),
+    [
+        (  # the simulator hands back NaN: an expected fault, one line
+            "q, v = world.read(); world.read = lambda: (q * np.nan, v)",
+            "simulation state became invalid at t = 0.00",
+        ),
+        ("raise RuntimeError('boom')", "unexpected RuntimeError while running: boom"),
+    ],
+)
+def test_a_fault_in_the_simulation_exits_3(
+    tmp_path: Path, fault: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    script = tmp_path / "broken.py"
+    script.write_text(_BROKEN.replace("{fault}", fault))
+    json_path = tmp_path / "m.json"
+    assert main(["run", str(script), "--duration", "0.05", "--json", str(json_path)]) == 3
+    out, err = capsys.readouterr()
+    assert err.splitlines()[-1].startswith("wbc: error: ") and message in err
+    if "RuntimeError" not in message:
+        assert err.count("\n") == 1  # no traceback
+    assert "written" not in out and not json_path.exists()
+
+
+def test_a_write_that_fails_after_the_run_exits_3(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from wbc.scenario import Scenario
+
+    folder = tmp_path / "out"
+    folder.mkdir()
+    run = Scenario.run
+
+    def run_then_lose_the_folder(self: Scenario, **kwargs: object):  # type: ignore[no-untyped-def]
+        result = run(self, **kwargs)  # type: ignore[arg-type]
+        folder.rmdir()  # e.g. a network share that went away
+        return result
+
+    monkeypatch.setattr(Scenario, "run", run_then_lose_the_folder)
+    argv = ["run", "lift", "--duration", "0.02", "--log", str(folder / "l.npz")]
+    assert main([*argv, "--json", str(tmp_path / "m.json")]) == 3
+    out, err = capsys.readouterr()
+    assert err == f"wbc: error: cannot write log to {folder / 'l.npz'}: No such file or directory\n"
+    assert f"metrics written to {tmp_path / 'm.json'}" in out and "log written" not in out
+    assert json.loads((tmp_path / "m.json").read_text())["not_written"] == [
+        f"log {folder / 'l.npz'}"
+    ]

@@ -1,22 +1,47 @@
 """Command line: ``wbc list``, ``wbc run``, ``wbc bench``, ``wbc compare``.
 
-Exit status of ``wbc run``: 0 when every metric met its bound, 1 when one did
-not; of every command: 2 on a configuration error (unknown scenario,
-parameter or solver, bad value). ``wbc bench`` and ``wbc compare`` report
-their tables but do not fail on the numbers.
+Exit status, of every command (an expected error prints one line on stderr,
+``wbc: error: ...``, without a traceback):
+
+====  ========================================================================
+0     done; ``wbc run``: every metric met its bound
+1     ``wbc run``: a metric missed its bound
+2     bad input: unknown scenario, parameter or solver, a bad value, an output
+      path that cannot be written (all checked before anything runs)
+3     a fault while running: the simulation failed (invalid state, no QP
+      solution, an unexpected exception), or a file could not be written
+130   interrupted (Ctrl-C); ``wbc run`` first saves what it computed
+====  ========================================================================
+
+``wbc bench`` and ``wbc compare`` report their tables but do not fail on the
+numbers. Output files are written whole or not at all (:mod:`wbc.io`).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+import traceback
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 # Only light modules here: `wbc --help` must not load MuJoCo, Pinocchio or
 # the compiled kernels. Each command imports what it needs.
 from .exceptions import ConfigurationError, WbcError
+
+#: Exit statuses (see the module docstring).
+EXIT_OK, EXIT_MISSED, EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+EPILOG = """\
+exit status:
+  0    done; wbc run: every metric met its bound
+  1    wbc run: a metric missed its bound
+  2    bad input: unknown scenario, parameter or solver, a bad value, an output
+       path that cannot be written (all checked before anything runs)
+  3    a fault while running: the simulation failed, or a file could not be written
+  130  interrupted (Ctrl-C); wbc run first saves what it computed
+"""
 
 if TYPE_CHECKING:
     from .world import MujocoWorld
@@ -54,6 +79,28 @@ def _output(path: str | None, suffix: str, option: str) -> Path | None:
     return check_output_path(path, suffix, option)
 
 
+def _error(message: object) -> None:
+    """One line on stderr (a message that holds an array is joined onto it)."""
+    line = " ".join(part.strip() for part in str(message).splitlines())
+    print(f"wbc: error: {line}", file=sys.stderr, flush=True)
+
+
+def _why(exc: OSError) -> str:
+    """An OSError's reason without the file name (the message names the file)."""
+    return exc.strerror or str(exc)
+
+
+def _save(what: str, path: Path, write: Callable[[], object]) -> bool:
+    """Write an output; print where it went, or one error line. Whether it was written."""
+    try:
+        write()
+    except OSError as exc:
+        _error(f"cannot write {what} to {path}: {_why(exc)}")
+        return False
+    print(f"{what} written to {path}")
+    return True
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
     log_path = _output(args.log, ".npz", "--log")
@@ -72,7 +119,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     duration = None if args.duration is None else check_duration(args.duration)
     shown = duration if duration is not None else scenario.default_duration
     observer = None
-    picture: dict[str, float] = {}  # the time of the picture, once it is written
+    picture: dict[str, Any] = {}  # "t": when it was taken; "error": why it was not written
     if picture_path is not None:
         from .render import snapshot
 
@@ -85,8 +132,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         def observer(t: float, world: MujocoWorld) -> None:
             # the first cycle at or past the time (a run ends on the cycle nearest its end)
             if not picture and t >= at - 0.5 * world.control_dt:
-                snapshot(world.model, world.data, picture_path)
                 picture["t"] = t
+                try:
+                    snapshot(world.model, world.data, picture_path)
+                except OSError as exc:  # the run goes on; reported with the outputs
+                    picture["error"] = exc
 
     how = "alone" if args.no_shortcut else "behind the active-set shortcut"
     print(
@@ -104,15 +154,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
         f"({summary['real_time_factor']:.2f}x real time)"
     )
-    if log_path is not None:
-        result.log.save(log_path)
-        print(f"log written to {log_path}")
-    if json_path is not None:
-        write_json(json_path, summary)
-        print(f"metrics written to {json_path}")
-    if picture:
-        print(f"picture at t = {picture['t']:.4g} s written to {picture_path}")
-    return 0 if result.ok else 1
+    # the summary last, so that it can say which other output failed
+    failed: list[str] = []
+    if log_path is not None and not _save("log", log_path, lambda: result.log.save(log_path)):
+        failed.append(f"log {log_path}")
+    if picture_path is not None:
+        if "error" in picture:
+            _error(f"cannot write the picture to {picture_path}: {_why(picture['error'])}")
+            failed.append(f"picture {picture_path}")
+        else:
+            print(f"picture at t = {picture['t']:.4g} s written to {picture_path}")
+    if failed:
+        summary["not_written"] = failed
+    if json_path is not None and not _save(
+        "metrics", json_path, lambda: write_json(json_path, summary)
+    ):
+        failed.append(f"metrics {json_path}")
+    if failed:
+        return EXIT_FAULT
+    return EXIT_OK if result.ok else EXIT_MISSED
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -130,9 +190,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     )
     print(format_bench(report))
     if json_path is not None:
-        write_json(json_path, report)
-        print(f"bench report written to {json_path}")
-    return 0
+        if not _save("bench report", json_path, lambda: write_json(json_path, report)):
+            return EXIT_FAULT
+    return EXIT_OK
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -151,9 +211,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     )
     print(format_compare(report))
     if json_path is not None:
-        write_json(json_path, report)
-        print(f"comparison written to {json_path}")
-    return 0
+        if not _save("comparison", json_path, lambda: write_json(json_path, report)):
+            return EXIT_FAULT
+    return EXIT_OK
 
 
 class _Version(argparse.Action):
@@ -173,7 +233,10 @@ class _Version(argparse.Action):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="wbc", description="QP whole-body controller for dual-arm grasping"
+        prog="wbc",
+        description="QP whole-body controller for dual-arm grasping",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -256,14 +319,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``wbc`` console script."""
+    """Entry point of the ``wbc`` console script: the exit status (module docstring)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a usage error (2, one line)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     try:
         return int(args.func(args))
-    except WbcError as exc:
-        print(f"wbc: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print("wbc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ConfigurationError as exc:
+        _error(exc)
+        return EXIT_BAD_INPUT
+    except WbcError as exc:  # the simulation failed: invalid state, no QP solution, ...
+        _error(exc)
+        return EXIT_FAULT
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        _error(f"{_why(exc)}{where}")
+        return EXIT_FAULT
+    except Exception as exc:  # a bug: its traceback is what it takes to fix it
+        traceback.print_exc()
+        _error(f"unexpected {type(exc).__name__} while running: {exc}")
+        return EXIT_FAULT
 
 
 if __name__ == "__main__":
