@@ -330,3 +330,71 @@ def test_a_write_that_fails_after_the_run_exits_3(
     assert json.loads((tmp_path / "m.json").read_text())["not_written"] == [
         f"log {folder / 'l.npz'}"
     ]
+
+
+def test_ctrl_c_saves_the_partial_run_and_exits_130(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    full = tmp_path / "full.npz"  # the columns of a whole run
+    main(["run", "lift", "--duration", "0.01", "--log", str(full)])
+    paths = {name: tmp_path / name for name in ("m.json", "l.npz", "p.png")}
+    command = [sys.executable, "-m", "wbc", "run", "lift", "--duration", "600"]
+    command += ["--json", str(paths["m.json"]), "--log", str(paths["l.npz"])]
+    command += ["--snapshot", str(paths["p.png"]), "--snapshot-at", "0.2"]
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # Python turns SIGINT into KeyboardInterrupt unless it starts with it ignored
+        # (as in a background job of a non-interactive shell)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        # the picture at 0.2 s is written once 200 cycles have run
+        deadline = time.monotonic() + 300
+        while not paths["p.png"].exists() and process.poll() is None:
+            assert time.monotonic() < deadline, "the simulation did not start"
+            time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=300)
+    finally:
+        process.kill()
+    assert process.returncode == 130, err
+    assert err.splitlines()[-1] == "wbc: interrupted" and "Traceback" not in err
+    assert "a partial run" in out and f"log written to {paths['l.npz']}" in out
+    summary = json.loads(paths["m.json"].read_text())
+    assert summary["interrupted"] is True and summary["ok"] is False
+    assert 0 < summary["sim_time"] < 600
+    assert "slip_max" in summary["metrics"]  # computed on the partial log
+    with np.load(full) as whole, np.load(paths["l.npz"]) as partial:
+        assert sorted(partial.files) == sorted(whole.files)
+        rows = {len(partial[key]) for key in partial.files}
+    assert rows == {round(summary["sim_time"] / 0.001)}  # whole rows, every column
+    assert paths["p.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(tmp_path.iterdir()) == sorted([full, *paths.values()])  # no temporary file
+
+
+@pytest.mark.parametrize("at", ["0.0005", "0.03"])
+def test_an_interrupt_in_the_loop_keeps_whole_rows(
+    tmp_path: Path, at: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Ctrl-C inside a cycle: after the first one (one row) or after 30
+    script = tmp_path / "stopped.py"
+    script.write_text(_BROKEN.replace("{fault}", "raise KeyboardInterrupt").replace("0.005", at))
+    json_path, log_path = tmp_path / "m.json", tmp_path / "l.npz"
+    argv = ["run", str(script), "--duration", "1", "--json", str(json_path), "--log", str(log_path)]
+    assert main(argv) == 130
+    out, err = capsys.readouterr()
+    summary = json.loads(json_path.read_text())
+    assert summary["interrupted"] is True and summary["ok"] is False
+    # the metrics of the partial log, or why there are none
+    metrics = bool(summary["metrics"])
+    assert metrics or at == "0.0005"
+    assert ("metrics_error" in summary) != metrics
+    assert ("no metrics on the partial log" in err) != metrics
+    assert err.splitlines()[-1] == "wbc: interrupted"
+    with np.load(log_path) as log:
+        assert {len(log[key]) for key in log.files} == {round(summary["sim_time"] / 0.001)}
+        assert len(log.files) > 20

@@ -15,14 +15,24 @@ Exit status, of every command (an expected error prints one line on stderr,
 
 ``wbc bench`` and ``wbc compare`` report their tables but do not fail on the
 numbers. Output files are written whole or not at all (:mod:`wbc.io`).
+
+On Ctrl-C, ``wbc run`` stops the simulation after the cycle it is in and
+writes its outputs for the cycles run: the log (whole rows, every column), the
+picture if its time was reached, and the JSON summary with ``"interrupted":
+true``, ``"ok": false`` and the metrics of the partial log (or, where the
+scenario cannot compute them on it, ``"metrics_error"``). A second Ctrl-C
+stops the writing; a file is then there whole or not at all.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -44,6 +54,7 @@ exit status:
 """
 
 if TYPE_CHECKING:
+    from .scenario import RunInterrupted, RunResult, Scenario
     from .world import MujocoWorld
 
 
@@ -101,6 +112,26 @@ def _save(what: str, path: Path, write: Callable[[], object]) -> bool:
     return True
 
 
+@contextlib.contextmanager
+def _interrupt_deferred() -> Iterator[None]:
+    """Hold a Ctrl-C that comes inside the block until its end (main thread only).
+
+    A KeyboardInterrupt inside MuJoCo's renderer leaves it half closed, and its
+    finaliser later prints a traceback.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: caught.append(number))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):
+        previous(signal.SIGINT, None)  # Python's handler raises KeyboardInterrupt here
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
     log_path = _output(args.log, ".npz", "--log")
@@ -110,7 +141,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from .log import write_json
     from .metrics import format_table
-    from .scenario import check_duration, load_scenario, parse_overrides
+    from .scenario import RunInterrupted, check_duration, load_scenario, parse_overrides
     from .solvers import make_solver
 
     cls = load_scenario(args.scenario)
@@ -134,7 +165,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             if not picture and t >= at - 0.5 * world.control_dt:
                 picture["t"] = t
                 try:
-                    snapshot(world.model, world.data, picture_path)
+                    with _interrupt_deferred():  # the renderer is released whole
+                        snapshot(world.model, world.data, picture_path)
                 except OSError as exc:  # the run goes on; reported with the outputs
                     picture["error"] = exc
 
@@ -144,9 +176,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"(seed {args.seed})",
         flush=True,
     )
-    result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
+    try:
+        result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
+        interrupted = False
+    except RunInterrupted as stop:  # keep what was computed; a second Ctrl-C stops the saving
+        result, interrupted = _partial_result(scenario, stop), True
     print(format_table(result.metrics))
+    if interrupted:
+        print(f"interrupted at t = {result.sim_time:.4g} s of {shown:.3g} s: a partial run")
     summary = result.summary()
+    summary["interrupted"] = interrupted
+    summary["ok"] = result.ok and not interrupted  # a partial run has not met the bounds
     summary["solver"] = args.solver
     summary["shortcut"] = not args.no_shortcut
     summary["seed"] = args.seed
@@ -159,7 +199,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if log_path is not None and not _save("log", log_path, lambda: result.log.save(log_path)):
         failed.append(f"log {log_path}")
     if picture_path is not None:
-        if "error" in picture:
+        if not picture:  # interrupted before its time
+            print(f"no picture: the run stopped before t = {at:.4g} s", file=sys.stderr)
+        elif "error" in picture:
             _error(f"cannot write the picture to {picture_path}: {_why(picture['error'])}")
             failed.append(f"picture {picture_path}")
         else:
@@ -170,9 +212,36 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "metrics", json_path, lambda: write_json(json_path, summary)
     ):
         failed.append(f"metrics {json_path}")
+    if interrupted:
+        print("wbc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if failed:
         return EXIT_FAULT
     return EXIT_OK if result.ok else EXIT_MISSED
+
+
+def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
+    """The result of an interrupted run: its log, and the metrics of that log where
+    the scenario can compute them (none, with the reason, where it cannot)."""
+    import warnings
+
+    import numpy as np
+
+    from .scenario import RunResult
+
+    extra: dict[str, Any] = {}
+    try:
+        # a partial log leaves some phases empty: NaN, as in a short run, silently
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            metrics = scenario.metrics(stop.log)
+    except Exception as exc:
+        metrics = []
+        extra["metrics_error"] = f"{type(exc).__name__}: {exc}"
+        print(f"wbc: no metrics on the partial log ({extra['metrics_error']})", file=sys.stderr)
+    wall = stop.log.wall_time  # type: ignore[attr-defined]
+    params = dict(scenario.params)
+    return RunResult(scenario.name, params, stop.log, metrics, wall, stop.sim_time, extra)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:

@@ -87,7 +87,7 @@ class Log:
                 ):
                     self._admit(slot, value)
                 slot.data[n] = value
-        except Exception:
+        except BaseException:  # also Ctrl-C: the log keeps whole rows
             for column in self._lists.values():  # no partial row
                 del column[n:]
             raise

@@ -244,6 +244,23 @@ def frozen_garbage() -> Iterator[None]:
         gc.unfreeze()
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`simulate`, with what the run computed so far.
+
+    A :class:`KeyboardInterrupt`: a caller that does not look for it stops
+    as on any Ctrl-C. One that does can keep the partial run.
+
+    Attributes:
+        log: The cycles run so far, whole rows (``log.wall_time`` set).
+        sim_time: Simulated time those cycles cover [s].
+    """
+
+    def __init__(self, log: Log, sim_time: float) -> None:
+        super().__init__(f"interrupted after {log.n} cycles ({sim_time:.4g} s)")
+        self.log = log
+        self.sim_time = sim_time
+
+
 def simulate(
     world: MujocoWorld,
     state: State,
@@ -257,6 +274,9 @@ def simulate(
 ) -> Log:
     """Closed loop: read, update the state, step the controller, write, advance.
 
+    Ctrl-C stops the loop with :class:`RunInterrupted`, which holds the log of
+    the cycles run so far.
+
     Logs per cycle: time, torques, fallback flag, solver status, iterations
     (and whether the active-set shortcut served the solve),
     KKT residuals, and the time spent in the model terms (``t_model``: read
@@ -267,6 +287,27 @@ def simulate(
     :func:`frozen_garbage`.
     """
     log = Log()
+    wall0 = time.perf_counter()
+    try:
+        _loop(log, world, state, controller, duration, on_tick, record, progress, observer)
+    except KeyboardInterrupt:
+        log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
+        raise RunInterrupted(log, log.n * world.control_dt) from None
+    return log
+
+
+def _loop(
+    log: Log,
+    world: MujocoWorld,
+    state: State,
+    controller: Controller,
+    duration: float,
+    on_tick: Callable[[float, State, MujocoWorld], None] | None,
+    record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
+    progress: Callable[[float], None] | None,
+    observer: Callable[[float, MujocoWorld], None] | None,
+) -> None:
+    """The loop of :func:`simulate`, one row of ``log`` per cycle."""
     n = int(round(duration / world.control_dt))
     limit = controller.robot.torque_limit
     with frozen_garbage():
@@ -324,7 +365,6 @@ def simulate(
             if progress is not None and k % 500 == 0:
                 progress(t)
     log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
-    return log
 
 
 # ---------------------------------------------------------------- discovery
