@@ -265,7 +265,7 @@ def test_help_and_version_answer_in_process_and_list_the_exit_codes(
     assert main(["run"]) == 2  # argparse's usage error
 
 
-_BROKEN = '''
+_BROKEN = """
 import numpy as np
 from lift import SCENARIO as Lift
 
@@ -280,7 +280,7 @@ class Broken(Lift):
 
 
 SCENARIO = Broken
-'''
+"""
 
 
 @pytest.mark.parametrize(

@@ -258,9 +258,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_bench(report))
-    if json_path is not None:
-        if not _save("bench report", json_path, lambda: write_json(json_path, report)):
-            return EXIT_FAULT
+    saved = json_path is None or _save(
+        "bench report", json_path, lambda: write_json(json_path, report)
+    )
+    if not saved:
+        return EXIT_FAULT
     return EXIT_OK
 
 
@@ -279,9 +281,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_compare(report))
-    if json_path is not None:
-        if not _save("comparison", json_path, lambda: write_json(json_path, report)):
-            return EXIT_FAULT
+    saved = json_path is None or _save(
+        "comparison", json_path, lambda: write_json(json_path, report)
+    )
+    if not saved:
+        return EXIT_FAULT
     return EXIT_OK
 
 

@@ -23,7 +23,6 @@ from typing import BinaryIO
 
 from .exceptions import ConfigurationError
 
-
 #: What a file of each suffix is, for the message that refuses another suffix.
 _FORMATS = {
     ".json": "the file is JSON",

@@ -158,9 +158,7 @@ class Log:
             OSError: If the file cannot be written.
         """
         if Path(path).suffix.lower() != ".npz":
-            raise ConfigurationError(
-                f"a log is an .npz file: {str(path)!r} does not end in .npz"
-            )
+            raise ConfigurationError(f"a log is an .npz file: {str(path)!r} does not end in .npz")
         arrays = {k: self[k] for k in self._order}
         with atomic_write(path) as file:
             np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
