@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from importlib import metadata
@@ -398,3 +399,16 @@ def test_an_interrupt_in_the_loop_keeps_whole_rows(
     with np.load(log_path) as log:
         assert {len(log[key]) for key in log.files} == {round(summary["sim_time"] / 0.001)}
         assert len(log.files) > 20
+
+
+def test_an_output_closed_early_ends_quietly() -> None:
+    # `wbc list | head -1`: the reader is gone before wbc writes
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "wbc", "list"], stdout=write, stderr=subprocess.PIPE, text=True
+        )
+    finally:
+        os.close(write)
+    assert (done.returncode, done.stderr) == (141, "")

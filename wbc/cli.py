@@ -11,6 +11,7 @@ Exit status, of every command (an expected error prints one line on stderr,
 3     a fault while running: the simulation failed (invalid state, no QP
       solution, an unexpected exception), or a file could not be written
 130   interrupted (Ctrl-C); ``wbc run`` first saves what it computed
+141   the output was closed early (``wbc list | head``), without a message
 ====  ========================================================================
 
 ``wbc bench`` and ``wbc compare`` report their tables but do not fail on the
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -42,6 +44,7 @@ from .exceptions import ConfigurationError, WbcError
 
 #: Exit statuses (see the module docstring).
 EXIT_OK, EXIT_MISSED, EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a Unix command killed by it reports
 
 EPILOG = """\
 exit status:
@@ -51,6 +54,7 @@ exit status:
        path that cannot be written (all checked before anything runs)
   3    a fault while running: the simulation failed, or a file could not be written
   130  interrupted (Ctrl-C); wbc run first saves what it computed
+  141  the output was closed early (e.g. `wbc list | head`), without a message
 """
 
 if TYPE_CHECKING:
@@ -406,6 +410,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigurationError as exc:
         _error(exc)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # stdout closed early (`wbc list | head`): quiet, as Unix tools
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes at exit
+        return EXIT_BROKEN_PIPE
     except WbcError as exc:  # the simulation failed: invalid state, no QP solution, ...
         _error(exc)
         return EXIT_FAULT
