@@ -1,21 +1,65 @@
 """Command line: ``wbc list``, ``wbc run``, ``wbc bench``, ``wbc compare``.
 
-Exit status of ``wbc run``: 0 when every metric met its bound, 1 when one did
-not; of every command: 2 on a configuration error (unknown scenario,
-parameter or solver, bad value). ``wbc bench`` and ``wbc compare`` report
-their tables but do not fail on the numbers.
+Exit status, of every command (an expected error prints one line on stderr,
+``wbc: error: ...``, without a traceback):
+
+====  ========================================================================
+0     done; ``wbc run``: every metric met its bound
+1     ``wbc run``: a metric missed its bound
+2     bad input: unknown scenario, parameter or solver, a bad value, an output
+      path that cannot be written (all checked before anything runs)
+3     a fault while running: the simulation failed (invalid state, no QP
+      solution, an unexpected exception), or a file could not be written
+130   interrupted (Ctrl-C); ``wbc run`` first saves what it computed
+141   the output was closed early (``wbc list | head``), without a message
+====  ========================================================================
+
+``wbc bench`` and ``wbc compare`` report their tables but do not fail on the
+numbers. Output files are written whole or not at all (:mod:`wbc.io`).
+
+On Ctrl-C, ``wbc run`` stops the simulation after the cycle it is in and
+writes its outputs for the cycles run: the log (whole rows, every column), the
+picture if its time was reached, and the JSON summary with ``"interrupted":
+true``, ``"ok": false`` and the metrics of the partial log (or, where the
+scenario cannot compute them on it, ``"metrics_error"``). A second Ctrl-C
+stops the writing; a file is then there whole or not at all.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from .exceptions import WbcError
-from .log import write_json
-from .metrics import format_table
-from .world import MujocoWorld
+# Only light modules here: `wbc --help` must not load MuJoCo, Pinocchio or
+# the compiled kernels. Each command imports what it needs.
+from .exceptions import ConfigurationError, WbcError
+
+#: Exit statuses (see the module docstring).
+EXIT_OK, EXIT_MISSED, EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a Unix command killed by it reports
+
+EPILOG = """\
+exit status:
+  0    done; wbc run: every metric met its bound
+  1    wbc run: a metric missed its bound
+  2    bad input: unknown scenario, parameter or solver, a bad value, an output
+       path that cannot be written (all checked before anything runs)
+  3    a fault while running: the simulation failed, or a file could not be written
+  130  interrupted (Ctrl-C); wbc run first saves what it computed
+  141  the output was closed early (e.g. `wbc list | head`), without a message
+"""
+
+if TYPE_CHECKING:
+    from .scenario import RunInterrupted, RunResult, Scenario
+    from .world import MujocoWorld
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -41,8 +85,67 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _output(path: str | None, suffix: str, option: str) -> Path | None:
+    """``path`` checked before anything runs (folder, writable, suffix), or None."""
+    if path is None:
+        return None
+    from .io import check_output_path
+
+    return check_output_path(path, suffix, option)
+
+
+def _error(message: object) -> None:
+    """One line on stderr (a message that holds an array is joined onto it)."""
+    line = " ".join(part.strip() for part in str(message).splitlines())
+    print(f"wbc: error: {line}", file=sys.stderr, flush=True)
+
+
+def _why(exc: OSError) -> str:
+    """An OSError's reason without the file name (the message names the file)."""
+    return exc.strerror or str(exc)
+
+
+def _save(what: str, path: Path, write: Callable[[], object]) -> bool:
+    """Write an output; print where it went, or one error line. Whether it was written."""
+    try:
+        write()
+    except OSError as exc:
+        _error(f"cannot write {what} to {path}: {_why(exc)}")
+        return False
+    print(f"{what} written to {path}")
+    return True
+
+
+@contextlib.contextmanager
+def _interrupt_deferred() -> Iterator[None]:
+    """Hold a Ctrl-C that comes inside the block until its end (main thread only).
+
+    A KeyboardInterrupt inside MuJoCo's renderer leaves it half closed, and its
+    finaliser later prints a traceback.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: caught.append(number))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):
+        previous(signal.SIGINT, None)  # Python's handler raises KeyboardInterrupt here
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .scenario import check_duration, load_scenario, parse_overrides
+    json_path = _output(args.json, ".json", "--json")
+    log_path = _output(args.log, ".npz", "--log")
+    picture_path = _output(args.snapshot, ".png", "--snapshot")
+    if args.snapshot_at is not None and picture_path is None:
+        raise ConfigurationError("--snapshot-at needs --snapshot PATH.png (where to write it)")
+
+    from .log import write_json
+    from .metrics import format_table
+    from .scenario import RunInterrupted, check_duration, load_scenario, parse_overrides
     from .solvers import make_solver
 
     cls = load_scenario(args.scenario)
@@ -50,25 +153,44 @@ def _cmd_run(args: argparse.Namespace) -> int:
     solver = make_solver(args.solver, shortcut=not args.no_shortcut)  # checks the name
     duration = None if args.duration is None else check_duration(args.duration)
     shown = duration if duration is not None else scenario.default_duration
+    observer = None
+    picture: dict[str, Any] = {}  # "t": when it was taken; "error": why it was not written
+    if picture_path is not None:
+        from .render import snapshot
+
+        at = shown if args.snapshot_at is None else args.snapshot_at
+        if not 0.0 <= at <= shown * (1.0 + 1e-9):  # also refuses NaN
+            raise ConfigurationError(
+                f"--snapshot-at {at:g}: outside the run, which lasts [0, {shown:g}] s"
+            )
+
+        def observer(t: float, world: MujocoWorld) -> None:
+            # the first cycle at or past the time (a run ends on the cycle nearest its end)
+            if not picture and t >= at - 0.5 * world.control_dt:
+                picture["t"] = t
+                try:
+                    with _interrupt_deferred():  # the renderer is released whole
+                        snapshot(world.model, world.data, picture_path)
+                except OSError as exc:  # the run goes on; reported with the outputs
+                    picture["error"] = exc
+
     how = "alone" if args.no_shortcut else "behind the active-set shortcut"
     print(
         f"running {cls.name} with solver {args.solver} ({how}) for {shown:.3g} s "
         f"(seed {args.seed})",
         flush=True,
     )
-    observer = None
-    if args.snapshot:
-        from .render import snapshot
-
-        at = args.snapshot_at if args.snapshot_at is not None else shown
-
-        def observer(t: float, world: MujocoWorld) -> None:
-            if abs(t - at) < 0.5 * world.control_dt:
-                snapshot(world.model, world.data, args.snapshot)
-
-    result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
+    try:
+        result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
+        interrupted = False
+    except RunInterrupted as stop:  # keep what was computed; a second Ctrl-C stops the saving
+        result, interrupted = _partial_result(scenario, stop), True
     print(format_table(result.metrics))
+    if interrupted:
+        print(f"interrupted at t = {result.sim_time:.4g} s of {shown:.3g} s: a partial run")
     summary = result.summary()
+    summary["interrupted"] = interrupted
+    summary["ok"] = result.ok and not interrupted  # a partial run has not met the bounds
     summary["solver"] = args.solver
     summary["shortcut"] = not args.no_shortcut
     summary["seed"] = args.seed
@@ -76,19 +198,60 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
         f"({summary['real_time_factor']:.2f}x real time)"
     )
-    if args.json:
-        write_json(args.json, summary)
-        print(f"metrics written to {args.json}")
-    if args.log:
-        result.log.save(args.log)
-        print(f"log written to {args.log}")
-    if args.snapshot:
-        print(f"picture written to {args.snapshot}")
-    return 0 if result.ok else 1
+    # the summary last, so that it can say which other output failed
+    failed: list[str] = []
+    if log_path is not None and not _save("log", log_path, lambda: result.log.save(log_path)):
+        failed.append(f"log {log_path}")
+    if picture_path is not None:
+        if not picture:  # interrupted before its time
+            print(f"no picture: the run stopped before t = {at:.4g} s", file=sys.stderr)
+        elif "error" in picture:
+            _error(f"cannot write the picture to {picture_path}: {_why(picture['error'])}")
+            failed.append(f"picture {picture_path}")
+        else:
+            print(f"picture at t = {picture['t']:.4g} s written to {picture_path}")
+    if failed:
+        summary["not_written"] = failed
+    if json_path is not None and not _save(
+        "metrics", json_path, lambda: write_json(json_path, summary)
+    ):
+        failed.append(f"metrics {json_path}")
+    if interrupted:
+        print("wbc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if failed:
+        return EXIT_FAULT
+    return EXIT_OK if result.ok else EXIT_MISSED
+
+
+def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
+    """The result of an interrupted run: its log, and the metrics of that log where
+    the scenario can compute them (none, with the reason, where it cannot)."""
+    import warnings
+
+    import numpy as np
+
+    from .scenario import RunResult
+
+    extra: dict[str, Any] = {}
+    try:
+        # a partial log leaves some phases empty: NaN, as in a short run, silently
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            metrics = scenario.metrics(stop.log)
+    except Exception as exc:
+        metrics = []
+        extra["metrics_error"] = f"{type(exc).__name__}: {exc}"
+        print(f"wbc: no metrics on the partial log ({extra['metrics_error']})", file=sys.stderr)
+    wall = stop.log.wall_time  # type: ignore[attr-defined]
+    params = dict(scenario.params)
+    return RunResult(scenario.name, params, stop.log, metrics, wall, stop.sim_time, extra)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
     from .bench import format_bench, run_bench
+    from .log import write_json
 
     report = run_bench(
         scenarios=args.scenario or ("lift", "push"),
@@ -100,14 +263,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_bench(report))
-    if args.json:
-        write_json(args.json, report)
-        print(f"bench report written to {args.json}")
-    return 0
+    saved = json_path is None or _save(
+        "bench report", json_path, lambda: write_json(json_path, report)
+    )
+    if not saved:
+        return EXIT_FAULT
+    return EXIT_OK
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
     from .compare import compare, format_compare
+    from .log import write_json
     from .scenario import parse_overrides
 
     report = compare(
@@ -119,16 +286,37 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_compare(report))
-    if args.json:
-        write_json(args.json, report)
-        print(f"comparison written to {args.json}")
-    return 0
+    saved = json_path is None or _save(
+        "comparison", json_path, lambda: write_json(json_path, report)
+    )
+    if not saved:
+        return EXIT_FAULT
+    return EXIT_OK
+
+
+class _Version(argparse.Action):
+    """``--version``: print the installed package's version and exit 0."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
+        super().__init__(
+            option_strings, dest, nargs=0, default=argparse.SUPPRESS, help="print the version"
+        )
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        from . import __version__
+
+        print(f"wbc {__version__}")
+        parser.exit(0)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="wbc", description="QP whole-body controller for dual-arm grasping"
+        prog="wbc",
+        description="QP whole-body controller for dual-arm grasping",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("list", help="list scenarios, their parameters and the solvers")
@@ -147,11 +335,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--set", action="append", metavar="NAME=VALUE", help="override a scenario parameter"
     )
-    p.add_argument("--json", metavar="PATH", help="write the metrics summary as JSON")
-    p.add_argument("--log", metavar="PATH", help="write the per-cycle log (.npz)")
-    p.add_argument("--snapshot", metavar="PATH", help="write a PNG picture of the scene")
+    p.add_argument("--json", metavar="PATH.json", help="write the metrics summary as JSON")
+    p.add_argument("--log", metavar="PATH.npz", help="write the per-cycle log (NumPy .npz)")
+    p.add_argument("--snapshot", metavar="PATH.png", help="write a PNG picture of the scene")
     p.add_argument(
-        "--snapshot-at", type=float, metavar="S", help="time of the picture [s] (default: end)"
+        "--snapshot-at",
+        type=float,
+        metavar="S",
+        help="time of the picture [s], within the run (default: its end)",
     )
     p.set_defaults(func=_cmd_run)
 
@@ -184,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulated time of the run per scenario that measures the real-time factor "
         "(default: 10; 0: read it off the timing run)",
     )
-    p.add_argument("--json", metavar="PATH", help="write the full report as JSON")
+    p.add_argument("--json", metavar="PATH.json", help="write the full report as JSON")
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")
     p.add_argument(
         "--no-cliffs",
@@ -200,7 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", help="scenario name (see `wbc list`) or path to a script")
     p.add_argument("--duration", type=float, default=None, help="simulated time per run [s]")
-    p.add_argument("--json", metavar="PATH", help="write the full comparison as JSON")
+    p.add_argument("--json", metavar="PATH.json", help="write the full comparison as JSON")
     p.add_argument("--solver", default="proxsuite", help="QP backend of the QP controller")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument(
@@ -211,14 +402,35 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``wbc`` console script."""
+    """Entry point of the ``wbc`` console script: the exit status (module docstring)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a usage error (2, one line)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     try:
         return int(args.func(args))
-    except WbcError as exc:
-        print(f"wbc: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print("wbc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ConfigurationError as exc:
+        _error(exc)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # stdout closed early (`wbc list | head`): quiet, as Unix tools
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes at exit
+        return EXIT_BROKEN_PIPE
+    except WbcError as exc:  # the simulation failed: invalid state, no QP solution, ...
+        _error(exc)
+        return EXIT_FAULT
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename else ""
+        _error(f"{_why(exc)}{where}")
+        return EXIT_FAULT
+    except Exception as exc:  # a bug: its traceback is what it takes to fix it
+        traceback.print_exc()
+        _error(f"unexpected {type(exc).__name__} while running: {exc}")
+        return EXIT_FAULT
 
 
 if __name__ == "__main__":
