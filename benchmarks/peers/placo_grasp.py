@@ -338,6 +338,7 @@ def main(argv: list[str] | None = None) -> int:
     data = scene.data
     times = np.empty(cycles)
     reads = np.empty(cycles)
+    models = np.empty(cycles)
     z0 = float(data.xpos[scene.box][2])
     dropped_at = None
     failures = 0
@@ -355,11 +356,13 @@ def main(argv: list[str] | None = None) -> int:
         robot.state.q = q_buf
         robot.state.qd = v_buf
         robot.update_kinematics()
+        t_model = clock()
         res = solver.solve(False)
         ok = res.success
         tau = res.tau[chain.arm_v] if ok else tau_last
         times[i] = clock() - t0
         reads[i] = t_read - t0
+        models[i] = t_model - t_read
         if not ok:
             failures += 1
             if first_failure is None:
@@ -382,6 +385,11 @@ def main(argv: list[str] | None = None) -> int:
         "cycle_us": {**_scene.time_stats(warm), "first": float(us[0])},
         "cycle_times_us": [round(float(x), 3) for x in us],
         "read_us": _scene.time_stats(1e6 * reads[1:]),
+        "parts_us": {
+            "read": _scene.time_stats(1e6 * reads[1:])["median"],
+            "update_kinematics": _scene.time_stats(1e6 * models[1:])["median"],
+            "solve": _scene.time_stats(1e6 * (times - reads - models)[1:])["median"],
+        },
         "compute_all_terms_us": cat_us,
         "model": {"nq": nq, "nv": nv, "mass_matrix_error": mass_error},
         "qp": qp,

@@ -278,6 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     mjd = scene.data
     times = np.empty(cycles)
     reads = np.empty(cycles)
+    models = np.empty(cycles)
     z0 = float(mjd.xpos[scene.box][2])
     dropped_at = None
     failures = 0
@@ -292,12 +293,14 @@ def main(argv: list[str] | None = None) -> int:
         smap.read(mjd.qpos, mjd.qvel, q, v)
         t_read = clock()
         hqp = invdyn.computeProblemData(t, q, v)
+        t_model = clock()
         sol = solver.solve(hqp)
         ok = sol.status == 0
         if ok:
             tau = invdyn.getActuatorForces(sol)
         times[i] = clock() - t0
         reads[i] = t_read - t0
+        models[i] = t_model - t_read
         if not ok:
             failures += 1
             if first_failure is None:
@@ -318,6 +321,11 @@ def main(argv: list[str] | None = None) -> int:
         "cycle_us": {**_scene.time_stats(us[1:]), "first": float(us[0])},
         "cycle_times_us": [round(float(x), 3) for x in us],
         "read_us": _scene.time_stats(1e6 * reads[1:]),
+        "parts_us": {
+            "read": _scene.time_stats(1e6 * reads[1:])["median"],
+            "computeProblemData": _scene.time_stats(1e6 * models[1:])["median"],
+            "solve": _scene.time_stats(1e6 * (times - reads - models)[1:])["median"],
+        },
         "compute_all_terms_us": cat_us,
         "model": {"nq": model.nq, "nv": model.nv, "mass_matrix_error": mass_error},
         "qp": qp,
