@@ -109,3 +109,33 @@ def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
     assert rows["python_task"]["own_cost_us"] > 0.0
     for key in ("python_task", "settings_every_tick"):
         assert np.isfinite(rows[key]["ratio"]) and rows[key]["ratio"] > 0.0
+
+
+def test_the_loop_time_is_every_tick_but_mujocos_step() -> None:
+    """``simulate`` times each tick's loop but MuJoCo's step: it holds the controller's
+    cycle, ``on_tick`` and ``record``, and the bench reports its median."""
+    from wbc.scenario import load_scenario, simulate
+
+    scenario = load_scenario("lift")()
+    world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+    log = simulate(
+        world, state, controller, duration=0.05, on_tick=scenario.on_tick, record=scenario.record
+    )
+    parts = log["t_model"] + log["t_after"] + log["t_step"] + log["t_tick"] + log["t_record"]
+    assert log.loop_time.shape == (log.n,)
+    assert np.all(log.loop_time >= parts)
+    summary = summarize_log(log, duration=0.05)
+    assert summary["loop_except_step_us"]["median"] == pytest.approx(
+        1e6 * np.median(log.loop_time[1:])
+    )
+
+
+def test_an_unbuilt_or_unknown_peer_is_refused_before_anything_runs(tmp_path, monkeypatch) -> None:
+    from wbc.bench import run_bench
+    from wbc.exceptions import ConfigurationError
+
+    with pytest.raises(ConfigurationError, match="unknown peer 'nope'"):
+        run_bench(["lift"], ["default"], peer="nope")
+    monkeypatch.setenv("WBC_PEER_VENVS", str(tmp_path))  # no venv built there
+    with pytest.raises(ConfigurationError, match="not built"):
+        run_bench(["lift"], ["default"], peer="tsid")

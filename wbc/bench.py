@@ -87,6 +87,15 @@ TARGET_CYCLE_MEDIAN = 70.0
 TARGET_CYCLE_P99 = 250.0
 TARGET_OSQP_RATIO = 3.0
 TARGET_REAL_TIME = 4.0
+#: Targets of the core issue: the whole loop but MuJoCo's step [µs], the 10 s
+#: real-time factor, the cliff rows' ratios, and wbc's cycle over a peer's.
+TARGET_LOOP_MEDIAN = 60.0
+TARGET_REAL_TIME_LOOP = 8.0
+TARGET_CLIFF_RATIO = 1.2
+TARGET_PEER_MEDIAN = 0.5
+TARGET_PEER_P99 = 0.7
+#: Rounds of a peer comparison (``wbc bench --peer``), alternating peer and wbc.
+PEER_ROUNDS = 3
 COMPUTE_ALL_TERMS_CALLS = 2000
 #: Rounds of the cliff rows (:func:`bench_cliffs`), each kind once per round.
 CLIFF_ROUNDS = 3
@@ -188,6 +197,8 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
         "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
         "loop_us": float(1e6 * wall / log.n) if log.n else float("nan"),
         "loop_parts_us": loop_us,
+        # per tick: the loop a user runs but MuJoCo's step (references, controller, log row)
+        "loop_except_step_us": time_stats(getattr(log, "loop_time", np.zeros(0))[1:]),
         "time_us": times,
         "iterations": {"median": float(np.median(iterations)), "max": int(iterations.max())},
         "tail": {"cycles": int(tail.sum()), "median": tail_parts},
@@ -489,13 +500,141 @@ def evaluate_targets(
             _target(
                 f"{scenario}: real-time factor, {DEFAULT_SOLVER}",
                 rt["real_time_factor"],
-                TARGET_REAL_TIME,
+                TARGET_REAL_TIME_LOOP,
                 ">=",
                 "x",
                 note,
             )
         )
+        targets.append(
+            _target(
+                f"{scenario}: loop median but mj_step",
+                ref["loop_except_step_us"]["median"],
+                TARGET_LOOP_MEDIAN,
+                "<=",
+                "µs",
+                "references, controller, log row",
+            )
+        )
     return targets
+
+
+def cliff_targets(cliffs: dict[str, Any]) -> list[dict[str, Any]]:
+    """The cliff rows' ratios against :data:`TARGET_CLIFF_RATIO`."""
+    return [
+        _target(f"cliff: {key}", cliffs[key]["ratio"], TARGET_CLIFF_RATIO, "<=", "x")
+        for key in ("python_task", "settings_every_tick")
+        if key in cliffs
+    ]
+
+
+def _peer_module() -> Any:
+    """``benchmarks/peers/run.py`` of the checkout (it is not installed with wbc)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "peers" / "run.py"
+    if not path.is_file():
+        raise ConfigurationError(
+            f"wbc bench --peer needs a checkout of wbc: {path} is missing "
+            "(the peer scripts are not installed with the package)"
+        )
+    spec = importlib.util.spec_from_file_location("wbc_peers_run", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def check_peer(name: str) -> Any:
+    """The peers' runner module, once ``name`` is known and built.
+
+    Raises:
+        ConfigurationError: Naming the peer and how to build it.
+    """
+    peers = _peer_module()
+    if name not in peers.PEERS:
+        raise ConfigurationError(f"unknown peer {name!r}; peers are {sorted(peers.PEERS)}")
+    try:
+        peers.venv_python(name)
+    except peers.PeerError as exc:
+        raise ConfigurationError(str(exc)) from None
+    return peers
+
+
+def bench_peer(
+    name: str,
+    *,
+    duration: float,
+    rounds: int = PEER_ROUNDS,
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """wbc's ``lift`` cycle against a peer's (``"tsid"`` or ``"placo"``), rounds alternating.
+
+    The peer runs its closed-loop lift in its own virtual environment
+    (``benchmarks/peers/``; ``setup.sh`` builds it); wbc runs ``lift`` with
+    the default solver in this process. The per-cycle times of every round
+    are pooled on each side; the ratios are wbc's over the peer's, each side
+    with its own ``computeAllTerms`` of the same run.
+
+    Raises:
+        ConfigurationError: If the peer is unknown or not built.
+    """
+    peers = check_peer(name)
+    wbc_cycles: list[np.ndarray] = []
+    wbc_cat: list[float] = []
+    wbc_qp: dict[str, int] | None = None
+
+    def wbc_round() -> dict[str, Any]:
+        nonlocal wbc_qp
+        scenario = load_scenario("lift")()
+        world, state, controller = scenario.setup(
+            solver=make_bench_solver(DEFAULT_SOLVER), seed=seed
+        )
+        log = simulate(
+            world, state, controller, duration=duration, on_tick=scenario.on_tick,
+            record=scenario.record,
+        )  # fmt: skip
+        cycle = log["t_model"] + log["t_after"] + log["t_step"]
+        wbc_cycles.append(1e6 * cycle[1:])
+        wbc_cat.append(time_compute_all_terms(state.robot.model, state.q, state.v))
+        wbc_qp = _qp_dims(controller)
+        return {}
+
+    say = progress or (lambda line: None)
+    rounds_report = peers.alternate(name, wbc_round, rounds=rounds, progress=say, duration=duration)
+    peer_runs = [r["peer"] for r in rounds_report["rounds"]]
+    peer_cycles = np.concatenate([np.asarray(r["cycle_times_us"][1:]) for r in peer_runs])
+    mine = np.concatenate(wbc_cycles)
+    stats = {
+        "wbc": time_stats(1e-6 * mine),
+        "peer": time_stats(1e-6 * peer_cycles),
+    }
+    return {
+        "name": name,
+        "contact": peer_runs[0].get("contact"),
+        "rounds": rounds,
+        "duration": duration,
+        "cycle_us": stats,
+        "compute_all_terms_us": {
+            "wbc": float(np.median(wbc_cat)),
+            "peer": float(np.median([r["compute_all_terms_us"] for r in peer_runs])),
+        },
+        "qp": {"wbc": wbc_qp, "peer": peer_runs[0].get("qp")},
+        "peer_physics": peer_runs[-1].get("physics"),
+        "ratio_median": stats["wbc"]["median"] / stats["peer"]["median"],
+        "ratio_p99": stats["wbc"]["p99"] / stats["peer"]["p99"],
+    }
+
+
+def peer_targets(peer: dict[str, Any]) -> list[dict[str, Any]]:
+    """wbc's cycle over the peer's, median and p99."""
+    label = peer["name"]
+    return [
+        _target(f"wbc / {label}: median", peer["ratio_median"], TARGET_PEER_MEDIAN, "<=", "x"),
+        _target(f"wbc / {label}: p99", peer["ratio_p99"], TARGET_PEER_P99, "<=", "x"),
+    ]
 
 
 def run_bench(
@@ -506,6 +645,7 @@ def run_bench(
     *,
     scaling: bool = True,
     cliffs: bool = True,
+    peer: str | None = None,
     real_time_duration: float = REAL_TIME_DURATION,
     seed: int = 0,
     progress: Progress | None = None,
@@ -526,6 +666,8 @@ def run_bench(
             friction pyramid; first solver of ``solvers``).
         cliffs: Also time the two ways a user changes the stack
             (:func:`bench_cliffs`).
+        peer: Also compare wbc's ``lift`` cycle with a peer's, ``"tsid"`` or
+            ``"placo"`` (:func:`bench_peer`; needs ``benchmarks/peers/setup.sh``).
         real_time_duration: Simulated time [s] of one more run per scenario
             with the default solver that measures the real-time factor target
             (:data:`REAL_TIME_DURATION`); ``0`` reads it off the timing run
@@ -544,6 +686,8 @@ def run_bench(
     scenarios, solvers = list(scenarios), list(solvers)
     duration = DEFAULT_DURATION if duration is None else float(duration)
     _check_inputs(scenarios, solvers, duration, cone)
+    if peer is not None:
+        check_peer(peer)
     real_time_duration = float(real_time_duration)
     if real_time_duration != 0.0:
         check_duration(real_time_duration)
@@ -602,6 +746,15 @@ def run_bench(
     if cliffs:
         say(f"bench: cliffs, lift with {DEFAULT_SOLVER} (+ a NumPy task, settings every tick)")
         cliff_rows = bench_cliffs(duration=duration, seed=seed)
+    peer_report: dict[str, Any] | None = None
+    if peer is not None:
+        say(f"bench: lift against {peer}, {PEER_ROUNDS} rounds alternating")
+        peer_report = bench_peer(peer, duration=duration, seed=seed, progress=say)
+    targets = evaluate_targets(runs, real_time)
+    targets += cliff_targets(cliff_rows)
+    if peer_report is not None:
+        targets += peer_targets(peer_report)
+    lift = next((r for r in runs if (r["scenario"], r["solver"]) == ("lift", DEFAULT_SOLVER)), None)
     table = [
         {
             "label": label,
@@ -627,7 +780,10 @@ def run_bench(
         "real_time": real_time,
         "scaling": table,
         "cliffs": cliff_rows,
-        "targets": evaluate_targets(runs, real_time),
+        "peer": peer_report,
+        "loop": {"median_us": lift["loop_except_step_us"]["median"]} if lift else None,
+        "real_time_factor": (real_time.get("lift", lift)["real_time_factor"] if lift else None),
+        "targets": targets,
         "bench_wall_time": time.perf_counter() - t0,
     }
 
@@ -731,6 +887,26 @@ def format_bench(report: dict[str, Any]) -> str:
             f"(ratio: cycle over the plain cycle plus the NumPy task's own "
             f"{c['python_task']['own_cost_us']:.1f} µs; 1.00 = a change costs only itself)"
         )
+    if report.get("peer"):
+        pr = report["peer"]
+        c, cat = pr["cycle_us"], pr["compute_all_terms_us"]
+        qp_w, qp_p = pr["qp"]["wbc"] or {}, pr["qp"]["peer"] or {}
+        lines += [
+            "",
+            f"peer: lift against {pr['name']} [{pr['contact']}], {pr['rounds']} rounds "
+            f"alternating, {pr['duration']:.3g} s each (cycle [µs] over the pooled warm cycles)",
+            f"{'controller':<12} {'median':>9} {'p99':>9} {'cAT':>7}  QP (n, n_eq, n_in)",
+        ]
+        for side, qp in (("wbc", qp_w), ("peer", qp_p)):
+            label = "wbc" if side == "wbc" else pr["name"]
+            dims = f"({qp.get('n')}, {qp.get('n_eq')}, {qp.get('n_in')})"
+            lines.append(
+                f"{label:<12} {_fmt_us(c[side]['median'])} {_fmt_us(c[side]['p99'])} "
+                f"{cat[side]:7.2f}  {dims}"
+            )
+        lines.append(
+            f"wbc / {pr['name']}: median {pr['ratio_median']:.2f}, p99 {pr['ratio_p99']:.2f}"
+        )
     if report["targets"]:
         lines += [
             "",
@@ -754,6 +930,7 @@ __all__ = [
     "DEFAULT_DURATION",
     "REAL_TIME_DURATION",
     "bench_cliffs",
+    "bench_peer",
     "bench_scenario",
     "evaluate_targets",
     "format_bench",

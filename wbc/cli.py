@@ -259,6 +259,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         duration=args.duration,
         scaling=not args.no_scaling,
         cliffs=not args.no_cliffs,
+        peer=args.peer,
         real_time_duration=args.real_time_duration,
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
@@ -377,6 +378,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", metavar="PATH.json", help="write the full report as JSON")
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling table")
+    p.add_argument(
+        "--peer",
+        choices=("tsid", "placo"),
+        help="also time a peer controller on the same lift, rounds alternating "
+        "(build it first: benchmarks/peers/setup.sh)",
+    )
     p.add_argument(
         "--no-cliffs",
         action="store_true",

@@ -284,7 +284,9 @@ def simulate(
     (``t_after``: ``reset`` on the first cycle), QP assembly, solve and the
     whole controller step (``t_step``), ``on_tick`` (``t_tick``) and ``record``
     (``t_record``, when given), plus what ``record`` returns. The loop runs in
-    :func:`frozen_garbage`.
+    :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s] and
+    ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s] (read,
+    terms, controller, ``on_tick``, ``record`` and the log row).
     """
     log = Log()
     wall0 = time.perf_counter()
@@ -292,6 +294,7 @@ def simulate(
         _loop(log, world, state, controller, duration, on_tick, record, progress, observer)
     except KeyboardInterrupt:
         log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
+        log.loop_time = log.loop_time[: log.n]  # type: ignore[attr-defined]
         raise RunInterrupted(log, log.n * world.control_dt) from None
     return log
 
@@ -310,6 +313,8 @@ def _loop(
     """The loop of :func:`simulate`, one row of ``log`` per cycle."""
     n = int(round(duration / world.control_dt))
     limit = controller.robot.torque_limit
+    # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
+    loop_time = log.loop_time = np.zeros(n)  # type: ignore[attr-defined]
     with frozen_garbage():
         wall0 = time.perf_counter()
         for k in range(n):
@@ -359,6 +364,7 @@ def _loop(
                 row.update(record(t, state, world, controller))
                 row["t_record"] = time.perf_counter() - t2
             log.append(**row)
+            loop_time[k] = time.perf_counter() - t0
             world.advance()
             if observer is not None:
                 observer(world.time, world)
