@@ -1,0 +1,240 @@
+r"""The contract of every backend: :class:`Solver`, :class:`SolverResult`, the KKT residuals.
+
+A backend solves the :class:`~wbc.qp.QuadraticProgram`
+
+.. math::
+
+    \min_x \tfrac12 x^T H x + g^T x \quad \text{s.t.}\quad A x = b,\quad l \le C x \le u
+
+and reports its multipliers in the sign convention of :mod:`wbc.solvers`,
+
+.. math::
+
+    H x + g + A^T y + C^T z = 0, \qquad z_i > 0 \text{ when } C_i x = u_i,
+    \quad z_i < 0 \text{ when } C_i x = l_i,
+
+so that :func:`kkt_residuals` judges every backend alike. The small checks
+of options and problem shapes shared by the backends live here too.
+"""
+
+from __future__ import annotations
+
+import abc
+import re
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+from ..kernels import bound_scale
+from ..kernels import kkt_residuals as kkt_residuals_kernel
+from ..qp import QuadraticProgram
+
+#: Status string of a clean, accurate solve. Any other status is a failure.
+SOLVED = "solved"
+
+
+@dataclass(slots=True)
+class SolverResult:
+    """Outcome of one QP solve.
+
+    Attributes:
+        x: Primal solution, shape ``(n,)`` (NaN when the backend returned none).
+        y: Equality multipliers, shape ``(n_eq,)``.
+        z: Inequality multipliers, shape ``(n_in,)``, with
+            ``H x + g + Aᵀ y + Cᵀ z = 0`` (``z > 0`` on an active upper bound,
+            ``z < 0`` on an active lower bound).
+        success: True only if ``status == "solved"``, ``x`` is finite and the
+            primal residual is within the solver's ``feasibility_tol`` (scaled,
+            see :meth:`Solver.primal_tolerance`).
+        status: Backend status in snake case, e.g. ``"solved"``, ``"max_iter"``,
+            ``"primal_infeasible"``, ``"solved_inaccurate"``, or
+            ``"error: <exception>"`` if the backend raised.
+        iterations: Iterations reported by the backend, ``-1`` if unknown.
+        solve_time: Wall time of the backend part of :meth:`Solver.solve`:
+            data conversion, ``init``/``update``, ``solve`` and copying the
+            solution out; the residual computation is not included. [s]
+        primal_residual: ``max(‖Ax−b‖∞, ‖max(Cx−u,0)‖∞, ‖max(l−Cx,0)‖∞)``.
+        dual_residual: ``‖Hx + g + Aᵀy + Cᵀz‖∞``.
+        duality_gap: ``|xᵀHx + gᵀx + bᵀy + uᵀ[z]⁺ + lᵀ[z]⁻|``, see
+            :func:`kkt_residuals`.
+        shortcut: True when :class:`~wbc.solvers.ActiveSetShortcut`'s certified guess
+            served the solve (``iterations`` is then 0), False when the
+            backend solved.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    primal_residual: float
+    dual_residual: float
+    duality_gap: float
+    shortcut: bool = False
+
+
+def kkt_residuals(
+    qp: QuadraticProgram, x: np.ndarray, y: np.ndarray, z: np.ndarray
+) -> tuple[float, float, float]:
+    r"""Unscaled KKT residuals of a primal-dual point, the same for every backend.
+
+    .. math::
+
+        r_p &= \max\left(\|Ax-b\|_\infty,\ \|[Cx-u]^+\|_\infty,\ \|[l-Cx]^+\|_\infty\right) \\
+        r_d &= \|Hx + g + A^T y + C^T z\|_\infty \\
+        r_g &= \left|x^T H x + g^T x + b^T y + u^T [z]^+ + l^T [z]^-\right|
+
+    with :math:`v^+ = \max(v, 0)` and :math:`v^- = \min(v, 0)`. The gap is the
+    difference between the primal objective and the Lagrange dual objective; it
+    is the same formula as ``qpsolvers.Solution.duality_gap`` once ``l ≤ Cx ≤ u``
+    is split into ``Cx ≤ u`` and ``−Cx ≤ −l``. Infinite bounds contribute
+    nothing to the gap (a correct multiplier is zero there); a multiplier of the
+    wrong sign is not detected by the gap.
+
+    Args:
+        qp: The problem.
+        x: Primal point, shape ``(n,)``.
+        y: Equality multipliers, shape ``(n_eq,)``.
+        z: Inequality multipliers, shape ``(n_in,)``.
+
+    Returns:
+        ``(primal_residual, dual_residual, duality_gap)``, all NaN if ``x`` is
+        not finite.
+    """
+    # one compiled call: in NumPy this is ~15 calls, ~20 µs per solve
+    return kkt_residuals_kernel(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
+
+
+def _bound_scale(qp: QuadraticProgram) -> float:
+    """Largest magnitude among the finite entries of ``b``, ``l`` and ``u``."""
+    return bound_scale(qp.b, qp.l, qp.u)
+
+
+def _check_shapes(qp: QuadraticProgram) -> None:
+    """Raise :class:`ConfigurationError` naming the block whose shape is wrong.
+
+    Only shapes matter here: a wrong shape can crash a C extension or a
+    compiled kernel, whereas NaN values merely make the solve fail. A
+    :class:`QuadraticProgram` checked its shapes when it was made and cannot
+    have its blocks replaced, so only another object is checked here
+    (:meth:`QuadraticProgram.check` also checks values, at about the cost of
+    a warm solve).
+    """
+    if type(qp) is not QuadraticProgram:
+        QuadraticProgram.check_shapes(qp)
+
+
+def _snake(status: str) -> str:
+    """``"QPSolverOutput.PROXQP_MAX_ITER"`` / ``"MaxIterations"`` → snake case."""
+    s = status.rsplit(".", 1)[-1]
+    s = re.sub(r"^(PROXQP|OSQP|PIQP)_", "", s)
+    s = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", s)
+    return re.sub(r"[\s\-]+", "_", s.strip()).lower()
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+        raise ConfigurationError(f"Solver option {name}={value!r} must be a positive number")
+
+
+def _check_tolerances(eps_abs: float, eps_rel: float) -> None:
+    """Stopping tolerances of ProxSuite and OSQP: ``eps_abs > 0``, ``eps_rel ≥ 0``."""
+    _check_positive("eps_abs", eps_abs)
+    if not (isinstance(eps_rel, (int, float)) and eps_rel >= 0):
+        raise ConfigurationError(f"Solver option eps_rel={eps_rel!r} must be >= 0")
+
+
+def _check_settings(backend: str, settings: dict[str, Any], known: set[str]) -> None:
+    unknown = sorted(set(settings) - known)
+    if unknown:
+        raise ConfigurationError(f"Unknown {backend} settings {unknown}; known: {sorted(known)}")
+
+
+def _check_positive_int(name: str, value: int) -> None:
+    if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value > 0):
+        raise ConfigurationError(f"Solver option {name}={value!r} must be a positive integer")
+
+
+class Solver(abc.ABC):
+    """A QP backend with a persistent, warm-started state.
+
+    Attributes:
+        name: Backend name, as accepted by :func:`~wbc.solvers.make_solver`.
+        feasibility_tol: Acceptance tolerance on the primal residual (before
+            scaling, see :meth:`primal_tolerance`).
+    """
+
+    name: str
+
+    def __init__(self, *, feasibility_tol: float = 1e-6) -> None:
+        _check_positive("feasibility_tol", feasibility_tol)
+        self.feasibility_tol = float(feasibility_tol)
+
+    @abc.abstractmethod
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp``, warm-started from the previous solve when possible.
+
+        Never raises on a numerical failure (NaN data, infeasibility,
+        iteration limit, an exception inside the backend); check
+        ``result.success``. Only block shapes are validated here; values are
+        not (call :meth:`QuadraticProgram.check` when assembling the problem).
+
+        Raises:
+            ConfigurationError: If the block shapes of ``qp`` disagree.
+        """
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Drop the warm start and every persistent structure."""
+
+    def primal_tolerance(self, qp: QuadraticProgram) -> float:
+        """Largest primal residual accepted as success.
+
+        ``feasibility_tol · (1 + max |finite entries of b, l, u|)``: absolute for
+        small right-hand sides, relative for large ones, so that a problem in
+        newtons and one in kilonewtons are judged alike.
+        """
+        return self.feasibility_tol * (1.0 + _bound_scale(qp))
+
+    def _result(
+        self,
+        qp: QuadraticProgram,
+        x: np.ndarray,
+        y: np.ndarray,
+        z: np.ndarray,
+        status: str,
+        iterations: int,
+        solve_time: float,
+    ) -> SolverResult:
+        primal, dual, gap = kkt_residuals(qp, x, y, z)
+        # a non-finite x has NaN residuals, and NaN <= tol is False
+        success = status == SOLVED and primal <= self.primal_tolerance(qp)
+        return SolverResult(
+            x=x,
+            y=y,
+            z=z,
+            success=success,
+            status=status,
+            iterations=int(iterations),
+            solve_time=solve_time,
+            primal_residual=primal,
+            dual_residual=dual,
+            duality_gap=gap,
+        )
+
+    def _failure(self, qp: QuadraticProgram, exc: Exception, t0: float) -> SolverResult:
+        nan = np.full(qp.n, np.nan)
+        return self._result(
+            qp,
+            nan,
+            np.zeros(qp.n_eq),
+            np.zeros(qp.n_in),
+            f"error: {type(exc).__name__}: {exc}",
+            -1,
+            time.perf_counter() - t0,
+        )

@@ -1,0 +1,253 @@
+"""The ``"osqp"`` backend: OSQP 1.x on a sparsity pattern kept from cycle to cycle."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigurationError, WbcError
+from ..kernels import sparse_values
+from ..qp import QuadraticProgram
+from .base import (
+    Solver,
+    SolverResult,
+    _check_positive_int,
+    _check_settings,
+    _check_shapes,
+    _check_tolerances,
+    _snake,
+)
+
+
+class OSQPSolver(Solver):
+    """OSQP 1.x on a sparsity pattern that is kept from cycle to cycle.
+
+    On the first solve the solver is set up with the nonzeros of the upper
+    triangle of ``H`` (its diagonal always) and of ``[A; C]`` as its CSC
+    pattern. Later solves copy the new values into preallocated buffers in
+    pattern order (:func:`wbc.kernels.sparse_values`) and call
+    ``update(q=, l=, u=, Px=, Ax=)``; no sparse matrix is built again. If an
+    entry outside the pattern has become nonzero, the pattern grows to the
+    union of both and OSQP is set up again, warm-started from its last
+    iterate (:attr:`setups` counts these; on the grasp QPs the pattern settles
+    within the first cycles). The QPs of a whole-body controller are sparse
+    (the cone rows touch one contact's wrench; a torque row, one arm), so
+    OSQP factors a quarter of the dense matrix: about 110 µs a solve on the
+    dual-arm grasp instead of about 270 µs with every entry stored
+    (``benchmarks/cycle_anatomy.py``). Equality rows are ``b ≤ A x ≤ b``.
+    OSQP warm-starts from its previous iterate (``warm_starting=True``);
+    after a failed solve the iterate is reset to zero. ``±inf`` bounds are
+    fine (clipped to ``±OSQP_INFTY = 1e30``). ``H`` is assumed
+    symmetric (only its upper triangle is read). The updates and solves go
+    to OSQP's extension object directly (``OSQP._solver`` of OSQP 1.x; the
+    public API if it has none): the Python wrapper's ``update`` and
+    ``solve`` add about 30 µs a cycle (clipping, a cache of the data for
+    derivatives, a namespace of every info field), which is a quarter of
+    the solve on the grasp QPs.
+
+    Args:
+        eps_abs: OSQP absolute tolerance.
+        eps_rel: OSQP relative tolerance.
+        max_iter: OSQP iteration limit.
+        polishing: Run OSQP's solution polishing.
+        adaptive_rho: Adapt the ADMM step size.
+        scaling: OSQP's Ruiz equilibration iterations. ``0`` (not OSQP's 10):
+            every ``update`` of ``Px``/``Ax`` rescales the matrices, and on
+            the grasp QPs that made a solve about a quarter slower with the
+            same iterations and solutions; pass ``scaling=10`` for badly
+            scaled problems.
+        check_termination: Iterations between OSQP's convergence checks. ``10``
+            (not OSQP's 25): the grasp QPs converge within about 15 iterations
+            from the previous cycle's iterate, so OSQP stops at 20 instead of
+            25 (a solve about 7 % faster, the same polished solutions).
+        verbose: Let OSQP print its iterations.
+        feasibility_tol: See :class:`Solver`.
+        **settings: Further OSQP settings (``rho``, ``sigma``,
+            ``time_limit``, ...).
+
+    Raises:
+        ConfigurationError: On a bad option value or unknown setting name.
+    """
+
+    name = "osqp"
+
+    def __init__(
+        self,
+        *,
+        eps_abs: float = 1e-7,
+        eps_rel: float = 1e-7,
+        max_iter: int = 20000,
+        polishing: bool = True,
+        adaptive_rho: bool = True,
+        scaling: int = 0,
+        check_termination: int = 10,
+        verbose: bool = False,
+        feasibility_tol: float = 1e-6,
+        **settings: Any,
+    ) -> None:
+        super().__init__(feasibility_tol=feasibility_tol)
+        import osqp
+
+        if not isinstance(scaling, (int, np.integer)) or isinstance(scaling, bool) or scaling < 0:
+            raise ConfigurationError(f"Solver option scaling={scaling!r} must be an integer >= 0")
+
+        _check_tolerances(eps_abs, eps_rel)
+        _check_positive_int("max_iter", max_iter)
+        _check_positive_int("check_termination", check_termination)
+        ext = osqp.OSQP().ext
+        known = {k for k in ext.OSQPSettings.__dict__ if not k.startswith("_")}
+        known |= {"solver_type", "cg_preconditioner"}
+        _check_settings("OSQP", settings, known)
+        self._osqp_module = osqp
+        self.settings: dict[str, Any] = {
+            "eps_abs": float(eps_abs),
+            "eps_rel": float(eps_rel),
+            "max_iter": int(max_iter),
+            "polishing": bool(polishing),
+            "adaptive_rho": bool(adaptive_rho),
+            "verbose": bool(verbose),
+            "warm_starting": True,
+            "scaling": int(scaling),
+            "check_termination": int(check_termination),
+            **settings,
+        }
+        self._status = {
+            int(v): self._status_name(k) for k, v in osqp.SolverStatus.__members__.items()
+        }
+        self._infinity = float(osqp.constant("OSQP_INFTY"))
+        self._solver: Any = None
+        self._core: Any = None  # the wrapper's extension object (its update and solve)
+        self._dims: tuple[int, int, int] | None = None
+        self._masks: tuple[np.ndarray, np.ndarray] | None = None
+        self._iterate: tuple[np.ndarray, np.ndarray] | None = None
+        self._reset_iterate = False
+        #: How many times the OSQP workspace was set up: the first solve, a
+        #: change of ``(n, n_eq, n_in)``, or a nonzero outside the stored pattern.
+        self.setups = 0
+
+    @staticmethod
+    def _status_name(member: str) -> str:
+        special = {
+            "OSQP_MAX_ITER_REACHED": "max_iter",
+            "OSQP_TIME_LIMIT_REACHED": "time_limit",
+            "OSQP_NON_CVX": "non_convex",
+            "OSQP_SIGINT": "interrupted",
+        }
+        return special.get(member, member.removeprefix("OSQP_").lower())
+
+    def reset(self) -> None:
+        """Drop the OSQP workspace and its pattern; the next solve sets it up again."""
+        self._solver = None
+        self._core = None
+        self._dims = None
+        self._masks = None
+        self._iterate = None
+        self._reset_iterate = False
+
+    def _setup(self, qp: QuadraticProgram) -> None:
+        """Set OSQP up on the pattern of ``qp``'s nonzeros joined to the stored one."""
+        import scipy.sparse as spa
+
+        n, m = qp.n, qp.n_eq + qp.n_in
+        AC = np.vstack([qp.A, qp.C]) if m else np.zeros((0, n))
+        P_mask = np.triu(qp.H != 0.0) | np.eye(n, dtype=bool)
+        AC_mask = AC != 0.0
+        same_dims = self._dims == (n, qp.n_eq, qp.n_in)  # then grow the stored pattern
+        if self._masks is not None and same_dims:
+            P_mask |= self._masks[0]
+            AC_mask |= self._masks[1]
+        self._masks = (P_mask, AC_mask)
+        self._Px, self._Ax = np.empty(int(P_mask.sum())), np.empty(int(AC_mask.sum()))
+        self._l, self._u = np.empty(m), np.empty(m)
+        full = sparse_values(
+            qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, P_mask, AC_mask, self._Px, self._Ax,
+            self._l, self._u, self._infinity,
+        )  # fmt: skip
+        assert full  # the masks hold every nonzero of qp
+        P = spa.csc_matrix((self._Px.copy(), *_csc_pattern(P_mask)), shape=(n, n))
+        Amat = spa.csc_matrix((self._Ax.copy(), *_csc_pattern(AC_mask)), shape=(m, n))
+        solver = self._osqp_module.OSQP()
+        solver.setup(P, qp.g.copy(), Amat, self._l.copy(), self._u.copy(), **self.settings)
+        if self._iterate is not None and same_dims:
+            solver.warm_start(x=self._iterate[0], y=self._iterate[1])
+        self._solver = solver
+        self._core = self._extension(solver)
+        self._dims = (n, qp.n_eq, qp.n_in)
+        self.setups += 1
+
+    @staticmethod
+    def _extension(solver: Any) -> Any:
+        """The wrapper's extension object (OSQP 1.x's ``OSQP._solver``), or ``None``
+        if this OSQP has no such object: its public ``update`` and ``solve`` then serve."""
+        core = getattr(solver, "_solver", None)
+        names = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        return core if all(hasattr(type(core), name) for name in names) else None
+
+    def _update(self, q: np.ndarray) -> None:
+        """Hand OSQP this cycle's ``q`` and the gathered values and bounds."""
+        core = self._core
+        if core is None:
+            self._solver.update(q=q, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
+        elif core.update_data_vec(q, self._l, self._u) or core.update_data_mat(
+            self._Px, None, self._Ax, None
+        ):
+            raise WbcError("OSQP rejected the update of its data")
+
+    def _run(self) -> tuple[np.ndarray, np.ndarray, Any]:
+        """Solve; copies of ``x`` and ``y``, and OSQP's info."""
+        core = self._core
+        if core is None:
+            out = self._solver.solve(raise_error=False)
+            return np.array(out.x), np.array(out.y), out.info
+        core.solve()
+        solution = core.solution
+        return np.array(solution.x), np.array(solution.y), core.info
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp`` (see :meth:`Solver.solve`)."""
+        _check_shapes(qp)
+        t0 = time.perf_counter()
+        n_eq = qp.n_eq
+        try:
+            fresh = self._reset_iterate  # after a failure, start from zero
+            if fresh:
+                self._iterate = None
+                self._reset_iterate = False
+            masks = self._masks
+            if self._solver is None or masks is None or (qp.n, n_eq, qp.n_in) != self._dims:
+                self._setup(qp)
+            elif sparse_values(
+                qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, masks[0], masks[1], self._Px, self._Ax,
+                self._l, self._u, self._infinity,
+            ):  # fmt: skip
+                self._update(qp.g)
+                if fresh:
+                    m = n_eq + qp.n_in
+                    self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
+            else:  # a nonzero outside the pattern: grow it
+                self._setup(qp)
+            x, y_all, info = self._run()
+            status = self._status.get(int(info.status_val))
+            if status is None:
+                status = _snake(str(info.status))
+            iterations = info.iter
+        except Exception as exc:  # backend failure must not escape solve()
+            self.reset()
+            return self._failure(qp, exc, t0)
+        elapsed = time.perf_counter() - t0
+        result = self._result(qp, x, y_all[:n_eq], y_all[n_eq:], status, iterations, elapsed)
+        if result.success:
+            self._iterate = (x, y_all)
+        else:
+            self._reset_iterate = True
+        return result
+
+
+def _csc_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSC ``(indices, indptr)`` of the set entries of ``mask``, rows ascending per column
+    (the order of :func:`wbc.kernels.sparse_values`)."""
+    cols, rows = np.nonzero(mask.T)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=mask.shape[1]))])
+    return rows.astype(np.int64), indptr.astype(np.int64)

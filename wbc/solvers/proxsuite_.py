@@ -1,0 +1,172 @@
+"""The ``"proxsuite"`` backend: ProxSuite's dense ProxQP, one persistent ``QP`` object."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..qp import QuadraticProgram
+from .base import (
+    SOLVED,
+    Solver,
+    SolverResult,
+    _check_positive,
+    _check_positive_int,
+    _check_settings,
+    _check_shapes,
+    _check_tolerances,
+    _snake,
+)
+
+
+class ProxSuiteSolver(Solver):
+    """ProxSuite dense ProxQP, built once and warm-started with ``update``.
+
+    The ``proxsuite.proxqp.dense.QP`` object is built on the first solve and
+    rebuilt only when ``(n, n_eq, n_in)`` changes or after a failed solve (so a
+    diverged iterate never seeds the next one). Later solves call
+    ``update(H, g, A, b, C, l, u, update_preconditioner=...)`` and start from
+    the previous result (``InitialGuess.WARM_START_WITH_PREVIOUS_RESULT``),
+    which also keeps the previous proximal parameters: 1 iteration when the
+    problem barely changed. The default ``eps_abs = 1e-8`` leaves residuals
+    of about 6e-9 on the grasp QP and takes one warm iteration where 1e-9
+    takes two (48 instead of 68 µs). ProxSuite 0.8 accepts ``±inf`` in
+    ``l``/``u`` directly (same iterates as with ``±1e20``).
+
+    ProxSuite 0.8 sometimes declares a feasible problem primal infeasible,
+    mostly after such a warm start (measured on random 32/18/60 problems whose
+    solution is a vertex: 31 % of warm solves with its default
+    ``eps_primal_inf = 1e-4``, 7 % with ``1e-8``, 0.7 % of cold solves). Hence
+    the default ``eps_primal_inf = 1e-8`` and, with ``retry_cold``, one cold
+    retry (fresh object, ``init``) in the same call when a warm-started solve
+    does not end in ``"solved"``; the reported iterations are the sum of both.
+
+    Args:
+        eps_abs: ProxQP absolute stopping tolerance.
+        eps_rel: ProxQP relative stopping tolerance.
+        eps_primal_inf: ProxQP primal infeasibility detection tolerance.
+        max_iter: ProxQP limit on outer iterations (each may run up to
+            ``max_iter_in`` = 1500 inner ones; ProxSuite's own default of 10000
+            took 5-15 s on a small infeasible problem, 1000 takes ~8 ms).
+        update_preconditioner: Recompute the Ruiz equilibration on every
+            ``update`` (slower; the first scaling stays a valid preconditioner).
+        retry_cold: Retry a failed warm-started solve once from scratch.
+        verbose: Let ProxQP print its iterations.
+        feasibility_tol: See :class:`Solver`.
+        **settings: Further ``proxsuite.proxqp.Settings`` attributes.
+
+    Raises:
+        ConfigurationError: On a bad option value or unknown setting name.
+    """
+
+    name = "proxsuite"
+
+    _STATUS = {
+        "PROXQP_SOLVED": SOLVED,
+        "PROXQP_MAX_ITER_REACHED": "max_iter",
+        "PROXQP_PRIMAL_INFEASIBLE": "primal_infeasible",
+        "PROXQP_DUAL_INFEASIBLE": "dual_infeasible",
+        "PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE": "solved_closest_primal_feasible",
+        "PROXQP_NOT_RUN": "not_run",
+    }
+
+    def __init__(
+        self,
+        *,
+        eps_abs: float = 1e-8,
+        eps_rel: float = 0.0,
+        eps_primal_inf: float = 1e-8,
+        max_iter: int = 1000,
+        update_preconditioner: bool = False,
+        retry_cold: bool = True,
+        verbose: bool = False,
+        feasibility_tol: float = 1e-6,
+        **settings: Any,
+    ) -> None:
+        super().__init__(feasibility_tol=feasibility_tol)
+        from proxsuite import proxqp
+
+        _check_tolerances(eps_abs, eps_rel)
+        _check_positive("eps_primal_inf", eps_primal_inf)
+        _check_positive_int("max_iter", max_iter)
+        known = {k for k in dir(proxqp.Settings) if not k.startswith("_")}
+        _check_settings("ProxSuite", settings, known)
+        self._proxqp = proxqp
+        self.eps_abs = float(eps_abs)
+        self.eps_rel = float(eps_rel)
+        self.eps_primal_inf = float(eps_primal_inf)
+        self.max_iter = int(max_iter)
+        self.update_preconditioner = bool(update_preconditioner)
+        self.retry_cold = bool(retry_cold)
+        self.verbose = bool(verbose)
+        self.settings = dict(settings)
+        self._qp: Any = None
+        self._dims: tuple[int, int, int] | None = None
+
+    def reset(self) -> None:
+        """Drop the ProxQP object; the next solve builds, initialises and cold-starts."""
+        self._qp = None
+        self._dims = None
+
+    def _cold_solve(self, qp: QuadraticProgram) -> None:
+        """Build a fresh ProxQP object, ``init`` it with ``qp`` and solve."""
+        dims = (qp.n, qp.n_eq, qp.n_in)
+        solver = self._proxqp.dense.QP(*dims)
+        s = solver.settings
+        s.eps_abs = self.eps_abs
+        s.eps_rel = self.eps_rel
+        s.eps_primal_inf = self.eps_primal_inf
+        s.max_iter = self.max_iter
+        s.verbose = self.verbose
+        s.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        for key, value in self.settings.items():
+            setattr(s, key, value)
+        self._qp, self._dims = solver, dims
+        solver.init(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
+        solver.solve()
+
+    def _status(self) -> str:
+        raw = self._qp.results.info.status.name
+        status = self._STATUS.get(raw)
+        return _snake(raw) if status is None else status
+
+    def solve(self, qp: QuadraticProgram) -> SolverResult:
+        """Solve ``qp`` (see :meth:`Solver.solve`)."""
+        _check_shapes(qp)
+        t0 = time.perf_counter()
+        try:
+            if self._qp is None or (qp.n, qp.n_eq, qp.n_in) != self._dims:
+                self._cold_solve(qp)
+                status = self._status()
+                iterations = self._qp.results.info.iter
+            else:
+                self._qp.update(
+                    qp.H,
+                    qp.g,
+                    qp.A,
+                    qp.b,
+                    qp.C,
+                    qp.l,
+                    qp.u,
+                    update_preconditioner=self.update_preconditioner,
+                )
+                self._qp.solve()
+                status = self._status()
+                iterations = self._qp.results.info.iter
+                if status != SOLVED and self.retry_cold:
+                    self._cold_solve(qp)
+                    status = self._status()
+                    iterations += self._qp.results.info.iter
+            res = self._qp.results
+            x = np.array(res.x)
+            y = np.array(res.y)
+            z = np.array(res.z)
+        except Exception as exc:  # backend failure must not escape solve()
+            self.reset()
+            return self._failure(qp, exc, t0)
+        result = self._result(qp, x, y, z, status, iterations, time.perf_counter() - t0)
+        if not result.success:
+            self.reset()
+        return result
