@@ -148,17 +148,19 @@ WARM_UP_PROBE = """
 import json
 from wbc import kernels
 from wbc.scenario import load_scenario, simulate
+from wbc.solvers import shortcut
 
 scenario = load_scenario("lift")()
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
-names = [n for n in dir(kernels) if hasattr(getattr(kernels, n), "signatures")]
+modules = [kernels, shortcut]  # every module that defines kernels
+names = [(m, n) for m in modules for n in dir(m) if hasattr(getattr(m, n), "signatures")]
 def signatures():
-    return {n: [str(s) for s in getattr(kernels, n).signatures] for n in names}
+    return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}
 before = signatures()
 simulate(world, state, controller, duration=0.05, on_tick=scenario.on_tick,
          record=scenario.record)
 after = signatures()
-print(json.dumps({n: after[n] for n in names if after[n] != before[n]}))
+print(json.dumps({n: after[n] for n in after if after[n] != before[n]}))
 """
 
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import working_set_solve
 from wbc.qp import QuadraticProgram
 from wbc.solvers import (
     SOLVED,
@@ -18,6 +17,7 @@ from wbc.solvers import (
     kkt_residuals,
     make_solver,
 )
+from wbc.solvers.shortcut import working_set_solve
 
 pytest.importorskip("proxsuite")  # the reference backend
 

@@ -16,8 +16,6 @@ where they are used:
   (both in one call): the torque map and the equality rows of
   :class:`wbc.formulation.Formulation`;
 * :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
-* :func:`working_set_solve` and :func:`active_sides`:
-  :class:`wbc.solvers.ActiveSetShortcut`;
 * :func:`sparse_values`: the data of :class:`wbc.solvers.OSQPSolver`;
 * :func:`state_terms` (with :func:`grasp_contacts`): the rigid-body terms,
   the object and the grasp-contact terms of :class:`wbc.state.State`;
@@ -158,45 +156,6 @@ def _forward_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
         for c in range(m):
             X[i, c] *= d
     return X
-
-
-@_jit
-def _forward_rows_into(L: np.ndarray, B: np.ndarray) -> None:
-    """``B ← B L⁻ᵀ`` in place for a lower-triangular ``L``: each row ``b`` of the
-    ``(k, n)`` ``B`` becomes ``L⁻¹ b`` (dot products along contiguous rows, from
-    the row's first nonzero: a contact row is zero on the other arm's columns)."""
-    n = L.shape[0]
-    for r in range(B.shape[0]):
-        first = 0  # the leading zeros of a row stay zero
-        while first < n and B[r, first] == 0.0:
-            first += 1
-        for i in range(first, n):
-            s = B[r, i]
-            for k in range(first, i):
-                s -= L[i, k] * B[r, k]
-            B[r, i] = s / L[i, i]
-
-
-@_jit
-def _forward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
-    """``b ← L⁻¹ b`` in place for a lower-triangular ``L``."""
-    n = L.shape[0]
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * b[k]
-        b[i] = s / L[i, i]
-
-
-@_jit
-def _backward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
-    """``b ← L⁻ᵀ b`` in place for a lower-triangular ``L`` (by the rows of ``L``,
-    which are contiguous, not its columns)."""
-    for i in range(L.shape[0] - 1, -1, -1):
-        bi = b[i] / L[i, i]
-        b[i] = bi
-        for k in range(i):
-            b[k] -= L[i, k] * bi
 
 
 @_jit
@@ -1833,146 +1792,6 @@ def sparse_values(
     return True
 
 
-@_jit
-def working_set_solve(
-    H: np.ndarray,
-    g: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    C: np.ndarray,
-    l: np.ndarray,
-    u: np.ndarray,
-    side: np.ndarray,
-    tolerance: float,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-) -> tuple[int, float, float, float]:
-    r"""Solve the QP with a guessed active set held as equalities, and check the guess.
-
-    The rows ``i`` with ``side[i] = +1`` are held at ``C_i x = u_i``, those
-    with ``side[i] = −1`` at ``C_i x = l_i``, the others are dropped; with
-    ``E`` the equality rows and these, ``e`` their right-hand sides, the
-    KKT system ``H x + g + Eᵀ ν = 0``, ``E x = e`` is solved by the
-    range-space method (``H = L Lᵀ``, ``Y = L⁻¹Eᵀ``, ``YᵀY ν = −(e + Yᵀ L⁻¹ g)``,
-    ``x = −L⁻ᵀ(L⁻¹g + Y ν)``). ``ν`` fills ``y`` and the held rows of ``z``
-    (``z = 0`` on the dropped rows), in the sign convention of
-    :mod:`wbc.solvers`.
-
-    Returns:
-        ``(status, primal, dual, gap)``. ``status`` is ``0`` if the point
-        passes the sign and bound checks of a KKT point of the full QP up to
-        ``tolerance``: every dropped row within ``[l − tol, u + tol]`` and
-        every held row's multiplier of its side's sign (``side · z ≥ −tol``);
-        ``1`` if ``H`` or ``E H⁻¹ Eᵀ`` is not positive definite (``x``, ``y``,
-        ``z`` are then not written); ``2`` if a dropped row is violated;
-        ``3`` if a held row's multiplier has the wrong sign; ``4`` if the
-        point passes those checks but its primal residual exceeds
-        ``tolerance · (1 + bound_scale(b, l, u))`` or its dual residual
-        ``tolerance · (1 + max |g_i|)`` (round-off grows with the problem's
-        numbers). With status ``0`` or ``4`` the others are
-        :func:`kkt_residuals` of the point, else NaN.
-    """
-    n, m_eq, m_in = H.shape[0], A.shape[0], C.shape[0]
-    held = 0
-    for i in range(m_in):
-        if side[i] != 0:
-            held += 1
-    m = m_eq + held
-    # the rows of [E; gᵀ], then L⁻¹ of each: [Yᵀ; wᵀ]
-    Y = np.empty((m + 1, n))
-    e = np.empty(m)
-    for i in range(m_eq):
-        for j in range(n):
-            Y[i, j] = A[i, j]
-        e[i] = b[i]
-    k = m_eq
-    for i in range(m_in):
-        if side[i] != 0:
-            for j in range(n):
-                Y[k, j] = C[i, j]
-            e[k] = u[i] if side[i] > 0 else l[i]
-            k += 1
-    for j in range(n):
-        Y[m, j] = g[j]
-    L = np.zeros((n, n))
-    if not _cholesky_into(H, L, 0.0):
-        return 1, np.nan, np.nan, np.nan
-    _forward_rows_into(L, Y)
-    # S = YᵀY (lower triangle) and −r = −(e + Yᵀw)
-    S = np.empty((m, m))
-    nu = np.empty(m)
-    for p in range(m):
-        s = e[p]
-        for j in range(n):
-            s += Y[p, j] * Y[m, j]
-        nu[p] = -s
-        for q in range(p + 1):
-            s = 0.0
-            for j in range(n):
-                s += Y[p, j] * Y[q, j]
-            S[p, q] = s
-    Ls = np.zeros((m, m))
-    # a dependent row leaves a pivot at round-off level: treat it as singular
-    if not _gram_cholesky_into(S, Ls):
-        return 1, np.nan, np.nan, np.nan
-    _forward_vector_into(Ls, nu)  # S ν = −r
-    _backward_vector_into(Ls, nu)
-    for j in range(n):  # x = −L⁻ᵀ (w + Y ν)
-        x[j] = -Y[m, j]
-    for p in range(m):
-        a = nu[p]
-        for j in range(n):
-            x[j] -= a * Y[p, j]
-    _backward_vector_into(L, x)
-    for i in range(m_eq):
-        y[i] = nu[i]
-    status = 0
-    k = m_eq
-    Cx = _mv(C, x)  # for the checks here and the residuals
-    for i in range(m_in):
-        if side[i] != 0:
-            z[i] = nu[k]
-            k += 1
-            if side[i] * z[i] < -tolerance:
-                status = 3
-        else:
-            z[i] = 0.0
-            if (Cx[i] > u[i] + tolerance or Cx[i] < l[i] - tolerance) and status == 0:
-                status = 2
-    if status != 0:
-        return status, np.nan, np.nan, np.nan
-    primal, dual, gap = _kkt_residuals(H, g, A, b, C, l, u, x, y, z, Cx)
-    # round-off grows with the problem's numbers
-    if not (
-        primal <= tolerance * (1.0 + bound_scale(b, l, u))
-        and dual <= tolerance * (1.0 + _finite_max_abs(g))
-    ):
-        status = 4
-    return status, primal, dual, gap
-
-
-@_jit
-def active_sides(
-    C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray, z: np.ndarray, out: np.ndarray
-) -> None:
-    """Side of each row of ``l ≤ C x ≤ u`` in a solution (:func:`wbc.solvers.active_rows`).
-
-    ``out[i]`` is ``+1`` if ``z_i > 0`` and ``C_i x ≥ u_i − 1e-6 (1 + |u_i|)``,
-    ``−1`` if ``z_i < 0`` and ``C_i x ≤ l_i + 1e-6 (1 + |l_i|)``, else ``0``
-    (an infinite bound is never active).
-    """
-    Cx = _mv(C, x)
-    for i in range(C.shape[0]):
-        s = Cx[i]
-        side = 0
-        if z[i] > 0.0 and np.isfinite(u[i]) and s >= u[i] - 1e-6 * (1.0 + abs(u[i])):
-            side = 1
-        elif z[i] < 0.0 and np.isfinite(l[i]) and s <= l[i] + 1e-6 * (1.0 + abs(l[i])):
-            side = -1
-        out[i] = side
-
-
 _warm = False
 
 
@@ -2005,10 +1824,6 @@ def warm_up() -> None:
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     equality_rows(e, z1, z2, index, z1, z1, z1, 1.0, 1.0, np.zeros((12, 12)), np.zeros(12))
     kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
-    working_set_solve(
-        e, z1, z2, z1, z2, z1, z1, np.zeros(6, dtype=np.int8), 1e-9, z1.copy(), z1.copy(), z1.copy()
-    )
-    active_sides(z2, z1, z1, z1, z1, np.zeros(6, dtype=np.int8))
     mask = np.ones((6, 6), dtype=np.bool_)
     sparse_values(e, z2, z2, z1, z1, z1, mask, np.ones((12, 6), dtype=np.bool_), np.zeros(21),
                   np.zeros(72), np.zeros(12), np.zeros(12), 1e30)  # fmt: skip
