@@ -1,4 +1,4 @@
-"""The compiled kernels of wbc.kernels against their NumPy definitions."""
+"""The compiled kernels of wbc.kernels and wbc.solvers against their NumPy definitions."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from wbc import kernels
 from wbc.damping import damping_from_ratio
 from wbc.qp import QuadraticProgram
 from wbc.solvers import kkt_residuals
+from wbc.solvers.base import bound_scale, kkt_residuals_kernel
 
 
 def spd(rng: np.random.Generator, n: int, floor: float = 0.1) -> np.ndarray:
@@ -93,11 +94,11 @@ def test_kkt_residuals_kernel_matches_the_formula() -> None:
         np.abs(qp.H @ x + qp.g + qp.A.T @ y + qp.C.T @ z).max(),
         abs(x @ qp.H @ x + qp.g @ x + qp.b @ y + qp.u[fu] @ z_up[fu] + qp.l[fl] @ z_low[fl]),
     )
-    got = kernels.kkt_residuals(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
+    got = kkt_residuals_kernel(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
     np.testing.assert_allclose(got, expected, rtol=1e-12)
     np.testing.assert_allclose(kkt_residuals(qp, x, y, z), expected, rtol=1e-12)
     x[3] = np.nan
-    assert np.isnan(kernels.kkt_residuals(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)).all()
+    assert np.isnan(kkt_residuals_kernel(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)).all()
 
 
 def test_contact_terms_match_pinocchio_algebra() -> None:
@@ -120,8 +121,8 @@ def test_contact_terms_match_pinocchio_algebra() -> None:
 
 def test_bound_scale() -> None:
     b, l, u = np.array([1.0, -3.0]), np.array([-np.inf, -7.0]), np.array([np.inf, 2.0])
-    assert kernels.bound_scale(b, l, u) == 7.0
-    assert kernels.bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0
+    assert bound_scale(b, l, u) == 7.0
+    assert bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0
 
 
 def test_all_finite() -> None:
@@ -148,11 +149,11 @@ WARM_UP_PROBE = """
 import json
 from wbc import kernels
 from wbc.scenario import load_scenario, simulate
-from wbc.solvers import shortcut
+from wbc.solvers import base, shortcut
 
 scenario = load_scenario("lift")()
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
-modules = [kernels, shortcut]  # every module that defines kernels
+modules = [kernels, base, shortcut]  # every module that defines kernels
 names = [(m, n) for m in modules for n in dir(m) if hasattr(getattr(m, n), "signatures")]
 def signatures():
     return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}

@@ -15,7 +15,6 @@ where they are used:
 * :func:`dynamics_rows`, :func:`grasp_rows` and :func:`equality_rows`
   (both in one call): the torque map and the equality rows of
   :class:`wbc.formulation.Formulation`;
-* :func:`kkt_residuals`: :func:`wbc.solvers.kkt_residuals`;
 * :func:`sparse_values`: the data of :class:`wbc.solvers.OSQPSolver`;
 * :func:`state_terms` (with :func:`grasp_contacts`): the rigid-body terms,
   the object and the grasp-contact terms of :class:`wbc.state.State`;
@@ -378,76 +377,6 @@ def _null_space_projector_into(J: np.ndarray, N: np.ndarray) -> bool:
 
 
 @_jit
-def kkt_residuals(
-    H: np.ndarray,
-    g: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    C: np.ndarray,
-    l: np.ndarray,
-    u: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-) -> tuple[float, float, float]:
-    """Primal residual, dual residual and duality gap (:func:`wbc.solvers.kkt_residuals`).
-
-    All three are NaN if ``x`` is not finite.
-    """
-    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, _mv(C, x))
-
-
-@_jit
-def _kkt_residuals(
-    H: np.ndarray,
-    g: np.ndarray,
-    A: np.ndarray,
-    b: np.ndarray,
-    C: np.ndarray,
-    l: np.ndarray,
-    u: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    z: np.ndarray,
-    Cx: np.ndarray,
-) -> tuple[float, float, float]:
-    """:func:`kkt_residuals` with ``C x`` given (a caller that has it already)."""
-    n = x.shape[0]
-    for j in range(n):
-        if not np.isfinite(x[j]):
-            return np.nan, np.nan, np.nan
-    dual = np.empty(n)
-    affine(H, x, g, dual)  # H x + g, in loops (a BLAS call costs more at these sizes)
-    gap = 0.0
-    for j in range(n):
-        gap += x[j] * dual[j]
-    primal = 0.0
-    for i in range(A.shape[0]):
-        r = -b[i]
-        for j in range(n):
-            r += A[i, j] * x[j]
-            dual[j] += A[i, j] * y[i]
-        primal = max(primal, abs(r))
-        gap += b[i] * y[i]
-    for i in range(C.shape[0]):
-        r = Cx[i]
-        zi = z[i]
-        if zi != 0.0:  # an inactive row adds nothing to Hx + g + Aᵀy + Cᵀz
-            for j in range(n):
-                dual[j] += C[i, j] * zi
-        primal = max(primal, r - u[i], l[i] - r)
-        # u·[z]⁺ + l·[z]⁻ over finite bounds
-        if zi > 0.0 and np.isfinite(u[i]):
-            gap += u[i] * zi
-        elif zi < 0.0 and np.isfinite(l[i]):
-            gap += l[i] * zi
-    dual_residual = 0.0
-    for j in range(n):
-        dual_residual = max(dual_residual, abs(dual[j]))
-    return primal, dual_residual, abs(gap)
-
-
-@_jit
 def _homogeneous_into(R: np.ndarray, p: np.ndarray, T: np.ndarray) -> None:
     """``T ← [[R, p], [0, 1]]`` ``(4, 4)``."""
     for r in range(3):
@@ -747,22 +676,6 @@ def grasp_contacts(
             drift[rows],
         )
         se3_log(M, error[rows])
-
-
-@_jit
-def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
-    """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
-    return max(_finite_max_abs(b), _finite_max_abs(l), _finite_max_abs(u))
-
-
-@_jit
-def _finite_max_abs(v: np.ndarray) -> float:
-    scale = 0.0
-    for i in range(v.shape[0]):
-        a = abs(v[i])
-        if a < np.inf and a > scale:
-            scale = a
-    return scale
 
 
 @_jit
@@ -1818,12 +1731,10 @@ def warm_up() -> None:
     index = np.arange(6, dtype=np.int64)
     all_finite(z1, z1)
     finite(z1)
-    bound_scale(z1, z1, z1)
     closed_chain_inertia(e, e, e.copy())
     null_space_projector(e[:3].copy())
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     equality_rows(e, z1, z2, index, z1, z1, z1, 1.0, 1.0, np.zeros((12, 12)), np.zeros(12))
-    kkt_residuals(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
     mask = np.ones((6, 6), dtype=np.bool_)
     sparse_values(e, z2, z2, z1, z1, z1, mask, np.ones((12, 6), dtype=np.bool_), np.zeros(21),
                   np.zeros(72), np.zeros(12), np.zeros(12), 1e30)  # fmt: skip

@@ -14,7 +14,10 @@ and reports its multipliers in the sign convention of :mod:`wbc.solvers`,
     \quad z_i < 0 \text{ when } C_i x = l_i,
 
 so that :func:`kkt_residuals` judges every backend alike. The small checks
-of options and problem shapes shared by the backends live here too.
+of options and problem shapes shared by the backends live here too, and the
+compiled kernels of the residuals (:func:`kkt_residuals_kernel`, also part
+of the shortcut's :func:`~wbc.solvers.shortcut.working_set_solve`) and of
+:meth:`Solver.primal_tolerance` (:func:`bound_scale`).
 """
 
 from __future__ import annotations
@@ -28,8 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError
-from ..kernels import bound_scale
-from ..kernels import kkt_residuals as kkt_residuals_kernel
+from ..kernels import _jit, _mv, affine
 from ..qp import QuadraticProgram
 
 #: Status string of a clean, accurate solve. Any other status is a failure.
@@ -174,6 +176,7 @@ class Solver(abc.ABC):
     def __init__(self, *, feasibility_tol: float = 1e-6) -> None:
         _check_positive("feasibility_tol", feasibility_tol)
         self.feasibility_tol = float(feasibility_tol)
+        warm_up()  # no control cycle loads a compiled kernel
 
     @abc.abstractmethod
     def solve(self, qp: QuadraticProgram) -> SolverResult:
@@ -238,3 +241,111 @@ class Solver(abc.ABC):
             -1,
             time.perf_counter() - t0,
         )
+
+
+# -- compiled kernels (the conventions of wbc.kernels: float64 in, no input checks) --
+
+
+@_jit
+def kkt_residuals_kernel(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+) -> tuple[float, float, float]:
+    """Primal residual, dual residual and duality gap (:func:`kkt_residuals`).
+
+    All three are NaN if ``x`` is not finite.
+    """
+    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, _mv(C, x))
+
+
+@_jit
+def _kkt_residuals(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    Cx: np.ndarray,
+) -> tuple[float, float, float]:
+    """:func:`kkt_residuals_kernel` with ``C x`` given (a caller that has it already)."""
+    n = x.shape[0]
+    for j in range(n):
+        if not np.isfinite(x[j]):
+            return np.nan, np.nan, np.nan
+    dual = np.empty(n)
+    affine(H, x, g, dual)  # H x + g, in loops (a BLAS call costs more at these sizes)
+    gap = 0.0
+    for j in range(n):
+        gap += x[j] * dual[j]
+    primal = 0.0
+    for i in range(A.shape[0]):
+        r = -b[i]
+        for j in range(n):
+            r += A[i, j] * x[j]
+            dual[j] += A[i, j] * y[i]
+        primal = max(primal, abs(r))
+        gap += b[i] * y[i]
+    for i in range(C.shape[0]):
+        r = Cx[i]
+        zi = z[i]
+        if zi != 0.0:  # an inactive row adds nothing to Hx + g + Aᵀy + Cᵀz
+            for j in range(n):
+                dual[j] += C[i, j] * zi
+        primal = max(primal, r - u[i], l[i] - r)
+        # u·[z]⁺ + l·[z]⁻ over finite bounds
+        if zi > 0.0 and np.isfinite(u[i]):
+            gap += u[i] * zi
+        elif zi < 0.0 and np.isfinite(l[i]):
+            gap += l[i] * zi
+    dual_residual = 0.0
+    for j in range(n):
+        dual_residual = max(dual_residual, abs(dual[j]))
+    return primal, dual_residual, abs(gap)
+
+
+@_jit
+def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
+    """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
+    return max(_finite_max_abs(b), _finite_max_abs(l), _finite_max_abs(u))
+
+
+@_jit
+def _finite_max_abs(v: np.ndarray) -> float:
+    scale = 0.0
+    for i in range(v.shape[0]):
+        a = abs(v[i])
+        if a < np.inf and a > scale:
+            scale = a
+    return scale
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile) this module's kernels for the argument types of the control cycle.
+
+    :class:`Solver` calls this at construction, as :func:`wbc.kernels.warm_up`
+    is called for the cycle's other kernels, so that no control cycle pays
+    Numba's loading of a kernel (tens of ms). Later calls return at once.
+    """
+    global _warm
+    if _warm:
+        return
+    z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
+    bound_scale(z1, z1, z1)
+    kkt_residuals_kernel(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
+    _warm = True

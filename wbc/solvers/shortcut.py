@@ -13,17 +13,18 @@ import time
 import numpy as np
 
 from ..exceptions import ConfigurationError
-from ..kernels import (
-    _cholesky_into,
+from ..kernels import _cholesky_into, _gram_cholesky_into, _jit, _mv
+from ..qp import QuadraticProgram
+from .base import (
+    SOLVED,
+    Solver,
+    SolverResult,
+    _check_positive,
+    _check_shapes,
     _finite_max_abs,
-    _gram_cholesky_into,
-    _jit,
     _kkt_residuals,
-    _mv,
     bound_scale,
 )
-from ..qp import QuadraticProgram
-from .base import SOLVED, Solver, SolverResult, _check_positive, _check_shapes
 
 
 class ActiveSetShortcut(Solver):
