@@ -3,10 +3,11 @@
     python benchmarks/compiled_share.py [--scenario lift] [--seconds 3] [--solver proxsuite]
 
 Runs the scenario closed loop (``simulate``, as ``wbc run``) with every
-compiled kernel of :mod:`wbc.kernels` that the cycle calls from Python, the
-one compiled call of the assembly's plan and the state's (:mod:`wbc.compiled`;
-the controller's reset binds the assembly's), and Pinocchio's
-``computeAllTerms`` and ``updateFramePlacements``, wrapped in a timer. It
+compiled kernel of :mod:`wbc.kernels` and :mod:`wbc.solvers` that the cycle
+calls from Python, the one compiled call of the assembly's plan and the
+state's (:mod:`wbc.compiled`; the controller's reset binds the assembly's),
+and Pinocchio's ``computeAllTerms`` and ``updateFramePlacements``, wrapped in
+a timer. It
 prints, per callee, the calls per cycle and the median time of one call
 (dispatch included), then the sum of those medians against the median
 cycle (``t_model + t_after + t_step``): what is left is the Python between

@@ -10,6 +10,7 @@ from wbc.damping import damping_from_ratio
 from wbc.qp import QuadraticProgram
 from wbc.solvers import kkt_residuals
 from wbc.solvers.base import bound_scale, kkt_residuals_kernel
+from wbc.solvers.osqp_ import sparse_values
 
 
 def spd(rng: np.random.Generator, n: int, floor: float = 0.1) -> np.ndarray:
@@ -149,11 +150,11 @@ WARM_UP_PROBE = """
 import json
 from wbc import kernels
 from wbc.scenario import load_scenario, simulate
-from wbc.solvers import base, shortcut
+from wbc.solvers import base, osqp_, shortcut
 
 scenario = load_scenario("lift")()
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
-modules = [kernels, base, shortcut]  # every module that defines kernels
+modules = [kernels, base, osqp_, shortcut]  # every module that defines kernels
 names = [(m, n) for m in modules for n in dir(m) if hasattr(getattr(m, n), "signatures")]
 def signatures():
     return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}
@@ -358,21 +359,21 @@ def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern(
     AC_mask = np.vstack([A, C]) != 0.0
     Px, Ax = np.empty(P_mask.sum()), np.empty(AC_mask.sum())
     l, u = np.empty(m_eq + m_in), np.empty(m_eq + m_in)
-    assert kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
     # CSC: column by column, rows ascending (what scipy stores for the same pattern)
     np.testing.assert_array_equal(Px, np.triu(H).T[P_mask.T])
     np.testing.assert_array_equal(Ax, np.vstack([A, C]).T[AC_mask.T])
     np.testing.assert_array_equal(l, np.concatenate([b, lo]))
     np.testing.assert_array_equal(u, np.concatenate([b, up]))
     lo[0], up[1], up[2] = -np.inf, np.inf, np.nan  # clipped to ±1e30; NaN stays
-    assert kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
     assert l[m_eq] == -1e30 and u[m_eq + 1] == 1e30 and np.isnan(u[m_eq + 2])
     C[2, 3] = 1e-12  # any nonzero outside the pattern
-    assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert not sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
     C[2, 3] = 0.0
     H[0, 5] = H[5, 0] = 0.5
     P_mask[0, 5] = False
-    assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert not sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
 
 
 def test_largest_ratio() -> None:

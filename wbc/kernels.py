@@ -15,7 +15,6 @@ where they are used:
 * :func:`dynamics_rows`, :func:`grasp_rows` and :func:`equality_rows`
   (both in one call): the torque map and the equality rows of
   :class:`wbc.formulation.Formulation`;
-* :func:`sparse_values`: the data of :class:`wbc.solvers.OSQPSolver`;
 * :func:`state_terms` (with :func:`grasp_contacts`): the rigid-body terms,
   the object and the grasp-contact terms of :class:`wbc.state.State`;
 * one tick of a built-in task or constraint: :func:`object_impedance`,
@@ -30,6 +29,10 @@ where they are used:
 * SE(3) algebra: :func:`log3`, :func:`pose_error`, :func:`se3_log`,
   :func:`se3_exp`, :func:`se3_interpolate`, :func:`se3_is_approx`, and
   :func:`symmetric_eigen` for small symmetric matrices.
+
+The QP solvers' own kernels (the KKT residuals, the active-set shortcut's
+working-set solve, OSQP's sparse values) live beside their callers in
+:mod:`wbc.solvers`, with this module's decorator, and each solver warms its own.
 
 ``tests/test_kernels.py`` checks each against its NumPy or Pinocchio
 definition; the task kernels are checked through their tasks
@@ -1648,68 +1651,11 @@ def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[b
     return True, excess
 
 
-@_jit
-def sparse_values(
-    H: np.ndarray,
-    A: np.ndarray,
-    C: np.ndarray,
-    b: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    P_mask: np.ndarray,
-    AC_mask: np.ndarray,
-    Px: np.ndarray,
-    Ax: np.ndarray,
-    l_out: np.ndarray,
-    u_out: np.ndarray,
-    infinity: float,
-) -> bool:
-    """Values of a dense QP in a fixed CSC pattern (:class:`wbc.solvers.OSQPSolver`).
-
-    Writes, column by column and in each column by ascending row, the entries
-    of the upper triangle of ``H`` where ``P_mask`` is set into ``Px`` and
-    those of ``[A; C]`` where ``AC_mask`` is set into ``Ax``; and the bounds
-    ``l = [b; lower]``, ``u = [b; upper]``, clipped to ``[−infinity, infinity]``
-    (OSQP's ``OSQP_INFTY``, which it reads as no bound).
-
-    Returns:
-        Whether every entry outside the masks is zero (when not, ``Px`` and
-        ``Ax`` are incomplete: the pattern must grow).
-    """
-    n = H.shape[0]
-    m_eq = A.shape[0]
-    m = m_eq + C.shape[0]
-    pos = 0
-    for j in range(n):
-        for i in range(j + 1):
-            value = H[i, j]
-            if P_mask[i, j]:
-                Px[pos] = value
-                pos += 1
-            elif value != 0.0:
-                return False
-    pos = 0
-    for j in range(n):
-        for i in range(m):
-            value = A[i, j] if i < m_eq else C[i - m_eq, j]
-            if AC_mask[i, j]:
-                Ax[pos] = value
-                pos += 1
-            elif value != 0.0:
-                return False
-    for i in range(m):
-        lo = b[i] if i < m_eq else lower[i - m_eq]
-        up = b[i] if i < m_eq else upper[i - m_eq]
-        l_out[i] = -infinity if lo < -infinity else lo  # (a NaN bound stays NaN)
-        u_out[i] = infinity if up > infinity else up
-    return True
-
-
 _warm = False
 
 
 def warm_up() -> None:
-    """Load (or compile) every kernel for the argument types of the control cycle.
+    """Load (or compile) every kernel here for the argument types of the control cycle.
 
     Numba loads a kernel's machine code at its first call with a new argument
     type, tens of ms each; :class:`wbc.state.State`,
@@ -1735,9 +1681,6 @@ def warm_up() -> None:
     null_space_projector(e[:3].copy())
     dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
     equality_rows(e, z1, z2, index, z1, z1, z1, 1.0, 1.0, np.zeros((12, 12)), np.zeros(12))
-    mask = np.ones((6, 6), dtype=np.bool_)
-    sparse_values(e, z2, z2, z1, z1, z1, mask, np.ones((12, 6), dtype=np.bool_), np.zeros(21),
-                  np.zeros(72), np.zeros(12), np.zeros(12), 1e30)  # fmt: skip
     add_least_squares(z2.copy(), z1.copy(), e, z1, z1)
     clip_torques(z1, z1, z1.copy())
     largest_ratio(z1, z1 + 1.0)

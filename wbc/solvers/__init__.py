@@ -39,6 +39,14 @@ The rest of the package:
 - :mod:`wbc.solvers.factory`: :func:`make_solver`, :func:`available_solvers`
   and :func:`check_solver`.
 
+The compiled kernels that only the solvers use sit in the module that calls
+them (``base``, ``shortcut``, ``osqp_``), with the conventions of
+:mod:`wbc.kernels`; each solver warms its module's kernels when it is made.
+Some call helpers of :mod:`wbc.kernels` (``_mv``, ``affine``, the Cholesky
+factorisations), and Numba's on-disk cache keys a kernel on its own file
+only: after an edit of those helpers, delete ``wbc/solvers/__pycache__``
+(and ``.pytest_cache/numba`` for the tests), or the solvers keep the old code.
+
 :func:`make_solver` puts the backend behind :class:`ActiveSetShortcut`
 unless ``shortcut=False``: each solve first tries the previous solution's
 active set and keeps the result only if it is a KKT point of the whole

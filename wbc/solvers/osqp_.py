@@ -1,4 +1,8 @@
-"""The ``"osqp"`` backend: OSQP 1.x on a sparsity pattern kept from cycle to cycle."""
+"""The ``"osqp"`` backend: OSQP 1.x on a sparsity pattern kept from cycle to cycle.
+
+:class:`OSQPSolver` and the compiled kernel that gathers a dense QP's values
+in that pattern (:func:`sparse_values`).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError, WbcError
-from ..kernels import sparse_values
+from ..kernels import _jit
 from ..qp import QuadraticProgram
 from .base import (
     Solver,
@@ -27,7 +31,7 @@ class OSQPSolver(Solver):
     On the first solve the solver is set up with the nonzeros of the upper
     triangle of ``H`` (its diagonal always) and of ``[A; C]`` as its CSC
     pattern. Later solves copy the new values into preallocated buffers in
-    pattern order (:func:`wbc.kernels.sparse_values`) and call
+    pattern order (:func:`sparse_values`) and call
     ``update(q=, l=, u=, Px=, Ax=)``; no sparse matrix is built again. If an
     entry outside the pattern has become nonzero, the pattern grows to the
     union of both and OSQP is set up again, warm-started from its last
@@ -126,6 +130,7 @@ class OSQPSolver(Solver):
         #: How many times the OSQP workspace was set up: the first solve, a
         #: change of ``(n, n_eq, n_in)``, or a nonzero outside the stored pattern.
         self.setups = 0
+        warm_up()  # no control cycle loads a compiled kernel
 
     @staticmethod
     def _status_name(member: str) -> str:
@@ -247,7 +252,87 @@ class OSQPSolver(Solver):
 
 def _csc_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """CSC ``(indices, indptr)`` of the set entries of ``mask``, rows ascending per column
-    (the order of :func:`wbc.kernels.sparse_values`)."""
+    (the order of :func:`sparse_values`)."""
     cols, rows = np.nonzero(mask.T)
     indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=mask.shape[1]))])
     return rows.astype(np.int64), indptr.astype(np.int64)
+
+
+# -- compiled kernels (the conventions of wbc.kernels: float64 in, no input checks) --
+
+
+@_jit
+def sparse_values(
+    H: np.ndarray,
+    A: np.ndarray,
+    C: np.ndarray,
+    b: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    P_mask: np.ndarray,
+    AC_mask: np.ndarray,
+    Px: np.ndarray,
+    Ax: np.ndarray,
+    l_out: np.ndarray,
+    u_out: np.ndarray,
+    infinity: float,
+) -> bool:
+    """Values of a dense QP in a fixed CSC pattern (:class:`OSQPSolver`).
+
+    Writes, column by column and in each column by ascending row, the entries
+    of the upper triangle of ``H`` where ``P_mask`` is set into ``Px`` and
+    those of ``[A; C]`` where ``AC_mask`` is set into ``Ax``; and the bounds
+    ``l = [b; lower]``, ``u = [b; upper]``, clipped to ``[−infinity, infinity]``
+    (OSQP's ``OSQP_INFTY``, which it reads as no bound).
+
+    Returns:
+        Whether every entry outside the masks is zero (when not, ``Px`` and
+        ``Ax`` are incomplete: the pattern must grow).
+    """
+    n = H.shape[0]
+    m_eq = A.shape[0]
+    m = m_eq + C.shape[0]
+    pos = 0
+    for j in range(n):
+        for i in range(j + 1):
+            value = H[i, j]
+            if P_mask[i, j]:
+                Px[pos] = value
+                pos += 1
+            elif value != 0.0:
+                return False
+    pos = 0
+    for j in range(n):
+        for i in range(m):
+            value = A[i, j] if i < m_eq else C[i - m_eq, j]
+            if AC_mask[i, j]:
+                Ax[pos] = value
+                pos += 1
+            elif value != 0.0:
+                return False
+    for i in range(m):
+        lo = b[i] if i < m_eq else lower[i - m_eq]
+        up = b[i] if i < m_eq else upper[i - m_eq]
+        l_out[i] = -infinity if lo < -infinity else lo  # (a NaN bound stays NaN)
+        u_out[i] = infinity if up > infinity else up
+    return True
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile) :func:`sparse_values` for the argument types of the control cycle.
+
+    :class:`OSQPSolver` calls this at construction, as :func:`wbc.kernels.warm_up`
+    is called for the cycle's other kernels, so that no control cycle pays
+    Numba's loading of a kernel (tens of ms). Later calls return at once.
+    """
+    global _warm
+    if _warm:
+        return
+    z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
+    P_mask, AC_mask = np.ones((6, 6), dtype=np.bool_), np.ones((12, 6), dtype=np.bool_)
+    sparse_values(e, z2, z2, z1, z1, z1, P_mask, AC_mask, np.zeros(21), np.zeros(72),
+                  np.zeros(12), np.zeros(12), 1e30)  # fmt: skip
+    _warm = True
