@@ -10,7 +10,7 @@ from wbc.damping import damping_from_ratio
 from wbc.qp import QuadraticProgram
 from wbc.solvers import kkt_residuals
 from wbc.solvers.base import bound_scale, kkt_residuals_kernel
-from wbc.solvers.osqp_ import sparse_values
+from wbc.solvers.osqp_ import OUTSIDE, REFUSED, WRITTEN, sparse_values
 
 
 def spd(rng: np.random.Generator, n: int, floor: float = 0.1) -> np.ndarray:
@@ -359,21 +359,34 @@ def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern(
     AC_mask = np.vstack([A, C]) != 0.0
     Px, Ax = np.empty(P_mask.sum()), np.empty(AC_mask.sum())
     l, u = np.empty(m_eq + m_in), np.empty(m_eq + m_in)
-    assert sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+
+    def gather() -> int:
+        return sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+
+    assert gather() == WRITTEN
     # CSC: column by column, rows ascending (what scipy stores for the same pattern)
     np.testing.assert_array_equal(Px, np.triu(H).T[P_mask.T])
     np.testing.assert_array_equal(Ax, np.vstack([A, C]).T[AC_mask.T])
     np.testing.assert_array_equal(l, np.concatenate([b, lo]))
     np.testing.assert_array_equal(u, np.concatenate([b, up]))
     lo[0], up[1], up[2] = -np.inf, np.inf, np.nan  # clipped to ±1e30; NaN stays
-    assert sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert gather() == WRITTEN
     assert l[m_eq] == -1e30 and u[m_eq + 1] == 1e30 and np.isnan(u[m_eq + 2])
+    lo[0] = up[0] + 1e-12  # l > u: OSQP would refuse it
+    assert gather() == REFUSED
+    lo[0] = -np.inf
+    for M, k in ((H, (2, 4)), (A, (1, 0)), (C, (3, 5))):  # a stored entry not finite
+        for value in (np.nan, np.inf):
+            saved, M[k] = M[k], value
+            assert gather() == REFUSED
+            M[k] = saved
+    assert gather() == WRITTEN
     C[2, 3] = 1e-12  # any nonzero outside the pattern
-    assert not sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert gather() == OUTSIDE
     C[2, 3] = 0.0
     H[0, 5] = H[5, 0] = 0.5
     P_mask[0, 5] = False
-    assert not sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert gather() == OUTSIDE
 
 
 def test_largest_ratio() -> None:

@@ -419,27 +419,30 @@ def test_osqp_checks_termination_every_ten_iterations_unless_told() -> None:
         make_solver("osqp", check_termination=0)
 
 
-def test_osqp_gives_the_same_answers_through_its_public_api(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """Updates and solves go to OSQP's extension object; an OSQP without one is
-    driven through its public update and solve, with the same results (infinite
-    bounds included: both clip them to OSQP_INFTY)."""
-    backend("osqp")  # skip if missing
-    from wbc.solvers import OSQPSolver
-
-    qps = [random_qp(seed) for seed in (80, 81, 82)]  # one pattern, three problems
-    direct = OSQPSolver()
-    direct_results = [direct.solve(qp) for qp in qps]
-    assert direct._core is not None
-    monkeypatch.setattr(OSQPSolver, "_extension", staticmethod(lambda solver: None))
-    public = OSQPSolver()
-    public_results = [public.solve(qp) for qp in qps]
-    assert public._core is None
-    for a, b in zip(direct_results, public_results, strict=True):
-        assert a.success and b.success and a.iterations == b.iterations
-        np.testing.assert_array_equal(a.x, b.x)
-        np.testing.assert_array_equal(a.z, b.z)
+@pytest.mark.parametrize("bad", ["crossed_bounds", "nan_in_H", "inf_in_C"])
+def test_osqp_fails_at_once_on_data_osqp_would_refuse(bad: str) -> None:
+    """OSQP's public ``update`` drops the error code of an update that OSQP refuses,
+    and OSQP keeps the previous data: solving then would answer the previous
+    problem. With a lower bound a hair above an active upper bound, that old
+    answer even passes the primal tolerance. The backend fails instead."""
+    solver = backend("osqp")
+    qp = random_qp(80)
+    first = solver.solve(qp)
+    assert_solved(first)
+    blocks = {k: getattr(qp, k).copy() for k in ("H", "g", "A", "b", "C", "l", "u")}
+    blocks["g"] += 1e-3  # the problem moved, too
+    if bad == "crossed_bounds":
+        row = int(np.flatnonzero(active_rows(qp, first.x, first.z) == 1)[0])
+        blocks["l"][row] = blocks["u"][row] + 1e-9
+    elif bad == "nan_in_H":
+        blocks["H"][0, 0] = np.nan
+    else:
+        blocks["C"][0, 0] = np.inf
+    result = solver.solve(QuadraticProgram(**blocks))
+    assert result.success is False
+    assert result.status.startswith("error: WbcError: OSQP would refuse this data")
+    assert result.iterations == -1  # OSQP did not run
+    assert_solved(solver.solve(qp))  # the failure does not poison the next solve
 
 
 def test_reset_drops_the_warm_start() -> None:

@@ -24,6 +24,10 @@ from .base import (
     _snake,
 )
 
+#: Outcomes of :func:`sparse_values`: all written; a nonzero outside the pattern;
+#: written, but data that OSQP would refuse.
+WRITTEN, OUTSIDE, REFUSED = 0, 1, 2
+
 
 class OSQPSolver(Solver):
     """OSQP 1.x on a sparsity pattern that is kept from cycle to cycle.
@@ -44,12 +48,18 @@ class OSQPSolver(Solver):
     OSQP warm-starts from its previous iterate (``warm_starting=True``);
     after a failed solve the iterate is reset to zero. ``±inf`` bounds are
     fine (clipped to ``±OSQP_INFTY = 1e30``). ``H`` is assumed
-    symmetric (only its upper triangle is read). The updates and solves go
-    to OSQP's extension object directly (``OSQP._solver`` of OSQP 1.x; the
-    public API if it has none): the Python wrapper's ``update`` and
-    ``solve`` add about 30 µs a cycle (clipping, a cache of the data for
-    derivatives, a namespace of every info field), which is a quarter of
-    the solve on the grasp QPs.
+    symmetric (only its upper triangle is read).
+
+    Updates and solves go through OSQP's public ``update`` and
+    ``solve(raise_error=False)``. Their Python layer costs about 12 µs a
+    solve over the extension object beneath (it clips the bounds again, keeps
+    the data for derivatives and copies every info field into a namespace;
+    on 3,000 QPs recorded from ``lift``, a median of 94 instead of 82 µs).
+    The public ``update`` also drops the error code of OSQP's own update,
+    which then keeps the previous data, so that the next ``solve`` would
+    answer the previous problem. Hence :func:`sparse_values` reports the data
+    OSQP refuses (a non-finite matrix entry, a lower bound above its upper
+    bound), and such a problem fails at once, without reaching OSQP.
 
     Args:
         eps_abs: OSQP absolute tolerance.
@@ -122,7 +132,6 @@ class OSQPSolver(Solver):
         }
         self._infinity = float(osqp.constant("OSQP_INFTY"))
         self._solver: Any = None
-        self._core: Any = None  # the wrapper's extension object (its update and solve)
         self._dims: tuple[int, int, int] | None = None
         self._masks: tuple[np.ndarray, np.ndarray] | None = None
         self._iterate: tuple[np.ndarray, np.ndarray] | None = None
@@ -145,7 +154,6 @@ class OSQPSolver(Solver):
     def reset(self) -> None:
         """Drop the OSQP workspace and its pattern; the next solve sets it up again."""
         self._solver = None
-        self._core = None
         self._dims = None
         self._masks = None
         self._iterate = None
@@ -166,11 +174,13 @@ class OSQPSolver(Solver):
         self._masks = (P_mask, AC_mask)
         self._Px, self._Ax = np.empty(int(P_mask.sum())), np.empty(int(AC_mask.sum()))
         self._l, self._u = np.empty(m), np.empty(m)
-        full = sparse_values(
+        outcome = sparse_values(
             qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, P_mask, AC_mask, self._Px, self._Ax,
             self._l, self._u, self._infinity,
         )  # fmt: skip
-        assert full  # the masks hold every nonzero of qp
+        assert outcome != OUTSIDE  # the masks hold every nonzero of qp
+        if outcome == REFUSED:
+            raise WbcError(_REFUSED_MESSAGE)
         P = spa.csc_matrix((self._Px.copy(), *_csc_pattern(P_mask)), shape=(n, n))
         Amat = spa.csc_matrix((self._Ax.copy(), *_csc_pattern(AC_mask)), shape=(m, n))
         solver = self._osqp_module.OSQP()
@@ -178,37 +188,8 @@ class OSQPSolver(Solver):
         if self._iterate is not None and same_dims:
             solver.warm_start(x=self._iterate[0], y=self._iterate[1])
         self._solver = solver
-        self._core = self._extension(solver)
         self._dims = (n, qp.n_eq, qp.n_in)
         self.setups += 1
-
-    @staticmethod
-    def _extension(solver: Any) -> Any:
-        """The wrapper's extension object (OSQP 1.x's ``OSQP._solver``), or ``None``
-        if this OSQP has no such object: its public ``update`` and ``solve`` then serve."""
-        core = getattr(solver, "_solver", None)
-        names = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
-        return core if all(hasattr(type(core), name) for name in names) else None
-
-    def _update(self, q: np.ndarray) -> None:
-        """Hand OSQP this cycle's ``q`` and the gathered values and bounds."""
-        core = self._core
-        if core is None:
-            self._solver.update(q=q, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
-        elif core.update_data_vec(q, self._l, self._u) or core.update_data_mat(
-            self._Px, None, self._Ax, None
-        ):
-            raise WbcError("OSQP rejected the update of its data")
-
-    def _run(self) -> tuple[np.ndarray, np.ndarray, Any]:
-        """Solve; copies of ``x`` and ``y``, and OSQP's info."""
-        core = self._core
-        if core is None:
-            out = self._solver.solve(raise_error=False)
-            return np.array(out.x), np.array(out.y), out.info
-        core.solve()
-        solution = core.solution
-        return np.array(solution.x), np.array(solution.y), core.info
 
     def solve(self, qp: QuadraticProgram) -> SolverResult:
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
@@ -223,17 +204,22 @@ class OSQPSolver(Solver):
             masks = self._masks
             if self._solver is None or masks is None or (qp.n, n_eq, qp.n_in) != self._dims:
                 self._setup(qp)
-            elif sparse_values(
-                qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, masks[0], masks[1], self._Px, self._Ax,
-                self._l, self._u, self._infinity,
-            ):  # fmt: skip
-                self._update(qp.g)
-                if fresh:
-                    m = n_eq + qp.n_in
-                    self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
-            else:  # a nonzero outside the pattern: grow it
-                self._setup(qp)
-            x, y_all, info = self._run()
+            else:
+                outcome = sparse_values(
+                    qp.H, qp.A, qp.C, qp.b, qp.l, qp.u, masks[0], masks[1], self._Px, self._Ax,
+                    self._l, self._u, self._infinity,
+                )  # fmt: skip
+                if outcome == OUTSIDE:  # a nonzero outside the pattern: grow it
+                    self._setup(qp)
+                elif outcome == REFUSED:
+                    raise WbcError(_REFUSED_MESSAGE)
+                else:
+                    self._solver.update(q=qp.g, l=self._l, u=self._u, Px=self._Px, Ax=self._Ax)
+                    if fresh:
+                        m = n_eq + qp.n_in
+                        self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
+            out = self._solver.solve(raise_error=False)
+            x, y_all, info = np.array(out.x), np.array(out.y), out.info  # kept past the next solve
             status = self._status.get(int(info.status_val))
             if status is None:
                 status = _snake(str(info.status))
@@ -248,6 +234,9 @@ class OSQPSolver(Solver):
         else:
             self._reset_iterate = True
         return result
+
+
+_REFUSED_MESSAGE = "OSQP would refuse this data: a matrix entry not finite, or a bound l > u"
 
 
 def _csc_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,7 +265,7 @@ def sparse_values(
     l_out: np.ndarray,
     u_out: np.ndarray,
     infinity: float,
-) -> bool:
+) -> int:
     """Values of a dense QP in a fixed CSC pattern (:class:`OSQPSolver`).
 
     Writes, column by column and in each column by ascending row, the entries
@@ -286,12 +275,18 @@ def sparse_values(
     (OSQP's ``OSQP_INFTY``, which it reads as no bound).
 
     Returns:
-        Whether every entry outside the masks is zero (when not, ``Px`` and
-        ``Ax`` are incomplete: the pattern must grow).
+        :data:`WRITTEN` (``0``) when done; :data:`OUTSIDE` (``1``) when an
+        entry outside the masks is nonzero (``Px`` and ``Ax`` are then
+        incomplete: the pattern must grow); :data:`REFUSED` (``2``) when all
+        is written but OSQP would refuse the data: an entry in the masks is
+        not finite (its KKT matrix is then not quasi-definite) or a row's
+        clipped ``l`` exceeds its ``u`` (a NaN bound is passed on, as OSQP
+        accepts it).
     """
     n = H.shape[0]
     m_eq = A.shape[0]
     m = m_eq + C.shape[0]
+    refused = False
     pos = 0
     for j in range(n):
         for i in range(j + 1):
@@ -299,8 +294,10 @@ def sparse_values(
             if P_mask[i, j]:
                 Px[pos] = value
                 pos += 1
+                if not np.isfinite(value):
+                    refused = True
             elif value != 0.0:
-                return False
+                return OUTSIDE
     pos = 0
     for j in range(n):
         for i in range(m):
@@ -308,14 +305,18 @@ def sparse_values(
             if AC_mask[i, j]:
                 Ax[pos] = value
                 pos += 1
+                if not np.isfinite(value):
+                    refused = True
             elif value != 0.0:
-                return False
+                return OUTSIDE
     for i in range(m):
         lo = b[i] if i < m_eq else lower[i - m_eq]
         up = b[i] if i < m_eq else upper[i - m_eq]
         l_out[i] = -infinity if lo < -infinity else lo  # (a NaN bound stays NaN)
         u_out[i] = infinity if up > infinity else up
-    return True
+        if l_out[i] > u_out[i]:
+            refused = True
+    return REFUSED if refused else WRITTEN
 
 
 _warm = False
