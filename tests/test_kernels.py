@@ -1,4 +1,4 @@
-"""The compiled kernels of wbc.kernels against their NumPy definitions."""
+"""The compiled kernels of wbc.kernels and wbc.solvers against their NumPy definitions."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from wbc import kernels
 from wbc.damping import damping_from_ratio
 from wbc.qp import QuadraticProgram
 from wbc.solvers import kkt_residuals
+from wbc.solvers.base import bound_scale, kkt_residuals_kernel
+from wbc.solvers.osqp_ import OUTSIDE, REFUSED, WRITTEN, sparse_values
 
 
 def spd(rng: np.random.Generator, n: int, floor: float = 0.1) -> np.ndarray:
@@ -93,11 +95,11 @@ def test_kkt_residuals_kernel_matches_the_formula() -> None:
         np.abs(qp.H @ x + qp.g + qp.A.T @ y + qp.C.T @ z).max(),
         abs(x @ qp.H @ x + qp.g @ x + qp.b @ y + qp.u[fu] @ z_up[fu] + qp.l[fl] @ z_low[fl]),
     )
-    got = kernels.kkt_residuals(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
+    got = kkt_residuals_kernel(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)
     np.testing.assert_allclose(got, expected, rtol=1e-12)
     np.testing.assert_allclose(kkt_residuals(qp, x, y, z), expected, rtol=1e-12)
     x[3] = np.nan
-    assert np.isnan(kernels.kkt_residuals(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)).all()
+    assert np.isnan(kkt_residuals_kernel(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u, x, y, z)).all()
 
 
 def test_contact_terms_match_pinocchio_algebra() -> None:
@@ -120,8 +122,8 @@ def test_contact_terms_match_pinocchio_algebra() -> None:
 
 def test_bound_scale() -> None:
     b, l, u = np.array([1.0, -3.0]), np.array([-np.inf, -7.0]), np.array([np.inf, 2.0])
-    assert kernels.bound_scale(b, l, u) == 7.0
-    assert kernels.bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0
+    assert bound_scale(b, l, u) == 7.0
+    assert bound_scale(np.zeros(0), np.full(2, -np.inf), np.full(2, np.inf)) == 0.0
 
 
 def test_all_finite() -> None:
@@ -148,17 +150,19 @@ WARM_UP_PROBE = """
 import json
 from wbc import kernels
 from wbc.scenario import load_scenario, simulate
+from wbc.solvers import base, osqp_, shortcut
 
 scenario = load_scenario("lift")()
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
-names = [n for n in dir(kernels) if hasattr(getattr(kernels, n), "signatures")]
+modules = [kernels, base, osqp_, shortcut]  # every module that defines kernels
+names = [(m, n) for m in modules for n in dir(m) if hasattr(getattr(m, n), "signatures")]
 def signatures():
-    return {n: [str(s) for s in getattr(kernels, n).signatures] for n in names}
+    return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}
 before = signatures()
 simulate(world, state, controller, duration=0.05, on_tick=scenario.on_tick,
          record=scenario.record)
 after = signatures()
-print(json.dumps({n: after[n] for n in names if after[n] != before[n]}))
+print(json.dumps({n: after[n] for n in after if after[n] != before[n]}))
 """
 
 
@@ -355,21 +359,34 @@ def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern(
     AC_mask = np.vstack([A, C]) != 0.0
     Px, Ax = np.empty(P_mask.sum()), np.empty(AC_mask.sum())
     l, u = np.empty(m_eq + m_in), np.empty(m_eq + m_in)
-    assert kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+
+    def gather() -> int:
+        return sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+
+    assert gather() == WRITTEN
     # CSC: column by column, rows ascending (what scipy stores for the same pattern)
     np.testing.assert_array_equal(Px, np.triu(H).T[P_mask.T])
     np.testing.assert_array_equal(Ax, np.vstack([A, C]).T[AC_mask.T])
     np.testing.assert_array_equal(l, np.concatenate([b, lo]))
     np.testing.assert_array_equal(u, np.concatenate([b, up]))
     lo[0], up[1], up[2] = -np.inf, np.inf, np.nan  # clipped to ±1e30; NaN stays
-    assert kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert gather() == WRITTEN
     assert l[m_eq] == -1e30 and u[m_eq + 1] == 1e30 and np.isnan(u[m_eq + 2])
+    lo[0] = up[0] + 1e-12  # l > u: OSQP would refuse it
+    assert gather() == REFUSED
+    lo[0] = -np.inf
+    for M, k in ((H, (2, 4)), (A, (1, 0)), (C, (3, 5))):  # a stored entry not finite
+        for value in (np.nan, np.inf):
+            saved, M[k] = M[k], value
+            assert gather() == REFUSED
+            M[k] = saved
+    assert gather() == WRITTEN
     C[2, 3] = 1e-12  # any nonzero outside the pattern
-    assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert gather() == OUTSIDE
     C[2, 3] = 0.0
     H[0, 5] = H[5, 0] = 0.5
     P_mask[0, 5] = False
-    assert not kernels.sparse_values(H, A, C, b, lo, up, P_mask, AC_mask, Px, Ax, l, u, 1e30)
+    assert gather() == OUTSIDE
 
 
 def test_largest_ratio() -> None:
