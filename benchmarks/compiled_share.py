@@ -51,7 +51,7 @@ def measure(name: str, seconds: float, solver: str) -> tuple[dict[str, tuple[flo
     modules = [
         module
         for key, module in list(sys.modules.items())
-        if key.startswith("wbc") and key != "wbc.kernels" and module is not None
+        if key.startswith("wbc") and key != "wbc.jit" and module is not None
     ]
     for module in modules:
         for attr, value in list(vars(module).items()):

@@ -37,7 +37,7 @@ import numpy as np
 
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import book_energy, tank_step, tank_tick
+from wbc.jit import kernel, warms
 from wbc.layout import Context
 from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
 
@@ -164,7 +164,7 @@ class EnergyTank(InequalityConstraint):
 
     def after_step(self, ctx: Context, info: object) -> None:
         """Book the energy of the step just taken (measured motion, applied torque):
-        ``ΔT = −(τᵀ Δq_a − ΔU + ΔV)`` (:func:`wbc.kernels.tank_step`)."""
+        ``ΔT = −(τᵀ Δq_a − ΔU + ΔV)`` (:func:`wbc.constraints.energy_tank.tank_step`)."""
         if self._last is None:
             return
         q_before, U = self._last
@@ -196,7 +196,7 @@ class EnergyTank(InequalityConstraint):
 
     def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
         """Book the springs' energy change since the last booking, start the
-        gate's tick and write the row (one call, :func:`wbc.kernels.tank_tick`).
+        gate's tick and write the row (one call, :func:`wbc.constraints.energy_tank.tank_tick`).
 
         The springs' energy and power are those of this tick, after the tasks
         added their costs (a stiffness or reference update gated by the tank
@@ -228,3 +228,135 @@ class EnergyTank(InequalityConstraint):
             self._book(delta)
             self.gate.new_tick()
         self._last = (state.q, state.potential_energy)  # q: the tick's own (read-only) copy
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def book_energy(books: np.ndarray, delta: float, maximum: float) -> float:
+    """Add ``delta`` [J] to the tank level ``books[0]``, capped at ``maximum``;
+    returns the energy spilled at the cap (:class:`wbc.constraints.EnergyTank`)."""
+    level = books[0] + delta
+    spilled = 0.0
+    if level > maximum:
+        spilled = level - maximum
+        level = maximum
+    books[0] = level
+    return spilled
+
+
+@kernel
+def tank_tick(
+    books: np.ndarray,
+    booked: np.ndarray,
+    V: float,
+    P: float,
+    maximum: float,
+    dt: float,
+    v: np.ndarray,
+    g: np.ndarray,
+    v_index: np.ndarray,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> float:
+    """One tick of :class:`wbc.constraints.EnergyTank`.
+
+    ``V`` [J] and ``P`` [W] are the springs' energy and power at this tick.
+    Books ``delta``, the
+    spring energy ``booked[0]`` at the last booking less ``V`` (which then
+    becomes ``booked[0]``), capped at ``maximum`` (:func:`book_energy`),
+    starts the gate's tick (nothing granted) and writes the tank row
+    (:func:`tank_row`) for the budget ``max(T − T_min − δ, 0) / dt`` less
+    ``P`` into ``C`` ``(1, n)``, ``lower`` and ``upper`` ``(1,)``
+    (``lower = −inf``). Returns the energy spilled at the cap.
+    """
+    delta = booked[0] - V
+    booked[0] = V
+    spilled = book_energy(books, delta, maximum)
+    books[3] = 0.0
+    budget = max(books[0] - books[1] - books[2], 0.0) / dt
+    lower[0] = -np.inf
+    upper[0] = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - P, C[0])
+    return spilled
+
+
+@kernel
+def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.ndarray) -> float:
+    """``τᵀ (q_a − q_a,before)``: the work of torques held over a step [J].
+
+    ``q_a = q[q_index]``, the actuated positions in actuator order, as ``tau``.
+    """
+    work = 0.0
+    for k in range(q_index.shape[0]):
+        i = q_index[k]
+        work += tau[k] * (q[i] - q_before[i])
+    return work
+
+
+@kernel
+def tank_step(
+    tau: np.ndarray,
+    q: np.ndarray,
+    q_before: np.ndarray,
+    q_index: np.ndarray,
+    potential_change: float,
+    spring_energy: float,
+    spring_energy_before: float,
+    books: np.ndarray,
+    maximum: float,
+) -> float:
+    """Book the step just taken into the tank level ``books[0]``
+    (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W − ΔU + ΔV)`` with
+    ``W`` = :func:`tank_work`, ``ΔU`` = ``potential_change`` and
+    ``ΔV = spring_energy − spring_energy_before``, capped at ``maximum``
+    (:func:`book_energy`); returns the energy spilled at the cap.
+    """
+    work = tank_work(tau, q, q_before, q_index) - potential_change
+    return book_energy(books, -(work + spring_energy - spring_energy_before), maximum)
+
+
+@kernel
+def tank_row(
+    v: np.ndarray,
+    g: np.ndarray,
+    v_index: np.ndarray,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    free: float,
+    row: np.ndarray,
+) -> float:
+    r"""The row ``v_aᵀ T_x x ≤ vᵀ g + free − v_aᵀ t₀`` of :class:`wbc.constraints.EnergyTank`.
+
+    ``τ = T_x x + t₀`` is the torque map and ``free`` the power the tank may
+    spend this tick beyond gravity compensation, ``budget − V̇``. Writes
+    ``v_aᵀ T_x`` into ``row`` ``(n,)`` and returns the right-hand side.
+    """
+    rhs = free
+    for i in range(v.shape[0]):
+        rhs += v[i] * g[i]
+    for j in range(row.shape[0]):
+        row[j] = 0.0
+    for k in range(v_index.shape[0]):
+        vk = v[v_index[k]]
+        rhs -= vk * tau_offset[k]
+        for j in range(row.shape[0]):
+            row[j] += vk * tau_matrix[k, j]
+    return rhs
+
+
+@warms
+def _warm_up() -> None:
+    z1 = np.zeros(6)
+    frozen = np.zeros(6)
+    frozen.flags.writeable = False
+    index = np.arange(6, dtype=np.int64)
+    books = np.array([1.0, 0.0, 0.0, 0.0])
+    tank_step(z1, frozen, frozen, index, 0.0, 0.0, 0.0, books.copy(), 1.0)
+    book_energy(books.copy(), 0.0, 1.0)
+    row = np.zeros((1, 12))
+    tank_tick(books.copy(), np.zeros(1), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],
+              np.zeros((3, 12)), z1[:3], row, z1[:1].copy(), z1[:1].copy())  # fmt: skip

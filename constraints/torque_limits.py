@@ -11,7 +11,7 @@ import numpy as np
 
 from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import torque_rows
+from wbc.jit import kernel, warms
 from wbc.layout import Context
 
 
@@ -41,10 +41,40 @@ class TorqueLimits(InequalityConstraint):
 
     def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
         """The torque map into ``C`` and the bounds, in one kernel call
-        (:func:`wbc.kernels.torque_rows`)."""
+        (:func:`wbc.constraints.torque_limits.torque_rows`)."""
         limits = ctx.state.robot.torque_limit if self.limits is None else self.limits
         if limits.shape != ctx.tau_offset.shape:
             raise ConfigurationError(
                 f"torque limits have shape {limits.shape}, expected {ctx.tau_offset.shape}"
             )
         torque_rows(limits, self.scale, ctx.tau_matrix, ctx.tau_offset, C, l, u)
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def torque_rows(
+    limits: np.ndarray,
+    scale: float,
+    tau_matrix: np.ndarray,
+    tau_offset: np.ndarray,
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> None:
+    """The rows ``−τ_max − t₀ ≤ T x ≤ τ_max − t₀`` with ``τ_max = scale · limits``
+    (:class:`wbc.constraints.TorqueLimits`): ``T`` into ``C``, the bounds into
+    ``lower``, ``upper``."""
+    for i in range(limits.shape[0]):
+        bound = scale * limits[i]
+        lower[i] = -bound - tau_offset[i]
+        upper[i] = bound - tau_offset[i]
+        for j in range(C.shape[1]):
+            C[i, j] = tau_matrix[i, j]
+
+
+@warms
+def _warm_up() -> None:
+    z1 = np.zeros(6)
+    torque_rows(z1, 1.0, np.zeros((6, 12)), z1, np.zeros((6, 12)), z1.copy(), z1.copy())

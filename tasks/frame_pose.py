@@ -37,9 +37,11 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
-from wbc.kernels import pad_pose as pad_pose_kernel
+from wbc.jit import kernel
 from wbc.layout import Context
+from wbc.linalg import add_least_squares
 from wbc.model import RobotModel
+from wbc.se3 import pose_error as pose_error_kernel
 from wbc.task import AccelerationTask, check_pose_reference, pose_error
 
 
@@ -187,7 +189,7 @@ class PadPose(AccelerationTask):
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """The cost ``½ ‖J q̈ + J̇v − a_des‖²_W`` in one kernel call
-        (:func:`wbc.kernels.pad_pose`, which writes the world-aligned Jacobian
+        (:func:`wbc.tasks.frame_pose.pad_pose`, which writes the world-aligned Jacobian
         into the task's own array on the way)."""
         if self._target is None:
             self.reset(ctx)
@@ -197,7 +199,7 @@ class PadPose(AccelerationTask):
         if self._J.shape != (6, nv):
             self._J = np.zeros((6, nv))
         T_pads, J_pads, v_pads, a_pads = ctx.state.pad_arrays
-        pad_pose_kernel(
+        pad_pose(
             T_pads,
             J_pads,
             v_pads,
@@ -213,3 +215,61 @@ class PadPose(AccelerationTask):
             H,
             g,
         )
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def pad_pose(
+    T_pads: np.ndarray,
+    J_pads: np.ndarray,
+    v_pads: np.ndarray,
+    a_pads: np.ndarray,
+    k: int,
+    target: np.ndarray,
+    target_velocity: np.ndarray,
+    target_acceleration: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    w: np.ndarray,
+    J: np.ndarray,
+    H: np.ndarray,
+    g: np.ndarray,
+) -> None:
+    r"""``½ ‖J q̈ + J̇v − a_des‖²_W`` of :class:`wbc.tasks.PadPose` added to ``H``, ``g``.
+
+    Pad ``k``'s world-aligned Jacobian ``J = diag(R, R) J_local`` is written
+    into ``J`` ``(6, nv)``, its drift is ``(R (a_v + ω × v), R a_ω)``
+    (:class:`wbc.state.PadKinematics`), and ``a_des = a_d − K e − D ė`` with
+    ``e`` :func:`pose_error` to ``target`` and ``ė = (R v, R ω) − ν_d``;
+    ``stiffness``, ``damping`` and the row weights ``w`` are ``(6,)``.
+    """
+    T, Jl, v, a = T_pads[k], J_pads[k], v_pads[k], a_pads[k]
+    nv = Jl.shape[1]
+    for r in range(3):
+        for c in range(nv):
+            J[r, c] = T[r, 0] * Jl[0, c] + T[r, 1] * Jl[1, c] + T[r, 2] * Jl[2, c]
+            J[3 + r, c] = T[r, 0] * Jl[3, c] + T[r, 1] * Jl[4, c] + T[r, 2] * Jl[5, c]
+    # ω × v (LOCAL), for the classical acceleration of the site
+    cx = v[4] * v[2] - v[5] * v[1]
+    cy = v[5] * v[0] - v[3] * v[2]
+    cz = v[3] * v[1] - v[4] * v[0]
+    local = np.empty(12)  # LOCAL twist and drift, then rotated
+    local[0], local[1], local[2] = v[0], v[1], v[2]
+    local[3], local[4], local[5] = v[3], v[4], v[5]
+    local[6], local[7], local[8] = a[0] + cx, a[1] + cy, a[2] + cz
+    local[9], local[10], local[11] = a[3], a[4], a[5]
+    world = np.empty(12)
+    for block in range(4):
+        o = 3 * block
+        for r in range(3):
+            world[o + r] = T[r, 0] * local[o] + T[r, 1] * local[o + 1] + T[r, 2] * local[o + 2]
+    e = np.empty(6)
+    pose_error_kernel(T, target, e)
+    residual = np.empty(6)  # a_des − J̇v
+    for i in range(6):
+        rate = world[i] - target_velocity[i]
+        spring = stiffness[i] * e[i] + damping[i] * rate
+        residual[i] = target_acceleration[i] - spring - world[6 + i]
+    add_least_squares(H, g, J, residual, w)

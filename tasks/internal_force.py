@@ -23,7 +23,7 @@ import numpy as np
 
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import internal_wrench_basis
-from wbc.kernels import add_block
+from wbc.jit import kernel, warms
 from wbc.layout import Context
 from wbc.task import Objective, Task
 
@@ -108,10 +108,40 @@ class InternalForce(Task):
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """Only the wrench block, with ``RᵀWR`` fixed while the grasp lasts
-        (:func:`wbc.kernels.add_block`); nothing with fewer than two contacts."""
+        (:func:`wbc.tasks.internal_force.add_block`); nothing with fewer than two contacts."""
         layout = ctx.layout
         if layout.n_contacts < 2:
             return
         self._update_rows(ctx)
         _, _, _, scale, _, RtWR, squeeze_row, w0 = self._rows
         add_block(H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def add_block(
+    H: np.ndarray,
+    g: np.ndarray,
+    start: int,
+    H_block: np.ndarray,
+    weight: float,
+    setpoint: np.ndarray,
+    scale: float,
+    g_block: np.ndarray,
+) -> None:
+    """``H[s:s+m, s:s+m] += H_block``, ``g[s:s+m] −= c · g_block`` in place
+    (``s = start``, ``c = weight · setpoint[0] · scale``)."""
+    scale = weight * setpoint[0] * scale
+    m = H_block.shape[0]
+    for a in range(m):
+        g[start + a] -= scale * g_block[a]
+        for b in range(m):
+            H[start + a, start + b] += H_block[a, b]
+
+
+@warms
+def _warm_up() -> None:
+    z1 = np.zeros(6)
+    add_block(np.zeros((6, 6)), z1.copy(), 0, np.eye(6), 1.0, z1[:1], 1.0, z1)

@@ -29,11 +29,22 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
-from wbc.kernels import object_impedance, quadratic_form, spring_energy
-from wbc.kernels import pose_error as pose_error_kernel
+from wbc.jit import kernel, warms
 from wbc.layout import Context
+from wbc.linalg import (
+    add_least_squares,
+    cholesky,
+    copy_matrix,
+    copy_vector,
+    matmul,
+    matvec,
+    quadratic_form,
+    symmetric_eigen_from,
+)
+from wbc.se3 import pose_error, se3_interpolate, se3_is_approx
+from wbc.se3 import pose_error as pose_error_kernel
 from wbc.state import State
-from wbc.tank import EnergyGate
+from wbc.tank import EnergyGate, gate_energy
 from wbc.task import AccelerationTask, check_pose_reference
 
 
@@ -198,7 +209,7 @@ class ObjectImpedance(AccelerationTask):
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """Advance the reference and the stiffness, then add the cost to ``H``, ``g``.
 
-        One kernel call (:func:`wbc.kernels.object_impedance`), on the
+        One kernel call (:func:`wbc.tasks.object_impedance.object_impedance`), on the
         closed-chain inertia of the tick (:attr:`wbc.state.State.object_inertia`):
 
         * the reference in force moves to the requested one as far as the
@@ -262,3 +273,167 @@ def _check_object(state: State) -> None:
 
 
 _NO_BOOKS = np.zeros(4)  # the books passed when no tank gates the task
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def impedance_terms(
+    K: np.ndarray,
+    Lambda: np.ndarray,
+    zeta: float,
+    e: np.ndarray,
+    e_dot: np.ndarray,
+    basis: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Damping of ratio ``ζ`` and the acceleration ``Λ⁻¹ (K e + D ė)``.
+
+    With ``Λ = L Lᵀ`` and ``L⁻¹ K L⁻ᵀ = W diag(ω²) Wᵀ``,
+    ``D = 2 ζ L W diag(ω) Wᵀ Lᵀ`` (double diagonalisation,
+    :func:`wbc.damping.damping_from_ratio`).
+
+    Args:
+        K: Stiffness, symmetric positive semi-definite, ``(n, n)``.
+        Lambda: Inertia, symmetric positive definite, ``(n, n)``.
+        zeta: Damping ratio ``ζ ≥ 0``.
+        e: Error ``(n,)``.
+        e_dot: Error rate ``(n,)``.
+        basis: Guess of ``W`` ``(n, n)``, orthonormal (the identity, or the
+            ``W`` of the previous control tick: ``Λ`` and ``K`` change
+            little between ticks, so the eigen-decomposition starts almost
+            done, :func:`symmetric_eigen_from`); overwritten with ``W``.
+
+    Returns:
+        ``(D, Λ⁻¹ (K e + D ė))``.
+    """
+    n = K.shape[0]
+    L = cholesky(Lambda)
+    Li = np.zeros((n, n))  # L⁻¹ by forward substitution (L is lower triangular)
+    for c in range(n):
+        for i in range(n):
+            s = 1.0 if i == c else 0.0
+            for k in range(i):
+                s -= L[i, k] * Li[k, c]
+            Li[i, c] = s / L[i, i]
+    K_tilde = matmul(matmul(Li, K), Li.T)
+    omega2 = symmetric_eigen_from(0.5 * (K_tilde + K_tilde.T), basis)
+    LW = matmul(L, basis)
+    scale = 2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0))
+    D = matmul(LW * scale, LW.T)
+    D = 0.5 * (D + D.T)
+    wrench = matvec(K, e) + matvec(D, e_dot)
+    return D, matvec(Li.T, matvec(Li, wrench))
+
+
+@kernel
+def spring_energy(T: np.ndarray, T_target: np.ndarray, K: np.ndarray) -> float:
+    """``½ eᵀ K e`` of the pose error ``e`` of ``T`` to ``T_target`` (:func:`pose_error`)."""
+    e = np.empty(6)
+    pose_error(T, T_target, e)
+    return 0.5 * quadratic_form(K, e, e)
+
+
+@kernel
+def object_impedance(
+    T_object: np.ndarray,
+    v_object: np.ndarray,
+    J_object: np.ndarray,
+    Lambda: np.ndarray,
+    target: np.ndarray,
+    requested: np.ndarray,
+    target_velocity: np.ndarray,
+    target_acceleration: np.ndarray,
+    K: np.ndarray,
+    K_target: np.ndarray,
+    stiffness_step: float,
+    zeta: float,
+    weights: np.ndarray,
+    books: np.ndarray,
+    gated: bool,
+    H: np.ndarray,
+    g: np.ndarray,
+    e: np.ndarray,
+    D: np.ndarray,
+    basis: np.ndarray,
+    r: np.ndarray,
+    terms: np.ndarray,
+) -> None:
+    r"""One tick of :class:`wbc.tasks.ObjectImpedance`, its cost added to ``H``, ``g``.
+
+    In order: move ``target`` toward ``requested`` as far as the tank pays
+    (``gated``; the granted share is the reference rate), move ``K`` toward
+    ``K_target`` by at most ``stiffness_step`` per entry, gated the same way
+    (if ``terms[1]`` is 0: ``K`` had not reached ``K_target``, or a new one was
+    asked for), then the pose error ``e``, the damping ``D`` of ratio ``ζ``
+    (:func:`impedance_terms`) and ``½‖J_o q̈ + J̇_o v − ν̇_des‖²_W`` with
+    ``ν̇_des = r a_d − Λ⁻¹(K e + D ė)``, ``ė = ν − r ν_d``. ``target``, ``K``,
+    ``books``, ``H``, ``g``, ``e`` and ``D`` are updated in place, and
+    ``basis``, the eigenvectors of the damping design, warm-starts it
+    (:func:`impedance_terms`).
+
+    ``ν̇_des − J̇_o v`` is written into ``r`` ``(6,)``, and into ``terms``
+    ``(4,)``: the reference rate, whether ``K`` has reached ``K_target``
+    (1 or 0), the spring energy ``½ eᵀKe`` and the spring power ``eᵀKė``,
+    with the ``K``, ``e`` and ``ė`` of the tick (the energy tank's kernel
+    reads the last two, :func:`tank_tick`).
+    """
+    rate = 1.0
+    pose_error(T_object, target, e)
+    if gated and not se3_is_approx(requested, target, 1e-12):
+        e_new = np.empty(6)
+        pose_error(T_object, requested, e_new)
+        rate = gate_energy(books, 0.5 * (quadratic_form(K, e_new, e_new) - quadratic_form(K, e, e)))
+        if rate == 1.0:  # the whole step is paid for
+            copy_matrix(requested, target)
+            copy_vector(e_new, e)
+        else:
+            se3_interpolate(target.copy(), requested, rate, target)
+            pose_error(T_object, target, e)
+    ramp = terms[1] == 0.0  # K had not reached K_target at the last tick, or it changed
+    reached = not ramp
+    if ramp:
+        reached = True
+        for i in range(6):
+            for j in range(6):
+                if K[i, j] != K_target[i, j]:
+                    reached = False
+        if not reached:
+            dK = np.empty((6, 6))
+            for i in range(6):
+                for j in range(6):
+                    dK[i, j] = min(max(K_target[i, j] - K[i, j], -stiffness_step), stiffness_step)
+            if gated:
+                dK *= gate_energy(books, 0.5 * quadratic_form(dK, e, e))
+            K_new = K + dK
+            for i in range(6):
+                for j in range(6):
+                    K[i, j] = 0.5 * (K_new[i, j] + K_new[j, i])
+    e_dot = v_object - rate * target_velocity
+    D_new, acceleration = impedance_terms(K, Lambda, zeta, e, e_dot, basis)
+    copy_matrix(D_new, D)
+    vx, vy, vz = v_object[0], v_object[1], v_object[2]
+    wx, wy, wz = v_object[3], v_object[4], v_object[5]
+    for i in range(6):
+        r[i] = rate * target_acceleration[i] - acceleration[i]
+    r[0] -= wy * vz - wz * vy  # − J̇_o v = −(ω × ṗ, 0)
+    r[1] -= wz * vx - wx * vz
+    r[2] -= wx * vy - wy * vx
+    add_least_squares(H, g, J_object, r, weights)
+    terms[0] = rate
+    terms[1] = 1.0 if reached else 0.0
+    terms[2] = 0.5 * quadratic_form(K, e, e)
+    terms[3] = quadratic_form(K, e, e_dot)
+
+
+@warms
+def _warm_up() -> None:
+    z1, e, T = np.zeros(6), np.eye(6), np.eye(4)
+    H, g = np.zeros((12, 12)), np.zeros(12)
+    books = np.array([1.0, 0.0, 0.0, 0.0])
+    object_impedance(
+        T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
+        1.0, 1.0, z1 + 1.0, books, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(),
+        np.zeros(4),
+    )  # fmt: skip
+    spring_energy(T, T, e)

@@ -18,9 +18,9 @@ import numpy as np
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
-from wbc.kernels import null_space_projector
-from wbc.kernels import posture as posture_kernel
+from wbc.jit import kernel, warms
 from wbc.layout import Context
+from wbc.linalg import null_space_projector, null_space_projector_into
 from wbc.task import AccelerationTask, Objective, Task, add_objective, cached_vector
 
 
@@ -122,7 +122,7 @@ class Posture(Task):
         return Objective(A, N @ qdd_des, self.weight)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
-        """The cost in one kernel call (:func:`wbc.kernels.posture`).
+        """The cost in one kernel call (:func:`wbc.tasks.posture.posture`).
 
         ``N`` is symmetric and idempotent (``NᵀN = N``): ``H_qq += w N``,
         ``g_q −= w N q̈_des``. With a weight per joint, or if the Jacobians
@@ -135,7 +135,7 @@ class Posture(Task):
         weight = self.weight
         if isinstance(weight, (float, int)):  # a scalar (check_weight makes it a float)
             robot = ctx.state.robot
-            added = posture_kernel(
+            added = posture(
                 self._constrained_jacobian(ctx),
                 ctx.state.q,
                 ctx.state.v,
@@ -152,3 +152,61 @@ class Posture(Task):
                 return
         A, b, w = self.compute(ctx)
         add_objective(H, g, A, b, w, self.name)
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def posture(
+    J: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    q_index: np.ndarray,
+    v_index: np.ndarray,
+    target: np.ndarray,
+    stiffness: np.ndarray,
+    zeta: float,
+    weight: float,
+    H: np.ndarray,
+    g: np.ndarray,
+) -> bool:
+    r"""``½ w ‖N (q̈ − q̈_des)‖²`` of :class:`wbc.tasks.Posture` added to ``H``, ``g``.
+
+    ``N = I − Jᵀ(JJᵀ)⁻¹J`` (:func:`null_space_projector`) is symmetric and
+    idempotent, so the cost adds ``w N`` to ``H`` and ``−w N q̈_des`` to ``g``;
+    ``q̈_des`` is ``−K (q − q₀) − 2ζ√K q̇`` on the actuated velocities
+    ``v_index`` (positions ``q_index``), zero elsewhere.
+
+    Returns:
+        False (with ``H``, ``g`` untouched) if ``J`` has lost row rank, else True.
+    """
+    nv = v.shape[0]
+    if J.shape[0] == 0:
+        N = np.eye(nv)
+    else:
+        N = np.zeros((nv, nv))
+        if not null_space_projector_into(J, N):
+            return False
+    qdd = np.zeros(nv)
+    for k in range(v_index.shape[0]):
+        kk = stiffness[k]
+        i = v_index[k]
+        qdd[i] = -kk * (q[q_index[k]] - target[k]) - 2.0 * zeta * np.sqrt(kk) * v[i]
+    for a in range(nv):
+        s = 0.0
+        for b in range(nv):
+            H[a, b] += weight * N[a, b]
+            s += N[a, b] * qdd[b]
+        g[a] -= weight * s
+    return True
+
+
+@warms
+def _warm_up() -> None:
+    z1, e = np.zeros(6), np.eye(6)
+    frozen = np.zeros(6)
+    frozen.flags.writeable = False
+    index = np.arange(3, dtype=np.int64)
+    H, g = np.zeros((12, 12)), np.zeros(12)
+    posture(e[:3].copy(), frozen, frozen, index, index, z1[:3], z1[:3], 1.0, 1.0, H, g)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from wbc.exceptions import ConfigurationError
-from wbc.kernels import add_regularization
+from wbc.jit import kernel, warms
 from wbc.layout import Context
 from wbc.task import Objective, Task
 
@@ -42,6 +42,46 @@ class Regularization(Task):
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """The diagonal on ``x``, plus ``w_τ ‖T x + t₀‖²`` through the torque map,
-        in one kernel call (:func:`wbc.kernels.add_regularization`)."""
+        in one kernel call (:func:`wbc.tasks.regularization.add_regularization`)."""
         w_q, w_l, w_t = self.weights
         add_regularization(H, g, ctx.layout.nv, w_q, w_l, w_t, ctx.tau_matrix, ctx.tau_offset)
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def add_regularization(
+    H: np.ndarray,
+    g: np.ndarray,
+    nv: int,
+    w_acceleration: float,
+    w_wrench: float,
+    w_torque: float,
+    T: np.ndarray,
+    t0: np.ndarray,
+) -> None:
+    """Add ``½ (w_q ‖q̈‖² + w_λ ‖λ‖² + w_τ ‖T x + t₀‖²)`` to the cost, in place.
+
+    ``x = (q̈, λ)`` with ``q̈`` its first ``nv`` entries
+    (:class:`wbc.tasks.Regularization`).
+    """
+    n = H.shape[0]
+    for i in range(n):
+        H[i, i] += w_acceleration if i < nv else w_wrench
+    if w_torque == 0.0:
+        return
+    for r in range(T.shape[0]):
+        for a in range(n):
+            wa = w_torque * T[r, a]
+            if wa == 0.0:
+                continue
+            g[a] += wa * t0[r]
+            for b in range(n):
+                H[a, b] += wa * T[r, b]
+
+
+@warms
+def _warm_up() -> None:
+    z1 = np.zeros(6)
+    add_regularization(np.zeros((6, 6)), z1.copy(), 3, 1.0, 1.0, 1.0, np.eye(6), z1)

@@ -1,16 +1,17 @@
-"""The compiled kernels of wbc.kernels and wbc.solvers against their NumPy definitions."""
+"""The compiled kernels (wbc.jit) against their NumPy definitions."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from wbc import kernels
+from wbc import controller, formulation, linalg, se3, tank, terms
 from wbc.damping import damping_from_ratio
 from wbc.qp import QuadraticProgram
 from wbc.solvers import kkt_residuals
 from wbc.solvers.base import bound_scale, kkt_residuals_kernel
 from wbc.solvers.osqp_ import OUTSIDE, REFUSED, WRITTEN, sparse_values
+from wbc.tasks import object_impedance, posture
 
 
 def spd(rng: np.random.Generator, n: int, floor: float = 0.1) -> np.ndarray:
@@ -24,14 +25,14 @@ def test_closed_chain_inertia_is_the_object_block_of_the_inverse() -> None:
     J = rng.normal(size=(18, 20))
     expected = np.linalg.inv(J @ np.linalg.solve(M, J.T))[-6:, -6:]
     out = np.empty((6, 6))
-    kernels.closed_chain_inertia(M, J, out)
+    terms.closed_chain_inertia(M, J, out)
     np.testing.assert_allclose(out, expected, rtol=1e-9)
 
 
 def test_closed_chain_inertia_rejects_an_indefinite_inertia() -> None:
     M = -np.eye(8)
     with pytest.raises(np.linalg.LinAlgError):
-        kernels.closed_chain_inertia(M, np.eye(8)[:6], np.empty((6, 6)))
+        terms.closed_chain_inertia(M, np.eye(8)[:6], np.empty((6, 6)))
 
 
 def test_closed_chain_inertia_rejects_jacobians_that_lost_rank() -> None:
@@ -39,7 +40,7 @@ def test_closed_chain_inertia_rejects_jacobians_that_lost_rank() -> None:
     J = rng.normal(size=(18, 20))
     J[3] = J[1]  # a contact row repeated: J M⁻¹ Jᵀ is singular up to round-off
     with pytest.raises(np.linalg.LinAlgError, match="rank loss"):
-        kernels.closed_chain_inertia(spd(rng, 20), J, np.empty((6, 6)))
+        terms.closed_chain_inertia(spd(rng, 20), J, np.empty((6, 6)))
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.3, 1.0])
@@ -49,14 +50,14 @@ def test_impedance_terms_match_the_damping_design(zeta: float) -> None:
     Lambda = spd(rng, 6, 1.0)
     e, e_dot = rng.normal(size=6), rng.normal(size=6)
     basis = np.eye(6)
-    D, acc = kernels.impedance_terms(K, Lambda, zeta, e, e_dot, basis)
+    D, acc = object_impedance.impedance_terms(K, Lambda, zeta, e, e_dot, basis)
     D_ref = damping_from_ratio(K, Lambda, zeta)
     np.testing.assert_allclose(D, D_ref, rtol=0, atol=1e-9 * np.abs(K).max())
     np.testing.assert_allclose(acc, np.linalg.solve(Lambda, K @ e + D_ref @ e_dot), rtol=1e-8)
     # the next tick starts from these eigenvectors: same design, to round-off
     Lambda_next = Lambda + 1e-3 * spd(rng, 6, 1.0)
-    D_warm, acc_warm = kernels.impedance_terms(K, Lambda_next, zeta, e, e_dot, basis)
-    D_cold, acc_cold = kernels.impedance_terms(K, Lambda_next, zeta, e, e_dot, np.eye(6))
+    D_warm, acc_warm = object_impedance.impedance_terms(K, Lambda_next, zeta, e, e_dot, basis)
+    D_cold, acc_cold = object_impedance.impedance_terms(K, Lambda_next, zeta, e, e_dot, np.eye(6))
     np.testing.assert_allclose(D_warm, D_cold, rtol=0, atol=1e-12 * np.abs(K).max())
     np.testing.assert_allclose(acc_warm, acc_cold, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(D_warm, damping_from_ratio(K, Lambda_next, zeta), atol=1e-9 * 1e3)
@@ -65,11 +66,11 @@ def test_impedance_terms_match_the_damping_design(zeta: float) -> None:
 def test_null_space_projector() -> None:
     rng = np.random.default_rng(2)
     J = rng.normal(size=(12, 20))
-    N = kernels.null_space_projector(J)
+    N = linalg.null_space_projector(J)
     np.testing.assert_allclose(N, np.eye(20) - np.linalg.pinv(J) @ J, atol=1e-12)
     np.testing.assert_allclose(J @ N, 0.0, atol=1e-12)
     with pytest.raises(np.linalg.LinAlgError):
-        kernels.null_space_projector(np.vstack([J, J[:1]]))  # rank deficient
+        linalg.null_space_projector(np.vstack([J, J[:1]]))  # rank deficient
 
 
 def test_kkt_residuals_kernel_matches_the_formula() -> None:
@@ -111,7 +112,7 @@ def test_contact_terms_match_pinocchio_algebra() -> None:
     J_contact, J_pad = rng.normal(size=(6, 20)), rng.normal(size=(6, 20))
     v_pad, a_pad, v_obj = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6)
     J, velocity, drift = np.empty((6, 20)), np.empty(6), np.empty(6)
-    kernels.contact_terms(Ad_inv, Ad_co, J_contact, J_pad, v_pad, a_pad, v_obj, J, velocity, drift)
+    terms.contact_terms(Ad_inv, Ad_co, J_contact, J_pad, v_pad, a_pad, v_obj, J, velocity, drift)
     v_p = Ad_inv @ v_pad
     nu = Ad_co @ v_obj - v_p
     np.testing.assert_allclose(J, J_contact - Ad_inv @ J_pad, rtol=1e-14)
@@ -128,10 +129,10 @@ def test_bound_scale() -> None:
 
 def test_all_finite() -> None:
     q, v = np.zeros(7), np.ones(6)
-    assert kernels.all_finite(q, v)
+    assert linalg.all_finite(q, v)
     for bad in (np.nan, np.inf, -np.inf):
         v[2] = bad
-        assert not kernels.all_finite(q, v) and not kernels.all_finite(v, q)
+        assert not linalg.all_finite(q, v) and not linalg.all_finite(v, q)
 
 
 def test_dynamics_rows() -> None:
@@ -139,7 +140,7 @@ def test_dynamics_rows() -> None:
     M, h, J = rng.normal(size=(20, 20)), rng.normal(size=20), rng.normal(size=(12, 20))
     rows = np.array([3, 0, 19])
     out, offset = np.full((4, 32), 7.0), np.full(4, 7.0)
-    kernels.dynamics_rows(M, h, J, rows, -1.0, out, offset)
+    formulation.dynamics_rows(M, h, J, rows, -1.0, out, offset)
     np.testing.assert_array_equal(out[:3, :20], M[rows])
     np.testing.assert_array_equal(out[:3, 20:], -J[:, rows].T)
     np.testing.assert_array_equal(offset[:3], -h[rows])
@@ -147,15 +148,14 @@ def test_dynamics_rows() -> None:
 
 
 WARM_UP_PROBE = """
-import json
-from wbc import kernels
+import json, sys
 from wbc.scenario import load_scenario, simulate
-from wbc.solvers import base, osqp_, shortcut
 
 scenario = load_scenario("lift")()
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
-modules = [kernels, base, osqp_, shortcut]  # every module that defines kernels
-names = [(m, n) for m in modules for n in dir(m) if hasattr(getattr(m, n), "signatures")]
+# every kernel of every wbc module loaded by now
+names = [(m, n) for key, m in list(sys.modules.items()) if key.startswith("wbc") and m
+         for n in dir(m) if hasattr(getattr(m, n), "signatures")]
 def signatures():
     return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}
 before = signatures()
@@ -184,12 +184,12 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
 def test_clip_torques() -> None:
     limit = np.array([1.0, 2.0, 3.0])
     out = np.empty(3)
-    finite, excess = kernels.clip_torques(np.array([0.5, -2.5, 3.0]), limit, out)
+    finite, excess = controller.clip_torques(np.array([0.5, -2.5, 3.0]), limit, out)
     assert finite and excess == pytest.approx(0.5)
     np.testing.assert_array_equal(out, [0.5, -2.0, 3.0])
-    finite, excess = kernels.clip_torques(np.array([0.1, 0.2, 0.3]), limit, out)
+    finite, excess = controller.clip_torques(np.array([0.1, 0.2, 0.3]), limit, out)
     assert finite and excess == pytest.approx(-0.9)
-    finite, _ = kernels.clip_torques(np.array([0.0, np.nan, 0.0]), limit, out)
+    finite, _ = controller.clip_torques(np.array([0.0, np.nan, 0.0]), limit, out)
     assert not finite
 
 
@@ -205,7 +205,7 @@ def test_log3_matches_pinocchio(angle: float) -> None:
         axis = rng.normal(size=3)
         R = pin.exp3(angle * axis / np.linalg.norm(axis))
         out = np.empty(3)
-        kernels.log3(R, out)
+        se3.log3(R, out)
         np.testing.assert_allclose(pin.exp3(out), R, rtol=0, atol=1e-14)
         assert np.linalg.norm(out) <= np.pi + 1e-12
         if angle < np.pi - 1e-3:  # at π, ω and −ω are the same rotation
@@ -221,7 +221,7 @@ def test_pose_error_kernel_matches_the_definition() -> None:
     for _ in range(10):
         T, T_d = (pin.exp6(pin.Motion(rng.normal(size=6))) for _ in range(2))
         out = np.empty(6)
-        kernels.pose_error(T.homogeneous, T_d.homogeneous, out)
+        se3.pose_error(T.homogeneous, T_d.homogeneous, out)
         np.testing.assert_allclose(out[:3], T.translation - T_d.translation, atol=1e-15)
         np.testing.assert_allclose(out[3:], pin.log3(T.rotation @ T_d.rotation.T), atol=1e-13)
 
@@ -250,19 +250,19 @@ def test_se3_log_exp_and_interpolation_match_pinocchio(angle: float) -> None:
         w = angle * axis / np.linalg.norm(axis)
         xi = np.concatenate([rng.normal(size=3), w])
         T = np.empty((4, 4))
-        kernels.se3_exp(xi, T)
+        se3.se3_exp(xi, T)
         np.testing.assert_allclose(T, exp_series(xi), rtol=0, atol=2e-14)
         # Pinocchio's closed forms lose ~1e-13 to cancellation near 1e-3 rad
         np.testing.assert_allclose(T, pin.exp6(pin.Motion(xi)).homogeneous, rtol=0, atol=1e-12)
         out = np.empty(6)
-        kernels.se3_log(T, out)
+        se3.se3_log(T, out)
         np.testing.assert_allclose(out, pin.log6(pin.SE3(T)).vector, rtol=0, atol=1e-10)
         np.testing.assert_allclose(out, xi, rtol=0, atol=1e-12)
         T0 = pin.exp6(pin.Motion(rng.normal(size=6)))
         T1 = T0 * pin.SE3(T)
         for f in (0.0, 0.25, 1.0):
             mid = np.empty((4, 4))
-            kernels.se3_interpolate(T0.homogeneous, T1.homogeneous, f, mid)
+            se3.se3_interpolate(T0.homogeneous, T1.homogeneous, f, mid)
             expected = T0 * pin.exp6(f * pin.log6(T0.actInv(T1)))
             np.testing.assert_allclose(mid, expected.homogeneous, rtol=0, atol=1e-12)
 
@@ -279,21 +279,19 @@ def test_se3_is_approx_matches_pinocchio() -> None:
         (T * pin.exp6(pin.Motion(np.full(6, 1e-9))), 1e-6),
         (origin, 1e-12),
     ]:
-        assert kernels.se3_is_approx(T.homogeneous, other.homogeneous, prec) == T.isApprox(
-            other, prec
-        )
-    assert kernels.se3_is_approx(origin.homogeneous, origin.homogeneous, 1e-12)
+        assert se3.se3_is_approx(T.homogeneous, other.homogeneous, prec) == T.isApprox(other, prec)
+    assert se3.se3_is_approx(origin.homogeneous, origin.homogeneous, 1e-12)
 
 
 def test_gate_energy_grants_what_the_tank_holds_above_its_floor() -> None:
     books = np.array([1.0, 0.1, 0.01, 0.0])  # level, floor, margin, granted
-    assert kernels.gate_energy(books, -1.0) == 1.0 and kernels.gate_energy(books, 0.0) == 1.0
-    assert kernels.gate_energy(books, 0.5) == 1.0
+    assert tank.gate_energy(books, -1.0) == 1.0 and tank.gate_energy(books, 0.0) == 1.0
+    assert tank.gate_energy(books, 0.5) == 1.0
     assert books[3] == 0.5
     # 1.0 − 0.5 − 0.1 − 2·0.01 = 0.38 left
-    assert kernels.gate_energy(books, 0.76) == pytest.approx(0.5)
+    assert tank.gate_energy(books, 0.76) == pytest.approx(0.5)
     assert books[3] == pytest.approx(0.88)
-    assert kernels.gate_energy(books, 1.0) == 0.0
+    assert tank.gate_energy(books, 1.0) == 0.0
 
 
 def test_posture_kernel_adds_the_projected_objective() -> None:
@@ -307,7 +305,7 @@ def test_posture_kernel_adds_the_projected_objective() -> None:
     zeta, w = 0.7, 0.3
     H, g = spd(rng, nv), rng.normal(size=nv)
     H0, g0 = H.copy(), g.copy()
-    kernels.posture(J, q, v, q_index, v_index, target, stiffness, zeta, w, H, g)
+    posture.posture(J, q, v, q_index, v_index, target, stiffness, zeta, w, H, g)
     N = np.eye(nv) - np.linalg.pinv(J) @ J
     qdd = np.zeros(nv)
     qdd[v_index] = -stiffness * (q[q_index] - target) - 2 * zeta * np.sqrt(stiffness) * v[v_index]
@@ -322,12 +320,12 @@ def test_symmetric_eigen_matches_lapack(seed: int) -> None:
     for n, scale in [(6, 1.0), (6, 1e4), (3, 1e-3), (1, 2.0)]:
         X = rng.normal(size=(n, n)) * scale
         A = X + X.T
-        w, V = kernels.symmetric_eigen(A)
+        w, V = linalg.symmetric_eigen(A)
         np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), rtol=0, atol=1e-13 * scale)
         np.testing.assert_allclose(V.T @ V, np.eye(n), rtol=0, atol=1e-14)
         np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, rtol=0, atol=1e-13 * scale)
     # repeated eigenvalues (an isotropic stiffness in an isotropic inertia)
-    w, V = kernels.symmetric_eigen(np.diag([5.0, 5.0, 5.0, 1.0, 1.0, 1.0]))
+    w, V = linalg.symmetric_eigen(np.diag([5.0, 5.0, 5.0, 1.0, 1.0, 1.0]))
     np.testing.assert_array_equal(np.sort(w), [1.0, 1.0, 1.0, 5.0, 5.0, 5.0])
 
 
@@ -338,11 +336,11 @@ def test_symmetric_eigen_from_a_guess(seed: int) -> None:
     rng = np.random.default_rng(200 + seed)
     X = rng.normal(size=(6, 6))
     A = X + X.T
-    _, V_near = kernels.symmetric_eigen(A + 1e-4 * (X @ X.T))
+    _, V_near = linalg.symmetric_eigen(A + 1e-4 * (X @ X.T))
     Q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
     for guess in (V_near, Q, V_near + 1e-6 * rng.normal(size=(6, 6))):
         V = guess.copy()
-        w = kernels.symmetric_eigen_from(A, V)
+        w = linalg.symmetric_eigen_from(A, V)
         np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), rtol=0, atol=1e-13)
         np.testing.assert_allclose(V.T @ V, np.eye(6), rtol=0, atol=1e-14)
         np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, rtol=0, atol=1e-13)
@@ -391,5 +389,5 @@ def test_sparse_values_gather_in_csc_order_and_flag_entries_outside_the_pattern(
 
 def test_largest_ratio() -> None:
     tau, limit = np.array([3.0, -12.0, 0.5]), np.array([10.0, 20.0, 1.0])
-    assert kernels.largest_ratio(tau, limit) == pytest.approx(np.max(np.abs(tau) / limit))
-    assert kernels.largest_ratio(np.zeros(0), np.zeros(0)) == -np.inf
+    assert linalg.largest_ratio(tau, limit) == pytest.approx(np.max(np.abs(tau) / limit))
+    assert linalg.largest_ratio(np.zeros(0), np.zeros(0)) == -np.inf

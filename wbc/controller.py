@@ -20,7 +20,7 @@ import numpy as np
 from .constraint import Constraint
 from .exceptions import ConfigurationError, NoSolutionFound, WbcError
 from .formulation import Assembly, Formulation
-from .kernels import clip_torques, warm_up
+from .jit import kernel, warm_up, warms
 from .model import RobotModel
 from .solvers import Solver, SolverResult, make_solver
 from .state import State
@@ -246,3 +246,31 @@ class QPController(Controller):
             self._hooks = (key, hooks)
         for item in self._hooks[1]:
             item.after_step(ctx, self.info)
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def clip_torques(tau: np.ndarray, limit: np.ndarray, out: np.ndarray) -> tuple[bool, float]:
+    """Clip ``tau`` to ``±limit`` into ``out``; whether ``tau`` is finite, and its excess.
+
+    Returns:
+        ``(finite, excess)`` with ``excess = max_i (|τ_i| − τ_max,i)`` (negative
+        when every torque is within its limit); ``out`` is only meaningful
+        when ``finite``.
+    """
+    excess = -np.inf
+    for i in range(tau.shape[0]):
+        t = tau[i]
+        if not np.isfinite(t):
+            return False, np.nan
+        excess = max(excess, abs(t) - limit[i])
+        out[i] = min(max(t, -limit[i]), limit[i])
+    return True, excess
+
+
+@warms
+def _warm_up() -> None:
+    z1 = np.zeros(6)
+    clip_torques(z1, z1, z1.copy())

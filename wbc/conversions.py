@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .kernels import state_from_mujoco
+from .jit import kernel, warms
 
 
 def quat_wxyz_to_xyzw(quat: np.ndarray) -> np.ndarray:
@@ -160,3 +160,59 @@ class CoordinateMap:
             T[a : a + 3, i : i + 3] = self.object_rotation(q)
             T[a + 3 : a + 6, i + 3 : i + 6] = np.eye(3)
         return T
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def state_from_mujoco(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    joint_qpos_mj: np.ndarray,
+    joint_dof_mj: np.ndarray,
+    joint_q_pin: np.ndarray,
+    joint_v_pin: np.ndarray,
+    object_qpos_mj: int,
+    object_dof_mj: int,
+    object_q_pin: int,
+    object_v_pin: int,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> None:
+    """Pinocchio ``q``, ``v`` from MuJoCo ``qpos``, ``qvel`` (see :mod:`wbc.conversions`).
+
+    The object's quaternion goes from ``(w, x, y, z)`` to ``(x, y, z, w)`` and
+    its linear velocity from the world frame to the body frame
+    (``v_pin = Rᵀ v_mj``); its angular velocity is in the body frame in both.
+    No object when ``object_qpos_mj < 0``.
+    """
+    for k in range(joint_qpos_mj.shape[0]):
+        q[joint_q_pin[k]] = qpos[joint_qpos_mj[k]]
+        v[joint_v_pin[k]] = qvel[joint_dof_mj[k]]
+    if object_qpos_mj < 0:
+        return
+    a, i = object_qpos_mj, object_q_pin
+    w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    for j in range(3):
+        q[i + j] = qpos[a + j]
+    q[i + 3], q[i + 4], q[i + 5], q[i + 6] = qpos[a + 4], qpos[a + 5], qpos[a + 6], qpos[a + 3]
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    d, i = object_dof_mj, object_v_pin
+    for r in range(3):
+        v[i + r] = R[0, r] * qvel[d] + R[1, r] * qvel[d + 1] + R[2, r] * qvel[d + 2]
+        v[i + 3 + r] = qvel[d + 3 + r]
+
+
+@warms
+def _warm_up() -> None:
+    qpos = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # an object at rest, unit quaternion
+    none = np.arange(0, dtype=np.int64)
+    state_from_mujoco(
+        qpos, np.zeros(6), none, none, none, none, 0, 0, 0, 0, np.zeros(7), np.zeros(6)
+    )

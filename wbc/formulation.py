@@ -27,7 +27,7 @@ import numpy as np
 
 from .constraint import Constraint, Equality, Inequality, InequalityConstraint
 from .exceptions import ConfigurationError
-from .kernels import dynamics_rows, equality_rows, reset_cost
+from .jit import kernel, warms
 from .layout import Context, Layout
 from .qp import QuadraticProgram
 from .state import State
@@ -136,7 +136,7 @@ class Formulation:
 
     def _write_equalities(self, ctx: Context, A: np.ndarray, b: np.ndarray) -> None:
         """Write the dynamics and no-slip rows into ``A``, ``b``
-        (:func:`wbc.kernels.equality_rows`).
+        (:func:`wbc.formulation.equality_rows`).
 
         Every entry of the dynamics rows is written; the no-slip rows' ``λ``
         columns are not (they are zero: the caller zeroes them once).
@@ -307,3 +307,111 @@ class _Buffers:
                 self.views.append((self.C[rows], self.l[rows], self.u[rows]))
         self.blocks: list[RowBlock] = [*own_blocks, *eq_blocks, *in_blocks]
         self.rows_key = key
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def dynamics_rows(
+    M: np.ndarray,
+    h: np.ndarray,
+    J_contacts: np.ndarray,
+    rows: np.ndarray,
+    sign: float,
+    out: np.ndarray,
+    offset: np.ndarray,
+) -> None:
+    """Rows ``i`` of ``M q̈ + h − J_cᵀ λ``, affine in ``x = (q̈, λ)`` (:mod:`wbc.formulation`).
+
+    Row ``r`` of ``out`` is ``[M_i, −(J_cᵀ)_i]`` and ``offset[r] = sign · h_i``
+    for ``i = rows[r]``: with ``sign = 1`` the torque map of the actuated rows
+    (``τ = out x + offset``), with ``sign = −1`` the unactuated rows
+    ``out x = offset``.
+
+    Args:
+        M: Joint-space inertia ``(nv, nv)``.
+        h: Nonlinear effects ``(nv,)``.
+        J_contacts: Stacked contact Jacobians ``(6 k, nv)``.
+        rows: Velocity indices ``(m,)``.
+        sign: ``±1``.
+        out: Written, first ``m`` rows of ``(≥ m, nv + 6 k)``.
+        offset: Written, first ``m`` entries.
+    """
+    nv, m = M.shape[0], J_contacts.shape[0]
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        for j in range(nv):
+            out[r, j] = M[i, j]
+        for j in range(m):
+            out[r, nv + j] = -J_contacts[j, i]
+        offset[r] = sign * h[i]
+
+
+@kernel
+def grasp_rows(
+    J_contacts: np.ndarray,
+    drift: np.ndarray,
+    velocity: np.ndarray,
+    error: np.ndarray,
+    damping: float,
+    stiffness: float,
+    out: np.ndarray,
+    rhs: np.ndarray,
+) -> None:
+    """No-slip rows ``J_c q̈ = −J̇_c v − K_d J_c v − K_p e`` (:mod:`wbc.formulation`).
+
+    Writes ``J_c`` into the first ``nv`` columns of ``out`` ``(6 k, ≥ nv)``
+    (the other columns are left as they are) and the right-hand side into
+    ``rhs`` ``(6 k,)``.
+    """
+    m, nv = J_contacts.shape
+    for i in range(m):
+        for j in range(nv):
+            out[i, j] = J_contacts[i, j]
+        rhs[i] = -drift[i] - damping * velocity[i] - stiffness * error[i]
+
+
+@kernel
+def equality_rows(
+    M: np.ndarray,
+    h: np.ndarray,
+    J_contacts: np.ndarray,
+    unactuated: np.ndarray,
+    drift: np.ndarray,
+    velocity: np.ndarray,
+    error: np.ndarray,
+    damping: float,
+    stiffness: float,
+    A: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """The equality rows of :class:`wbc.formulation.Formulation` in one call.
+
+    The unactuated dynamics rows (:func:`dynamics_rows` with ``sign = −1``)
+    first, then the no-slip rows (:func:`grasp_rows`) below them, in the
+    first ``nv`` columns (the no-slip rows' ``λ`` columns are left as they are).
+    """
+    m = unactuated.shape[0]
+    dynamics_rows(M, h, J_contacts, unactuated, -1.0, A, b)
+    grasp_rows(J_contacts, drift, velocity, error, damping, stiffness, A[m:], b[m:])
+
+
+@kernel
+def reset_cost(H: np.ndarray, g: np.ndarray, diagonal: float) -> None:
+    """``H ← diagonal · I``, ``g ← 0`` in place: the cost before the tasks add theirs."""
+    n = H.shape[0]
+    for i in range(n):
+        for j in range(n):
+            H[i, j] = 0.0
+        H[i, i] = diagonal
+        g[i] = 0.0
+
+
+@warms
+def _warm_up() -> None:
+    z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
+    index = np.arange(6, dtype=np.int64)
+    dynamics_rows(e, z1, z2, index, 1.0, np.zeros((6, 12)), z1.copy())  # n = nv + 6
+    equality_rows(e, z1, z2, index, z1, z1, z1, 1.0, 1.0, np.zeros((12, 12)), np.zeros(12))
+    reset_cost(z2.copy(), z1.copy(), 1.0)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import ConfigurationError
-from .kernels import affine
+from .linalg import affine
 from .state import State
 
 

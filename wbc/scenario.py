@@ -23,7 +23,7 @@ import numpy as np
 
 from .controller import Controller
 from .exceptions import ConfigurationError, StateError
-from .kernels import largest_ratio
+from .linalg import largest_ratio
 from .log import Log
 from .metrics import Metric
 from .solvers import Solver

@@ -15,11 +15,12 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError, StateError
 from .grasp import adjoint_dual, grasp_matrix
-from .kernels import all_finite, closed_chain_inertia, state_terms, warm_up
-from .linalg import cho_factor, cho_solve, cross
+from .jit import warm_up
+from .linalg import all_finite, cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
+from .terms import closed_chain_inertia, state_terms
 
-# the fixed arguments of wbc.kernels.state_terms read off Pinocchio (State._views_of_data)
+# the fixed arguments of wbc.terms.state_terms read off Pinocchio (State._views_of_data)
 _A = np.ndarray
 _DataViews = tuple[_A, _A, _A, _A, tuple, tuple, tuple, _A, _A, _A, _A]
 
@@ -207,7 +208,7 @@ class State:
 
     def _read_terms(self) -> None:
         """Everything else in one kernel call on views of Pinocchio's data
-        (:func:`wbc.kernels.state_terms`), into the arrays of the last tick
+        (:func:`wbc.terms.state_terms`), into the arrays of the last tick
         (new ones when a new grasp has another number of contacts)."""
         grasp, arguments = self._arguments
         if grasp is not self.grasp:  # every argument but v, kept while the grasp lasts
@@ -218,7 +219,7 @@ class State:
         state_terms(self.v, *arguments)
 
     def _adopt_outputs(self, outputs: tuple[np.ndarray, ...]) -> None:
-        """Make the outputs of :func:`~wbc.kernels.state_terms` the state's terms."""
+        """Make the outputs of :func:`~wbc.terms.state_terms` the state's terms."""
         self._outputs, self._outputs_contacts = outputs, len(self.grasp)
         (self.M, self.h, self.g, self._T_object, *pads, J_co, stacked, T_wc, v_object) = outputs
         self._pads = tuple(pads)  # T_world_pad, J_pad, v_pad, a_pad_drift
@@ -228,7 +229,7 @@ class State:
         self._T_world_contact, self.v_object = T_wc, v_object
 
     def _views_of_data(self) -> _DataViews:
-        """The arguments of :func:`wbc.kernels.state_terms` that stay fixed:
+        """The arguments of :func:`wbc.terms.state_terms` that stay fixed:
         views of :attr:`data` (Pinocchio writes them in place), the pads'
         placements in their parent joints and their supporting columns."""
         model, data = self.model, self.data
@@ -263,7 +264,7 @@ class State:
         )
 
     def _load_kernel(self) -> None:
-        """Load :func:`~wbc.kernels.state_terms` for this robot's number of pads
+        """Load :func:`~wbc.terms.state_terms` for this robot's number of pads
         (a tuple length is part of a kernel's type), on scratch outputs: no
         update pays it."""
         v = np.zeros(self.model.nv)
@@ -272,7 +273,7 @@ class State:
         state_terms(v, *arguments)
 
     def _new_outputs(self) -> tuple[np.ndarray, ...]:
-        """Fresh outputs of :func:`~wbc.kernels.state_terms`: ``M``, ``h``, ``g``,
+        """Fresh outputs of :func:`~wbc.terms.state_terms`: ``M``, ``h``, ``g``,
         the object pose; per pad, pose, Jacobian, twist and drift; the stacked
         contact and object Jacobians, the contacts' velocity, drift and error,
         their poses and the object twist."""
@@ -410,7 +411,7 @@ class State:
         return np.array([wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx, 0.0, 0.0, 0.0])
 
     def _contact_constants(self) -> tuple:
-        """The arguments of :func:`~wbc.kernels.state_terms` fixed while the grasp
+        """The arguments of :func:`~wbc.terms.state_terms` fixed while the grasp
         lasts: whether there is an object, its free-flyer's index in ``v``, and
         per grasp contact the pad index ``(k,)``, ``T_object_contact``
         ``(k, 4, 4)``, ``Ad(T_object_contact⁻¹)`` ``(k, 6, 6)`` and the contact

@@ -9,15 +9,15 @@ owns the gate, keeps its level in it and hands it to its springs as their
 
 The books are one float array, ``(T, T_min, δ, granted)``, so a task written
 in Python calls the gate and a built-in task's kernel
-(:func:`wbc.kernels.object_impedance`) draws on the same books inside its
-kernel (:func:`wbc.kernels.gate_energy`): both see one tank.
+(:func:`wbc.tasks.object_impedance.object_impedance`) draws on the same books inside its
+kernel (:func:`wbc.tank.gate_energy`): both see one tank.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .kernels import gate_energy
+from .jit import kernel, warms
 
 #: Index of each entry of :attr:`EnergyGate.books`.
 LEVEL, FLOOR, MARGIN, GRANTED = range(4)
@@ -55,3 +55,26 @@ class EnergyGate:
     def new_tick(self) -> None:
         """Start a tick: nothing granted yet."""
         self.books[GRANTED] = 0.0
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def gate_energy(books: np.ndarray, energy: float) -> float:
+    """Share ``∈ [0, 1]`` of a spring-energy increase the tank pays (:class:`wbc.tank.EnergyGate`).
+
+    ``books = (T, T_min, δ, granted)``: the tank level, its floor, the
+    zero-order-hold margin and what was already granted this tick (updated).
+    """
+    if energy <= 0.0:
+        return 1.0
+    available = books[0] - books[3] - books[1] - 2.0 * books[2]
+    fraction = min(max(available / energy, 0.0), 1.0)
+    books[3] += fraction * energy
+    return fraction
+
+
+@warms
+def _warm_up() -> None:
+    gate_energy(np.array([1.0, 0.0, 0.0, 0.0]), 0.5)

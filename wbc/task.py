@@ -29,9 +29,9 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
-from .kernels import add_least_squares, finite
-from .kernels import pose_error as pose_error_kernel
 from .layout import Context
+from .linalg import add_least_squares, finite
+from .se3 import pose_error as pose_error_kernel
 
 
 class Objective(NamedTuple):

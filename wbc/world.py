@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
-from .kernels import measured_contact_wrenches, pad_offsets, warm_up
+from .jit import kernel, warm_up, warms
+from .linalg import matmul, matvec
 from .model import RobotModel
 from .state import GraspContact, State
 
@@ -292,3 +293,141 @@ class _GraspGeometry:
             slot=slot,
             site_ids=np.array([pad_site_ids[c.pad.name] for c in grasp], dtype=int),
         )
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def measured_contact_wrenches(
+    geom: np.ndarray,
+    efc_address: np.ndarray,
+    dim: np.ndarray,
+    friction: np.ndarray,
+    frame: np.ndarray,
+    pos: np.ndarray,
+    efc_force: np.ndarray,
+    pyramidal: bool,
+    slot: np.ndarray,
+    is_object: np.ndarray,
+    R_object: np.ndarray,
+    p_object: np.ndarray,
+    R_oc: np.ndarray,
+    p_oc: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    r"""Wrench of each grasping pad on the object from MuJoCo's contacts.
+
+    The measurement of :meth:`wbc.world.MujocoWorld.contact_wrenches`.
+
+    For each active MuJoCo contact between a pad geom and an object geom: its
+    force in the contact frame as ``mj_contactForce`` gives it (the
+    ``efc_force`` rows of an elliptic cone as they are, a pyramid decoded as
+    ``f_n = Σ p_i``, ``f_{t,j} = μ_j (p_{2j} − p_{2j+1})``), flipped to act on
+    the object, rotated to world axes, moved to the origin of its grasp
+    contact frame ``C_k`` (``R = R_o R_oc``, ``p = R_o p_oc + p_o``) and summed
+    per pad; ``out[k]`` is that sum in ``C_k`` axes, force first.
+
+    Args:
+        geom, efc_address, dim, friction, frame, pos: The ``MjData.contact``
+            fields of the ``ncon`` contacts.
+        efc_force: ``MjData.efc_force``.
+        pyramidal: Whether the model's friction cones are pyramids.
+        slot: Per geom id, the index of its pad in the grasp, ``-1`` if none.
+        is_object: Per geom id, whether it belongs to the object.
+        R_object, p_object: World pose of the object body.
+        R_oc, p_oc: Contact frames in the object frame ``(k, 3, 3)``, ``(k, 3)``.
+        out: Written with the wrenches ``(k, 6)`` [N, N·m].
+    """
+    k_count = out.shape[0]
+    world = np.zeros((k_count, 6))
+    origin = np.empty((k_count, 3))
+    for k in range(k_count):
+        o = matvec(R_object, p_oc[k])
+        for c in range(3):
+            origin[k, c] = o[c] + p_object[c]
+    local = np.empty(6)
+    for i in range(geom.shape[0]):
+        g1, g2 = geom[i, 0], geom[i, 1]
+        if slot[g1] >= 0 and is_object[g2]:
+            k, sign = slot[g1], 1.0
+        elif slot[g2] >= 0 and is_object[g1]:
+            k, sign = slot[g2], -1.0
+        else:
+            continue
+        adr, d = efc_address[i], dim[i]
+        if adr < 0:  # excluded from the constraint solver: no force
+            continue
+        local[:] = 0.0
+        if pyramidal and d > 1:
+            for j in range(2 * (d - 1)):
+                local[0] += efc_force[adr + j]
+            for j in range(d - 1):
+                edges = efc_force[adr + 2 * j] - efc_force[adr + 2 * j + 1]
+                local[j + 1] = friction[i, j] * edges
+        else:
+            for j in range(d):
+                local[j] = efc_force[adr + j]
+        # frame rows are (normal, tangent 1, tangent 2): v_world = frameᵀ v
+        f = np.zeros(3)
+        tau = np.zeros(3)
+        for r in range(3):
+            for c in range(3):
+                f[c] += sign * frame[i, 3 * r + c] * local[r]
+                tau[c] += sign * frame[i, 3 * r + c] * local[3 + r]
+        a = pos[i] - origin[k]
+        world[k, 0] += f[0]
+        world[k, 1] += f[1]
+        world[k, 2] += f[2]
+        world[k, 3] += tau[0] + a[1] * f[2] - a[2] * f[1]
+        world[k, 4] += tau[1] + a[2] * f[0] - a[0] * f[2]
+        world[k, 5] += tau[2] + a[0] * f[1] - a[1] * f[0]
+    for k in range(k_count):
+        R = matmul(R_object, R_oc[k])
+        for c in range(3):
+            out[k, c] = R[0, c] * world[k, 0] + R[1, c] * world[k, 1] + R[2, c] * world[k, 2]
+            out[k, 3 + c] = R[0, c] * world[k, 3] + R[1, c] * world[k, 4] + R[2, c] * world[k, 5]
+
+
+@kernel
+def pad_offsets(
+    R_object: np.ndarray,
+    p_object: np.ndarray,
+    p_oc: np.ndarray,
+    site_xmat: np.ndarray,
+    site_xpos: np.ndarray,
+    site_ids: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """``R_padᵀ (R_o p_oc + p_o − p_pad)`` per grasp contact.
+
+    The measurement of :meth:`wbc.world.MujocoWorld.pad_offsets`.
+
+    Args:
+        R_object, p_object: World pose of the object body.
+        p_oc: Contact frame origins in the object frame ``(k, 3)``.
+        site_xmat, site_xpos: ``MjData.site_xmat`` ``(nsite, 9)`` and ``site_xpos``.
+        site_ids: The pad site of each contact ``(k,)``.
+        out: Written with the offsets ``(k, 3)`` [m].
+    """
+    for k in range(out.shape[0]):
+        s = site_ids[k]
+        d = matvec(R_object, p_oc[k]) + p_object - site_xpos[s]
+        for c in range(3):  # R_padᵀ d, R_pad row-major in site_xmat
+            out[k, c] = (
+                site_xmat[s, c] * d[0] + site_xmat[s, 3 + c] * d[1] + site_xmat[s, 6 + c] * d[2]
+            )
+
+
+@warms
+def _warm_up() -> None:
+    # MjData.contact's fields are strided views of one record array (layout "A")
+    z1 = np.zeros(6)
+    ints, reals = np.zeros((2, 4), dtype=np.int32), np.zeros((2, 20))
+    measured_contact_wrenches(
+        ints[:, :2], ints[:, 2], ints[:, 3], reals[:, :5], reals[:, 5:14], reals[:, 14:17],
+        z1, False, np.full(1, -1, dtype=np.int64), np.zeros(1, dtype=np.bool_), np.eye(3),
+        z1[:3], np.eye(3)[None].copy(), np.zeros((1, 3)), np.zeros((1, 6)),
+    )  # fmt: skip
+    pad_offsets(np.eye(3), z1[:3], np.zeros((1, 3)), np.zeros((1, 9)), np.zeros((1, 3)),
+                np.zeros(1, dtype=np.int64), np.zeros((1, 3)))  # fmt: skip

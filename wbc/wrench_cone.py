@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from .exceptions import ConfigurationError
-from .kernels import cone_margins as cone_margins_kernel
+from .jit import kernel, warms
 
 FX, FY, FZ, MX, MY, MZ = range(6)
 """Indices of the wrench components ``(f_x, f_y, f_z, τ_x, τ_y, τ_z)``."""
@@ -293,7 +293,7 @@ class ConeMargins:
         if not np.isfinite(W).all():
             raise ConfigurationError("wrenches must be finite")
         margins = np.empty(W.shape[0])
-        cone_margins_kernel(np.ascontiguousarray(W), self._A, self._c, margins)
+        cone_margins_into(np.ascontiguousarray(W), self._A, self._c, margins)
         return margins
 
 
@@ -329,3 +329,34 @@ def cone_margin(U: np.ndarray, wrench: np.ndarray) -> float:
     """
     w = _check_wrench(wrench)
     return float(cone_margins(U, w[None, :])[0])
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def cone_margins_into(W: np.ndarray, A: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
+    r"""Margins ``1 − max_k a_k·w / (c_k f_z)`` of wrenches ``W`` ``(N, 6)``.
+
+    The arithmetic of :class:`wbc.wrench_cone.ConeMargins`.
+
+    ``A`` is the cone matrix with its ``f_z`` column zeroed, ``c = −U[:, f_z]``;
+    ``out`` ``(N,)`` gets ``-inf`` where ``f_z ≤ 0``.
+    """
+    for i in range(W.shape[0]):
+        fz = W[i, 2]
+        if not fz > 0.0:
+            out[i] = -np.inf
+            continue
+        worst = -np.inf
+        for k in range(A.shape[0]):
+            s = 0.0
+            for j in range(6):
+                s += A[k, j] * W[i, j]
+            worst = max(worst, s / (fz * c[k]))
+        out[i] = 1.0 - worst
+
+
+@warms
+def _warm_up() -> None:
+    cone_margins_into(np.zeros((1, 6)), np.zeros((6, 6)), np.zeros(6), np.zeros(6))

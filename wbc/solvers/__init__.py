@@ -41,11 +41,7 @@ The rest of the package:
 
 The compiled kernels that only the solvers use sit in the module that calls
 them (``base``, ``shortcut``, ``osqp_``), with the conventions of
-:mod:`wbc.kernels`; each solver warms its module's kernels when it is made.
-Some call helpers of :mod:`wbc.kernels` (``_mv``, ``affine``, the Cholesky
-factorisations), and Numba's on-disk cache keys a kernel on its own file
-only: after an edit of those helpers, delete ``wbc/solvers/__pycache__``
-(and ``.pytest_cache/numba`` for the tests), or the solvers keep the old code.
+:mod:`wbc.jit`; each registers its warm-up, which runs when a solver is made.
 
 :func:`make_solver` puts the backend behind :class:`ActiveSetShortcut`
 unless ``shortcut=False``: each solve first tries the previous solution's

@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError
-from ..kernels import _jit, _mv, affine
+from ..jit import kernel, warm_up, warms
+from ..linalg import affine, matvec
 from ..qp import QuadraticProgram
 
 #: Status string of a clean, accurate solve. Any other status is a failure.
@@ -243,10 +244,10 @@ class Solver(abc.ABC):
         )
 
 
-# -- compiled kernels (the conventions of wbc.kernels: float64 in, no input checks) --
+# -- compiled kernels (the conventions of wbc.jit: float64 in, no input checks) --
 
 
-@_jit
+@kernel
 def kkt_residuals_kernel(
     H: np.ndarray,
     g: np.ndarray,
@@ -263,10 +264,10 @@ def kkt_residuals_kernel(
 
     All three are NaN if ``x`` is not finite.
     """
-    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, _mv(C, x))
+    return _kkt_residuals(H, g, A, b, C, l, u, x, y, z, matvec(C, x))
 
 
-@_jit
+@kernel
 def _kkt_residuals(
     H: np.ndarray,
     g: np.ndarray,
@@ -316,13 +317,13 @@ def _kkt_residuals(
     return primal, dual_residual, abs(gap)
 
 
-@_jit
+@kernel
 def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
     """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
     return max(_finite_max_abs(b), _finite_max_abs(l), _finite_max_abs(u))
 
 
-@_jit
+@kernel
 def _finite_max_abs(v: np.ndarray) -> float:
     scale = 0.0
     for i in range(v.shape[0]):
@@ -332,20 +333,9 @@ def _finite_max_abs(v: np.ndarray) -> float:
     return scale
 
 
-_warm = False
-
-
-def warm_up() -> None:
-    """Load (or compile) this module's kernels for the argument types of the control cycle.
-
-    :class:`Solver` calls this at construction, as :func:`wbc.kernels.warm_up`
-    is called for the cycle's other kernels, so that no control cycle pays
-    Numba's loading of a kernel (tens of ms). Later calls return at once.
-    """
-    global _warm
-    if _warm:
-        return
+@warms
+def _warm_up() -> None:
+    """This module's kernels with the cycle's argument types (:func:`wbc.jit.warm_up`)."""
     z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
     bound_scale(z1, z1, z1)
     kkt_residuals_kernel(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
-    _warm = True

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError, WbcError
-from ..kernels import _jit
+from ..jit import kernel, warm_up, warms
 from ..qp import QuadraticProgram
 from .base import (
     Solver,
@@ -247,10 +247,10 @@ def _csc_pattern(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rows.astype(np.int64), indptr.astype(np.int64)
 
 
-# -- compiled kernels (the conventions of wbc.kernels: float64 in, no input checks) --
+# -- compiled kernels (the conventions of wbc.jit: float64 in, no input checks) --
 
 
-@_jit
+@kernel
 def sparse_values(
     H: np.ndarray,
     A: np.ndarray,
@@ -319,21 +319,10 @@ def sparse_values(
     return REFUSED if refused else WRITTEN
 
 
-_warm = False
-
-
-def warm_up() -> None:
-    """Load (or compile) :func:`sparse_values` for the argument types of the control cycle.
-
-    :class:`OSQPSolver` calls this at construction, as :func:`wbc.kernels.warm_up`
-    is called for the cycle's other kernels, so that no control cycle pays
-    Numba's loading of a kernel (tens of ms). Later calls return at once.
-    """
-    global _warm
-    if _warm:
-        return
+@warms
+def _warm_up() -> None:
+    """This module's kernels with the cycle's argument types (:func:`wbc.jit.warm_up`)."""
     z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
     P_mask, AC_mask = np.ones((6, 6), dtype=np.bool_), np.ones((12, 6), dtype=np.bool_)
     sparse_values(e, z2, z2, z1, z1, z1, P_mask, AC_mask, np.zeros(21), np.zeros(72),
                   np.zeros(12), np.zeros(12), 1e30)  # fmt: skip
-    _warm = True

@@ -13,7 +13,8 @@ import time
 import numpy as np
 
 from ..exceptions import ConfigurationError
-from ..kernels import _cholesky_into, _gram_cholesky_into, _jit, _mv
+from ..jit import kernel, warm_up, warms
+from ..linalg import cholesky_into, gram_cholesky_into, matvec
 from ..qp import QuadraticProgram
 from .base import (
     SOLVED,
@@ -149,10 +150,10 @@ def active_rows(
     return side
 
 
-# -- compiled kernels (the conventions of wbc.kernels: float64 in, no input checks) --
+# -- compiled kernels (the conventions of wbc.jit: float64 in, no input checks) --
 
 
-@_jit
+@kernel
 def working_set_solve(
     H: np.ndarray,
     g: np.ndarray,
@@ -215,7 +216,7 @@ def working_set_solve(
     for j in range(n):
         Y[m, j] = g[j]
     L = np.zeros((n, n))
-    if not _cholesky_into(H, L, 0.0):
+    if not cholesky_into(H, L, 0.0):
         return 1, np.nan, np.nan, np.nan
     _forward_rows_into(L, Y)
     # S = YᵀY (lower triangle) and −r = −(e + Yᵀw)
@@ -233,7 +234,7 @@ def working_set_solve(
             S[p, q] = s
     Ls = np.zeros((m, m))
     # a dependent row leaves a pivot at round-off level: treat it as singular
-    if not _gram_cholesky_into(S, Ls):
+    if not gram_cholesky_into(S, Ls):
         return 1, np.nan, np.nan, np.nan
     _forward_vector_into(Ls, nu)  # S ν = −r
     _backward_vector_into(Ls, nu)
@@ -248,7 +249,7 @@ def working_set_solve(
         y[i] = nu[i]
     status = 0
     k = m_eq
-    Cx = _mv(C, x)  # for the checks here and the residuals
+    Cx = matvec(C, x)  # for the checks here and the residuals
     for i in range(m_in):
         if side[i] != 0:
             z[i] = nu[k]
@@ -271,7 +272,7 @@ def working_set_solve(
     return status, primal, dual, gap
 
 
-@_jit
+@kernel
 def active_sides(
     C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray, z: np.ndarray, out: np.ndarray
 ) -> None:
@@ -281,7 +282,7 @@ def active_sides(
     ``−1`` if ``z_i < 0`` and ``C_i x ≤ l_i + 1e-6 (1 + |l_i|)``, else ``0``
     (an infinite bound is never active).
     """
-    Cx = _mv(C, x)
+    Cx = matvec(C, x)
     for i in range(C.shape[0]):
         s = Cx[i]
         side = 0
@@ -292,7 +293,7 @@ def active_sides(
         out[i] = side
 
 
-@_jit
+@kernel
 def _forward_rows_into(L: np.ndarray, B: np.ndarray) -> None:
     """``B ← B L⁻ᵀ`` in place for a lower-triangular ``L``: each row ``b`` of the
     ``(k, n)`` ``B`` becomes ``L⁻¹ b`` (dot products along contiguous rows, from
@@ -309,7 +310,7 @@ def _forward_rows_into(L: np.ndarray, B: np.ndarray) -> None:
             B[r, i] = s / L[i, i]
 
 
-@_jit
+@kernel
 def _forward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
     """``b ← L⁻¹ b`` in place for a lower-triangular ``L``."""
     n = L.shape[0]
@@ -320,7 +321,7 @@ def _forward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
         b[i] = s / L[i, i]
 
 
-@_jit
+@kernel
 def _backward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
     """``b ← L⁻ᵀ b`` in place for a lower-triangular ``L`` (by the rows of ``L``,
     which are contiguous, not its columns)."""
@@ -331,22 +332,10 @@ def _backward_vector_into(L: np.ndarray, b: np.ndarray) -> None:
             b[k] -= L[i, k] * bi
 
 
-_warm = False
-
-
-def warm_up() -> None:
-    """Load (or compile) this module's kernels for the argument types of the control cycle.
-
-    :class:`ActiveSetShortcut` calls this at construction, as
-    :func:`wbc.kernels.warm_up` is called for the cycle's other kernels, so
-    that no control cycle pays Numba's loading of a kernel (tens of ms).
-    Later calls return at once.
-    """
-    global _warm
-    if _warm:
-        return
+@warms
+def _warm_up() -> None:
+    """This module's kernels with the cycle's argument types (:func:`wbc.jit.warm_up`)."""
     z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
     side = np.zeros(6, dtype=np.int8)
     working_set_solve(e, z1, z2, z1, z2, z1, z1, side, 1e-9, z1.copy(), z1.copy(), z1.copy())
     active_sides(z2, z1, z1, z1, z1, side.copy())
-    _warm = True
