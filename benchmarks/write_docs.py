@@ -59,7 +59,7 @@ PARTS = (
 
 def _wbc(args: Sequence[str]) -> None:
     """Run ``wbc ARGS`` with this interpreter; its progress goes to our stderr."""
-    cmd = [sys.executable, "-m", "wbc.cli", *args]
+    cmd = [sys.executable, "-m", "wbc", *args]
     print("$ wbc " + " ".join(args), file=sys.stderr, flush=True)
     subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
 

@@ -99,6 +99,6 @@ class Lift(GraspScenario):
 SCENARIO = Lift
 
 if __name__ == "__main__":
-    from wbc.cli import main
+    from wbc.tools.cli import main
 
     raise SystemExit(main(["run", __file__, *__import__("sys").argv[1:]]))

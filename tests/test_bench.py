@@ -1,12 +1,12 @@
-"""The benchmark's per-log summary (``wbc.bench.summarize_log``)."""
+"""The benchmark: per-log summary, cliff rows, peers (``wbc.tools``)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from wbc.bench import summarize_log
 from wbc.log import Log
+from wbc.tools.timing import summarize_log
 
 
 def synthetic_log(n: int, slow: np.ndarray) -> Log:
@@ -67,8 +67,9 @@ def test_tail_of_a_log_without_warm_cycles_is_nan() -> None:
 
 
 def test_default_row_is_the_shortcut_and_a_backend_row_the_backend_alone() -> None:
-    from wbc.bench import DEFAULT_SOLVER, bench_scenario, make_bench_solver
     from wbc.solvers import ActiveSetShortcut
+    from wbc.tools.bench import bench_scenario
+    from wbc.tools.timing import DEFAULT_SOLVER, make_bench_solver
 
     assert isinstance(make_bench_solver(DEFAULT_SOLVER), ActiveSetShortcut)
     assert not isinstance(make_bench_solver("proxsuite"), ActiveSetShortcut)
@@ -83,8 +84,8 @@ def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
     """The ``settings_every_tick`` row assigns the stack's stiffness, damping ratio
     and squeeze their own values every tick: a plain attribute write, so the
     torques are those of the untouched loop, bit for bit."""
-    from wbc.bench import _assign_settings
     from wbc.scenario import load_scenario, simulate
+    from wbc.tools.cliffs import _assign_settings
 
     logs = []
     for touch in (False, True):
@@ -101,7 +102,7 @@ def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
 
 
 def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
-    from wbc.bench import bench_cliffs
+    from wbc.tools.cliffs import bench_cliffs
 
     rows = bench_cliffs(duration=0.06)
     for key in ("plain", "python_task", "settings_every_tick"):
@@ -131,8 +132,8 @@ def test_the_loop_time_is_every_tick_but_mujocos_step() -> None:
 
 
 def test_an_unbuilt_or_unknown_peer_is_refused_before_anything_runs(tmp_path, monkeypatch) -> None:
-    from wbc.bench import run_bench
     from wbc.exceptions import ConfigurationError
+    from wbc.tools.bench import run_bench
 
     with pytest.raises(ConfigurationError, match="unknown peer 'nope'"):
         run_bench(["lift"], ["default"], peer="nope")

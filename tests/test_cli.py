@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wbc.cli import main
+from wbc.tools.cli import main
 
 
 def test_list_shows_scenarios_parameters_and_units(capsys: pytest.CaptureFixture[str]) -> None:

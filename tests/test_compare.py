@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from conftest import GraspScene
 
-from wbc.cli import main
-from wbc.compare import applicable_controllers, compare, format_compare, internal_peak
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import internal_wrench_basis
 from wbc.log import Log
 from wbc.scenario import load_scenario
+from wbc.tools.cli import main
+from wbc.tools.compare import applicable_controllers, compare, format_compare, internal_peak
 
 
 @pytest.fixture(scope="module")

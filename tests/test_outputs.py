@@ -10,7 +10,7 @@ import pytest
 
 from wbc.io import atomic_write
 from wbc.log import Log, write_json
-from wbc.render import write_png
+from wbc.tools.render import write_png
 
 
 class _Unpicklable:

@@ -1,6 +1,6 @@
-"""``python -m wbc``: the ``wbc`` command line (:mod:`wbc.cli`)."""
+"""``python -m wbc``: the ``wbc`` command line (:mod:`wbc.tools.cli`)."""
 
-from .cli import main
+from .tools.cli import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -44,20 +44,32 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from importlib import metadata
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from .controller import Controller
-from .exceptions import ConfigurationError
-from .log import Log
-from .scenario import check_duration, load_scenario, simulate
-from .solvers import Solver, check_solver, make_solver
-from .state import State
-from .task import Objective, Task
+from ..controller import Controller
+from ..exceptions import ConfigurationError
+from ..log import Log
+from ..scenario import check_duration, load_scenario, simulate
+from ..solvers import check_solver
+from ..state import State
+from .cliffs import bench_cliffs, cliff_targets
+from .peers import PEER_ROUNDS, bench_peer, check_peer, peer_targets
+from .timing import (
+    DEFAULT_SOLVER,
+    PARTS,
+    TAIL_PARTS,
+    Progress,
+    cone_rows,
+    make_bench_solver,
+    make_target,
+    qp_dims,
+    summarize_log,
+    time_compute_all_terms,
+)
 
 #: Simulated time per run when none is given [s]: covers the squeeze (0.5 s),
 #: the lift and, in ``push``, the first 0.5 s of the 10 N push (onset at 2 s).
@@ -65,22 +77,7 @@ DEFAULT_DURATION = 2.5
 #: Simulated time of the run that measures the real-time factor [s] (the
 #: target is for a 10 s scenario).
 REAL_TIME_DURATION = 10.0
-#: The label of the default solver of :class:`~wbc.controller.QPController` (ProxSuite
-#: behind the active-set shortcut), which the targets refer to.
-DEFAULT_SOLVER = "default"
-#: The backend behind the default solver.
-DEFAULT_BACKEND = "proxsuite"
 CONE_MODELS = ("wrench_cone", "friction_pyramid")
-#: Timed parts of a cycle: (key, label).
-PARTS = (
-    ("model", "rigid-body terms (t_model)"),
-    ("after", "after_step hooks (t_after)"),
-    ("assembly", "QP assembly"),
-    ("solve", "QP solve"),
-    ("rest", "rest of Controller.step"),
-    ("step", "Controller.step (t_step)"),
-    ("cycle", "cycle (+ t_after + t_step)"),
-)
 #: Targets of the issue: cycle of the dual-arm grasp with the default solver [µs],
 #: OSQP vs. default solver, real-time factor.
 TARGET_CYCLE_MEDIAN = 70.0
@@ -91,150 +88,11 @@ TARGET_REAL_TIME = 4.0
 #: real-time factor, the cliff rows' ratios, and wbc's cycle over a peer's.
 TARGET_LOOP_MEDIAN = 60.0
 TARGET_REAL_TIME_LOOP = 8.0
-TARGET_CLIFF_RATIO = 1.2
-TARGET_PEER_MEDIAN = 0.5
-TARGET_PEER_P99 = 0.7
-#: Rounds of a peer comparison (``wbc bench --peer``), alternating peer and wbc.
-PEER_ROUNDS = 3
-COMPUTE_ALL_TERMS_CALLS = 2000
-#: Rounds of the cliff rows (:func:`bench_cliffs`), each kind once per round.
-CLIFF_ROUNDS = 3
-#: The tail of the cycle times: cycles at or above this percentile ...
-TAIL_PERCENTILE = 99.0
-#: ... and the parts whose medians over those cycles the table shows.
-TAIL_PARTS = (
-    ("model", "terms"),
-    ("after", "after_step"),
-    ("assembly", "assembly"),
-    ("solve", "solve"),
-    ("rest", "rest"),
-)
 #: Parts shown in the scaling table.
 SCALING_PARTS = ("cycle", "model", "assembly", "solve")
 
 #: Environment variables that size the BLAS / OpenMP thread pools.
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-Progress = Callable[[str], None]
-
-
-# ---------------------------------------------------------------- measuring
-
-
-def time_stats(seconds: np.ndarray) -> dict[str, float]:
-    """Median, p90, p99 and max of per-cycle times, in µs."""
-    us = 1e6 * np.asarray(seconds, dtype=float)
-    if us.size == 0:
-        return {k: float("nan") for k in ("median", "p90", "p99", "max")}
-    p50, p90, p99 = np.percentile(us, [50, 90, 99])
-    return {"median": float(p50), "p90": float(p90), "p99": float(p99), "max": float(us.max())}
-
-
-def time_compute_all_terms(
-    model: pin.Model, q: np.ndarray, v: np.ndarray, *, calls: int = COMPUTE_ALL_TERMS_CALLS
-) -> float:
-    """Median wall time [µs] of one ``pinocchio.computeAllTerms(model, data, q, v)``."""
-    data = model.createData()
-    for _ in range(min(100, calls)):  # warm up caches
-        pin.computeAllTerms(model, data, q, v)
-    times = np.empty(calls)
-    clock = time.perf_counter
-    for i in range(calls):
-        t0 = clock()
-        pin.computeAllTerms(model, data, q, v)
-        times[i] = clock() - t0
-    return float(1e6 * np.median(times))
-
-
-def _column(log: Log, key: str, dtype: type = float) -> np.ndarray:
-    """Column ``key`` of ``log``, zeros for a log without it (e.g. no ``record`` hook)."""
-    return log[key] if key in log else np.zeros(log.n, dtype=dtype)
-
-
-def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
-    """Timing, solver and real-time figures of one closed-loop log."""
-    cols = {
-        "model": log["t_model"],
-        "after": _column(log, "t_after"),
-        "assembly": log["t_assembly"],
-        "solve": log["t_solve"],
-        "step": log["t_step"],
-    }
-    cols["rest"] = cols["step"] - cols["assembly"] - cols["solve"]
-    cols["cycle"] = cols["model"] + cols["after"] + cols["step"]
-    times = {}
-    for key, _ in PARTS:
-        stats = time_stats(cols[key][1:])  # warm cycles
-        stats["first"] = float(1e6 * cols[key][0])
-        times[key] = stats
-    iterations = log["iterations"]
-    shortcut = _column(log, "shortcut", dtype=bool)
-    wall = float(getattr(log, "wall_time", np.nan))
-    # the whole loop per cycle, in means (they add up): the controller cycle, the
-    # scenario's hooks, and the rest (the log, MuJoCo's step, the loop itself)
-    loop = {
-        "cycle": cols["cycle"],
-        "on_tick": _column(log, "t_tick"),
-        "record": _column(log, "t_record"),
-    }
-    loop_us = {k: float(1e6 * np.mean(v)) if log.n else float("nan") for k, v in loop.items()}
-    loop_us["other"] = (1e6 * wall / log.n if log.n else float("nan")) - sum(loop_us.values())
-    # what the slowest cycles are made of: a few more solver iterations, or
-    # every part slower at once (the machine, not the controller)
-    warm = cols["cycle"][1:]
-    tail = warm >= np.percentile(warm, TAIL_PERCENTILE) if warm.size else warm.astype(bool)
-    tail_parts = {
-        key: float(1e6 * np.median(cols[key][1:][tail])) if tail.any() else float("nan")
-        for key, _ in TAIL_PARTS
-    }
-    tail_parts["iterations"] = (
-        float(np.median(iterations[1:][tail])) if tail.any() else float("nan")
-    )
-    return {
-        "cycles": int(log.n),
-        "duration": float(duration),
-        "wall_time": wall,
-        "real_time_factor": float(duration / wall) if wall > 0 else float("nan"),
-        "loop_us": float(1e6 * wall / log.n) if log.n else float("nan"),
-        "loop_parts_us": loop_us,
-        # per tick: the loop a user runs but MuJoCo's step (references, controller, log row)
-        "loop_except_step_us": time_stats(getattr(log, "loop_time", np.zeros(0))[1:]),
-        "time_us": times,
-        "iterations": {"median": float(np.median(iterations)), "max": int(iterations.max())},
-        "tail": {"cycles": int(tail.sum()), "median": tail_parts},
-        "residuals": {
-            "primal": float(np.nanmax(log["primal_residual"])),
-            "dual": float(np.nanmax(log["dual_residual"])),
-            "gap": float(np.nanmax(log["duality_gap"])),
-        },
-        "solved_share": float(np.mean(log["success"])),
-        "shortcut_share": float(np.mean(shortcut)) if log.n else float("nan"),
-        "fallback_cycles": int(np.sum(log["fallback"])),
-    }
-
-
-def _qp_dims(controller: Controller) -> dict[str, int] | None:
-    assembly = getattr(controller, "last_assembly", None)
-    if assembly is None:
-        return None
-    qp = assembly.qp
-    return {"n": qp.n, "n_eq": qp.n_eq, "n_in": qp.n_in}
-
-
-def _cone_rows(controller: Controller) -> int | None:
-    """Rows of the contact wrench cone in the last QP (``None`` without one)."""
-    assembly = getattr(controller, "last_assembly", None)
-    if assembly is None:
-        return None
-    rows = [b.rows.stop - b.rows.start for b in assembly.blocks if b.name == "contact_wrench_cone"]
-    return sum(rows) if rows else None
-
-
-def make_bench_solver(label: str) -> Solver:
-    """The solver of a bench label: :data:`DEFAULT_SOLVER` or a backend alone."""
-    if label == DEFAULT_SOLVER:
-        return make_solver(DEFAULT_BACKEND)
-    return make_solver(label, shortcut=False)
 
 
 def bench_scenario(
@@ -282,8 +140,8 @@ def _report(
     out: dict[str, Any] = {"scenario": name, "solver": solver, "cone": cone}
     out.update(summarize_log(log, duration=duration))
     out["nv"] = int(state.robot.nv)
-    out["qp"] = _qp_dims(controller)
-    out["cone_rows"] = _cone_rows(controller)
+    out["qp"] = qp_dims(controller)
+    out["cone_rows"] = cone_rows(controller)
     cat = time_compute_all_terms(state.robot.model, state.q, state.v)
     out["compute_all_terms_us"] = cat
     out["cycle_over_compute_all_terms"] = out["time_us"]["cycle"]["median"] / cat
@@ -291,99 +149,6 @@ def _report(
 
 
 # ---------------------------------------------------------------- cliffs
-
-
-class _NumPyTask(Task):
-    """A user's task in NumPy: damping of the object's spin, ``ω̇ = −d ω`` (the
-    task of ``examples/custom_task.py``), for the ``python_task`` cliff row."""
-
-    name = "numpy_spin_damping"
-
-    def __init__(self, damping: float = 5.0) -> None:
-        super().__init__(weight=0.1)
-        self.damping = damping  # [1/s]
-
-    def compute(self, ctx: Any) -> Objective:
-        state, layout = ctx.state, ctx.layout
-        A = np.zeros((3, layout.n))
-        A[:, layout.qdd] = state.J_object[3:]
-        return Objective(A, -self.damping * state.v_object[3:] - state.a_object_drift[3:], 0.1)
-
-
-def _assign_settings(controller: Controller) -> None:
-    """Assign the stack's stiffness, damping ratio and squeeze their own values
-    (what a user's schedule does every tick)."""
-    for task in getattr(controller, "tasks", ()):
-        if hasattr(task, "K_target") and hasattr(task, "set_stiffness"):
-            K = task.K_target
-            task.set_stiffness(K[:3, :3].copy(), K[3:, 3:].copy())
-        if hasattr(task, "damping_ratio"):
-            task.damping_ratio = float(task.damping_ratio)
-        if hasattr(task, "squeeze"):
-            task.squeeze = float(task.squeeze)
-
-
-def bench_cliffs(*, duration: float, seed: int = 0) -> dict[str, Any]:
-    """The cycle of ``lift`` with the default solver, plain and in the two ways a
-    user changes it: one more task written in NumPy (``python_task``) and the
-    settings assigned every tick (``settings_every_tick``).
-
-    Each ratio is the changed cycle's median over the plain one's, the NumPy
-    task's own cost (its ``add_to`` timed alone on the run's last tick) added
-    to the plain cycle: ``1.0`` means a change costs only its own arithmetic.
-    """
-
-    def run(kind: str, seconds: float) -> tuple[np.ndarray, Controller, State]:
-        scenario = load_scenario("lift")()
-        world, state, controller = scenario.setup(
-            solver=make_bench_solver(DEFAULT_SOLVER), seed=seed
-        )
-        on_tick = scenario.on_tick
-        if kind == "python_task":
-            controller.tasks.append(_NumPyTask())  # type: ignore[attr-defined]
-        elif kind == "settings_every_tick":
-
-            def on_tick(t: float, state: State, world: Any) -> None:
-                scenario.on_tick(t, state, world)
-                _assign_settings(controller)
-
-        log = simulate(
-            world, state, controller, duration=seconds, on_tick=on_tick, record=scenario.record
-        )
-        cycle = log["t_model"] + _column(log, "t_after") + log["t_step"]
-        return cycle[1:], controller, state
-
-    kinds = ("plain", "python_task", "settings_every_tick")
-    cycles: dict[str, list[np.ndarray]] = {kind: [] for kind in kinds}
-    rounds = CLIFF_ROUNDS  # the kinds alternate, so a drifting machine slows each alike
-    for _ in range(rounds):
-        for kind in kinds:
-            cycle, controller, state = run(kind, duration / rounds)
-            cycles[kind].append(cycle)
-            if kind == "python_task":
-                with_task = (controller, state)
-    controller, state = with_task
-    ctx = controller.formulation.context(state, controller.dt)  # type: ignore[attr-defined]
-    task = controller.tasks[-1]  # type: ignore[attr-defined]
-    H, g = np.zeros((ctx.layout.n, ctx.layout.n)), np.zeros(ctx.layout.n)
-    own = np.empty(2000)
-    for i in range(own.size):
-        t0 = time.perf_counter()
-        task.add_to(ctx, H, g)
-        own[i] = time.perf_counter() - t0
-    own_us = float(1e6 * np.median(own))
-    out: dict[str, Any] = {}
-    for kind in kinds:
-        stats = time_stats(np.concatenate(cycles[kind]))
-        out[kind] = {"cycle_median_us": stats["median"], "cycle_p99_us": stats["p99"]}
-    base = out["plain"]["cycle_median_us"]
-    out["python_task"]["own_cost_us"] = own_us
-    out["python_task"]["ratio"] = out["python_task"]["cycle_median_us"] / (base + own_us)
-    out["settings_every_tick"]["ratio"] = out["settings_every_tick"]["cycle_median_us"] / base
-    return out
-
-
-# ---------------------------------------------------------------- the bench
 
 
 def _check_inputs(
@@ -422,23 +187,6 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def _target(
-    name: str, measured: float, bound: float, comparison: str, unit: str, note: str = ""
-) -> dict[str, Any]:
-    ok = bool(np.isfinite(measured)) and (
-        measured <= bound if comparison == "<=" else measured >= bound
-    )
-    return {
-        "name": name,
-        "measured": float(measured),
-        "bound": float(bound),
-        "comparison": comparison,
-        "unit": unit,
-        "ok": ok,
-        "note": note,
-    }
-
-
 def evaluate_targets(
     runs: Sequence[dict[str, Any]], real_time: dict[str, dict[str, float]] | None = None
 ) -> list[dict[str, Any]]:
@@ -463,7 +211,7 @@ def evaluate_targets(
         if "cycle_p99_us" in rt:
             p99_note += f"; {rt['cycle_p99_us']:.0f} µs over the {rt['duration']:.3g} s run"
         targets.append(
-            _target(
+            make_target(
                 f"{scenario}: cycle median, {DEFAULT_SOLVER}",
                 cycle["median"],
                 TARGET_CYCLE_MEDIAN,
@@ -473,7 +221,7 @@ def evaluate_targets(
             )
         )
         targets.append(
-            _target(
+            make_target(
                 f"{scenario}: cycle p99, {DEFAULT_SOLVER}",
                 cycle["p99"],
                 TARGET_CYCLE_P99,
@@ -485,7 +233,7 @@ def evaluate_targets(
         osqp = by_key.get((scenario, "osqp"))
         if osqp is not None:
             targets.append(
-                _target(
+                make_target(
                     f"{scenario}: osqp alone / {DEFAULT_SOLVER} cycle median",
                     osqp["time_us"]["cycle"]["median"] / cycle["median"],
                     TARGET_OSQP_RATIO,
@@ -497,7 +245,7 @@ def evaluate_targets(
         if rt["duration"] < REAL_TIME_DURATION:
             note += f"; the target is for a {REAL_TIME_DURATION:.3g} s run"
         targets.append(
-            _target(
+            make_target(
                 f"{scenario}: real-time factor, {DEFAULT_SOLVER}",
                 rt["real_time_factor"],
                 TARGET_REAL_TIME_LOOP,
@@ -507,7 +255,7 @@ def evaluate_targets(
             )
         )
         targets.append(
-            _target(
+            make_target(
                 f"{scenario}: loop median but mj_step",
                 ref["loop_except_step_us"]["median"],
                 TARGET_LOOP_MEDIAN,
@@ -517,124 +265,6 @@ def evaluate_targets(
             )
         )
     return targets
-
-
-def cliff_targets(cliffs: dict[str, Any]) -> list[dict[str, Any]]:
-    """The cliff rows' ratios against :data:`TARGET_CLIFF_RATIO`."""
-    return [
-        _target(f"cliff: {key}", cliffs[key]["ratio"], TARGET_CLIFF_RATIO, "<=", "x")
-        for key in ("python_task", "settings_every_tick")
-        if key in cliffs
-    ]
-
-
-def _peer_module() -> Any:
-    """``benchmarks/peers/run.py`` of the checkout (it is not installed with wbc)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "peers" / "run.py"
-    if not path.is_file():
-        raise ConfigurationError(
-            f"wbc bench --peer needs a checkout of wbc: {path} is missing "
-            "(the peer scripts are not installed with the package)"
-        )
-    spec = importlib.util.spec_from_file_location("wbc_peers_run", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def check_peer(name: str) -> Any:
-    """The peers' runner module, once ``name`` is known and built.
-
-    Raises:
-        ConfigurationError: Naming the peer and how to build it.
-    """
-    peers = _peer_module()
-    if name not in peers.PEERS:
-        raise ConfigurationError(f"unknown peer {name!r}; peers are {sorted(peers.PEERS)}")
-    try:
-        peers.venv_python(name)
-    except peers.PeerError as exc:
-        raise ConfigurationError(str(exc)) from None
-    return peers
-
-
-def bench_peer(
-    name: str,
-    *,
-    duration: float,
-    rounds: int = PEER_ROUNDS,
-    seed: int = 0,
-    progress: Progress | None = None,
-) -> dict[str, Any]:
-    """wbc's ``lift`` cycle against a peer's (``"tsid"`` or ``"placo"``), rounds alternating.
-
-    The peer runs its closed-loop lift in its own virtual environment
-    (``benchmarks/peers/``; ``setup.sh`` builds it); wbc runs ``lift`` with
-    the default solver in this process. The per-cycle times of every round
-    are pooled on each side; the ratios are wbc's over the peer's, each side
-    with its own ``computeAllTerms`` of the same run.
-
-    Raises:
-        ConfigurationError: If the peer is unknown or not built.
-    """
-    peers = check_peer(name)
-    wbc_cycles: list[np.ndarray] = []
-    wbc_cat: list[float] = []
-    wbc_qp: dict[str, int] | None = None
-
-    def wbc_round() -> dict[str, Any]:
-        nonlocal wbc_qp
-        scenario = load_scenario("lift")()
-        world, state, controller = scenario.setup(
-            solver=make_bench_solver(DEFAULT_SOLVER), seed=seed
-        )
-        log = simulate(
-            world, state, controller, duration=duration, on_tick=scenario.on_tick,
-            record=scenario.record,
-        )  # fmt: skip
-        cycle = log["t_model"] + log["t_after"] + log["t_step"]
-        wbc_cycles.append(1e6 * cycle[1:])
-        wbc_cat.append(time_compute_all_terms(state.robot.model, state.q, state.v))
-        wbc_qp = _qp_dims(controller)
-        return {}
-
-    say = progress or (lambda line: None)
-    rounds_report = peers.alternate(name, wbc_round, rounds=rounds, progress=say, duration=duration)
-    peer_runs = [r["peer"] for r in rounds_report["rounds"]]
-    peer_cycles = np.concatenate([np.asarray(r["cycle_times_us"][1:]) for r in peer_runs])
-    mine = np.concatenate(wbc_cycles)
-    stats = {
-        "wbc": time_stats(1e-6 * mine),
-        "peer": time_stats(1e-6 * peer_cycles),
-    }
-    return {
-        "name": name,
-        "contact": peer_runs[0].get("contact"),
-        "rounds": rounds,
-        "duration": duration,
-        "cycle_us": stats,
-        "compute_all_terms_us": {
-            "wbc": float(np.median(wbc_cat)),
-            "peer": float(np.median([r["compute_all_terms_us"] for r in peer_runs])),
-        },
-        "qp": {"wbc": wbc_qp, "peer": peer_runs[0].get("qp")},
-        "peer_physics": peer_runs[-1].get("physics"),
-        "ratio_median": stats["wbc"]["median"] / stats["peer"]["median"],
-        "ratio_p99": stats["wbc"]["p99"] / stats["peer"]["p99"],
-    }
-
-
-def peer_targets(peer: dict[str, Any]) -> list[dict[str, Any]]:
-    """wbc's cycle over the peer's, median and p99."""
-    label = peer["name"]
-    return [
-        _target(f"wbc / {label}: median", peer["ratio_median"], TARGET_PEER_MEDIAN, "<=", "x"),
-        _target(f"wbc / {label}: p99", peer["ratio_p99"], TARGET_PEER_P99, "<=", "x"),
-    ]
 
 
 def run_bench(
@@ -929,13 +559,8 @@ def format_bench(report: dict[str, Any]) -> str:
 __all__ = [
     "DEFAULT_DURATION",
     "REAL_TIME_DURATION",
-    "bench_cliffs",
-    "bench_peer",
     "bench_scenario",
     "evaluate_targets",
     "format_bench",
     "run_bench",
-    "summarize_log",
-    "time_compute_all_terms",
-    "time_stats",
 ]

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ConfigurationError
-from .io import write_bytes
+from ..exceptions import ConfigurationError
+from ..io import write_bytes
 
 
 def write_png(path: str | os.PathLike[str], image: np.ndarray) -> None:

@@ -41,11 +41,11 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigurationError
-from .grasp import internal_wrench_basis
-from .log import Log
-from .metrics import Metric
-from .scenario import Scenario, check_duration, load_scenario, simulate
+from ..exceptions import ConfigurationError
+from ..grasp import internal_wrench_basis
+from ..log import Log
+from ..metrics import Metric
+from ..scenario import Scenario, check_duration, load_scenario, simulate
 
 #: Metrics shown in their own columns (the rest of a scenario's metrics come first).
 COMMON = (

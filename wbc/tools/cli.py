@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any
 
 # Only light modules here: `wbc --help` must not load MuJoCo, Pinocchio or
 # the compiled kernels. Each command imports what it needs.
-from .exceptions import ConfigurationError, WbcError
+from ..exceptions import ConfigurationError, WbcError
 
 #: Exit statuses (see the module docstring).
 EXIT_OK, EXIT_MISSED, EXIT_BAD_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -58,13 +58,13 @@ exit status:
 """
 
 if TYPE_CHECKING:
-    from .scenario import RunInterrupted, RunResult, Scenario
-    from .world import MujocoWorld
+    from ..scenario import RunInterrupted, RunResult, Scenario
+    from ..world import MujocoWorld
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from .scenario import available_scenarios, load_scenario
-    from .solvers import available_solvers
+    from ..scenario import available_scenarios, load_scenario
+    from ..solvers import available_solvers
 
     names = available_scenarios()
     if not names:
@@ -89,7 +89,7 @@ def _output(path: str | None, suffix: str, option: str) -> Path | None:
     """``path`` checked before anything runs (folder, writable, suffix), or None."""
     if path is None:
         return None
-    from .io import check_output_path
+    from ..io import check_output_path
 
     return check_output_path(path, suffix, option)
 
@@ -143,10 +143,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.snapshot_at is not None and picture_path is None:
         raise ConfigurationError("--snapshot-at needs --snapshot PATH.png (where to write it)")
 
-    from .log import write_json
-    from .metrics import format_table
-    from .scenario import RunInterrupted, check_duration, load_scenario, parse_overrides
-    from .solvers import make_solver
+    from ..log import write_json
+    from ..metrics import format_table
+    from ..scenario import RunInterrupted, check_duration, load_scenario, parse_overrides
+    from ..solvers import make_solver
 
     cls = load_scenario(args.scenario)
     scenario = cls(**parse_overrides(args.set or []))
@@ -231,7 +231,7 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
 
     import numpy as np
 
-    from .scenario import RunResult
+    from ..scenario import RunResult
 
     extra: dict[str, Any] = {}
     try:
@@ -250,8 +250,8 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
+    from ..log import write_json
     from .bench import format_bench, run_bench
-    from .log import write_json
 
     report = run_bench(
         scenarios=args.scenario or ("lift", "push"),
@@ -274,9 +274,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
+    from ..log import write_json
+    from ..scenario import parse_overrides
     from .compare import compare, format_compare
-    from .log import write_json
-    from .scenario import parse_overrides
 
     report = compare(
         args.scenario,
@@ -304,7 +304,7 @@ class _Version(argparse.Action):
         )
 
     def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
-        from . import __version__
+        from .. import __version__
 
         print(f"wbc {__version__}")
         parser.exit(0)
