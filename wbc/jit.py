@@ -28,9 +28,9 @@ Compiled code is cached on disk (``cache=True``, in ``__pycache__`` beside
 each module), so only the first run on a machine pays the compilation.
 Numba keys a kernel's cache on its own file, but a kernel compiles the
 kernels it calls from other modules into itself; so the cache of every wbc
-kernel is keyed instead on the sources of all of wbc's modules together
-(:func:`sources_digest`): an edit anywhere recompiles them all, never leaves
-a caller with an old callee.
+kernel is keyed instead on the sources of all of wbc's kernel modules
+together (:func:`sources_digest`): an edit of any kernel recompiles them
+all, and never leaves a caller with an old callee.
 Numba compiles a kernel at its first call with new argument types, so each
 module that defines kernels registers a warm-up (:func:`warms`) that calls
 them with the argument types of the control cycle; :func:`warm_up` runs
@@ -71,12 +71,16 @@ def _package_folders() -> tuple[Path, ...]:
 
 @functools.cache
 def sources_digest() -> bytes:
-    """SHA-256 of every ``.py`` file of :data:`PACKAGES` (read once per process)."""
+    """SHA-256 of the ``.py`` files of :data:`PACKAGES` that define kernels (those
+    that use ``@kernel``) and of this one (read once per process): editing a
+    module without kernels (the command line, say) recompiles nothing."""
     digest = hashlib.sha256()
     for folder in _package_folders():
         for path in sorted(folder.rglob("*.py")):
-            digest.update(str(path.relative_to(folder)).encode())
-            digest.update(path.read_bytes())
+            source = path.read_bytes()
+            if b"@kernel" in source or path == Path(__file__).resolve():
+                digest.update(str(path.relative_to(folder)).encode())
+                digest.update(source)
     return digest.digest()
 
 
