@@ -412,3 +412,26 @@ def test_an_output_closed_early_ends_quietly() -> None:
     finally:
         os.close(write)
     assert (done.returncode, done.stderr) == (141, "")
+
+
+def test_help_loads_no_heavy_module() -> None:
+    """``wbc --help`` imports neither NumPy nor MuJoCo, Pinocchio, Numba or SciPy
+    (a quarter second or more each): it answers at once."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys, contextlib, io\n"
+        "from wbc.tools.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n"
+        "        main(['--help'])\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(sorted(m for m in ('numpy', 'mujoco', 'pinocchio', 'numba', 'scipy') "
+        "if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert out == "[]", out

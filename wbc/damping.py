@@ -16,7 +16,6 @@ that every mode has the requested damping ratio. The closed form
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from .exceptions import ConfigurationError
 from .linalg import cho_factor, sym_eig, tri_solve
@@ -66,6 +65,8 @@ def _modes(K: np.ndarray, Lambda: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Lambda = _check_symmetric("Lambda", Lambda)
     K = _check_symmetric("K", K, Lambda.shape[0])
     _check_spd("Lambda", Lambda)
+    import scipy.linalg  # here: a quarter second that importing wbc need not pay
+
     omega2, V = scipy.linalg.eigh(K, Lambda)
     scale = max(float(np.max(np.abs(omega2))), np.finfo(float).tiny)
     if omega2[0] < -_PSD_RTOL * scale:

@@ -18,15 +18,26 @@ Two kinds, for two callers:
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import numpy as np
-from scipy.linalg import lapack
 
 from .jit import kernel, warms
 
 
+@functools.cache
+def _lapack() -> Any:
+    """SciPy's LAPACK bindings, imported at the first call (a quarter second that
+    ``wbc --help`` and ``wbc list`` need not pay)."""
+    from scipy.linalg import lapack
+
+    return lapack
+
+
 def cho_factor(A: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor ``L`` of a symmetric positive definite ``A`` (``A = L Lᵀ``)."""
-    L, info = lapack.dpotrf(A, lower=1, clean=1)
+    L, info = _lapack().dpotrf(A, lower=1, clean=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (dpotrf info={info})")
     return L
@@ -34,7 +45,7 @@ def cho_factor(A: np.ndarray) -> np.ndarray:
 
 def cho_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A⁻¹ B`` from the lower Cholesky factor of ``A``."""
-    X, info = lapack.dpotrs(L, B, lower=1)
+    X, info = _lapack().dpotrs(L, B, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"dpotrs failed (info={info})")
     return X
@@ -42,7 +53,7 @@ def cho_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 def tri_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``L⁻¹ B`` for a lower-triangular ``L`` (``scipy.linalg.solve_triangular`` costs ~80 µs)."""
-    X, info = lapack.dtrtrs(L, B, lower=1)
+    X, info = _lapack().dtrtrs(L, B, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"singular triangular matrix (dtrtrs info={info})")
     return X
@@ -50,7 +61,7 @@ def tri_solve(L: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 def spd_solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A⁻¹ B`` for a symmetric positive definite ``A``."""
-    _, X, info = lapack.dposv(A, B, lower=1)
+    _, X, info = _lapack().dposv(A, B, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (dposv info={info})")
     return X
@@ -63,7 +74,7 @@ def spd_inverse(A: np.ndarray) -> np.ndarray:
 
 def sym_eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric ``A``."""
-    w, V, info = lapack.dsyev(A, compute_v=1, lower=1)
+    w, V, info = _lapack().dsyev(A, compute_v=1, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"dsyev did not converge (info={info})")
     return w, V

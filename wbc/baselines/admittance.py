@@ -50,7 +50,6 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
@@ -188,6 +187,8 @@ class Admittance(PadController):
     def _discretise(self) -> None:
         """Per-axis ZOH transition ``(e, ė)_{k+1} = Φ (e, ė)_k + Γ f_k`` of the filter."""
         dt = self.dt
+        import scipy.linalg  # here, not at import: importing wbc need not pay for SciPy
+
         self._Phi = np.zeros((3, 2, 2))
         self._Gamma = np.zeros((3, 2))
         for i in range(3):
