@@ -377,11 +377,15 @@ def _loop(
 
 
 def scenarios_dir() -> Path:
-    """The ``scenarios/`` folder: ``$WBC_SCENARIOS`` or the one beside the package."""
+    """The scenario scripts' folder: ``$WBC_SCENARIOS``, else the checkout's
+    ``scenarios/`` beside the package, else the copy installed with it
+    (``wbc/scenarios``)."""
     env = os.environ.get("WBC_SCENARIOS")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[1] / "scenarios"
+    here = Path(__file__).resolve().parent
+    checkout = here.parent / "scenarios"
+    return checkout if checkout.is_dir() else here / "scenarios"
 
 
 def available_scenarios() -> list[str]:
