@@ -391,3 +391,23 @@ def test_largest_ratio() -> None:
     tau, limit = np.array([3.0, -12.0, 0.5]), np.array([10.0, 20.0, 1.0])
     assert linalg.largest_ratio(tau, limit) == pytest.approx(np.max(np.abs(tau) / limit))
     assert linalg.largest_ratio(np.zeros(0), np.zeros(0)) == -np.inf
+
+
+def test_the_first_warm_up_splits_the_compile_work_about_evenly() -> None:
+    """On a fresh cache a second process compiles about half of the kernels:
+    the shares differ by at most the largest single module's cost."""
+    from wbc import jit
+
+    def warm_up_of(module: str):
+        def function() -> None:
+            pass
+
+        function.__module__ = module
+        return function
+
+    pending = [warm_up_of(m) for m in [*jit.COMPILE_COST, "wbc.tank", "wbc.se3", "wbc.formulation"]]
+    here, there = jit._split(pending)
+    assert sorted(map(id, here + there)) == sorted(map(id, pending))  # each once
+    cost = lambda share: sum(jit.COMPILE_COST.get(f.__module__, 0.3) for f in share)  # noqa: E731
+    assert abs(cost(here) - cost(there)) <= max(jit.COMPILE_COST.values())
+    assert here and there

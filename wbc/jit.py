@@ -44,7 +44,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib
 import importlib.util
+import os
+import subprocess
 import sys
 import threading
 import time
@@ -135,13 +138,61 @@ def warms(function: Callable[[], None]) -> Callable[[], None]:
     return function
 
 
+#: Seconds of CPU each module's warm-up takes to compile, measured here on an
+#: empty cache (the others take well under a second): the first run hands the
+#: heaviest to a second process, so both cores compile (:func:`warm_up`).
+COMPILE_COST = {
+    "wbc.tasks.object_impedance": 7.0,
+    "wbc.linalg": 2.5,
+    "wbc.solvers.shortcut": 1.6,
+    "wbc.world": 1.3,
+    "wbc.terms": 1.1,
+    "wbc.solvers.base": 1.1,
+}
+
+
+def _ready_stamp() -> Path:
+    """The file that says every kernel of :func:`sources_digest` was compiled once."""
+    from numba import config
+
+    name = f"wbc-kernels-{sources_digest().hex()[:16]}.ready"
+    if config.CACHE_DIR:
+        return Path(config.CACHE_DIR) / name
+    return Path(__file__).resolve().parent / "__pycache__" / name
+
+
+def _split(pending: list[Callable[[], None]]) -> tuple[list, list]:
+    """``(here, there)``: the warm-ups in two shares of about equal compile time."""
+    here: list = []
+    there: list = []
+    cost = {"here": 0.0, "there": 0.0}
+    for function in sorted(pending, key=lambda f: -COMPILE_COST.get(f.__module__, 0.3)):
+        side = "here" if cost["here"] <= cost["there"] else "there"
+        (here if side == "here" else there).append(function)
+        cost[side] += COMPILE_COST.get(function.__module__, 0.3)
+    return here, there
+
+
+def run_module_warm_ups(modules: list[str]) -> None:
+    """Import ``modules`` and run their warm-ups (the second process of :func:`warm_up`)."""
+    for name in modules:
+        importlib.import_module(name)
+    for function in list(_warm_ups):
+        if function.__module__ in modules:
+            function()
+            _done.add(function)
+
+
 def warm_up() -> None:
     """Load (or, the first time on a machine, compile) every registered kernel.
 
     Runs each registered warm-up once per process; later calls return at
     once. A compilation (a warm-up over :data:`SLOW` seconds) is reported on
     stderr with its module and time, so the first run on a fresh machine says
-    what it is doing instead of hanging silently.
+    what it is doing instead of hanging silently. On that first run (no
+    ready stamp for these sources) and with two or more cores, a second
+    Python process compiles about half of the kernels into the shared cache
+    while this one compiles the rest, then this one loads them.
     """
     pending = [w for w in _warm_ups if w not in _done]
     if not pending:
@@ -158,8 +209,22 @@ def warm_up() -> None:
     notice.daemon = True
     notice.start()
     start = time.perf_counter()
+    helper = None
+    stamp = _ready_stamp()
+    first = not stamp.exists()
+    if first and (os.cpu_count() or 1) >= 2 and len(pending) > 2:
+        here, there = _split(pending)
+        modules = sorted({f.__module__ for f in there})
+        helper = subprocess.Popen(
+            [sys.executable, "-c", f"import wbc.jit; wbc.jit.run_module_warm_ups({modules!r})"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        pending = here + there  # there's are loaded once the helper has compiled them
     try:
         for function in pending:
+            if helper is not None and function is pending[len(pending) - len(there)]:
+                helper.wait()  # its kernels are in the cache now (or compiled below if it failed)
             t0 = time.perf_counter()
             function()
             _done.add(function)
@@ -172,6 +237,14 @@ def warm_up() -> None:
                 )
     finally:
         notice.cancel()
+        if helper is not None and helper.poll() is None:
+            helper.kill()
     total = time.perf_counter() - start
     if total > SLOW and len(pending) > 1:
         print(f"wbc: kernels ready in {total:.1f} s", file=sys.stderr, flush=True)
+    if first and not any(w not in _done for w in _warm_ups):
+        try:
+            stamp.parent.mkdir(parents=True, exist_ok=True)
+            stamp.touch()
+        except OSError:
+            pass  # a read-only cache: the next run splits the work again, no harm
