@@ -78,6 +78,8 @@ def bench_args(args: argparse.Namespace, solvers: Sequence[str]) -> list[str]:
     if args.duration is not None:
         out += ["--duration", f"{args.duration:g}"]
     out += ["--real-time-duration", f"{args.real_time_duration:g}"]
+    if args.peer:
+        out += ["--peer", args.peer]
     return out
 
 
@@ -157,33 +159,64 @@ def _run(bench: dict[str, Any], scenario: str, solver: str) -> dict[str, Any] | 
 
 
 def readme_table(bench: dict[str, Any]) -> str:
-    """The README's table and the line that says where it comes from (Markdown)."""
-    head = [
-        "scenario",
-        "default: median",
-        "default: p99",
-        "OSQP alone: median",
-        "OSQP alone: p99",
-        "computeAllTerms",
-    ]
+    """The README's table and the line that says where it comes from (Markdown).
+
+    With a peer in the report (``--peer``), its ``lift`` row sits beside wbc's,
+    measured in the same run, rounds alternating.
+    """
+    head = ["controller", "problem", "cycle median", "cycle p99", "computeAllTerms"]
     rows = []
     for scenario in bench["config"]["scenarios"]:
-        ref, osqp = _run(bench, scenario, "default"), _run(bench, scenario, "osqp")
-        cells = [scenario]
-        for r in (ref, osqp):
-            cycle = r["time_us"]["cycle"] if r else {}
-            cells += [f"{_num(cycle.get('median'))} µs", f"{_num(cycle.get('p99'))} µs"]
-        cat = (ref or osqp or {}).get("compute_all_terms_us")
-        cells.append(f"{_num(cat, 2)} µs")
-        rows.append(cells)
+        for label, solver in (("wbc (default)", "default"), ("wbc, OSQP alone", "osqp")):
+            r = _run(bench, scenario, solver)
+            if r is None:
+                continue
+            cycle = r["time_us"]["cycle"]
+            qp = r.get("qp") or {}
+            rows.append([
+                label,
+                f"{scenario}, QP {qp.get('n')}/{qp.get('n_eq')}/{qp.get('n_in')}",
+                f"{_num(cycle['median'])} µs",
+                f"{_num(cycle['p99'])} µs",
+                f"{_num(r['compute_all_terms_us'], 2)} µs",
+            ])  # fmt: skip
+    peer = bench.get("peer")
+    if peer:
+        for side, label in (("wbc", "wbc (default)"), ("peer", peer["name"].upper())):
+            qp = peer["qp"][side] or {}
+            c = peer["cycle_us"][side]
+            rows.append([
+                f"{label}, same run",
+                f"lift, QP {qp.get('n')}/{qp.get('n_eq')}/{qp.get('n_in')}",
+                f"{_num(c['median'])} µs",
+                f"{_num(c['p99'])} µs",
+                f"{_num(peer['compute_all_terms_us'][side], 2)} µs",
+            ])  # fmt: skip
+    loop = (bench.get("loop") or {}).get("median_us")
     cfg = bench["config"]
     lines = [
         f"Per-cycle time of the controller (state update, QP assembly and solve, torques) "
-        f"over {cfg['duration']:g} s closed-loop runs.",
+        f"over {cfg['duration']:g} s closed-loop runs; QP sizes are variables / equalities / "
+        "inequalities.",
         "",
         *table(head, rows),
         "",
-        f"Produced by `{SCRIPT}` (`wbc bench --solver {' '.join(cfg['solvers'])}`) on "
+    ]
+    if peer:
+        lines.append(
+            f"wbc / {peer['name'].upper()} in the same run ({peer['rounds']} rounds "
+            f"alternating): median {peer['ratio_median']:.2f}, p99 {peer['ratio_p99']:.2f}."
+        )
+    if loop is not None:
+        lines.append(
+            f"The whole loop a user runs, but MuJoCo's step (references, controller, log "
+            f"row): median {_num(loop)} µs per tick; a 10 s lift ran at "
+            f"{_num(bench.get('real_time_factor'), 2)}× real time."
+        )
+    peer_arg = f" --peer {peer['name']}" if peer else ""
+    lines += [
+        "",
+        f"Produced by `{SCRIPT}` (`wbc bench --solver {' '.join(cfg['solvers'])}{peer_arg}`) on "
         f"{machine_line(bench)}; full tables in [docs/benchmarks.md](docs/benchmarks.md).",
     ]
     return "\n".join(lines)
@@ -527,6 +560,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="simulated time per wbc compare run [s] (default: the scenario's)",
     )
     p.add_argument("--no-compare", action="store_true", help="skip wbc compare")
+    p.add_argument(
+        "--peer",
+        choices=("tsid", "placo"),
+        help="also time a peer on the same lift (built by benchmarks/peers/setup.sh)",
+    )
     p.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), metavar="NAME")
     p.add_argument(
         "--solvers",

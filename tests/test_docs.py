@@ -71,9 +71,9 @@ def test_write_docs_writes_the_page_and_the_readme_table(tmp_path: Path) -> None
         text=True,
         check=True,
     ).stdout
-    head = "| scenario | default: median | default: p99 | OSQP alone: median | OSQP alone: p99 |"
+    head = "| controller | problem | cycle median | cycle p99 | computeAllTerms |"
     assert head in out
-    assert "| lift | " in out
+    assert "| wbc (default) | lift, QP 32/18/" in out and "| wbc, OSQP alone | lift, " in out
 
     text = readme.read_text()
     assert "stale table" not in text
