@@ -19,29 +19,28 @@ def test_readme_quickstart_is_the_example_file() -> None:
     assert block.group(1) == body
 
 
-def test_quickstart_lifts_the_box_5cm() -> None:
+def _box_rise(example: str) -> tuple[float, str]:
+    """The rise [m] that ``examples/<example>`` prints, and all it prints."""
     out = subprocess.run(
-        [sys.executable, "examples/quickstart.py"],
+        [sys.executable, f"examples/{example}"],
         cwd=ROOT,
         capture_output=True,
         text=True,
         check=True,
     ).stdout
     rise = float(re.search(r"box rose (-?[\d.]+) m", out).group(1))  # type: ignore[union-attr]
+    return rise, out
+
+
+def test_quickstart_lifts_the_box_5cm() -> None:
+    rise, _ = _box_rise("quickstart.py")
     assert abs(rise - 0.05) < 2e-3
 
 
 def test_custom_task_runs_in_the_quickstart_stack() -> None:
     """The newcomer's NumPy task (``examples/custom_task.py``) joins the quickstart
     stack, and the box still rises 5 cm with no fallback."""
-    out = subprocess.run(
-        [sys.executable, "examples/custom_task.py"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    rise = float(re.search(r"box rose (-?[\d.]+) m", out).group(1))  # type: ignore[union-attr]
+    rise, out = _box_rise("custom_task.py")
     assert abs(rise - 0.05) < 2e-3
     assert "fallback cycles 0" in out
 
