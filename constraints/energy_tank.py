@@ -39,7 +39,7 @@ from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.jit import kernel, warms
 from wbc.layout import Context
-from wbc.tank import FLOOR, LEVEL, MARGIN, EnergyGate
+from wbc.tank import EnergyGate, new_books
 
 
 class Spring(Protocol):
@@ -108,7 +108,6 @@ class EnergyTank(InequalityConstraint):
         self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
         self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
-        self._booked = np.zeros(1)  # V of the springs at the last booking (the kernels write it)
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -117,26 +116,26 @@ class EnergyTank(InequalityConstraint):
     @property
     def energy(self) -> float:
         """Tank level ``T`` [J] (kept in the books of :attr:`gate`)."""
-        return float(self.gate.books[LEVEL])
+        return self.gate.level
 
     @energy.setter
     def energy(self, value: float) -> None:
-        self.gate.books[LEVEL] = value
+        self.gate.level = value
 
     @property
     def minimum(self) -> float:
         """Floor ``T_min`` [J]."""
-        return float(self.gate.books[FLOOR])
+        return self.gate.floor
 
     @property
     def margin(self) -> float:
         """``δ`` [J], the zero-order-hold allowance of the row."""
-        return float(self.gate.books[MARGIN])
+        return self.gate.margin
 
     @property
     def booked_spring_energy(self) -> float:
         """``V`` [J] of the springs at the last booking (the tick's row or ``after_step``)."""
-        return float(self._booked[0])
+        return float(self.gate.books[0]["spring_energy"])
 
     def spring_energy(self, ctx: Context) -> float:
         """``V`` [J]: sum of the springs' energies."""
@@ -160,7 +159,7 @@ class EnergyTank(InequalityConstraint):
         self.energy = self.initial
         self.dissipated = 0.0
         self._last = None
-        self._booked[0] = self.spring_energy(ctx)
+        self.gate.books[0]["spring_energy"] = self.spring_energy(ctx)
 
     def after_step(self, ctx: Context, info: object) -> None:
         """Book the energy of the step just taken (measured motion, applied torque):
@@ -176,7 +175,8 @@ class EnergyTank(InequalityConstraint):
                 f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
             )
         V = self.spring_energy(ctx)
-        booked, self._booked[0] = self._booked[0], V
+        books = self.gate.books[0]
+        booked, books["spring_energy"] = float(books["spring_energy"]), V
         self.dissipated += tank_step(
             tau,
             state.q,
@@ -209,7 +209,6 @@ class EnergyTank(InequalityConstraint):
         if self.enabled:
             self.dissipated += tank_tick(
                 self.gate.books,
-                self._booked,
                 V,
                 self.spring_power(ctx),
                 self.maximum,
@@ -224,7 +223,8 @@ class EnergyTank(InequalityConstraint):
                 u,
             )
         else:
-            delta, self._booked[0] = self._booked[0] - V, V
+            books = self.gate.books[0]
+            delta, books["spring_energy"] = float(books["spring_energy"]) - V, V
             self._book(delta)
             self.gate.new_tick()
         self._last = (state.q, state.potential_energy)  # q: the tick's own (read-only) copy
@@ -235,21 +235,21 @@ class EnergyTank(InequalityConstraint):
 
 @kernel
 def book_energy(books: np.ndarray, delta: float, maximum: float) -> float:
-    """Add ``delta`` [J] to the tank level ``books[0]``, capped at ``maximum``;
+    """Add ``delta`` [J] to the tank level ``books[0].level``, capped at ``maximum``;
     returns the energy spilled at the cap (:class:`wbc.constraints.EnergyTank`)."""
-    level = books[0] + delta
+    b = books[0]
+    level = b.level + delta
     spilled = 0.0
     if level > maximum:
         spilled = level - maximum
         level = maximum
-    books[0] = level
+    b.level = level
     return spilled
 
 
 @kernel
 def tank_tick(
     books: np.ndarray,
-    booked: np.ndarray,
     V: float,
     P: float,
     maximum: float,
@@ -266,19 +266,20 @@ def tank_tick(
     """One tick of :class:`wbc.constraints.EnergyTank`.
 
     ``V`` [J] and ``P`` [W] are the springs' energy and power at this tick.
-    Books ``delta``, the
-    spring energy ``booked[0]`` at the last booking less ``V`` (which then
-    becomes ``booked[0]``), capped at ``maximum`` (:func:`book_energy`),
-    starts the gate's tick (nothing granted) and writes the tank row
+    Books ``delta``, the springs' energy ``books[0].spring_energy`` at the last
+    booking less ``V`` (which then becomes the booked one), capped at
+    ``maximum`` (:func:`book_energy`), starts the gate's tick (nothing
+    granted) and writes the tank row
     (:func:`tank_row`) for the budget ``max(T − T_min − δ, 0) / dt`` less
     ``P`` into ``C`` ``(1, n)``, ``lower`` and ``upper`` ``(1,)``
     (``lower = −inf``). Returns the energy spilled at the cap.
     """
-    delta = booked[0] - V
-    booked[0] = V
+    b = books[0]
+    delta = b.spring_energy - V
+    b.spring_energy = V
     spilled = book_energy(books, delta, maximum)
-    books[3] = 0.0
-    budget = max(books[0] - books[1] - books[2], 0.0) / dt
+    b.granted = 0.0
+    budget = max(b.level - b.floor - b.margin, 0.0) / dt
     lower[0] = -np.inf
     upper[0] = tank_row(v, g, v_index, tau_matrix, tau_offset, budget - P, C[0])
     return spilled
@@ -309,7 +310,7 @@ def tank_step(
     books: np.ndarray,
     maximum: float,
 ) -> float:
-    """Book the step just taken into the tank level ``books[0]``
+    """Book the step just taken into the tank level ``books[0].level``
     (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W − ΔU + ΔV)`` with
     ``W`` = :func:`tank_work`, ``ΔU`` = ``potential_change`` and
     ``ΔV = spring_energy − spring_energy_before``, capped at ``maximum``
@@ -354,9 +355,8 @@ def _warm_up() -> None:
     frozen = np.zeros(6)
     frozen.flags.writeable = False
     index = np.arange(6, dtype=np.int64)
-    books = np.array([1.0, 0.0, 0.0, 0.0])
-    tank_step(z1, frozen, frozen, index, 0.0, 0.0, 0.0, books.copy(), 1.0)
-    book_energy(books.copy(), 0.0, 1.0)
+    tank_step(z1, frozen, frozen, index, 0.0, 0.0, 0.0, new_books(1.0), 1.0)
+    book_energy(new_books(1.0), 0.0, 1.0)
     row = np.zeros((1, 12))
-    tank_tick(books.copy(), np.zeros(1), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],
+    tank_tick(new_books(1.0), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],
               np.zeros((3, 12)), z1[:3], row, z1[:1].copy(), z1[:1].copy())  # fmt: skip

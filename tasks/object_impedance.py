@@ -44,7 +44,7 @@ from wbc.linalg import (
 from wbc.se3 import pose_error, se3_interpolate, se3_is_approx
 from wbc.se3 import pose_error as pose_error_kernel
 from wbc.state import State
-from wbc.tank import EnergyGate, gate_energy
+from wbc.tank import EnergyGate, gate_energy, new_books
 from wbc.task import AccelerationTask, check_pose_reference
 
 
@@ -272,7 +272,7 @@ def _check_object(state: State) -> None:
         raise ConfigurationError("ObjectImpedance needs a model with an object")
 
 
-_NO_BOOKS = np.zeros(4)  # the books passed when no tank gates the task
+_NO_BOOKS = new_books()  # the books passed when no tank gates the task
 
 
 # ---------------------------------------------------------------- kernels
@@ -430,7 +430,7 @@ def object_impedance(
 def _warm_up() -> None:
     z1, e, T = np.zeros(6), np.eye(6), np.eye(4)
     H, g = np.zeros((12, 12)), np.zeros(12)
-    books = np.array([1.0, 0.0, 0.0, 0.0])
+    books = new_books(1.0)
     object_impedance(
         T, z1, np.zeros((6, 12)), e, T.copy(), T.copy(), z1, z1, e.copy(), e.copy(),
         1.0, 1.0, z1 + 1.0, books, True, H, g, z1.copy(), e.copy(), e.copy(), z1.copy(),

@@ -284,13 +284,13 @@ def test_se3_is_approx_matches_pinocchio() -> None:
 
 
 def test_gate_energy_grants_what_the_tank_holds_above_its_floor() -> None:
-    books = np.array([1.0, 0.1, 0.01, 0.0])  # level, floor, margin, granted
+    books = tank.new_books(level=1.0, floor=0.1, margin=0.01)
     assert tank.gate_energy(books, -1.0) == 1.0 and tank.gate_energy(books, 0.0) == 1.0
     assert tank.gate_energy(books, 0.5) == 1.0
-    assert books[3] == 0.5
+    assert books[0]["granted"] == 0.5
     # 1.0 − 0.5 − 0.1 − 2·0.01 = 0.38 left
     assert tank.gate_energy(books, 0.76) == pytest.approx(0.5)
-    assert books[3] == pytest.approx(0.88)
+    assert books[0]["granted"] == pytest.approx(0.88)
     assert tank.gate_energy(books, 1.0) == 0.0
 
 

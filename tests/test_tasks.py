@@ -161,7 +161,7 @@ def test_energy_gate_holds_or_releases_stiffness_and_target(
     # with the tank refilled, the rest of the target step and the stiffness step
     # (½ eᵀ ΔK e at the new target) are paid in full
     e_held = pose_error(grasp_state.T_world_object, task.target)
-    gate.books[0] += 10.0
+    gate.level += 10.0
     gate.new_tick()
     task.add_to(ctx, *_cost(ctx))  # one tick of the task
     assert task.reference_rate == 1.0 and task.target.isApprox(new_target, 1e-12)
