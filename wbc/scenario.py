@@ -31,18 +31,32 @@ from .state import State
 from .world import MujocoWorld
 
 
+def _number(value: float) -> str:
+    """``value`` short (``1e+12``, ``0.5``) unless that would round it (``120.0000001``)."""
+    short = f"{value:g}"
+    return short if float(short) == value or not np.isfinite(value) else repr(float(value))
+
+
 @dataclass(frozen=True)
 class Parameter:
     """A scenario parameter settable with ``--set NAME=VALUE``.
 
+    A number is accepted when it is finite and in ``[minimum, maximum]``;
+    anything else is refused with one line that names the parameter, the
+    value and the range, e.g. ``squeeze = 1e+12 N is outside [1, 120] N``.
+
     Attributes:
         name: Identifier.
         default: Default value (its type is the parameter's type).
-        unit: Unit (``"-"`` for none).
+        unit: Unit (``"-"`` for none), also of ``minimum`` and ``maximum``.
         description: One line.
-        minimum: Smallest allowed value (numbers), inclusive.
-        maximum: Largest allowed value (numbers), inclusive.
+        minimum: Smallest allowed value (numbers), inclusive, in ``unit``.
+        maximum: Largest allowed value (numbers), inclusive, in ``unit``.
         choices: Allowed values (strings).
+
+    Raises:
+        ConfigurationError: If the bounds are reversed or the default is outside
+            them (a mistake in the scenario script).
     """
 
     name: str
@@ -52,6 +66,33 @@ class Parameter:
     minimum: float | None = None
     maximum: float | None = None
     choices: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        low = -np.inf if self.minimum is None else self.minimum
+        high = np.inf if self.maximum is None else self.maximum
+        if not low <= high:
+            raise ConfigurationError(
+                f"parameter {self.name!r}: minimum {low!r} is above maximum {high!r}"
+            )
+        if self.numeric and not low <= self.default <= high:
+            raise ConfigurationError(
+                f"parameter {self.name!r}: default {self.default!r} is outside its range "
+                f"{self.range_text()}"
+            )
+
+    @property
+    def numeric(self) -> bool:
+        """Whether the parameter is a number (``int`` or ``float``, not ``bool``)."""
+        return type(self.default) in (int, float)
+
+    def range_text(self) -> str:
+        """The accepted range with its unit, e.g. ``[1, 120] N`` (``""`` if not a number)."""
+        if not self.numeric:
+            return ""
+        low = "-inf" if self.minimum is None else _number(self.minimum)
+        high = "inf" if self.maximum is None else _number(self.maximum)
+        unit = "" if self.unit == "-" else f" {self.unit}"
+        return f"[{low}, {high}]{unit}"
 
     def parse(self, value: Any) -> Any:
         """Convert and check a value (a string from the command line, or a Python value)."""
@@ -75,16 +116,13 @@ class Parameter:
             raise ConfigurationError(
                 f"parameter {self.name!r}: cannot read {value!r} as {kind.__name__}"
             ) from None
-        if kind in (int, float):
-            if not np.isfinite(parsed):
-                raise ConfigurationError(f"parameter {self.name!r} must be finite, got {value!r}")
-            if self.minimum is not None and parsed < self.minimum:
+        if self.numeric:
+            low = -np.inf if self.minimum is None else self.minimum
+            high = np.inf if self.maximum is None else self.maximum
+            if not (np.isfinite(parsed) and low <= parsed <= high):  # NaN fails both
+                unit = "" if self.unit == "-" else f" {self.unit}"
                 raise ConfigurationError(
-                    f"parameter {self.name!r} = {parsed!r} is below its minimum {self.minimum!r}"
-                )
-            if self.maximum is not None and parsed > self.maximum:
-                raise ConfigurationError(
-                    f"parameter {self.name!r} = {parsed!r} is above its maximum {self.maximum!r}"
+                    f"{self.name} = {_number(parsed)}{unit} is outside {self.range_text()}"
                 )
         if self.choices and parsed not in self.choices:
             raise ConfigurationError(
