@@ -68,13 +68,16 @@ COMMON_PARAMETERS = (
         minimum=0.05,
         maximum=0.16,
     ),
-    Parameter("squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0),
+    Parameter(
+        "squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0, maximum=200.0
+    ),
     Parameter(
         "stiffness_translational",
         1000.0,
         "N/m",
         "object impedance stiffness, translation",
         minimum=1e-6,
+        maximum=1e4,
     ),
     Parameter(
         "stiffness_rotational",
@@ -82,6 +85,7 @@ COMMON_PARAMETERS = (
         "N·m/rad",
         "object impedance stiffness, rotation",
         minimum=1e-6,
+        maximum=300.0,
     ),
     Parameter(
         "damping_ratio",
@@ -100,8 +104,8 @@ COMMON_PARAMETERS = (
         maximum=1000.0,
     ),
     Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
-    Parameter("tank_initial", 1.0, "J", "initial tank energy", minimum=0.0),
-    Parameter("tank_minimum", 0.1, "J", "tank floor T_min", minimum=0.0),
+    Parameter("tank_initial", 1.0, "J", "initial tank energy", minimum=0.0, maximum=20.0),
+    Parameter("tank_minimum", 0.1, "J", "tank floor T_min", minimum=0.0, maximum=10.0),
     Parameter(
         "friction_safety",
         0.9,
@@ -110,7 +114,9 @@ COMMON_PARAMETERS = (
         minimum=0.1,
         maximum=1.0,
     ),
-    Parameter("posture_stiffness", 25.0, "1/s²", "null-space posture gain", minimum=0.0),
+    Parameter(
+        "posture_stiffness", 25.0, "1/s²", "null-space posture gain", minimum=0.0, maximum=400.0
+    ),
     Parameter(
         "cone_model",
         "wrench_cone",

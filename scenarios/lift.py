@@ -26,8 +26,8 @@ class Lift(GraspScenario):
         Parameter(
             "circle_radius", 0.05, "m", "radius of the horizontal circle", minimum=0.0, maximum=0.1
         ),
-        Parameter("lift_time", 1.5, "s", "duration of the lift", minimum=0.2),
-        Parameter("circle_time", 4.0, "s", "duration of the circle", minimum=0.5),
+        Parameter("lift_time", 1.5, "s", "duration of the lift", minimum=0.2, maximum=20.0),
+        Parameter("circle_time", 4.0, "s", "duration of the circle", minimum=0.5, maximum=60.0),
     )
     squeeze_time = 0.5
     settle_time = 0.3

@@ -27,9 +27,18 @@ class Push(GraspScenario):
         "hold the box 0.1 m above the table; 10 N push for 2 s, then 0.3 N·m twist for 2 s"
     )
     parameters = GraspScenario.parameters + (
-        Parameter("push_force", 10.0, "N", "horizontal force on the box (world x)", minimum=0.0),
-        Parameter("push_torque", 0.3, "N·m", "torque on the box about world z", minimum=0.0),
-        Parameter("push_time", 2.0, "s", "duration of each push", minimum=0.5),
+        Parameter(
+            "push_force",
+            10.0,
+            "N",
+            "horizontal force on the box (world x)",
+            minimum=0.0,
+            maximum=50.0,
+        ),
+        Parameter(
+            "push_torque", 0.3, "N·m", "torque on the box about world z", minimum=0.0, maximum=2.0
+        ),
+        Parameter("push_time", 2.0, "s", "duration of each push", minimum=0.5, maximum=20.0),
         Parameter(
             "hold_height", 0.1, "m", "height the box is lifted to first", minimum=0.02, maximum=0.3
         ),
@@ -40,6 +49,7 @@ class Push(GraspScenario):
             "if > 0: raise the translational stiffness to this "
             "value 1 s into the push (a non-passive action the tank must gate)",
             minimum=0.0,
+            maximum=1e4,
         ),
     )
     squeeze_time = 0.5

@@ -32,9 +32,11 @@ class Reach(Scenario):
     description = "single arm, no object: the pad follows a horizontal circle"
     parameters = (
         Parameter("radius", 0.05, "m", "radius of the circle", minimum=0.0, maximum=0.15),
-        Parameter("period", 2.0, "s", "time of one turn", minimum=0.5),
-        Parameter("stiffness", 100.0, "1/s²", "pad pose gain (unit inertia)", minimum=1e-6),
-        Parameter("damping_ratio", 1.0, "-", "pad pose damping ratio", minimum=0.0),
+        Parameter("period", 2.0, "s", "time of one turn", minimum=0.5, maximum=60.0),
+        Parameter(
+            "stiffness", 100.0, "1/s²", "pad pose gain (unit inertia)", minimum=1e-6, maximum=2500.0
+        ),
+        Parameter("damping_ratio", 1.0, "-", "pad pose damping ratio", minimum=0.0, maximum=10.0),
         Parameter("control_rate", 1000.0, "Hz", "control rate", minimum=10.0, maximum=1000.0),
     )
     default_duration = 4.0

@@ -85,14 +85,19 @@ class Parameter:
         """Whether the parameter is a number (``int`` or ``float``, not ``bool``)."""
         return type(self.default) in (int, float)
 
-    def range_text(self) -> str:
-        """The accepted range with its unit, e.g. ``[1, 120] N`` (``""`` if not a number)."""
+    def range_text(self, *, unit: bool = True) -> str:
+        """The accepted range, e.g. ``[1, 120] N`` (without the unit if ``unit=False``).
+
+        A number's interval, a string's choices (``a|b``), ``true|false`` for a flag.
+        """
         if not self.numeric:
-            return ""
+            if self.choices:
+                return "|".join(self.choices)
+            return "true|false" if isinstance(self.default, bool) else ""
         low = "-inf" if self.minimum is None else _number(self.minimum)
         high = "inf" if self.maximum is None else _number(self.maximum)
-        unit = "" if self.unit == "-" else f" {self.unit}"
-        return f"[{low}, {high}]{unit}"
+        suffix = "" if self.unit == "-" or not unit else f" {self.unit}"
+        return f"[{low}, {high}]{suffix}"
 
     def parse(self, value: Any) -> Any:
         """Convert and check a value (a string from the command line, or a Python value)."""

@@ -74,8 +74,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
         cls = load_scenario(name)
         print(f"{name}: {cls.description}")
         for p in cls.parameters:
-            default = p.default
-            print(f"    {p.name:<26} {default!s:>10} {p.unit:<8} {p.description}")
+            accepted = p.range_text(unit=False)
+            print(f"    {p.name:<24} {p.default!s:>11} {p.unit:<8} {accepted:<14} {p.description}")
         print()
     print(
         "solvers:",
