@@ -149,6 +149,20 @@ class GraspScenario(Scenario):
     """Base of the box scenarios: builds the scene, the stack and the grasp log."""
 
     parameters = COMMON_PARAMETERS
+    units = {
+        "object_position": "m",
+        "object_rotation": "-",
+        "target_position": "m",
+        "target_rotation": "-",
+        "wrench_measured": "N, N·m (contact frame)",
+        "wrench_qp": "N, N·m (contact frame)",
+        "pad_offset": "m",
+        "squeeze_setpoint": "N",
+        "tank": "J",
+        "spring_energy": "J",
+        "kinetic_energy": "J",
+        "external": "N, N·m (world)",
+    }
     #: Phases in which the grasp is "holding" (metrics windows), set by subclasses.
     hold_start: float = 0.5
 
@@ -371,6 +385,16 @@ class GraspScenario(Scenario):
             "cone_margin": self._cone_margins(wrenches.reshape(n * k, 6)).reshape(n, k),
             "squeeze": wrenches[:, :, 2].mean(axis=1),
             "slip": np.hypot(offset[:, :, 0], offset[:, :, 1]),
+        }
+
+    def derived(self, log: Log) -> dict[str, tuple[np.ndarray, str]]:
+        """The grasp seen from MuJoCo (:meth:`measured`) and the tank's floor, per cycle."""
+        measured = self.measured(log)
+        return {
+            "cone_margin": (measured["cone_margin"], "-"),
+            "squeeze_measured": (measured["squeeze"], "N"),
+            "slip": (measured["slip"], "m"),
+            "tank_floor": (np.full(log.n, self.params["tank_minimum"]), "J"),
         }
 
     # ------------------------------------------------------------ metrics

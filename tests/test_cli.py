@@ -371,7 +371,7 @@ def test_ctrl_c_saves_the_partial_run_and_exits_130(tmp_path: Path) -> None:
     assert "slip_max" in summary["metrics"]  # computed on the partial log
     with np.load(full) as whole, np.load(paths["l.npz"]) as partial:
         assert sorted(partial.files) == sorted(whole.files)
-        rows = {len(partial[key]) for key in partial.files}
+        rows = {len(partial[key]) for key in partial.files if key != "__units__"}
     assert rows == {round(summary["sim_time"] / 0.001)}  # whole rows, every column
     assert paths["p.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(tmp_path.iterdir()) == sorted([full, *paths.values()])  # no temporary file
@@ -397,7 +397,8 @@ def test_an_interrupt_in_the_loop_keeps_whole_rows(
     assert ("no metrics on the partial log" in err) != metrics
     assert err.splitlines()[-1] == "wbc: interrupted"
     with np.load(log_path) as log:
-        assert {len(log[key]) for key in log.files} == {round(summary["sim_time"] / 0.001)}
+        columns = [key for key in log.files if key != "__units__"]  # a 0-d JSON string
+        assert {len(log[key]) for key in columns} == {round(summary["sim_time"] / 0.001)}
         assert len(log.files) > 20
 
 

@@ -82,7 +82,8 @@ def _umask() -> int:
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     """Open a temporary file beside ``path`` for writing bytes; on a clean exit of the
-    block it is flushed, synced and moved onto ``path`` (``os.replace``).
+    block it is flushed, synced and moved onto ``path`` (``os.replace``). Its
+    ``name`` is the temporary file's path, for writers that need a path.
 
     If the block raises (also ``KeyboardInterrupt``), the temporary file is removed
     and ``path`` is left as it was. The new file gets the mode of the file it
@@ -94,8 +95,9 @@ def atomic_write(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     target = Path(path)
     folder = target.parent
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    os.close(fd)  # reopened by name, so that ``file.name`` is the temporary path
     try:
-        with os.fdopen(fd, "wb") as file:
+        with open(tmp, "wb") as file:
             yield file
             file.flush()
             os.fsync(file.fileno())

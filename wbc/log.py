@@ -14,6 +14,28 @@ from .io import atomic_write, write_bytes
 
 #: Rows an array column has room for before it first doubles.
 _INITIAL_CAPACITY = 1024
+#: Units of the columns the closed loop (:func:`wbc.scenario.simulate`) writes.
+LOOP_UNITS = {
+    "t": "s",
+    "tau": "N·m",
+    "tau_ratio": "-",
+    "fallback": "bool",
+    "success": "bool",
+    "iterations": "-",
+    "shortcut": "bool",
+    "primal_residual": "-",
+    "dual_residual": "-",
+    "duality_gap": "-",
+    "clipped": "N·m",
+    "t_model": "s",
+    "t_after": "s",
+    "t_assembly": "s",
+    "t_solve": "s",
+    "t_step": "s",
+    "t_tick": "s",
+    "t_record": "s",
+}
+
 #: Types kept as they are in a list column: immutable scalars that
 #: ``numpy.array`` turns into the same column (``float64``, ``int64``, ``bool``).
 _SCALARS = frozenset({float, int, bool, np.float64, np.int64, np.bool_})
@@ -43,6 +65,10 @@ class Log:
     allocates no array: logging in a control loop leaves the heap (and the
     cache) much as it found it. A column takes the dtype of its values
     (an ``int`` column meeting a ``float`` becomes ``float64``).
+
+    Attributes:
+        units: Unit of each column that has one (``{"t": "s", ...}``), saved
+            with the columns.
     """
 
     def __init__(self) -> None:
@@ -53,6 +79,7 @@ class Log:
         self._arrays: dict[str, np.ndarray] = {}  # list columns as arrays, until the next row
         self._capacity = 0
         self.n = 0
+        self.units: dict[str, str] = {}
 
     def append(self, **values: Any) -> None:
         """Add one row (arrays are copied: later changes to them are not logged).
@@ -144,13 +171,34 @@ class Log:
     def __contains__(self, key: object) -> bool:
         return key in self._lists or key in self._blocks
 
+    def add_column(self, key: str, values: Any, unit: str | None = None) -> None:
+        """Add a column computed after the run (one value per row).
+
+        Raises:
+            ConfigurationError: If ``key`` is taken or ``values`` has not one row per cycle.
+        """
+        values = np.asarray(values)
+        if key in self:
+            raise ConfigurationError(f"the log already has a column {key!r}")
+        if values.ndim == 0 or len(values) != self.n or not self.n:
+            rows = len(values) if values.ndim else "no"
+            raise ConfigurationError(f"column {key!r} has {rows} rows, the log has {self.n}")
+        block = self._blocks[key] = _Block(key, values[0])
+        block.data = np.empty((self._capacity, *values.shape[1:]), values.dtype)
+        block.data[: self.n] = values
+        self._order = (*self._order, key)
+        self._slots.append(block)
+        if unit is not None:
+            self.units[key] = unit
+
     def keys(self) -> list[str]:
         """Column names."""
         return list(self._order)
 
     def save(self, path: str | Path) -> None:
         """Write every column to a compressed ``.npz`` file at ``path`` exactly,
-        whole or not at all (:func:`wbc.io.atomic_write`).
+        whole or not at all (:func:`wbc.io.atomic_write`); :attr:`units` goes in
+        as the JSON string ``__units__``.
 
         Raises:
             ConfigurationError: If ``path`` does not end in ``.npz`` (NumPy would
@@ -160,6 +208,9 @@ class Log:
         if Path(path).suffix.lower() != ".npz":
             raise ConfigurationError(f"a log is an .npz file: {str(path)!r} does not end in .npz")
         arrays = {k: self[k] for k in self._order}
+        units = {k: u for k, u in self.units.items() if k in arrays}
+        if units:
+            arrays["__units__"] = np.array(json.dumps(units, ensure_ascii=False))
         with atomic_write(path) as file:
             np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
 

@@ -17,14 +17,14 @@ import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .controller import Controller
 from .exceptions import ConfigurationError, StateError
 from .linalg import largest_ratio
-from .log import Log
+from .log import LOOP_UNITS, Log
 from .metrics import Metric
 from .solvers import Solver
 from .state import State
@@ -182,6 +182,8 @@ class Scenario(abc.ABC):
     description: str = ""
     parameters: tuple[Parameter, ...] = ()
     default_duration: float = 1.0
+    #: Units of the columns :meth:`record` writes.
+    units: ClassVar[dict[str, str]] = {}
 
     def __init__(self, **overrides: Any) -> None:
         known = {p.name: p for p in self.parameters}
@@ -209,7 +211,12 @@ class Scenario(abc.ABC):
         """Update references and external wrenches before the controller step at ``t``."""
 
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
-        """Scenario-specific values to log at this tick (merged with the runner's)."""
+        """Scenario-specific values to log at this tick (merged with the runner's),
+        their units in :attr:`units`."""
+        return {}
+
+    def derived(self, log: Log) -> dict[str, tuple[np.ndarray, str]]:
+        """Columns computed from the finished log, added to it: ``{name: (values, unit)}``."""
         return {}
 
     @abc.abstractmethod
@@ -248,8 +255,16 @@ class Scenario(abc.ABC):
             progress=progress,
             observer=observer,
         )
+        self.describe(log)
         wall = log.wall_time  # type: ignore[attr-defined]
         return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
+
+    def describe(self, log: Log) -> None:
+        """Give ``log`` its units (the loop's and :attr:`units`) and the :meth:`derived` columns."""
+        log.units.update(LOOP_UNITS)
+        log.units.update(self.units)
+        for key, (values, unit) in self.derived(log).items():
+            log.add_column(key, values, unit)
 
 
 def check_duration(duration: float) -> float:

@@ -140,6 +140,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
     log_path = _output(args.log, ".npz", "--log")
     picture_path = _output(args.snapshot, ".png", "--snapshot")
+    video_path = _output(args.video, ".mp4", "--video")
     if args.snapshot_at is not None and picture_path is None:
         raise ConfigurationError("--snapshot-at needs --snapshot PATH.png (where to write it)")
 
@@ -174,17 +175,59 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 except OSError as exc:  # the run goes on; reported with the outputs
                     picture["error"] = exc
 
+    watchers: list[Any] = []  # observers that hold a window or an encoder: closed at the end
+    if args.view or video_path is not None:
+        from .render import VideoRecorder, Viewer, check_display, check_video_encoder
+
+        if args.view:
+            check_display()
+        if video_path is not None:
+            check_video_encoder()
+
+        picture_observer = observer
+
+        def observer(t: float, world: MujocoWorld) -> None:
+            if not watchers:  # the world exists from the first cycle on
+                if video_path is not None:
+                    watchers.append(VideoRecorder(world.model, video_path, fps=args.video_fps))
+                if args.view:
+                    watchers.append(Viewer(world.model, world.data))
+            if picture_observer is not None:
+                picture_observer(t, world)
+            for watch in watchers:
+                watch(t, world)
+
     how = "alone" if args.no_shortcut else "behind the active-set shortcut"
     print(
         f"running {cls.name} with solver {args.solver} ({how}) for {shown:.3g} s "
         f"(seed {args.seed})",
         flush=True,
     )
+    progress = _progress(shown) if sys.stderr.isatty() and shown > 3.0 else None
     try:
-        result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
-        interrupted = False
-    except RunInterrupted as stop:  # keep what was computed; a second Ctrl-C stops the saving
-        result, interrupted = _partial_result(scenario, stop), True
+        try:
+            result = scenario.run(
+                solver=solver,
+                duration=duration,
+                seed=args.seed,
+                observer=observer,
+                progress=progress,
+            )
+            interrupted = False
+        except RunInterrupted as stop:  # keep what was computed; a second Ctrl-C stops the saving
+            result, interrupted = _partial_result(scenario, stop), True
+    except BaseException:
+        for watch in watchers:
+            getattr(watch, "abort", watch.close)()
+        raise
+    finally:
+        if progress is not None:
+            print(file=sys.stderr)
+    video = None
+    for watch in watchers:
+        watch.close()
+        if getattr(watch, "frames", None) is not None:
+            video = watch
     print(format_table(result.metrics))
     if interrupted:
         print(f"interrupted at t = {result.sim_time:.4g} s of {shown:.3g} s: a partial run")
@@ -210,6 +253,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
             failed.append(f"picture {picture_path}")
         else:
             print(f"picture at t = {picture['t']:.4g} s written to {picture_path}")
+    if video is not None:
+        print(f"video of {video.frames} frames ({video.fps:g} fps) written to {video.path}")
+    elif video_path is not None:
+        print("no video: the run stopped before its first frame", file=sys.stderr)
     if failed:
         summary["not_written"] = failed
     if json_path is not None and not _save(
@@ -222,6 +269,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if failed:
         return EXIT_FAULT
     return EXIT_OK if result.ok else EXIT_MISSED
+
+
+def _progress(duration: float) -> Callable[[float], None]:
+    """A progress line on the terminal, rewritten in place: ``t = 4.5 / 10 s``."""
+
+    def show(t: float) -> None:
+        print(f"\r  t = {t:5.1f} / {duration:g} s", end="", file=sys.stderr, flush=True)
+
+    return show
 
 
 def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
@@ -238,6 +294,8 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
         # a partial log leaves some phases empty: NaN, as in a short run, silently
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
+            if stop.log.n:
+                scenario.describe(stop.log)
             metrics = scenario.metrics(stop.log)
     except Exception as exc:
         metrics = []
@@ -246,6 +304,20 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
     wall = stop.log.wall_time  # type: ignore[attr-defined]
     params = dict(scenario.params)
     return RunResult(scenario.name, params, stop.log, metrics, wall, stop.sim_time, extra)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plot import plot_log, read_log
+
+    source = Path(args.log)
+    target = _output(args.output or str(source.with_suffix(".png")), ".png", "-o")
+    assert target is not None
+    columns, _ = read_log(source)
+    missing = plot_log(columns, target, title=source.name)
+    for panel in missing:
+        print(f"not drawn: {panel}", file=sys.stderr)
+    print(f"plot written to {target}")
+    return EXIT_OK
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -340,6 +412,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log", metavar="PATH.npz", help="write the per-cycle log (NumPy .npz)")
     p.add_argument("--snapshot", metavar="PATH.png", help="write a PNG picture of the scene")
     p.add_argument(
+        "--video", metavar="PATH.mp4", help="render the run offscreen into an MP4 (H.264)"
+    )
+    p.add_argument(
+        "--video-fps", type=float, default=30.0, metavar="FPS", help="video frame rate (30)"
+    )
+    p.add_argument(
+        "--view", action="store_true", help="watch the run in MuJoCo's viewer at real time"
+    )
+    p.add_argument(
         "--snapshot-at",
         type=float,
         metavar="S",
@@ -390,6 +471,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="skip the cliff rows (lift plus a NumPy task; settings assigned every tick)",
     )
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser(
+        "plot", help="draw a run's log (squeeze, pad wrenches, cone margin, slip, tank, error)"
+    )
+    p.add_argument("log", metavar="LOG.npz", help="log written by `wbc run ... --log`")
+    p.add_argument("-o", "--output", metavar="PATH.png", help="picture (default: LOG.png)")
+    p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser(
         "compare",
