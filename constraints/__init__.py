@@ -2,7 +2,8 @@
 
 from .contact_wrench_cone import ContactWrenchCone
 from .energy_tank import EnergyTank
+from .joint_limits import JointLimits
 from .normal_force import NormalForceLimits
 from .torque_limits import TorqueLimits
 
-__all__ = ["ContactWrenchCone", "EnergyTank", "NormalForceLimits", "TorqueLimits"]
+__all__ = ["ContactWrenchCone", "EnergyTank", "JointLimits", "NormalForceLimits", "TorqueLimits"]

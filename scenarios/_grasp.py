@@ -20,7 +20,13 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
-from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
+from wbc.constraints import (
+    ContactWrenchCone,
+    EnergyTank,
+    JointLimits,
+    NormalForceLimits,
+    TorqueLimits,
+)
 from wbc.controller import Controller, QPController
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import minimum_squeeze
@@ -104,6 +110,12 @@ COMMON_PARAMETERS = (
         maximum=1000.0,
     ),
     Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
+    Parameter(
+        "joint_limits",
+        True,
+        "-",
+        "joint position and velocity limits as q̈ bounds (wbc.constraints.JointLimits)",
+    ),
     Parameter("tank_initial", 1.0, "J", "initial tank energy", minimum=0.0, maximum=20.0),
     Parameter("tank_minimum", 0.1, "J", "tank floor T_min", minimum=0.0, maximum=10.0),
     Parameter(
@@ -257,7 +269,13 @@ class GraspScenario(Scenario):
         return QPController(
             robot,
             [self.impedance, self.internal, posture, Regularization()],
-            [self.cone, NormalForceLimits(1.0), TorqueLimits(), self.tank],
+            [
+                self.cone,
+                NormalForceLimits(1.0),
+                TorqueLimits(),
+                *([JointLimits()] if p["joint_limits"] else []),
+                self.tank,
+            ],
             solver=solver,
             dt=1.0 / p["control_rate"],
         )
