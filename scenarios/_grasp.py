@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
 from wbc.constraints import (
+    CollisionAvoidance,
     ContactWrenchCone,
     EnergyTank,
     JointLimits,
@@ -51,6 +52,15 @@ ARM_GUESS = {
 }
 #: World direction of each pad's x axis at the grasp (its z axis faces the box).
 PAD_X_AXIS = {"left": np.array([0.0, 0.0, -1.0]), "right": np.array([1.0, 0.0, 0.0])}
+
+#: Body pairs kept apart with ``collision_avoidance``: each arm's forearm, wrist and
+#: hand against the other arm's, and the forearm and wrist against the table (not
+#: the hands: they hold the box where it rests on the table, and the right hand's
+#: visual box reaches into the table at the grasp).
+_FOREARMS = {side: [f"{side}_link{i}" for i in (5, 6, 7)] for side in ARM_GUESS}
+COLLISION_PAIRS = [
+    (a, b) for a in [*_FOREARMS["left"], "left_hand"] for b in [*_FOREARMS["right"], "right_hand"]
+] + [(a, "table") for side in ("left", "right") for a in _FOREARMS[side]]
 
 #: Controllers a box scenario can run (parameter ``controller``): the QP stack,
 #: the constrained operational-space law and the decentralized per-arm impedance.
@@ -115,6 +125,13 @@ COMMON_PARAMETERS = (
         True,
         "-",
         "joint position and velocity limits as q̈ bounds (wbc.constraints.JointLimits)",
+    ),
+    Parameter(
+        "collision_avoidance",
+        False,
+        "-",
+        "distance dampers between the forearms and hands of the two arms and to the table "
+        "(wbc.constraints.CollisionAvoidance)",
     ),
     Parameter("tank_initial", 1.0, "J", "initial tank energy", minimum=0.0, maximum=20.0),
     Parameter("tank_minimum", 0.1, "J", "tank floor T_min", minimum=0.0, maximum=10.0),
@@ -274,6 +291,7 @@ class GraspScenario(Scenario):
                 NormalForceLimits(1.0),
                 TorqueLimits(),
                 *([JointLimits()] if p["joint_limits"] else []),
+                *([CollisionAvoidance(COLLISION_PAIRS)] if p["collision_avoidance"] else []),
                 self.tank,
             ],
             solver=solver,
