@@ -23,9 +23,33 @@ instead: each spring asks the tank's :attr:`EnergyTank.gate` (a
 :class:`wbc.tank.EnergyGate`) before injecting energy, and
 gets only what the tank holds, so the row can never make the QP infeasible.
 
-The tank is updated after every step from the measured motion, exactly for a
-torque held over the step: ``ΔT = −(τᵀ Δq_a − ΔU + ΔV)``, with ``U`` the
-gravitational potential energy.
+The tank is updated after every step from the measured motion: the port
+power ``v_aᵀ τ`` of the torque held over the step, taken at the velocity
+measured *after* it, ``ΔT = −(Δt τ_kᵀ ṽ_{a,k+1} − ΔU + ΔV)``, with ``U`` the
+gravitational potential energy and ``ΔU``, ``ΔV`` the differences of the
+measured states (they telescope: their noise cannot accumulate).
+
+Why the velocity after the step, not the position difference ``τ_kᵀ Δq̃_a``
+that also gives the work: ``τ_k`` was computed from the reading ``q̃_k``, so
+its noise ``n_k`` and the torque are correlated (a joint-space stiffness
+``K`` gives ``τ_k ∋ −K n_k``) and ``τ_kᵀ (q̃_{k+1} − q̃_k)`` books
+``E[−τ_kᵀ n_k] = tr(K) σ_q²`` of work that nobody did, every step. On the
+dual-arm push held still with ``σ_q = 1e-3`` rad, that is about 1 J/s, an
+empty tank within a second. The reading ``ṽ_{k+1}`` is taken after ``τ_k``
+was sent, so its noise is independent of ``τ_k``: the booking is unbiased
+and its noise (``Δt |τ| σ_v`` per step) only adds a zero-mean random walk.
+This needs a velocity whose noise is not correlated with the previous
+reading; a velocity made by differencing ``q̃`` would bring the correlation
+back.
+
+It is exact for MuJoCo's semi-implicit Euler (``Euler``, ``implicit``,
+``implicitfast``) at one substep per control period, where
+``q_{k+1} = q_k + Δt v_{k+1}`` on every hinge: ``Δt τᵀ v_{a,k+1} = τᵀ Δq_a``.
+With ``n`` substeps (a control rate below the simulation rate, or a real
+robot) it books ``τᵀ (Δt v_{k+1} − Δq) ≈ ½ Δt τᵀ Δv (n − 1)/n`` more than
+the true work: with ``τ ≈ M q̈ + g`` that is ``½ Δt² q̈ᵀ M q̈ ≥ 0`` and a
+gravity term that telescopes, so the tank is charged a little *more* than it
+paid (the safe side), by an amount that vanishes with ``Δt``.
 """
 
 from __future__ import annotations
@@ -107,7 +131,7 @@ class EnergyTank(InequalityConstraint):
         self.enabled = bool(enabled)
         self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
-        self._last: tuple[np.ndarray, float] | None = None  # (q, U) at the last compute
+        self._last_potential: float | None = None  # U [J] at the last compute
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -158,31 +182,31 @@ class EnergyTank(InequalityConstraint):
     def reset(self, ctx: Context) -> None:
         self.energy = self.initial
         self.dissipated = 0.0
-        self._last = None
+        self._last_potential = None
         self.gate.books[0]["spring_energy"] = self.spring_energy(ctx)
 
     def after_step(self, ctx: Context, info: object) -> None:
-        """Book the energy of the step just taken (measured motion, applied torque):
-        ``ΔT = −(τᵀ Δq_a − ΔU + ΔV)`` (:func:`wbc.constraints.energy_tank.tank_step`)."""
-        if self._last is None:
+        """Book the energy of the step just taken (torque held over it, velocity
+        measured after it): ``ΔT = −(Δt τᵀ v_a − ΔU + ΔV)``
+        (:func:`wbc.constraints.energy_tank.tank_step`)."""
+        if self._last_potential is None:
             return
-        q_before, U = self._last
         tau = np.ascontiguousarray(info.tau, dtype=np.float64)  # type: ignore[attr-defined]
         state = ctx.state
-        q_index = state.robot.actuated_q
-        if tau.shape != q_index.shape:
+        v_index = state.robot.actuated_v
+        if tau.shape != v_index.shape:
             raise ConfigurationError(
-                f"the step's torques have shape {tau.shape}, expected {q_index.shape}"
+                f"the step's torques have shape {tau.shape}, expected {v_index.shape}"
             )
         V = self.spring_energy(ctx)
         books = self.gate.books[0]
         booked, books["spring_energy"] = float(books["spring_energy"]), V
         self.dissipated += tank_step(
             tau,
-            state.q,
-            q_before,
-            q_index,
-            state.potential_energy - U,
+            state.v,
+            v_index,
+            ctx.dt,
+            state.potential_energy - self._last_potential,
             V,
             booked,
             self.gate.books,
@@ -227,7 +251,7 @@ class EnergyTank(InequalityConstraint):
             delta, books["spring_energy"] = float(books["spring_energy"]) - V, V
             self._book(delta)
             self.gate.new_tick()
-        self._last = (state.q, state.potential_energy)  # q: the tick's own (read-only) copy
+        self._last_potential = state.potential_energy
 
 
 # ---------------------------------------------------------------- kernels
@@ -286,24 +310,25 @@ def tank_tick(
 
 
 @kernel
-def tank_work(tau: np.ndarray, q: np.ndarray, q_before: np.ndarray, q_index: np.ndarray) -> float:
-    """``τᵀ (q_a − q_a,before)``: the work of torques held over a step [J].
+def tank_work(tau: np.ndarray, v: np.ndarray, v_index: np.ndarray, dt: float) -> float:
+    """``Δt τᵀ v_a``: the work [J] of torques ``tau`` [N·m] held over a step of
+    ``dt`` [s], at the velocity ``v`` [rad/s] measured after it.
 
-    ``q_a = q[q_index]``, the actuated positions in actuator order, as ``tau``.
+    ``v_a = v[v_index]``, the actuated velocities in actuator order, as ``tau``
+    (why the velocity after the step: :mod:`wbc.constraints.energy_tank`).
     """
-    work = 0.0
-    for k in range(q_index.shape[0]):
-        i = q_index[k]
-        work += tau[k] * (q[i] - q_before[i])
-    return work
+    power = 0.0
+    for k in range(v_index.shape[0]):
+        power += tau[k] * v[v_index[k]]
+    return dt * power
 
 
 @kernel
 def tank_step(
     tau: np.ndarray,
-    q: np.ndarray,
-    q_before: np.ndarray,
-    q_index: np.ndarray,
+    v: np.ndarray,
+    v_index: np.ndarray,
+    dt: float,
     potential_change: float,
     spring_energy: float,
     spring_energy_before: float,
@@ -312,11 +337,12 @@ def tank_step(
 ) -> float:
     """Book the step just taken into the tank level ``books[0].level``
     (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W − ΔU + ΔV)`` with
-    ``W`` = :func:`tank_work`, ``ΔU`` = ``potential_change`` and
+    ``W`` = :func:`tank_work` (``tau`` held over ``dt``, ``v`` measured after
+    the step), ``ΔU`` = ``potential_change`` and
     ``ΔV = spring_energy − spring_energy_before``, capped at ``maximum``
     (:func:`book_energy`); returns the energy spilled at the cap.
     """
-    work = tank_work(tau, q, q_before, q_index) - potential_change
+    work = tank_work(tau, v, v_index, dt) - potential_change
     return book_energy(books, -(work + spring_energy - spring_energy_before), maximum)
 
 
@@ -355,7 +381,7 @@ def _warm_up() -> None:
     frozen = np.zeros(6)
     frozen.flags.writeable = False
     index = np.arange(6, dtype=np.int64)
-    tank_step(z1, frozen, frozen, index, 0.0, 0.0, 0.0, new_books(1.0), 1.0)
+    tank_step(z1, frozen, index, 1e-3, 0.0, 0.0, 0.0, new_books(1.0), 1.0)
     book_energy(new_books(1.0), 0.0, 1.0)
     row = np.zeros((1, 12))
     tank_tick(new_books(1.0), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],

@@ -280,7 +280,11 @@ def mujoco_potential_energy(state: State) -> float:
 
 
 class TankCase:
-    """A hand-made pair of states and a torque held between them."""
+    """A hand-made pair of states and a torque held between them.
+
+    The step is one of semi-implicit Euler: it moves by ``DT`` times the
+    velocity it ends with (``q⁺ = q ⊕ DT v⁺``), as MuJoCo's step does.
+    """
 
     def __init__(self, grasp_state: State, **tank_options: float) -> None:
         robot = grasp_state.robot
@@ -288,9 +292,8 @@ class TankCase:
         self.before = State(robot)
         self.before.update(grasp_state.q, np.zeros(20))
         self.after = State(robot)
-        self.after.update(
-            pin.integrate(robot.model, grasp_state.q, 0.01 * rng.normal(size=20)), np.zeros(20)
-        )
+        v_after = 0.01 * rng.normal(size=20) / DT
+        self.after.update(pin.integrate(robot.model, grasp_state.q, DT * v_after), v_after)
         self.impedance = ObjectImpedance(1000.0, 30.0)
         T = grasp_state.T_world_object
         self.target = pin.SE3(T.rotation, T.translation + np.array([0.02, 0.0, 0.0]))
@@ -310,7 +313,8 @@ class TankCase:
         return 0.5 * e @ K @ e
 
     def expected_booking(self, tau: np.ndarray) -> float:
-        """``−(τᵀ Δq_a − ΔU + ΔV)``, every term computed here."""
+        """``−(τᵀ Δq_a − ΔU + ΔV)``, every term computed here (the work of the
+        held torque from the positions, which the tank books from ``v⁺``)."""
         dq = actuated_positions(self.after) - actuated_positions(self.before)
         dU = mujoco_potential_energy(self.after) - mujoco_potential_energy(self.before)
         dV = self.spring_energy(self.after) - self.spring_energy(self.before)
