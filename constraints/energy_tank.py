@@ -23,33 +23,47 @@ instead: each spring asks the tank's :attr:`EnergyTank.gate` (a
 :class:`wbc.tank.EnergyGate`) before injecting energy, and
 gets only what the tank holds, so the row can never make the QP infeasible.
 
-The tank is updated after every step from the measured motion: the port
-power ``v_aᵀ τ`` of the torque held over the step, taken at the velocity
-measured *after* it, ``ΔT = −(Δt τ_kᵀ ṽ_{a,k+1} − ΔU + ΔV)``, with ``U`` the
-gravitational potential energy and ``ΔU``, ``ΔV`` the differences of the
-measured states (they telescope: their noise cannot accumulate).
+The tank is updated after every step from the measured motion, as the port
+power of the torque held over the step at the velocity measured *after* it:
 
-Why the velocity after the step, not the position difference ``τ_kᵀ Δq̃_a``
-that also gives the work: ``τ_k`` was computed from the reading ``q̃_k``, so
-its noise ``n_k`` and the torque are correlated (a joint-space stiffness
-``K`` gives ``τ_k ∋ −K n_k``) and ``τ_kᵀ (q̃_{k+1} − q̃_k)`` books
-``E[−τ_kᵀ n_k] = tr(K) σ_q²`` of work that nobody did, every step. On the
-dual-arm push held still with ``σ_q = 1e-3`` rad, that is about 1 J/s, an
-empty tank within a second. The reading ``ṽ_{k+1}`` is taken after ``τ_k``
-was sent, so its noise is independent of ``τ_k``: the booking is unbiased
-and its noise (``Δt |τ| σ_v`` per step) only adds a zero-mean random walk.
-This needs a velocity whose noise is not correlated with the previous
-reading; a velocity made by differencing ``q̃`` would bring the correlation
-back.
+.. math::
 
-It is exact for MuJoCo's semi-implicit Euler (``Euler``, ``implicit``,
-``implicitfast``) at one substep per control period, where
-``q_{k+1} = q_k + Δt v_{k+1}`` on every hinge: ``Δt τᵀ v_{a,k+1} = τᵀ Δq_a``.
-With ``n`` substeps (a control rate below the simulation rate, or a real
-robot) it books ``τᵀ (Δt v_{k+1} − Δq) ≈ ½ Δt τᵀ Δv (n − 1)/n`` more than
-the true work: with ``τ ≈ M q̈ + g`` that is ``½ Δt² q̈ᵀ M q̈ ≥ 0`` and a
-gravity term that telescopes, so the tank is charged a little *more* than it
-paid (the safe side), by an amount that vanishes with ``Δt``.
+    \Delta T = -\Delta t \left(\tau_k^T \tilde v_{a,k+1}
+        - \bar g^T \tilde v_{k+1}\right) - \Delta V,
+    \qquad \bar g = \tfrac12 \left(g(\tilde q_k) + g(\tilde q_{k+1})\right),
+
+with ``ΔV`` the change of the springs' energy between the measured states.
+The gravity term is the trapezoid rule for ``ΔU``, the gravitational
+potential's change (exact to third order in the step).
+
+Why the velocity after the step: ``τ_k`` was computed from the reading
+``q̃_k``, so booking the work as ``τ_kᵀ (q̃_{k+1} − q̃_k)`` pairs the torque
+with its own reading's noise ``n_k`` (a joint-space stiffness ``K`` puts
+``−K n_k`` into ``τ_k``): it books ``E[−τ_kᵀ n_k] = tr(K) σ_q²`` of work
+nobody did, every step; on the dual-arm push held still with ``σ_q = 1e-3``
+rad, about 1 J/s. The reading ``ṽ_{k+1}`` is taken after ``τ_k`` was sent, so
+its noise is independent of ``τ_k`` and of ``q̃_k``: the booking is unbiased.
+
+Why gravity as a power, not as ``U(q̃_{k+1}) − U(q̃_k)``: both are unbiased,
+but the difference of two readings of ``U`` carries each reading's noise
+(``|g| σ_q``, 0.04 J per reading there) into the level, and the gate and the
+row spend whatever the level shows above the floor but cannot take back what
+a later reading removes, so an empty tank would pay out the largest excursion
+of that noise. As a power the level's noise is a random walk of steps
+``Δt |τ − g| σ_v``: gravity compensation, most of ``τ``, cancels in it.
+
+Both need a velocity reading whose noise is independent of the previous
+reading's; a velocity made by differencing or filtering ``q̃`` would bring
+the correlation back (filtered: the damping ``−D ṽ_k`` in ``τ_k`` then fills
+the tank).
+
+The booking is exact for MuJoCo's semi-implicit Euler (``Euler``,
+``implicit``, ``implicitfast``) at one substep per control period, where
+``q_{k+1} = q_k ⊕ Δt v_{k+1}``, up to the trapezoid rule's third-order
+error. With ``n`` substeps (a control rate below the simulation rate, or a
+real robot) the step moves less than ``Δt v_{k+1}`` and the booking charges
+``≈ ½ Δt² (n − 1)/n q̈ᵀ M q̈ ≥ 0`` more than the work done, the safe side,
+vanishing with ``Δt``.
 """
 
 from __future__ import annotations
@@ -131,7 +145,8 @@ class EnergyTank(InequalityConstraint):
         self.enabled = bool(enabled)
         self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
-        self._last_potential: float | None = None  # U [J] at the last compute
+        self._gravity = np.zeros(0)  # g(q) [N·m, N] at the last compute, ``(nv,)``
+        self._computed = False  # whether a tick ran since the reset
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
 
@@ -182,14 +197,14 @@ class EnergyTank(InequalityConstraint):
     def reset(self, ctx: Context) -> None:
         self.energy = self.initial
         self.dissipated = 0.0
-        self._last_potential = None
+        self._computed = False
         self.gate.books[0]["spring_energy"] = self.spring_energy(ctx)
 
     def after_step(self, ctx: Context, info: object) -> None:
-        """Book the energy of the step just taken (torque held over it, velocity
-        measured after it): ``ΔT = −(Δt τᵀ v_a − ΔU + ΔV)``
+        """Book the energy of the step just taken, the torque held over it at the
+        velocity measured after it: ``ΔT = −Δt (τᵀ v_a − ḡᵀ v) − ΔV``
         (:func:`wbc.constraints.energy_tank.tank_step`)."""
-        if self._last_potential is None:
+        if not self._computed:
             return
         tau = np.ascontiguousarray(info.tau, dtype=np.float64)  # type: ignore[attr-defined]
         state = ctx.state
@@ -205,8 +220,9 @@ class EnergyTank(InequalityConstraint):
             tau,
             state.v,
             v_index,
+            self._gravity,
+            state.g,
             ctx.dt,
-            state.potential_energy - self._last_potential,
             V,
             booked,
             self.gate.books,
@@ -251,7 +267,10 @@ class EnergyTank(InequalityConstraint):
             delta, books["spring_energy"] = float(books["spring_energy"]) - V, V
             self._book(delta)
             self.gate.new_tick()
-        self._last_potential = state.potential_energy
+        if self._gravity.shape != state.g.shape:
+            self._gravity = np.empty(state.g.shape)
+        self._gravity[:] = state.g
+        self._computed = True
 
 
 # ---------------------------------------------------------------- kernels
@@ -310,16 +329,27 @@ def tank_tick(
 
 
 @kernel
-def tank_work(tau: np.ndarray, v: np.ndarray, v_index: np.ndarray, dt: float) -> float:
-    """``Δt τᵀ v_a``: the work [J] of torques ``tau`` [N·m] held over a step of
-    ``dt`` [s], at the velocity ``v`` [rad/s] measured after it.
+def tank_work(
+    tau: np.ndarray,
+    v: np.ndarray,
+    v_index: np.ndarray,
+    g_before: np.ndarray,
+    g: np.ndarray,
+    dt: float,
+) -> float:
+    """``Δt (τᵀ v_a − ḡᵀ v)``, ``ḡ = ½ (g_before + g)``: the work [J] of the torques
+    ``tau`` ``(na,)`` [N·m] held over a step of ``dt`` [s] beyond gravity,
+    at the velocity ``v`` ``(nv,)`` measured after the step.
 
-    ``v_a = v[v_index]``, the actuated velocities in actuator order, as ``tau``
-    (why the velocity after the step: :mod:`wbc.constraints.energy_tank`).
+    ``v_a = v[v_index]``, the actuated velocities in actuator order, as ``tau``;
+    ``g_before``, ``g`` ``(nv,)``: the generalized gravity at the states before
+    and after the step (why this booking: :mod:`wbc.constraints.energy_tank`).
     """
     power = 0.0
     for k in range(v_index.shape[0]):
         power += tau[k] * v[v_index[k]]
+    for i in range(v.shape[0]):
+        power -= 0.5 * (g_before[i] + g[i]) * v[i]
     return dt * power
 
 
@@ -328,21 +358,21 @@ def tank_step(
     tau: np.ndarray,
     v: np.ndarray,
     v_index: np.ndarray,
+    g_before: np.ndarray,
+    g: np.ndarray,
     dt: float,
-    potential_change: float,
     spring_energy: float,
     spring_energy_before: float,
     books: np.ndarray,
     maximum: float,
 ) -> float:
     """Book the step just taken into the tank level ``books[0].level``
-    (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W − ΔU + ΔV)`` with
-    ``W`` = :func:`tank_work` (``tau`` held over ``dt``, ``v`` measured after
-    the step), ``ΔU`` = ``potential_change`` and
-    ``ΔV = spring_energy − spring_energy_before``, capped at ``maximum``
-    (:func:`book_energy`); returns the energy spilled at the cap.
+    (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W + ΔV)`` with
+    ``W`` = :func:`tank_work` and ``ΔV = spring_energy − spring_energy_before``,
+    capped at ``maximum`` (:func:`book_energy`); returns the energy spilled at
+    the cap.
     """
-    work = tank_work(tau, v, v_index, dt) - potential_change
+    work = tank_work(tau, v, v_index, g_before, g, dt)
     return book_energy(books, -(work + spring_energy - spring_energy_before), maximum)
 
 
@@ -381,7 +411,7 @@ def _warm_up() -> None:
     frozen = np.zeros(6)
     frozen.flags.writeable = False
     index = np.arange(6, dtype=np.int64)
-    tank_step(z1, frozen, index, 1e-3, 0.0, 0.0, 0.0, new_books(1.0), 1.0)
+    tank_step(z1, frozen, index, z1, z1, 1e-3, 0.0, 0.0, new_books(1.0), 1.0)
     book_energy(new_books(1.0), 0.0, 1.0)
     row = np.zeros((1, 12))
     tank_tick(new_books(1.0), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],

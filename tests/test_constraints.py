@@ -313,12 +313,19 @@ class TankCase:
         return 0.5 * e @ K @ e
 
     def expected_booking(self, tau: np.ndarray) -> float:
-        """``−(τᵀ Δq_a − ΔU + ΔV)``, every term computed here (the work of the
-        held torque from the positions, which the tank books from ``v⁺``)."""
+        """``−(τᵀ Δq_a − ḡᵀ Δq + ΔV)``, ``ḡ`` the mean of the gravity torques at the
+        two states (Pinocchio) and ``Δq = q⁺ ⊖ q``: the work of the held torque
+        from the positions, every term computed here (the tank books it from ``v⁺``)."""
+        model = self.before.robot.model
         dq = actuated_positions(self.after) - actuated_positions(self.before)
-        dU = mujoco_potential_energy(self.after) - mujoco_potential_energy(self.before)
+        step = pin.difference(model, self.before.q, self.after.q)
+        g = sum(pin.computeGeneralizedGravity(model, model.createData(), s.q) for s in self.states)
         dV = self.spring_energy(self.after) - self.spring_energy(self.before)
-        return -(tau @ dq - dU + dV)
+        return -(tau @ dq - 0.5 * g @ step + dV)
+
+    @property
+    def states(self) -> tuple[State, State]:
+        return self.before, self.after
 
     def step(self, tau: np.ndarray) -> None:
         self.tank.after_step(context(self.after), StepInfo(tau=tau))
@@ -336,6 +343,25 @@ def test_tank_books_the_energy_of_a_step(grasp_state: State) -> None:
     energy = case.tank.energy
     case.tank.compute(context(case.after))
     assert case.tank.energy == pytest.approx(energy, abs=1e-12)
+
+
+def test_booked_gravity_work_is_the_potential_change_to_third_order(grasp_state: State) -> None:
+    """``ḡᵀ Δq`` (trapezoid) against MuJoCo's ``ΔU``: the error falls 8x when the step halves."""
+    robot = grasp_state.robot
+    model = robot.model
+    direction = np.random.default_rng(11).normal(size=model.nv)
+    U0 = mujoco_potential_energy(grasp_state)
+    g0 = pin.computeGeneralizedGravity(model, model.createData(), grasp_state.q)
+    errors = []
+    for h in (0.04, 0.02, 0.01):
+        q = pin.integrate(model, grasp_state.q, h * direction)
+        after = State(robot)
+        after.update(q, np.zeros(model.nv))
+        g1 = pin.computeGeneralizedGravity(model, model.createData(), q)
+        dU = mujoco_potential_energy(after) - U0
+        errors.append(abs(0.5 * (g0 + g1) @ (h * direction) - dU))
+    ratios = errors[0] / errors[1], errors[1] / errors[2]
+    assert all(6.0 < r < 10.0 for r in ratios), (errors, ratios)
 
 
 def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy(
