@@ -109,11 +109,12 @@ def test_push_renders_the_commanded_stiffness(push: RunResult) -> None:
 
 @pytest.mark.parametrize("tank", [True, False])
 def test_tank_keeps_a_non_passive_action_passive(tank: bool) -> None:
-    # stiffness raised 20x while the box is pushed away from its target:
-    # that injects about 1 J, twice what the tank holds
-    result = load_scenario("push")(stiffen_to=20000.0, tank_initial=0.5, tank=tank).run(
-        duration=5.0
-    )
+    # stiffness raised 10x (the parameter's maximum) while a 20 N push holds the
+    # box 20 mm off its target: that would inject about 1.8 J, several times
+    # what the tank holds
+    result = load_scenario("push")(
+        stiffen_to=1e4, push_force=20.0, tank_initial=0.5, tank=tank
+    ).run(duration=5.0)
     audit = metric(result, "energy_audit")
     if tank:
         assert audit.ok, audit
