@@ -49,8 +49,10 @@ but the difference of two readings of ``U`` carries each reading's noise
 (``|g| σ_q``, 0.04 J per reading there) into the level, and the gate and the
 row spend whatever the level shows above the floor but cannot take back what
 a later reading removes, so an empty tank would pay out the largest excursion
-of that noise. As a power the level's noise is a random walk of steps
-``Δt |τ − g| σ_v``: gravity compensation, most of ``τ``, cancels in it.
+of that noise. As a power the level's noise is a zero-mean random walk of
+steps ``Δt |τ − g| σ_v`` (6e-4 J there; gravity compensation cancels in it).
+At the floor that walk is reflected: a tank held empty for ``N`` ticks can
+still overspend about ``σ_step √(2N/π)`` (0.014 J per 1000 ticks there).
 
 Both need a velocity reading whose noise is independent of the previous
 reading's; a velocity made by differencing or filtering ``q̃`` would bring
