@@ -280,7 +280,11 @@ def mujoco_potential_energy(state: State) -> float:
 
 
 class TankCase:
-    """A hand-made pair of states and a torque held between them."""
+    """A hand-made pair of states and a torque held between them.
+
+    The step is one of semi-implicit Euler: it moves by ``DT`` times the
+    velocity it ends with (``q⁺ = q ⊕ DT v⁺``), as MuJoCo's step does.
+    """
 
     def __init__(self, grasp_state: State, **tank_options: float) -> None:
         robot = grasp_state.robot
@@ -288,9 +292,8 @@ class TankCase:
         self.before = State(robot)
         self.before.update(grasp_state.q, np.zeros(20))
         self.after = State(robot)
-        self.after.update(
-            pin.integrate(robot.model, grasp_state.q, 0.01 * rng.normal(size=20)), np.zeros(20)
-        )
+        v_after = 0.01 * rng.normal(size=20) / DT
+        self.after.update(pin.integrate(robot.model, grasp_state.q, DT * v_after), v_after)
         self.impedance = ObjectImpedance(1000.0, 30.0)
         T = grasp_state.T_world_object
         self.target = pin.SE3(T.rotation, T.translation + np.array([0.02, 0.0, 0.0]))
@@ -310,11 +313,19 @@ class TankCase:
         return 0.5 * e @ K @ e
 
     def expected_booking(self, tau: np.ndarray) -> float:
-        """``−(τᵀ Δq_a − ΔU + ΔV)``, every term computed here."""
+        """``−(τᵀ Δq_a − ḡᵀ Δq + ΔV)``, ``ḡ`` the mean of the gravity torques at the
+        two states (Pinocchio) and ``Δq = q⁺ ⊖ q``: the work of the held torque
+        from the positions, every term computed here (the tank books it from ``v⁺``)."""
+        model = self.before.robot.model
         dq = actuated_positions(self.after) - actuated_positions(self.before)
-        dU = mujoco_potential_energy(self.after) - mujoco_potential_energy(self.before)
+        step = pin.difference(model, self.before.q, self.after.q)
+        g = sum(pin.computeGeneralizedGravity(model, model.createData(), s.q) for s in self.states)
         dV = self.spring_energy(self.after) - self.spring_energy(self.before)
-        return -(tau @ dq - dU + dV)
+        return -(tau @ dq - 0.5 * g @ step + dV)
+
+    @property
+    def states(self) -> tuple[State, State]:
+        return self.before, self.after
 
     def step(self, tau: np.ndarray) -> None:
         self.tank.after_step(context(self.after), StepInfo(tau=tau))
@@ -332,6 +343,25 @@ def test_tank_books_the_energy_of_a_step(grasp_state: State) -> None:
     energy = case.tank.energy
     case.tank.compute(context(case.after))
     assert case.tank.energy == pytest.approx(energy, abs=1e-12)
+
+
+def test_booked_gravity_work_is_the_potential_change_to_third_order(grasp_state: State) -> None:
+    """``ḡᵀ Δq`` (trapezoid) against MuJoCo's ``ΔU``: the error falls 8x when the step halves."""
+    robot = grasp_state.robot
+    model = robot.model
+    direction = np.random.default_rng(11).normal(size=model.nv)
+    U0 = mujoco_potential_energy(grasp_state)
+    g0 = pin.computeGeneralizedGravity(model, model.createData(), grasp_state.q)
+    errors = []
+    for h in (0.04, 0.02, 0.01):
+        q = pin.integrate(model, grasp_state.q, h * direction)
+        after = State(robot)
+        after.update(q, np.zeros(model.nv))
+        g1 = pin.computeGeneralizedGravity(model, model.createData(), q)
+        dU = mujoco_potential_energy(after) - U0
+        errors.append(abs(0.5 * (g0 + g1) @ (h * direction) - dU))
+    ratios = errors[0] / errors[1], errors[1] / errors[2]
+    assert all(6.0 < r < 10.0 for r in ratios), (errors, ratios)
 
 
 def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy(
