@@ -18,6 +18,18 @@ of options and problem shapes shared by the backends live here too, and the
 compiled kernels of the residuals (:func:`kkt_residuals_kernel`, also part
 of the shortcut's :func:`~wbc.solvers.shortcut.working_set_solve`) and of
 :meth:`Solver.primal_tolerance` (:func:`bound_scale`).
+
+Time budget: :attr:`Solver.budget` is the CPU time [s] one call of
+:meth:`Solver.solve` may spend (``None``: no bound), measured with
+:data:`cpu_clock`, the calling thread's CPU time, so that the other
+processes of a shared machine do not count against it (a wall-clock
+deadline there would fail whenever the scheduler preempts the solve). A
+backend bounds its work to about the budget by solving in slices: each
+slice's iteration cap is the remaining budget over the backend's measured
+CPU time per iteration (:class:`IterationCost`), and a slice that stops on
+its cap is continued, warm, while budget remains. The work past the
+budget is then at most one slice's misestimate (the first slice, before any
+measurement, is a fixed small number of iterations).
 """
 
 from __future__ import annotations
@@ -37,6 +49,44 @@ from ..qp import QuadraticProgram
 
 #: Status string of a clean, accurate solve. Any other status is a failure.
 SOLVED = "solved"
+#: Status of a solve stopped because its time budget (:attr:`Solver.budget`) ran out.
+OUT_OF_TIME = "out_of_time"
+
+#: The clock of time budgets: the calling thread's CPU time [s].
+cpu_clock = time.thread_time
+
+
+class IterationCost:
+    """A backend's CPU time per iteration [s]: a running, conservative estimate.
+
+    Each solve reports its CPU time and iterations (:meth:`observe`); the
+    estimate jumps up to a costlier sample at once and decays towards cheaper
+    ones by ``decay`` a solve, so that one quick warm solve does not open the
+    cap of the next, ill-conditioned one. A warm solve of 0 or 1 iteration
+    counts as one, its update included: an overestimate, so a cap that is too
+    small, which the next slice corrects.
+
+    Args:
+        first: Iterations of a slice before any measurement.
+        decay: Factor of the estimate per cheaper sample, in ``(0, 1]``.
+    """
+
+    def __init__(self, *, first: int, decay: float = 0.98) -> None:
+        self.first = int(first)
+        self.decay = float(decay)
+        self.value = 0.0  # [s] per iteration; 0 before any measurement
+
+    def observe(self, seconds: float, iterations: int) -> None:
+        """Take the CPU time ``seconds`` [s] of a slice that ran ``iterations``."""
+        sample = seconds / max(int(iterations), 1)
+        self.value = max(sample, self.decay * self.value)
+
+    def cap(self, seconds: float) -> int:
+        """Iterations that fit in ``seconds`` [s] (at least 1; :attr:`first` before any
+        measurement)."""
+        if self.value <= 0.0:
+            return self.first
+        return max(1, int(seconds / self.value))
 
 
 @dataclass(slots=True)
@@ -173,10 +223,15 @@ class Solver(abc.ABC):
     """
 
     name: str
+    #: CPU time [s] one :meth:`solve` may spend (see the module's docstring); ``None``:
+    #: unbounded. Set by the caller before a solve (:class:`~wbc.controller.QPController`
+    #: sets it every cycle); backends that cannot bound their work ignore it.
+    budget: float | None = None
 
     def __init__(self, *, feasibility_tol: float = 1e-6) -> None:
         _check_positive("feasibility_tol", feasibility_tol)
         self.feasibility_tol = float(feasibility_tol)
+        self.budget = None
         warm_up()  # no control cycle loads a compiled kernel
 
     @abc.abstractmethod
@@ -318,6 +373,97 @@ def _kkt_residuals(
 
 
 @kernel
+def data_fault(
+    H: np.ndarray,
+    g: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    l: np.ndarray,
+    u: np.ndarray,
+) -> int:
+    """What a backend must not be given, in one pass over the problem's data.
+
+    Returns:
+        ``0`` if the data is fit to solve; ``1 + k`` for the first block, in the
+        order ``H, g, A, b, C`` (``k`` = 0..4), with a NaN or an infinite entry;
+        ``6`` if a bound ``l`` or ``u`` is NaN (infinite bounds are fine);
+        ``7`` if a row has ``l > u`` (see :data:`DATA_FAULTS`).
+    """
+    n = H.shape[0]
+    for i in range(n):
+        for j in range(n):
+            if not np.isfinite(H[i, j]):
+                return 1
+    if not _all_finite(g):
+        return 2
+    for i in range(A.shape[0]):
+        for j in range(n):
+            if not np.isfinite(A[i, j]):
+                return 3
+    if not _all_finite(b):
+        return 4
+    for i in range(C.shape[0]):
+        for j in range(n):
+            if not np.isfinite(C[i, j]):
+                return 5
+    for i in range(l.shape[0]):
+        if np.isnan(l[i]) or np.isnan(u[i]):
+            return 6
+    for i in range(l.shape[0]):
+        if l[i] > u[i]:
+            return 7
+    return 0
+
+
+#: Messages of :func:`data_fault`'s codes.
+DATA_FAULTS = {
+    1: "H is not finite",
+    2: "g is not finite",
+    3: "A is not finite",
+    4: "b is not finite",
+    5: "C is not finite",
+    6: "a bound l or u is NaN",
+    7: "a row has l > u",
+}
+
+
+@kernel
+def _all_finite(v: np.ndarray) -> bool:
+    for i in range(v.shape[0]):  # noqa: SIM110 - a generator does not compile in nopython mode
+        if not np.isfinite(v[i]):
+            return False
+    return True
+
+
+@kernel
+def primal_violation(
+    A: np.ndarray, b: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray, x: np.ndarray
+) -> float:
+    """``max(‖Ax − b‖∞, ‖[Cx − u]⁺‖∞, ‖[l − Cx]⁺‖∞)`` (NaN if ``x`` is not finite).
+
+    The primal residual of :func:`kkt_residuals` without the multipliers: the
+    check of a returned point against its own problem's rows (``(m_eq + m_in) n``
+    multiply-adds).
+    """
+    n = x.shape[0]
+    if not _all_finite(x):
+        return np.nan
+    worst = 0.0
+    for i in range(A.shape[0]):
+        r = -b[i]
+        for j in range(n):
+            r += A[i, j] * x[j]
+        worst = max(worst, abs(r))
+    for i in range(C.shape[0]):
+        r = 0.0
+        for j in range(n):
+            r += C[i, j] * x[j]
+        worst = max(worst, r - u[i], l[i] - r)
+    return worst
+
+
+@kernel
 def bound_scale(b: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
     """Largest magnitude among the finite entries of ``b``, ``l`` and ``u`` (0 if none)."""
     return max(_finite_max_abs(b), _finite_max_abs(l), _finite_max_abs(u))
@@ -339,3 +485,5 @@ def _warm_up() -> None:
     z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
     bound_scale(z1, z1, z1)
     kkt_residuals_kernel(e, z1, z2, z1, z2, z1, z1, z1, z1, z1)
+    data_fault(e, z1, z2, z1, z2, z1, z1)
+    primal_violation(z2, z1, z2, z1, z1, z1)

@@ -6,6 +6,7 @@ in that pattern (:func:`sparse_values`).
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -15,6 +16,8 @@ from ..exceptions import ConfigurationError, WbcError
 from ..jit import kernel, warm_up, warms
 from ..qp import QuadraticProgram
 from .base import (
+    OUT_OF_TIME,
+    IterationCost,
     Solver,
     SolverResult,
     _check_positive_int,
@@ -22,6 +25,7 @@ from .base import (
     _check_shapes,
     _check_tolerances,
     _snake,
+    cpu_clock,
 )
 
 #: Outcomes of :func:`sparse_values`: all written; a nonzero outside the pattern;
@@ -131,11 +135,18 @@ class OSQPSolver(Solver):
             int(v): self._status_name(k) for k, v in osqp.SolverStatus.__members__.items()
         }
         self._infinity = float(osqp.constant("OSQP_INFTY"))
+        members = osqp.SolverStatus.__members__
+        self._stopped = {  # the statuses of a slice that ran out of iterations or time
+            int(members[k]) for k in ("OSQP_MAX_ITER_REACHED", "OSQP_TIME_LIMIT_REACHED")
+        }
         self._solver: Any = None
         self._dims: tuple[int, int, int] | None = None
         self._masks: tuple[np.ndarray, np.ndarray] | None = None
         self._iterate: tuple[np.ndarray, np.ndarray] | None = None
         self._reset_iterate = False
+        #: CPU time per iteration, for the slices' caps
+        self.iteration_cost = IterationCost(first=32)
+        self._caps: tuple[int, float] | None = None  # (max_iter, time_limit) set in OSQP
         #: How many times the OSQP workspace was set up: the first solve, a
         #: change of ``(n, n_eq, n_in)``, or a nonzero outside the stored pattern.
         self.setups = 0
@@ -188,13 +199,52 @@ class OSQPSolver(Solver):
         if self._iterate is not None and same_dims:
             solver.warm_start(x=self._iterate[0], y=self._iterate[1])
         self._solver = solver
+        self._caps = None
         self._dims = (n, qp.n_eq, qp.n_in)
         self.setups += 1
+
+    def _set_caps(self, max_iter: int, time_limit: float) -> None:
+        """``max_iter`` and ``time_limit`` [s] of the next solve, written only when changed."""
+        if self._caps != (max_iter, time_limit):
+            settings = self._solver.settings
+            settings.max_iter, settings.time_limit = max_iter, time_limit
+            self._solver._solver.update_settings(settings)  # the extension's, ~3 µs
+            self._caps = (max_iter, time_limit)
+
+    def _run(self, deadline: float | None) -> tuple[Any, str | None, np.ndarray, np.ndarray]:
+        """Solve the loaded problem, in slices until ``deadline`` (a :data:`cpu_clock`
+        time) if given; OSQP's info, the status (``None``: OSQP's own), ``x``, ``y``."""
+        max_iter = self.settings["max_iter"]
+        if deadline is None:
+            self._set_caps(max_iter, float(self.settings.get("time_limit", 1e10)))
+            out = self._solver.solve(raise_error=False)
+            return out.info, None, np.array(out.x), np.array(out.y)
+        cost = self.iteration_cost
+        iterations = 0
+        while True:
+            c0 = cpu_clock()
+            remaining = deadline - c0
+            cap = min(cost.cap(remaining), max_iter - iterations)
+            cap = 1 << (cap.bit_length() - 1)  # a power of two
+            limit = 2.0 ** math.floor(math.log2(max(remaining, 1e-6)))
+            self._set_caps(cap, limit)
+            out = self._solver.solve(raise_error=False)
+            info = out.info
+            cost.observe(cpu_clock() - c0, info.iter)
+            iterations += info.iter
+            stopped = int(info.status_val) in self._stopped
+            if not stopped or iterations >= max_iter:
+                info.iter = iterations
+                return info, None, np.array(out.x), np.array(out.y)
+            if deadline - cpu_clock() < cost.value:  # not one more iteration
+                info.iter = iterations
+                return info, OUT_OF_TIME, np.array(out.x), np.array(out.y)
 
     def solve(self, qp: QuadraticProgram) -> SolverResult:
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
+        deadline = None if self.budget is None else cpu_clock() + self.budget
         n_eq = qp.n_eq
         try:
             fresh = self._reset_iterate  # after a failure, start from zero
@@ -218,9 +268,9 @@ class OSQPSolver(Solver):
                     if fresh:
                         m = n_eq + qp.n_in
                         self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
-            out = self._solver.solve(raise_error=False)
-            x, y_all, info = np.array(out.x), np.array(out.y), out.info  # kept past the next solve
-            status = self._status.get(int(info.status_val))
+            info, status, x, y_all = self._run(deadline)  # copies, kept past the next solve
+            if status is None:
+                status = self._status.get(int(info.status_val))
             if status is None:
                 status = _snake(str(info.status))
             iterations = info.iter

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -9,7 +10,9 @@ import numpy as np
 
 from ..qp import QuadraticProgram
 from .base import (
+    OUT_OF_TIME,
     SOLVED,
+    IterationCost,
     Solver,
     SolverResult,
     _check_positive,
@@ -18,6 +21,7 @@ from .base import (
     _check_shapes,
     _check_tolerances,
     _snake,
+    cpu_clock,
 )
 
 
@@ -48,8 +52,9 @@ class ProxSuiteSolver(Solver):
         eps_rel: ProxQP relative stopping tolerance.
         eps_primal_inf: ProxQP primal infeasibility detection tolerance.
         max_iter: ProxQP limit on outer iterations (each may run up to
-            ``max_iter_in`` = 1500 inner ones; ProxSuite's own default of 10000
+            ``max_iter_in`` inner ones; ProxSuite's own default of 10000
             took 5-15 s on a small infeasible problem, 1000 takes ~8 ms).
+        max_iter_in: ProxQP limit on inner iterations per outer one.
         update_preconditioner: Recompute the Ruiz equilibration on every
             ``update`` (slower; the first scaling stays a valid preconditioner).
         retry_cold: Retry a failed warm-started solve once from scratch.
@@ -79,6 +84,7 @@ class ProxSuiteSolver(Solver):
         eps_rel: float = 0.0,
         eps_primal_inf: float = 1e-8,
         max_iter: int = 1000,
+        max_iter_in: int = 1500,
         update_preconditioner: bool = False,
         retry_cold: bool = True,
         verbose: bool = False,
@@ -91,6 +97,7 @@ class ProxSuiteSolver(Solver):
         _check_tolerances(eps_abs, eps_rel)
         _check_positive("eps_primal_inf", eps_primal_inf)
         _check_positive_int("max_iter", max_iter)
+        _check_positive_int("max_iter_in", max_iter_in)
         known = {k for k in dir(proxqp.Settings) if not k.startswith("_")}
         _check_settings("ProxSuite", settings, known)
         self._proxqp = proxqp
@@ -98,20 +105,26 @@ class ProxSuiteSolver(Solver):
         self.eps_rel = float(eps_rel)
         self.eps_primal_inf = float(eps_primal_inf)
         self.max_iter = int(max_iter)
+        self.max_iter_in = int(max_iter_in)
         self.update_preconditioner = bool(update_preconditioner)
         self.retry_cold = bool(retry_cold)
         self.verbose = bool(verbose)
         self.settings = dict(settings)
         self._qp: Any = None
         self._dims: tuple[int, int, int] | None = None
+        #: CPU time per (inner or outer) iteration, for the slices' caps
+        self.iteration_cost = IterationCost(first=16)
+        self._cold_cost = 0.0  # CPU time of the last cold solve [s] (0: none yet)
 
     def reset(self) -> None:
         """Drop the ProxQP object; the next solve builds, initialises and cold-starts."""
         self._qp = None
         self._dims = None
 
-    def _cold_solve(self, qp: QuadraticProgram) -> None:
-        """Build a fresh ProxQP object, ``init`` it with ``qp`` and solve."""
+    def _cold_solve(self, qp: QuadraticProgram, deadline: float | None) -> tuple[str, int]:
+        """Build a fresh ProxQP object, ``init`` it with ``qp`` and solve (until
+        ``deadline``, a :data:`cpu_clock` time); the status and iterations."""
+        c0 = cpu_clock()
         dims = (qp.n, qp.n_eq, qp.n_in)
         solver = self._proxqp.dense.QP(*dims)
         s = solver.settings
@@ -125,7 +138,40 @@ class ProxSuiteSolver(Solver):
             setattr(s, key, value)
         self._qp, self._dims = solver, dims
         solver.init(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
-        solver.solve()
+        outcome = self._run(deadline)
+        self._cold_cost = cpu_clock() - c0
+        return outcome
+
+    def _run(self, deadline: float | None) -> tuple[str, int]:
+        """Solve the loaded problem: at once with the configured caps without a
+        ``deadline``, else in slices until it (see the class docstring)."""
+        qp, s = self._qp, self._qp.settings
+        if deadline is None:
+            s.max_iter, s.max_iter_in = self.max_iter, self.max_iter_in
+            qp.solve()
+            return self._status(), qp.results.info.iter
+        cost = self.iteration_cost
+        iterations = outer = 0
+        while True:
+            c0 = cpu_clock()
+            n = cost.cap(deadline - c0)
+            inner = max(1, min(self.max_iter_in, math.isqrt(n)))
+            s.max_iter_in = inner
+            s.max_iter = max(1, min(self.max_iter - outer, n // (inner + 1)))
+            qp.solve()
+            info = qp.results.info
+            cost.observe(cpu_clock() - c0, info.iter)
+            iterations += info.iter
+            outer += info.iter_ext
+            status = self._status()
+            if status != "max_iter" or outer >= self.max_iter:
+                return status, iterations
+            if deadline - cpu_clock() < cost.value:  # not one more iteration
+                return OUT_OF_TIME, iterations
+
+    def _cold_fits(self, deadline: float | None) -> bool:
+        """Whether a cold retry fits before ``deadline``: the last cold solve's CPU time."""
+        return deadline is None or deadline - cpu_clock() >= self._cold_cost
 
     def _status(self) -> str:
         raw = self._qp.results.info.status.name
@@ -136,11 +182,10 @@ class ProxSuiteSolver(Solver):
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
+        deadline = None if self.budget is None else cpu_clock() + self.budget
         try:
             if self._qp is None or (qp.n, qp.n_eq, qp.n_in) != self._dims:
-                self._cold_solve(qp)
-                status = self._status()
-                iterations = self._qp.results.info.iter
+                status, iterations = self._cold_solve(qp, deadline)
             else:
                 self._qp.update(
                     qp.H,
@@ -152,13 +197,10 @@ class ProxSuiteSolver(Solver):
                     qp.u,
                     update_preconditioner=self.update_preconditioner,
                 )
-                self._qp.solve()
-                status = self._status()
-                iterations = self._qp.results.info.iter
-                if status != SOLVED and self.retry_cold:
-                    self._cold_solve(qp)
-                    status = self._status()
-                    iterations += self._qp.results.info.iter
+                status, iterations = self._run(deadline)
+                if status != SOLVED and self.retry_cold and self._cold_fits(deadline):
+                    status, more = self._cold_solve(qp, deadline)
+                    iterations += more
             res = self._qp.results
             x = np.array(res.x)
             y = np.array(res.y)

@@ -17,6 +17,7 @@ from ..jit import kernel, warm_up, warms
 from ..linalg import cholesky_into, gram_cholesky_into, matvec
 from ..qp import QuadraticProgram
 from .base import (
+    OUT_OF_TIME,
     SOLVED,
     Solver,
     SolverResult,
@@ -25,6 +26,7 @@ from .base import (
     _finite_max_abs,
     _kkt_residuals,
     bound_scale,
+    cpu_clock,
 )
 
 
@@ -58,6 +60,13 @@ class ActiveSetShortcut(Solver):
     is active). A failed guess costs one extra compiled call (about 12 µs on
     the grasp QP) before the backend's solve, which warm-starts from the
     backend's own last solution, however old.
+
+    Its own work is bounded whatever the data: one factorization of ``H``
+    ``(n³/6)`` and one of the ``m × m`` Schur complement with ``m ≤ n_eq + n_in``
+    held rows, no iteration. Under a time budget
+    (:attr:`~wbc.solvers.Solver.budget`) the backend gets what the guess left
+    of it, and is not called at all when nothing is left (status
+    ``"out_of_time"``).
 
     :func:`~wbc.solvers.make_solver` puts every backend behind this unless
     ``shortcut=False``. :attr:`SolverResult.shortcut` tells which path served a
@@ -99,6 +108,7 @@ class ActiveSetShortcut(Solver):
         """Solve ``qp``: the certified guess, else the backend (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
+        c0 = cpu_clock()
         self.calls += 1
         side, n_in = self._side, qp.C.shape[0]
         if side.shape[0] != n_in:
@@ -123,6 +133,14 @@ class ActiveSetShortcut(Solver):
                 duality_gap=gap,
                 shortcut=True,
             )
+        budget = self.budget
+        if budget is not None:
+            budget -= cpu_clock() - c0
+            if budget <= 0.0:
+                side.fill(0)
+                x.fill(np.nan)
+                return self._result(qp, x, y, z, OUT_OF_TIME, 0, time.perf_counter() - t0)
+        self.backend.budget = budget
         result = self.backend.solve(qp)
         result.solve_time = time.perf_counter() - t0
         if result.success:
