@@ -36,6 +36,10 @@ class TorqueLimits(InequalityConstraint):
         ):
             raise ConfigurationError(f"torque limits must be finite and > 0, got {self.limits}")
 
+    def torque_limit(self, robot_limit: np.ndarray) -> np.ndarray:
+        """``scale`` times the limits (the explicit ones, else ``robot_limit``) ``(na,)`` [N·m]."""
+        return self.scale * (robot_limit if self.limits is None else self.limits)
+
     def row_count(self, ctx: Context) -> int:
         return ctx.tau_offset.shape[0]
 

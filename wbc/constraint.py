@@ -60,6 +60,13 @@ class Constraint(abc.ABC):
     def reset(self, ctx: Context) -> None:  # noqa: B027 - optional hook
         """Called once when the controller starts."""
 
+    def torque_limit(self, robot_limit: np.ndarray) -> np.ndarray | None:
+        """The actuator torques ``(na,)`` [N·m] this constraint keeps within, given the
+        hardware's ``robot_limit``; ``None`` if it limits none. The controller
+        clips and falls back within the smallest of these (its
+        :attr:`~wbc.controller.Controller.torque_limit`)."""
+        return None
+
     def after_step(self, ctx: Context, info: object) -> None:  # noqa: B027 - optional hook
         """Called after each simulation step with measured quantities (e.g. energy tank)."""
 
