@@ -1,8 +1,10 @@
 """Tests of wbc.controller: the safety contract of ``step`` and construction checks.
 
 Whatever the law does, ``step`` returns a finite torque within the actuator
-limits: the law's when it is valid, otherwise the safe torque
-``clip(g_a − d v_a, ±τ_max)`` with ``info.fallback`` set and a reason.
+limits: the law's when it is valid, otherwise the fallback torque, which
+with no previous valid step is ``clip(g_a − d v_a, ±τ_max)`` with
+``info.fallback`` set and a reason; ``τ_max`` is the controller's limit (the
+hardware's lowered by the stack's ``TorqueLimits``).
 """
 
 from __future__ import annotations
@@ -31,11 +33,14 @@ def actuated_v(robot: RobotModel) -> np.ndarray:
     return np.array([robot.model.joints[robot.model.getJointId(n)].idx_v for n in names])
 
 
-def expected_safe_torque(state: State, damping: float = DAMPING) -> np.ndarray:
+def expected_safe_torque(
+    state: State, damping: float = DAMPING, limit: np.ndarray | None = None
+) -> np.ndarray:
     robot = state.robot
+    limit = robot.torque_limit if limit is None else limit
     g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), state.q)
     act = actuated_v(robot)
-    return np.clip(g[act] - damping * state.v[act], -robot.torque_limit, robot.torque_limit)
+    return np.clip(g[act] - damping * state.v[act], -limit, limit)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +55,8 @@ def moving_state(grasp_state: State) -> State:
 
 
 def check_contract(controller: Controller, tau: np.ndarray) -> None:
-    limit = controller.robot.torque_limit
+    limit = controller.torque_limit
+    assert np.all(limit <= controller.robot.torque_limit)
     assert tau.shape == (controller.robot.na,)
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limit)
     np.testing.assert_array_equal(controller.info.tau, tau)
@@ -111,7 +117,10 @@ def test_failed_solve_falls_back(new_grasp_scene, moving_state: State) -> None:
     assert info.fallback and not info.success
     assert "'failing'" in info.reason and "max_iter" in info.reason
     assert info.status == "max_iter" and info.iterations == 1000
-    np.testing.assert_allclose(tau, expected_safe_torque(moving_state), atol=1e-12)
+    # the stack's TorqueLimits() (scale 0.99) lowers the limit the fallback keeps to
+    np.testing.assert_allclose(controller.torque_limit, 0.99 * qp.robot.torque_limit)
+    expected = expected_safe_torque(moving_state, limit=controller.torque_limit)
+    np.testing.assert_allclose(tau, expected, atol=1e-12)
 
 
 def test_infeasible_qp_falls_back(new_grasp_scene) -> None:
@@ -127,7 +136,8 @@ def test_infeasible_qp_falls_back(new_grasp_scene) -> None:
     assert controller.info.fallback and not controller.info.success
     assert "no acceptable solution" in controller.info.reason
     assert controller.info.status != "solved"
-    np.testing.assert_allclose(tau, expected_safe_torque(scene.state), atol=1e-12)
+    expected = expected_safe_torque(scene.state, limit=controller.torque_limit)
+    np.testing.assert_allclose(tau, expected, atol=1e-12)
     # the same stack without the impossible bound solves
     tau = qp.step(scene.state)
     assert not qp.info.fallback and qp.info.status == "solved"
