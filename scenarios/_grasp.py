@@ -132,6 +132,15 @@ COMMON_PARAMETERS = (
         "same parameters",
         choices=CONTROLLERS,
     ),
+    Parameter(
+        "deadline",
+        0.0,
+        "s",
+        "CPU time budget of one QP solve, past which the cycle falls back; 0: the control "
+        "period",
+        minimum=0.0,
+        maximum=1.0,
+    ),
 )
 
 
@@ -246,6 +255,7 @@ class GraspScenario(Scenario):
             [self.cone, NormalForceLimits(1.0), TorqueLimits(), self.tank],
             solver=solver,
             dt=1.0 / p["control_rate"],
+            deadline=p["deadline"] or None,  # 0: the control period
         )
 
     def build_baseline(self, robot: RobotModel) -> Controller:

@@ -320,7 +320,9 @@ def simulate(
     Ctrl-C stops the loop with :class:`RunInterrupted`, which holds the log of
     the cycles run so far.
 
-    Logs per cycle: time, torques, fallback flag, solver status, iterations
+    Logs per cycle: time, torques (``tau_ratio`` against the controller's
+    :attr:`~wbc.controller.Controller.torque_limit`), fallback flag, its reason,
+    the blend weight back to the law and the deadline overrun flag, solver status, iterations
     (and whether the active-set shortcut served the solve),
     KKT residuals, and the time spent in the model terms (``t_model``: read
     and :meth:`State.update`), the controller's ``after_step`` hooks
@@ -355,7 +357,7 @@ def _loop(
 ) -> None:
     """The loop of :func:`simulate`, one row of ``log`` per cycle."""
     n = int(round(duration / world.control_dt))
-    limit = controller.robot.torque_limit
+    limit = controller.torque_limit
     # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
     loop_time = log.loop_time = np.zeros(n)  # type: ignore[attr-defined]
     with frozen_garbage():
@@ -388,6 +390,9 @@ def _loop(
                 tau=tau,
                 tau_ratio=largest_ratio(tau, limit),
                 fallback=info.fallback,
+                reason=info.reason,
+                blend=info.blend,
+                overrun=info.overrun,
                 success=info.success,
                 iterations=info.iterations,
                 shortcut=info.shortcut,
