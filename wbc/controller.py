@@ -373,6 +373,13 @@ class QPController(Controller):
         for constraint in self.constraints:
             constraint.reset(ctx)
         self.solver.reset()
+        # one solve of the first cycle's problem, unbudgeted and outside any cycle: the
+        # first cycle is then warm (a cold ProxSuite start took about 1 ms of CPU here)
+        if all_finite(state.q, state.v):
+            qp = self.formulation.assemble(ctx, self.tasks, self.constraints).qp
+            if not data_fault(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u):
+                self.solver.budget = None
+                self.solver.solve(qp)
 
     def compute(self, state: State) -> np.ndarray:
         t0 = time.perf_counter()
