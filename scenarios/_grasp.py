@@ -136,8 +136,7 @@ COMMON_PARAMETERS = (
         "deadline",
         0.0,
         "s",
-        "CPU time budget of one QP solve, past which the cycle falls back; 0: the control "
-        "period",
+        "CPU time budget of one QP solve, past which the cycle falls back; 0: the control period",
         minimum=0.0,
         maximum=1.0,
     ),
