@@ -2,6 +2,12 @@
   Two Panda-like 7-DoF arms with flat rectangular pads, a table and a box.
   Arm kinematics, inertials and limits: shared/reference/panda.urdf (Apache-2.0).
   The fingers are replaced by a rigid pad (half-sizes 0.05 x 0.05 m).
+  Each pad is a body of its own welded to the hand (0.1 kg, the mass of its box geom
+  at density 1000, taken out of the hand's inertial so that hand + pad weigh and
+  turn as before) with a force and a torque sensor at its surface (site NAME_pad_ft):
+  a six-axis F/T sensor between flange and pad, which also feels the pad's weight
+  and inertia. The pad site NAME_pad_site stays in the hand body: Pinocchio's MJCF
+  parser misplaces a site in a nested fixed body.
   Both arms hang under one fixed body ("robot") because Pinocchio's MJCF parser
   reads only the first top-level body tree; the box (free joint) is added to
   the Pinocchio model by wbc.model.
@@ -84,10 +90,14 @@
                       <geom class="visual" type="capsule" size="0.05" fromto="0 0 -0.05 0 0 0.05" />
                       <geom class="visual" type="capsule" size="0.04" fromto="0 0 0 0 0 0.107" />
                       <body name="left_hand" pos="0 0 0.107" euler="0 0 -0.7853981633974483">
-                        <inertial pos="-0.01 0 0.03" mass="0.73" diaginertia="0.001 0.0025 0.0017" />
+                        <inertial pos="-0.0115873016 0 0.0196825397" mass="0.63" fullinertia="0.00042626984 0.00191468254 0.00152174603 0 7.5317460e-05 0" />
                         <geom class="visual" type="box" size="0.03 0.09 0.03" pos="0 0 0.03" />
                         <geom class="visual" type="cylinder" size="0.015 0.015" pos="0 0 0.075" />
-                        <geom name="left_pad" class="pad" pos="0 0 0.095" />
+                        <body name="left_pad_body" pos="0 0 0.095">
+                          <inertial pos="0 0 0" mass="0.1" diaginertia="8.4166667e-05 8.4166667e-05 0.000166666667" />
+                          <geom name="left_pad" class="pad" />
+                          <site name="left_pad_ft" pos="0 0 0.005" size="0.004" />
+                        </body>
                         <site name="left_pad_site" pos="0 0 0.1" size="0.005" />
                       </body>
                     </body>
@@ -136,10 +146,14 @@
                       <geom class="visual" type="capsule" size="0.05" fromto="0 0 -0.05 0 0 0.05" />
                       <geom class="visual" type="capsule" size="0.04" fromto="0 0 0 0 0 0.107" />
                       <body name="right_hand" pos="0 0 0.107" euler="0 0 -0.7853981633974483">
-                        <inertial pos="-0.01 0 0.03" mass="0.73" diaginertia="0.001 0.0025 0.0017" />
+                        <inertial pos="-0.0115873016 0 0.0196825397" mass="0.63" fullinertia="0.00042626984 0.00191468254 0.00152174603 0 7.5317460e-05 0" />
                         <geom class="visual" type="box" size="0.03 0.09 0.03" pos="0 0 0.03" />
                         <geom class="visual" type="cylinder" size="0.015 0.015" pos="0 0 0.075" />
-                        <geom name="right_pad" class="pad" pos="0 0 0.095" />
+                        <body name="right_pad_body" pos="0 0 0.095">
+                          <inertial pos="0 0 0" mass="0.1" diaginertia="8.4166667e-05 8.4166667e-05 0.000166666667" />
+                          <geom name="right_pad" class="pad" />
+                          <site name="right_pad_ft" pos="0 0 0.005" size="0.004" />
+                        </body>
                         <site name="right_pad_site" pos="0 0 0.1" size="0.005" />
                       </body>
                     </body>
@@ -159,6 +173,12 @@
       <geom name="box" type="box" size="0.075 0.1 0.075" mass="1" condim="4" priority="1" solref="0.005 1" contype="1" conaffinity="1" friction="0.8 0.02 0.0001" rgba="0.2 0.5 0.8 1" />
     </body>
   </worldbody>
+  <sensor>
+    <force name="left_pad_force" site="left_pad_ft" />
+    <torque name="left_pad_torque" site="left_pad_ft" />
+    <force name="right_pad_force" site="right_pad_ft" />
+    <torque name="right_pad_torque" site="right_pad_ft" />
+  </sensor>
   <actuator>
     <motor name="left_joint1" joint="left_joint1" ctrlrange="-87 87" />
     <motor name="left_joint2" joint="left_joint2" ctrlrange="-87 87" />
