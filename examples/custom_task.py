@@ -10,7 +10,16 @@ only its own few NumPy calls per tick.
 import numpy as np
 import pinocchio as pin
 
-from wbc import MujocoWorld, Objective, QPController, RobotModel, State, Task, simulate
+from wbc import (
+    MujocoWorld,
+    ObjectEstimator,
+    Objective,
+    QPController,
+    RobotModel,
+    State,
+    Task,
+    simulate,
+)
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
 
@@ -36,7 +45,7 @@ robot = RobotModel.from_mjcf("scenarios/assets/dual_panda.xml")
 world = MujocoWorld(robot)
 world.reset_keyframe("grasp")
 state = State(robot)
-state.update(*world.read())
+state.update(*ObjectEstimator(robot, world.object_pose()).estimate(world.read()))
 state.set_grasp()
 
 impedance = ObjectImpedance(1000.0, 30.0, damping_ratio=1.0)

@@ -3,7 +3,7 @@
 import numpy as np
 import pinocchio as pin
 
-from wbc import MujocoWorld, QPController, RobotModel, State, simulate
+from wbc import MujocoWorld, ObjectEstimator, QPController, RobotModel, State, simulate
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
 
@@ -11,7 +11,8 @@ robot = RobotModel.from_mjcf("scenarios/assets/dual_panda.xml")  # two arms, pad
 world = MujocoWorld(robot)
 world.reset_keyframe("grasp")  # pads touching the box as it rests on the table
 state = State(robot)
-state.update(*world.read())
+estimator = ObjectEstimator(robot, world.object_pose())  # the box as perception sees it
+state.update(*estimator.estimate(world.read()))  # measured joints, estimated box
 state.set_grasp()  # each pad holds the box where it touches it now
 
 impedance = ObjectImpedance(1000.0, 30.0, damping_ratio=1.0)  # N/m, N·m/rad

@@ -22,6 +22,7 @@ import pinocchio as pin
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
 from wbc.controller import Controller, QPController
+from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import minimum_squeeze
 from wbc.ik import solve_pad_poses
@@ -29,6 +30,7 @@ from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.scenario import Parameter, Scenario
+from wbc.sensing import SensorModel
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
@@ -131,6 +133,54 @@ COMMON_PARAMETERS = (
         "controller: the whole-body QP or an analytic baseline (wbc.baselines) built from the "
         "same parameters",
         choices=CONTROLLERS,
+    ),
+    Parameter(
+        "object_state",
+        "estimated",
+        "-",
+        "object pose and twist the controller gets: from the pads' kinematics since the grasp "
+        "(a robot) or MuJoCo's (ground truth, for comparison)",
+        choices=OBJECT_STATES,
+    ),
+    Parameter(
+        "joint_noise_q",
+        0.0,
+        "rad",
+        "standard deviation of the measured joint position noise",
+        minimum=0.0,
+        maximum=0.05,
+    ),
+    Parameter(
+        "joint_noise_v",
+        0.0,
+        "rad/s",
+        "standard deviation of the measured joint velocity noise",
+        minimum=0.0,
+        maximum=1.0,
+    ),
+    Parameter(
+        "ft_noise",
+        0.0,
+        "N",
+        "standard deviation of the pad F/T force noise (moments: 0.02 m times it, in N·m)",
+        minimum=0.0,
+        maximum=20.0,
+    ),
+    Parameter(
+        "sensor_delay",
+        0,
+        "cycles",
+        "control cycles between sampling the sensors and the controller's reading",
+        minimum=0,
+        maximum=50,
+    ),
+    Parameter(
+        "encoder_resolution",
+        0.0,
+        "rad",
+        "step of the joint position encoders (0: exact)",
+        minimum=0.0,
+        maximum=0.01,
     ),
 )
 
@@ -285,11 +335,21 @@ class GraspScenario(Scenario):
         self.rng = np.random.default_rng(seed)
         robot = self.build_robot()
         q0 = self.initial_configuration(robot)
-        world = MujocoWorld(robot, control_dt=1.0 / self.params["control_rate"])
+        p = self.params
+        sensors = SensorModel(
+            joint_noise_q=p["joint_noise_q"],
+            joint_noise_v=p["joint_noise_v"],
+            ft_noise=p["ft_noise"],
+            delay=p["sensor_delay"],
+            encoder_resolution=p["encoder_resolution"],
+            seed=seed,
+        )
+        world = MujocoWorld(robot, control_dt=1.0 / p["control_rate"], sensors=sensors)
         world.reset(q0)
         state = State(robot)
-        q, v = world.read()
-        state.update(q, v, 0.0)
+        # the box where the scene placed it (perception, once), then held by the pads
+        self.object_state = make_object_state(p["object_state"], world)
+        state.update(*self.object_state.estimate(world.read()), 0.0)
         state.set_grasp()
         controller = self.build_stack(robot, solver=solver)
         self.initial_object = state.T_world_object.copy()  # type: ignore[union-attr]

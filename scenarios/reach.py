@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from wbc.constraints import TorqueLimits
 from wbc.controller import Controller, QPController
+from wbc.estimation import ObjectEstimator
 from wbc.log import Log
 from wbc.metrics import Metric, at_most, controller_metrics, masked_max
 from wbc.model import RobotModel
@@ -49,7 +50,7 @@ class Reach(Scenario):
         world = MujocoWorld(robot, control_dt=1.0 / p["control_rate"])
         world.reset_keyframe("home")
         state = State(robot)
-        state.update(*world.read())
+        state.update(*ObjectEstimator(robot).estimate(world.read()))
         self.pad = PadPose("hand", stiffness=p["stiffness"], damping_ratio=p["damping_ratio"])
         controller = QPController(
             robot,

@@ -75,7 +75,7 @@ class GraspScene:
             assert not controller.info.fallback, controller.info.reason
             self.world.write(tau)
             self.world.advance()
-            q, v = self.world.read()
+            q, v = self.scenario.object_state.estimate(self.world.read(), self.state.grasp)
             self.state.update(q, v, self.world.time)
             controller.after_step(self.state)
 

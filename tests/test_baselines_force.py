@@ -36,6 +36,7 @@ from wbc.baselines import (
     terminal_velocity,
 )
 from wbc.controller import Controller
+from wbc.estimation import ObjectEstimator
 from wbc.exceptions import ConfigurationError
 from wbc.model import RobotModel
 from wbc.state import State
@@ -78,7 +79,8 @@ class Scene:
         self.world = MujocoWorld(robot)
         self.world.reset_keyframe("home")
         self.state = State(robot)
-        self.state.update(*self.world.read())
+        self.estimator = ObjectEstimator(robot)  # no object: the measured joints
+        self.state.update(*self.estimator.estimate(self.world.read()))
         m = self.world.model
         self.site = m.site("hand_pad_site").id
         self.has_table = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "table_top") >= 0
@@ -107,7 +109,7 @@ class Scene:
         """Closed loop for ``duration`` s; ``before(t)``/``after(t)`` around each step."""
         for _ in range(int(round(duration / self.world.control_dt))):
             t = self.world.time
-            q, v = self.world.read()
+            q, v = self.estimator.estimate(self.world.read())
             self.state.update(q, v, t)
             controller.after_step(self.state)
             if before is not None:
@@ -401,7 +403,7 @@ def test_admittance_on_a_stiff_surface_is_unstable_at_low_virtual_mass(
     forces = []
     world, state = scene.world, scene.state
     for _ in range(300):
-        q, v = world.read()
+        q, v = scene.estimator.estimate(world.read())
         state.update(q, v, world.time)
         tau = controller.step(state)
         world.write(tau)
@@ -432,20 +434,21 @@ def _slider_error(asset: str, controller_factory: Callable[[RobotModel], Control
     world = MujocoWorld(robot)
     world.reset(robot.neutral())
     state = State(robot)
-    state.update(*world.read())
+    estimator = ObjectEstimator(robot)
+    state.update(*estimator.estimate(world.read()))
     controller = controller_factory(robot)
     R = 0.01  # m, step reference
     controller.set_reference(R)  # type: ignore[attr-defined]
     t, e = [], []
     for _ in range(8000):
-        q, v = world.read()
+        q, v = estimator.estimate(world.read())
         state.update(q, v, world.time)
         tau = controller.step(state)
         assert not controller.info.fallback
         world.write(tau)
         world.advance()
         t.append(world.time)
-        e.append(R - world.read()[0][0])
+        e.append(R - world.true_state()[0][0])
     return np.array(t), np.array(e)
 
 

@@ -64,7 +64,7 @@ def table_arm() -> RobotModel:
 def q_home(arm: RobotModel) -> np.ndarray:
     world = MujocoWorld(arm)
     world.reset_keyframe("home")
-    return world.read()[0]
+    return world.true_state()[0]
 
 
 def state_at(robot: RobotModel, q: np.ndarray, v: np.ndarray | None = None) -> State:

@@ -288,7 +288,7 @@ SCENARIO = Broken
     ("fault", "message"),
     [
         (  # the simulator hands back NaN: an expected fault, one line
-            "q, v = world.read(); world.read = lambda: (q * np.nan, v)",
+            "m = world.read(); world.read = lambda: m._replace(q=m.q * np.nan)",
             "simulation state became invalid at t = 0.00",
         ),
         ("raise RuntimeError('boom')", "unexpected RuntimeError while running: boom"),

@@ -31,7 +31,7 @@ def arm() -> RobotModel:
 def home(arm: RobotModel) -> np.ndarray:
     world = MujocoWorld(arm)
     world.reset_keyframe("home")
-    return world.read()[0]
+    return world.true_state()[0]
 
 
 def state_at(arm: RobotModel, q: np.ndarray, v: np.ndarray) -> State:
@@ -134,7 +134,7 @@ def test_closed_loop_reaches_a_target_2cm_away(arm: RobotModel) -> None:
     world = MujocoWorld(arm)
     world.reset_keyframe("home")
     state = State(arm)
-    state.update(*world.read())
+    state.update(*world.true_state())  # the initial state (no object: the joints)
     pad = PadPose("hand", stiffness=100.0, damping_ratio=1.0)
     controller = QPController(
         arm,

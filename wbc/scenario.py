@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .controller import Controller
+from .estimation import ObjectEstimator, ObjectState
 from .exceptions import ConfigurationError, StateError
 from .linalg import largest_ratio
 from .log import Log
@@ -182,6 +183,9 @@ class Scenario(abc.ABC):
     description: str = ""
     parameters: tuple[Parameter, ...] = ()
     default_duration: float = 1.0
+    #: How the loop gets the object's state from the measurement; set by
+    #: :meth:`setup` (``None``: the pads' estimate, :func:`simulate`'s default).
+    object_state: ObjectState | None = None
 
     def __init__(self, **overrides: Any) -> None:
         known = {p.name: p for p in self.parameters}
@@ -247,6 +251,7 @@ class Scenario(abc.ABC):
             record=self.record,
             progress=progress,
             observer=observer,
+            object_state=self.object_state,
         )
         wall = log.wall_time  # type: ignore[attr-defined]
         return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
@@ -314,8 +319,14 @@ def simulate(
     record: Callable[[float, State, MujocoWorld, Controller], dict] | None = None,
     progress: Callable[[float], None] | None = None,
     observer: Callable[[float, MujocoWorld], None] | None = None,
+    object_state: ObjectState | None = None,
 ) -> Log:
-    """Closed loop: read, update the state, step the controller, write, advance.
+    """Closed loop: read, estimate, update the state, step the controller, write, advance.
+
+    The state is built from what the world measures (``world.read()``) by
+    ``object_state`` (default: an :class:`~wbc.estimation.ObjectEstimator`
+    holding the object where ``state`` has it now, placed by the pads once
+    grasped).
 
     Ctrl-C stops the loop with :class:`RunInterrupted`, which holds the log of
     the cycles run so far.
@@ -323,7 +334,7 @@ def simulate(
     Logs per cycle: time, torques, fallback flag, solver status, iterations
     (and whether the active-set shortcut served the solve),
     KKT residuals, and the time spent in the model terms (``t_model``: read
-    and :meth:`State.update`), the controller's ``after_step`` hooks
+    and estimation, :meth:`State.update`), the controller's ``after_step`` hooks
     (``t_after``: ``reset`` on the first cycle), QP assembly, solve and the
     whole controller step (``t_step``), ``on_tick`` (``t_tick``) and ``record``
     (``t_record``, when given), plus what ``record`` returns. The loop runs in
@@ -332,9 +343,14 @@ def simulate(
     terms, controller, ``on_tick``, ``record`` and the log row).
     """
     log = Log()
+    if object_state is None:
+        object_state = ObjectEstimator(state.robot, state.T_world_object)
     wall0 = time.perf_counter()
     try:
-        _loop(log, world, state, controller, duration, on_tick, record, progress, observer)
+        _loop(
+            log, world, state, controller, duration, on_tick, record, progress, observer,
+            object_state,
+        )  # fmt: skip
     except KeyboardInterrupt:
         log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
         log.loop_time = log.loop_time[: log.n]  # type: ignore[attr-defined]
@@ -352,6 +368,7 @@ def _loop(
     record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
     progress: Callable[[float], None] | None,
     observer: Callable[[float, MujocoWorld], None] | None,
+    object_state: ObjectState,
 ) -> None:
     """The loop of :func:`simulate`, one row of ``log`` per cycle."""
     n = int(round(duration / world.control_dt))
@@ -363,8 +380,8 @@ def _loop(
         for k in range(n):
             t = world.time
             t0 = time.perf_counter()
-            q, v = world.read()
             try:
+                q, v = object_state.estimate(world.read(), state.grasp)
                 state.update(q, v, t)
             except StateError as exc:
                 raise StateError(

@@ -1,8 +1,9 @@
-"""The controller's window on the world: read ``(q, v)``, write ``τ``.
+"""The controller's window on the world: read what the robot measures, write ``τ``.
 
-:class:`World` is the interface; :class:`MujocoWorld` implements it on the
-MuJoCo model of a :class:`~wbc.model.RobotModel`. A real robot's driver would
-implement the same three methods.
+:class:`World` is the interface a robot's driver implements; :class:`MujocoWorld`
+implements it on the MuJoCo model of a :class:`~wbc.model.RobotModel`, with a
+:class:`~wbc.sensing.SensorModel` between the simulation and the controller,
+and keeps the simulator's ground truth for judging runs (never for driving).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from .exceptions import ConfigurationError
 from .jit import kernel, warm_up, warms
 from .linalg import matmul, matvec
 from .model import RobotModel
+from .sensing import Measurement, SensorModel
 from .state import GraspContact, State
 
 #: ``mjtCone.mjCONE_PYRAMIDAL`` as a plain int (comparing with the enum costs µs)
@@ -25,11 +27,39 @@ _PYRAMIDAL = int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
 
 
 class World(abc.ABC):
-    """Where the controller's torques go."""
+    """What the control loop (:func:`wbc.scenario.simulate`) talks to: a robot or a simulation.
+
+    A robot's driver implements three methods, called in this order once per
+    control cycle:
+
+    * :meth:`read`: the latest :class:`~wbc.sensing.Measurement`: the
+      actuated joints' positions ``q`` and velocities ``v`` ``(na,)`` in
+      actuator order (``robot.actuator_ids``), and, where pad force–torque
+      sensors are fitted, each pad's wrench on what it touches ``(P, 6)``
+      (pad site frame, about its origin, force first; ``(0, 6)`` without),
+      stamped with its sample time. Nothing about the object: the loop
+      estimates it (:mod:`wbc.estimation`).
+    * :meth:`write`: joint torques ``(na,)`` [N·m] in actuator order, held
+      until the next write.
+    * :meth:`advance`: return when the next control period starts (a robot
+      waits for its clock; a simulation integrates).
+
+    Attributes:
+        robot: The setup.
+        control_dt: Control period [s].
+    """
+
+    robot: RobotModel
+    control_dt: float
+
+    @property
+    @abc.abstractmethod
+    def time(self) -> float:
+        """Time [s] since the start."""
 
     @abc.abstractmethod
-    def read(self) -> tuple[np.ndarray, np.ndarray]:
-        """Pinocchio ``(q, v)`` of the robot and the object."""
+    def read(self) -> Measurement:
+        """This cycle's measurement of the robot's joints (and pad F/T sensors)."""
 
     @abc.abstractmethod
     def write(self, tau: np.ndarray) -> None:
@@ -43,14 +73,30 @@ class World(abc.ABC):
 class MujocoWorld(World):
     """MuJoCo simulation of a setup.
 
+    :meth:`read` measures what the robot's sensors would: the actuated
+    joints and, if the MJCF has them, the pads' ``force`` and ``torque``
+    sensors (named ``NAME_pad_force``, ``NAME_pad_torque`` for pad ``NAME``;
+    MuJoCo's reading, the force on the sensor's body from its parent, is
+    the wrench the pad applies to what it touches plus the pad's own weight
+    and inertia), through :attr:`sensors`. The ground truth
+    (:meth:`true_state`, :meth:`object_frame`, :meth:`contact_wrenches`, …)
+    is exact.
+
     Args:
         robot: The setup (its ``mj_model`` is simulated).
 
     Keyword Args:
         control_dt: Control period [s]; a multiple of the MuJoCo timestep.
+        sensors: What corrupts the measurement; none when ``None``.
     """
 
-    def __init__(self, robot: RobotModel, *, control_dt: float | None = None) -> None:
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        control_dt: float | None = None,
+        sensors: SensorModel | None = None,
+    ) -> None:
         self.robot = robot
         self.model = robot.mj_model
         self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
@@ -80,11 +126,48 @@ class MujocoWorld(World):
         self._actuators: slice | np.ndarray = (
             slice(int(ids[0]), int(ids[0]) + ids.size) if contiguous else ids
         )
+        self.sensors = sensors
+        # the actuated joints' qpos and qvel addresses, in actuator order
+        cm = robot.coordinates
+        qpos_of = dict(zip(cm.joint_q_pin.tolist(), cm.joint_qpos_mj.tolist(), strict=True))
+        dof_of = dict(zip(cm.joint_v_pin.tolist(), cm.joint_dof_mj.tolist(), strict=True))
+        self._joint_qpos = np.array([qpos_of[i] for i in robot.actuated_q.tolist()], dtype=int)
+        self._joint_dof = np.array([dof_of[i] for i in robot.actuated_v.tolist()], dtype=int)
+        self._ft = self._pad_sensors()
         self._grasp: tuple[GraspContact, ...] = ()
         self._grasp_geometry = _GraspGeometry.of(
             (), self._pad_geom_ids, self._pad_site_ids, self.model.ngeom
         )
         warm_up()
+
+    def _pad_sensors(self) -> np.ndarray:
+        """``sensordata`` addresses of each pad's force then torque ``(P * 6,)``;
+        empty when the MJCF fits none. All pads or none.
+
+        Raises:
+            ConfigurationError: If some pads have F/T sensors and others not, or
+                one has only a force or only a torque sensor.
+        """
+        m = self.model
+        found: list[list[int]] = []
+        for pad in self.robot.pads:
+            ids = [
+                mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{pad.name}_pad_{kind}")
+                for kind in ("force", "torque")
+            ]
+            found.append(ids)
+        present = [min(ids) >= 0 for ids in found]
+        if not any(max(ids) >= 0 for ids in found):
+            return np.zeros(0, dtype=int)
+        if not all(present):
+            missing = [p.name for p, ok in zip(self.robot.pads, present, strict=True) if not ok]
+            raise ConfigurationError(
+                f"pads {missing} lack a force or torque sensor (NAME_pad_force, NAME_pad_torque); "
+                "fit both to every pad or to none"
+            )
+        return np.array(
+            [m.sensor_adr[i] + c for ids in found for i in ids for c in range(3)], dtype=int
+        )
 
     @property
     def time(self) -> float:
@@ -99,6 +182,8 @@ class MujocoWorld(World):
         if v is not None:
             cm.qvel_from_pinocchio(q, v, self.data.qvel)
         mujoco.mj_forward(self.model, self.data)
+        if self.sensors is not None:
+            self.sensors.reset()
 
     def reset_keyframe(self, name: str) -> None:
         """Set ``qpos`` from the MJCF custom numeric ``keyframe_NAME`` (zero velocity).
@@ -123,8 +208,22 @@ class MujocoWorld(World):
         mujoco.mj_resetData(m, self.data)
         self.data.qpos[:] = qpos
         mujoco.mj_forward(m, self.data)
+        if self.sensors is not None:
+            self.sensors.reset()
 
-    def read(self) -> tuple[np.ndarray, np.ndarray]:
+    def read(self) -> Measurement:
+        """The joints and pad F/T sensors now, through :attr:`sensors` (copies)."""
+        d = self.data
+        exact = Measurement(
+            float(d.time),
+            d.qpos.take(self._joint_qpos),
+            d.qvel.take(self._joint_dof),
+            d.sensordata.take(self._ft).reshape(-1, 6),
+        )
+        return exact if self.sensors is None else self.sensors(exact)
+
+    def true_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio ``(q, v)`` of the robot and the object, exact (ground truth, new arrays)."""
         return self.robot.coordinates.state_from_mujoco(self.data.qpos, self.data.qvel)
 
     def write(self, tau: np.ndarray) -> None:
