@@ -81,6 +81,7 @@ class ObjectImpedance(AccelerationTask):
         self.K_target = self.K.copy()
         self._target: np.ndarray | None = None  # homogeneous reference in force
         self._requested: np.ndarray | None = None  # homogeneous reference asked for
+        self._requested_view: np.ndarray | None = None  # ... read-only (requested_pose)
         self.target_velocity = np.zeros(6)
         self.target_acceleration = np.zeros(6)
         self.energy_gate: EnergyGate | None = None  # set by wbc.constraints.EnergyTank
@@ -113,6 +114,13 @@ class ObjectImpedance(AccelerationTask):
         """Reference last asked for with :meth:`set_target` (a copy)."""
         return None if self._requested is None else pin.SE3(self._requested)
 
+    @property
+    def requested_pose(self) -> np.ndarray | None:
+        """:attr:`requested_target` as the task's own ``(4, 4)`` homogeneous array:
+        a read-only view that each :meth:`set_target` overwrites (no copy, for
+        per-cycle readers such as :class:`wbc.monitor.GraspMonitor`)."""
+        return self._requested_view
+
     def set_target(
         self,
         T_world_target: pin.SE3,
@@ -127,6 +135,8 @@ class ObjectImpedance(AccelerationTask):
         T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
         if self._requested is None:
             self._requested = T.homogeneous
+            self._requested_view = self._requested.view()
+            self._requested_view.flags.writeable = False
         else:
             self._requested[:] = T.homogeneous
         self.target_velocity[:] = twist
