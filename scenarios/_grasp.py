@@ -28,6 +28,7 @@ from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
+from wbc.monitor import GraspMonitor, MonitorSettings
 from wbc.scenario import Parameter, Scenario
 from wbc.solvers import Solver
 from wbc.state import State
@@ -132,6 +133,37 @@ COMMON_PARAMETERS = (
         "same parameters",
         choices=CONTROLLERS,
     ),
+    Parameter("monitor", True, "-", "grasp monitor on: events while running (wbc.monitor)"),
+    Parameter(
+        "monitor_ft",
+        False,
+        "-",
+        "the monitor reads pad F/T sensors (ideal: MuJoCo's contact wrenches); off: joints only",
+    ),
+    Parameter(
+        "sim_mass_scale",
+        1.0,
+        "-",
+        "box mass and inertia in the simulation only, times object_mass (controller: nominal)",
+        minimum=0.1,
+        maximum=10.0,
+    ),
+    Parameter(
+        "sim_friction_scale",
+        1.0,
+        "-",
+        "box friction in the simulation only, times object_friction (controller: nominal)",
+        minimum=0.01,
+        maximum=3.0,
+    ),
+    Parameter(
+        "torque_limit_scale",
+        1.0,
+        "-",
+        "actuator torque limits (simulation and controller), times the model's",
+        minimum=0.05,
+        maximum=1.0,
+    ),
 )
 
 
@@ -191,6 +223,22 @@ class GraspScenario(Scenario):
 
     def build_robot(self) -> RobotModel:
         return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
+
+    def edit_simulation(self, robot: RobotModel) -> None:
+        """Apply the simulation-only parameters to the MuJoCo model, after the
+        controller's (Pinocchio) model was read from it: the box's mass and
+        friction differ from what the controller knows; the torque limits are
+        scaled for both."""
+        p = self.params
+        m = robot.mj_model
+        body = m.body(robot.object_body).id
+        m.body_mass[body] *= p["sim_mass_scale"]
+        m.body_inertia[body] *= p["sim_mass_scale"]
+        m.geom_friction[m.geom("box").id, 0] *= p["sim_friction_scale"]
+        scale = p["torque_limit_scale"]
+        if scale != 1.0:
+            robot.torque_limit *= scale
+            m.actuator_ctrlrange[robot.actuator_ids] *= scale
 
     def initial_configuration(self, robot: RobotModel) -> np.ndarray:
         """Pads on the box's ±y faces (0.05 mm inside), box resting on the table."""
@@ -284,6 +332,7 @@ class GraspScenario(Scenario):
     def setup(self, *, solver: str | Solver, seed: int) -> tuple[MujocoWorld, State, Controller]:
         self.rng = np.random.default_rng(seed)
         robot = self.build_robot()
+        self.edit_simulation(robot)
         q0 = self.initial_configuration(robot)
         world = MujocoWorld(robot, control_dt=1.0 / self.params["control_rate"])
         world.reset(q0)
@@ -305,6 +354,32 @@ class GraspScenario(Scenario):
         self._external = np.zeros(6)
         self._no_wrenches = np.zeros((len(state.grasp), 6))  # logged for a law without any
         return world, state, controller
+
+    # ------------------------------------------------------------ monitor
+
+    def monitor_settings(self) -> MonitorSettings:
+        """Thresholds of the grasp monitor for this scenario (defaults here)."""
+        return MonitorSettings()
+
+    def monitor(
+        self, world: MujocoWorld, state: State, controller: Controller
+    ) -> GraspMonitor | None:
+        """The grasp monitor (parameter ``monitor``), fed with the pads' measured
+        wrenches when ``monitor_ft`` is on. A baseline has no requested-target
+        record or cone: its monitor watches slip, pads and fallbacks."""
+        p = self.params
+        if not p["monitor"]:
+            return None
+        qp = p["controller"] == "qp"
+        return GraspMonitor(
+            1.0 / p["control_rate"],
+            impedance=self.impedance if qp else None,
+            tank=self.tank if self.tank_active else None,
+            internal=self.internal,
+            cone=self.cone if qp else None,
+            settings=self.monitor_settings(),
+            sensor=world.contact_wrenches if p["monitor_ft"] else None,
+        )
 
     # ------------------------------------------------------------ schedule helpers
 

@@ -16,6 +16,7 @@ import pinocchio as pin
 from _grasp import GraspScenario, min_jerk
 from wbc.log import Log
 from wbc.metrics import Metric, within
+from wbc.monitor import MonitorSettings
 from wbc.scenario import Parameter
 from wbc.state import State
 from wbc.world import MujocoWorld
@@ -88,6 +89,15 @@ class Push(GraspScenario):
         force = p["push_force"] if ph["force"] <= t < ph["force"] + p["push_time"] else 0.0
         torque = p["push_torque"] if ph["torque"] <= t < ph["torque"] + p["push_time"] else 0.0
         self.push(world, np.array([force, 0.0, 0.0]), np.array([0.0, 0.0, torque]))
+
+    def monitor_settings(self) -> MonitorSettings:
+        """The push moves the box by ``F / K`` on purpose: the target tolerances
+        add that compliance (position [m], rotation [rad]) to the defaults."""
+        p = self.params
+        settings = MonitorSettings()
+        settings.position_tolerance += p["push_force"] / p["stiffness_translational"]
+        settings.rotation_tolerance += p["push_torque"] / p["stiffness_rotational"]
+        return settings
 
     def _windows(self, t: np.ndarray, start: float) -> tuple[np.ndarray, np.ndarray]:
         """Masks of the steady window before a push and at the end of it."""

@@ -53,6 +53,8 @@ class Log:
         self._arrays: dict[str, np.ndarray] = {}  # list columns as arrays, until the next row
         self._capacity = 0
         self.n = 0
+        #: Events of the run (:class:`wbc.monitor.Event`), saved with the columns.
+        self.events: list[Any] = []
 
     def append(self, **values: Any) -> None:
         """Add one row (arrays are copied: later changes to them are not logged).
@@ -152,6 +154,10 @@ class Log:
         """Write every column to a compressed ``.npz`` file at ``path`` exactly,
         whole or not at all (:func:`wbc.io.atomic_write`).
 
+        The events go in four arrays of one entry per event: ``event_time`` [s],
+        ``event_kind``, ``event_severity`` and ``event_message`` (strings; empty
+        when there were none).
+
         Raises:
             ConfigurationError: If ``path`` does not end in ``.npz`` (NumPy would
                 add the suffix: the file would not be where it was asked for).
@@ -160,6 +166,10 @@ class Log:
         if Path(path).suffix.lower() != ".npz":
             raise ConfigurationError(f"a log is an .npz file: {str(path)!r} does not end in .npz")
         arrays = {k: self[k] for k in self._order}
+        events = self.events
+        arrays["event_time"] = np.array([e.time for e in events], dtype=float)
+        for field in ("kind", "severity", "message"):
+            arrays[f"event_{field}"] = np.array([getattr(e, field) for e in events], dtype=str)
         with atomic_write(path) as file:
             np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
 

@@ -26,6 +26,7 @@ from .exceptions import ConfigurationError, StateError
 from .linalg import largest_ratio
 from .log import Log
 from .metrics import Metric
+from .monitor import Event, GraspMonitor
 from .solvers import Solver
 from .state import State
 from .world import MujocoWorld
@@ -153,16 +154,28 @@ class RunResult:
         """Whether every metric met its bound."""
         return all(m.ok for m in self.metrics)
 
+    @property
+    def events(self) -> list[Event]:
+        """The monitor's events during the run, in time order (empty without a monitor)."""
+        return list(getattr(self.log, "events", ()))
+
+    @property
+    def faulted(self) -> bool:
+        """Whether the monitor raised an ``error`` event."""
+        return any(e.severity == "error" for e in self.events)
+
     def summary(self) -> dict[str, Any]:
-        """JSON-friendly summary: parameters, metrics (value, bound, ok) and timing."""
+        """JSON-friendly summary: parameters, metrics (value, bound, ok), the monitor's
+        events and timing (``ok``: every metric met and no error event)."""
         return {
             "scenario": self.scenario,
             "params": self.params,
-            "ok": self.ok,
+            "ok": self.ok and not self.faulted,
             "sim_time": self.sim_time,
             "wall_time": self.wall_time,
             "real_time_factor": self.sim_time / self.wall_time if self.wall_time else None,
             "metrics": {m.name: m.as_dict() for m in self.metrics},
+            "events": [e.as_dict() for e in self.events],
             **self.extra,
         }
 
@@ -212,6 +225,12 @@ class Scenario(abc.ABC):
         """Scenario-specific values to log at this tick (merged with the runner's)."""
         return {}
 
+    def monitor(
+        self, world: MujocoWorld, state: State, controller: Controller
+    ) -> GraspMonitor | None:
+        """The monitor that watches the run (built after :meth:`setup`), or None."""
+        return None
+
     @abc.abstractmethod
     def metrics(self, log: Log) -> list[Metric]:
         """Metrics of a finished run."""
@@ -224,6 +243,7 @@ class Scenario(abc.ABC):
         seed: int = 0,
         progress: Callable[[float], None] | None = None,
         observer: Callable[[float, MujocoWorld], None] | None = None,
+        on_event: Callable[[Event], None] | None = None,
     ) -> RunResult:
         """Simulate the scenario and compute its metrics.
 
@@ -235,9 +255,14 @@ class Scenario(abc.ABC):
             progress: Called with the time every 500 cycles.
             observer: Called with ``(t, world)`` after every cycle's step (e.g. to
                 take a picture).
+            on_event: Called with each event of the scenario's :meth:`monitor`
+                as it is raised (e.g. to print it).
         """
         duration = check_duration(self.default_duration if duration is None else duration)
         world, state, controller = self.setup(solver=solver, seed=seed)
+        monitor = self.monitor(world, state, controller)
+        if monitor is not None and on_event is not None:
+            monitor.on_event = on_event
         log = simulate(
             world,
             state,
@@ -247,6 +272,7 @@ class Scenario(abc.ABC):
             record=self.record,
             progress=progress,
             observer=observer,
+            monitor=monitor,
         )
         wall = log.wall_time  # type: ignore[attr-defined]
         return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
@@ -314,6 +340,7 @@ def simulate(
     record: Callable[[float, State, MujocoWorld, Controller], dict] | None = None,
     progress: Callable[[float], None] | None = None,
     observer: Callable[[float, MujocoWorld], None] | None = None,
+    monitor: GraspMonitor | None = None,
 ) -> Log:
     """Closed loop: read, update the state, step the controller, write, advance.
 
@@ -330,11 +357,18 @@ def simulate(
     :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s] and
     ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s] (read,
     terms, controller, ``on_tick``, ``record`` and the log row).
+
+    With a ``monitor`` (:class:`~wbc.monitor.GraspMonitor`), each cycle ends
+    with its :meth:`~wbc.monitor.GraspMonitor.update` on the cycle's state and
+    step info, and the pad wrenches of its ``sensor`` where it has one
+    (``t_monitor`` [s] is logged); ``log.events`` is its list of events.
     """
     log = Log()
+    if monitor is not None:
+        log.events = monitor.events
     wall0 = time.perf_counter()
     try:
-        _loop(log, world, state, controller, duration, on_tick, record, progress, observer)
+        _loop(log, world, state, controller, duration, on_tick, record, progress, observer, monitor)
     except KeyboardInterrupt:
         log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
         log.loop_time = log.loop_time[: log.n]  # type: ignore[attr-defined]
@@ -352,6 +386,7 @@ def _loop(
     record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
     progress: Callable[[float], None] | None,
     observer: Callable[[float, MujocoWorld], None] | None,
+    monitor: GraspMonitor | None = None,
 ) -> None:
     """The loop of :func:`simulate`, one row of ``log`` per cycle."""
     n = int(round(duration / world.control_dt))
@@ -406,6 +441,11 @@ def _loop(
                 t2 = time.perf_counter()
                 row.update(record(t, state, world, controller))
                 row["t_record"] = time.perf_counter() - t2
+            if monitor is not None:
+                t3 = time.perf_counter()
+                sensor = monitor.sensor
+                monitor.update(t, state, info, None if sensor is None else sensor(state))
+                row["t_monitor"] = time.perf_counter() - t3
             log.append(**row)
             loop_time[k] = time.perf_counter() - t0
             world.advance()

@@ -1,15 +1,17 @@
-"""Command line: ``wbc list``, ``wbc run``, ``wbc bench``, ``wbc compare``.
+"""Command line: ``wbc list``, ``wbc run``, ``wbc faults``, ``wbc bench``, ``wbc compare``.
 
 Exit status, of every command (an expected error prints one line on stderr,
 ``wbc: error: ...``, without a traceback):
 
 ====  ========================================================================
-0     done; ``wbc run``: every metric met its bound
-1     ``wbc run``: a metric missed its bound
+0     done; ``wbc run``: every metric met its bound and the monitor raised no
+      error; ``wbc faults``: every fault row is ok
+1     ``wbc run``: a metric missed its bound; ``wbc faults``: a row is not ok
 2     bad input: unknown scenario, parameter or solver, a bad value, an output
       path that cannot be written (all checked before anything runs)
 3     a fault while running: the simulation failed (invalid state, no QP
-      solution, an unexpected exception), or a file could not be written
+      solution, an unexpected exception), the grasp monitor raised an
+      ``error`` event (also when a metric missed), or a file could not be written
 130   interrupted (Ctrl-C); ``wbc run`` first saves what it computed
 141   the output was closed early (``wbc list | head``), without a message
 ====  ========================================================================
@@ -48,11 +50,13 @@ EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a Unix command killed by it report
 
 EPILOG = """\
 exit status:
-  0    done; wbc run: every metric met its bound
-  1    wbc run: a metric missed its bound
+  0    done; wbc run: every metric met its bound, no error event;
+       wbc faults: every row ok
+  1    wbc run: a metric missed its bound; wbc faults: a row is not ok
   2    bad input: unknown scenario, parameter or solver, a bad value, an output
        path that cannot be written (all checked before anything runs)
-  3    a fault while running: the simulation failed, or a file could not be written
+  3    a fault while running: the simulation failed, the grasp monitor raised an
+       error event (even if a metric also missed), or a file could not be written
   130  interrupted (Ctrl-C); wbc run first saves what it computed
   141  the output was closed early (e.g. `wbc list | head`), without a message
 """
@@ -181,7 +185,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         flush=True,
     )
     try:
-        result = scenario.run(solver=solver, duration=duration, seed=args.seed, observer=observer)
+        result = scenario.run(
+            solver=solver,
+            duration=duration,
+            seed=args.seed,
+            observer=observer,
+            on_event=lambda event: print(event.line(), flush=True),  # as it happens
+        )
         interrupted = False
     except RunInterrupted as stop:  # keep what was computed; a second Ctrl-C stops the saving
         result, interrupted = _partial_result(scenario, stop), True
@@ -190,10 +200,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"interrupted at t = {result.sim_time:.4g} s of {shown:.3g} s: a partial run")
     summary = result.summary()
     summary["interrupted"] = interrupted
-    summary["ok"] = result.ok and not interrupted  # a partial run has not met the bounds
+    # a partial run has not met the bounds; an error event fails the run
+    summary["ok"] = result.ok and not result.faulted and not interrupted
     summary["solver"] = args.solver
     summary["shortcut"] = not args.no_shortcut
     summary["seed"] = args.seed
+    errors = sum(e.severity == "error" for e in result.events)
+    warnings = sum(e.severity == "warning" for e in result.events)
+    print(f"monitor: {errors} error and {warnings} warning events")
     print(
         f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
         f"({summary['real_time_factor']:.2f}x real time)"
@@ -219,7 +233,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if interrupted:
         print("wbc: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    if failed:
+    if failed or result.faulted:
         return EXIT_FAULT
     return EXIT_OK if result.ok else EXIT_MISSED
 
