@@ -262,6 +262,39 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
     return RunResult(scenario.name, params, stop.log, metrics, wall, stop.sim_time, extra)
 
 
+def _cmd_faults(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
+    import time
+
+    from ..faults import fault_matrix, format_faults
+    from ..log import write_json
+    from ..solvers import make_solver
+
+    make_solver(args.solver)  # checks the name before any run
+    start = time.perf_counter()
+    rows = fault_matrix(
+        args.scenario,
+        solver=args.solver,
+        jobs=args.jobs,
+        progress=lambda line: print(line, file=sys.stderr, flush=True),
+    )
+    wall = time.perf_counter() - start
+    print(format_faults(rows))
+    print(f"{len(rows)} fault runs in {wall:.1f} s ({args.jobs} at a time)")
+    report = {
+        "scenario": args.scenario,
+        "solver": args.solver,
+        "ok": all(r.ok for r in rows),
+        "wall_time": wall,
+        "rows": [r.as_dict() for r in rows],
+    }
+    if json_path is not None and not _save(
+        "fault matrix", json_path, lambda: write_json(json_path, report)
+    ):
+        return EXIT_FAULT
+    return EXIT_OK if report["ok"] else EXIT_MISSED
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
     from ..log import write_json
@@ -360,6 +393,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="time of the picture [s], within the run (default: its end)",
     )
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "faults",
+        help="inject one fault per short run and print the matrix: finite, within limits, "
+        "slip, height error, recovered, reported by the monitor (exit 1 if a row is not ok)",
+    )
+    p.add_argument("scenario", help="box scenario: lift or push")
+    p.add_argument("--solver", default="proxsuite", help="QP backend (default: proxsuite)")
+    p.add_argument("--json", metavar="PATH.json", help="write the rows as JSON")
+    p.add_argument("--jobs", type=int, default=2, help="runs at a time, in processes (default: 2)")
+    p.set_defaults(func=_cmd_faults)
 
     p = sub.add_parser(
         "bench", help="time the control cycle per scenario and solver (informational targets)"
