@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
-from wbc.faults import FAULTS, Fault, format_faults, run_fault
+from wbc.tools.faults import FAULTS, Fault, format_faults, run_fault
 
 
 def _fault(name: str) -> Fault:

@@ -266,7 +266,7 @@ def _cmd_faults(args: argparse.Namespace) -> int:
     json_path = _output(args.json, ".json", "--json")
     import time
 
-    from ..faults import fault_matrix, format_faults
+    from .faults import fault_matrix, format_faults
     from ..log import write_json
     from ..solvers import make_solver
 

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigurationError, WbcError
+from ..exceptions import ConfigurationError, WbcError
 
 #: Distance [m] to the target at the end within which the box has recovered.
 RECOVERY_TOLERANCE = 2e-3
@@ -157,7 +157,7 @@ def run_fault(scenario_name: str, fault: Fault, *, solver: str = "proxsuite") ->
     Raises:
         ConfigurationError: If the scenario has no schedule here.
     """
-    from .scenario import load_scenario, simulate
+    from ..scenario import load_scenario, simulate
 
     _check_scenario(scenario_name)
     schedule = SCHEDULES[scenario_name]
