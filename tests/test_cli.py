@@ -287,9 +287,9 @@ SCENARIO = Broken
 @pytest.mark.parametrize(
     ("fault", "message"),
     [
-        (  # the simulator hands back NaN: an expected fault, one line
+        (  # the sensors hand back NaN for good: held, then an expected fault, one line
             "m = world.read(); world.read = lambda: m._replace(q=m.q * np.nan)",
-            "simulation state became invalid at t = 0.00",
+            "the measurement stayed invalid for 101 cycles from t = 0.00",
         ),
         ("raise RuntimeError('boom')", "unexpected RuntimeError while running: boom"),
     ],
@@ -300,7 +300,7 @@ def test_a_fault_in_the_simulation_exits_3(
     script = tmp_path / "broken.py"
     script.write_text(_BROKEN.replace("{fault}", fault))
     json_path = tmp_path / "m.json"
-    assert main(["run", str(script), "--duration", "0.05", "--json", str(json_path)]) == 3
+    assert main(["run", str(script), "--duration", "0.2", "--json", str(json_path)]) == 3
     out, err = capsys.readouterr()
     assert err.splitlines()[-1].startswith("wbc: error: ") and message in err
     if "RuntimeError" not in message:

@@ -18,8 +18,13 @@ _INITIAL_CAPACITY = 1024
 LOOP_UNITS = {
     "t": "s",
     "tau": "N·m",
+    "q": "rad, m (Pinocchio order; the object's free-flyer as estimated)",
+    "v": "rad/s, m/s (Pinocchio order)",
     "tau_ratio": "-",
     "fallback": "bool",
+    "reason": "-",
+    "blend": "-",
+    "overrun": "bool",
     "success": "bool",
     "iterations": "-",
     "shortcut": "bool",
@@ -34,6 +39,7 @@ LOOP_UNITS = {
     "t_step": "s",
     "t_tick": "s",
     "t_record": "s",
+    "t_monitor": "s",
 }
 
 #: Types kept as they are in a list column: immutable scalars that
@@ -80,6 +86,8 @@ class Log:
         self._capacity = 0
         self.n = 0
         self.units: dict[str, str] = {}
+        #: Events of the run (:class:`wbc.monitor.Event`), saved with the columns.
+        self.events: list[Any] = []
 
     def append(self, **values: Any) -> None:
         """Add one row (arrays are copied: later changes to them are not logged).
@@ -200,6 +208,10 @@ class Log:
         whole or not at all (:func:`wbc.io.atomic_write`); :attr:`units` goes in
         as the JSON string ``__units__``.
 
+        The events go in four arrays of one entry per event: ``event_time`` [s],
+        ``event_kind``, ``event_severity`` and ``event_message`` (strings; empty
+        when there were none).
+
         Raises:
             ConfigurationError: If ``path`` does not end in ``.npz`` (NumPy would
                 add the suffix: the file would not be where it was asked for).
@@ -211,6 +223,10 @@ class Log:
         units = {k: u for k, u in self.units.items() if k in arrays}
         if units:
             arrays["__units__"] = np.array(json.dumps(units, ensure_ascii=False))
+        events = self.events
+        arrays["event_time"] = np.array([e.time for e in events], dtype=float)
+        for field in ("kind", "severity", "message"):
+            arrays[f"event_{field}"] = np.array([getattr(e, field) for e in events], dtype=str)
         with atomic_write(path) as file:
             np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
 

@@ -27,6 +27,7 @@ from .exceptions import ConfigurationError, StateError
 from .linalg import largest_ratio
 from .log import LOOP_UNITS, Log
 from .metrics import Metric
+from .monitor import Event, GraspMonitor
 from .solvers import Solver
 from .state import State
 from .world import MujocoWorld
@@ -154,16 +155,28 @@ class RunResult:
         """Whether every metric met its bound."""
         return all(m.ok for m in self.metrics)
 
+    @property
+    def events(self) -> list[Event]:
+        """The monitor's events during the run, in time order (empty without a monitor)."""
+        return list(getattr(self.log, "events", ()))
+
+    @property
+    def faulted(self) -> bool:
+        """Whether the monitor raised an ``error`` event."""
+        return any(e.severity == "error" for e in self.events)
+
     def summary(self) -> dict[str, Any]:
-        """JSON-friendly summary: parameters, metrics (value, bound, ok) and timing."""
+        """JSON-friendly summary: parameters, metrics (value, bound, ok), the monitor's
+        events and timing (``ok``: every metric met and no error event)."""
         return {
             "scenario": self.scenario,
             "params": self.params,
-            "ok": self.ok,
+            "ok": self.ok and not self.faulted,
             "sim_time": self.sim_time,
             "wall_time": self.wall_time,
             "real_time_factor": self.sim_time / self.wall_time if self.wall_time else None,
             "metrics": {m.name: m.as_dict() for m in self.metrics},
+            "events": [e.as_dict() for e in self.events],
             **self.extra,
         }
 
@@ -223,6 +236,12 @@ class Scenario(abc.ABC):
         """Columns computed from the finished log, added to it: ``{name: (values, unit)}``."""
         return {}
 
+    def monitor(
+        self, world: MujocoWorld, state: State, controller: Controller
+    ) -> GraspMonitor | None:
+        """The monitor that watches the run (built after :meth:`setup`), or None."""
+        return None
+
     @abc.abstractmethod
     def metrics(self, log: Log) -> list[Metric]:
         """Metrics of a finished run."""
@@ -235,6 +254,7 @@ class Scenario(abc.ABC):
         seed: int = 0,
         progress: Callable[[float], None] | None = None,
         observer: Callable[[float, MujocoWorld], None] | None = None,
+        on_event: Callable[[Event], None] | None = None,
     ) -> RunResult:
         """Simulate the scenario and compute its metrics.
 
@@ -246,9 +266,14 @@ class Scenario(abc.ABC):
             progress: Called with the time every 500 cycles.
             observer: Called with ``(t, world)`` after every cycle's step (e.g. to
                 take a picture).
+            on_event: Called with each event of the scenario's :meth:`monitor`
+                as it is raised (e.g. to print it).
         """
         duration = check_duration(self.default_duration if duration is None else duration)
         world, state, controller = self.setup(solver=solver, seed=seed)
+        monitor = self.monitor(world, state, controller)
+        if monitor is not None and on_event is not None:
+            monitor.on_event = on_event
         log = simulate(
             world,
             state,
@@ -259,6 +284,7 @@ class Scenario(abc.ABC):
             progress=progress,
             observer=observer,
             object_state=self.object_state,
+            monitor=monitor,
         )
         self.describe(log)
         wall = log.wall_time  # type: ignore[attr-defined]
@@ -335,6 +361,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     observer: Callable[[float, MujocoWorld], None] | None = None,
     object_state: ObjectState | None = None,
+    monitor: GraspMonitor | None = None,
 ) -> Log:
     """Closed loop: read, estimate, update the state, step the controller, write, advance.
 
@@ -358,21 +385,33 @@ def simulate(
     :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s] and
     ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s] (read,
     terms, controller, ``on_tick``, ``record`` and the log row).
+
+    With a ``monitor`` (:class:`~wbc.monitor.GraspMonitor`), each cycle ends
+    with its :meth:`~wbc.monitor.GraspMonitor.update` on the cycle's state and
+    step info, and the pad wrenches of its ``sensor`` where it has one
+    (``t_monitor`` [s] is logged); ``log.events`` is its list of events.
     """
     log = Log()
     if object_state is None:
         object_state = ObjectEstimator(state.robot, state.T_world_object)
+    if monitor is not None:
+        log.events = monitor.events
     wall0 = time.perf_counter()
     try:
         _loop(
             log, world, state, controller, duration, on_tick, record, progress, observer,
-            object_state,
+            object_state, monitor,
         )  # fmt: skip
     except KeyboardInterrupt:
         log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
         log.loop_time = log.loop_time[: log.n]  # type: ignore[attr-defined]
         raise RunInterrupted(log, log.n * world.control_dt) from None
     return log
+
+
+#: Consecutive cycles a measurement may be invalid (NaN, inf) before the run ends:
+#: each such cycle falls back and holds the grasp (0.1 s at 1 kHz).
+INVALID_READINGS = 100
 
 
 def _loop(
@@ -386,12 +425,14 @@ def _loop(
     progress: Callable[[float], None] | None,
     observer: Callable[[float, MujocoWorld], None] | None,
     object_state: ObjectState,
+    monitor: GraspMonitor | None,
 ) -> None:
     """The loop of :func:`simulate`, one row of ``log`` per cycle."""
     n = int(round(duration / world.control_dt))
     limit = controller.torque_limit
     # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
     loop_time = log.loop_time = np.zeros(n)  # type: ignore[attr-defined]
+    invalid = 0  # consecutive cycles whose measurement was not a valid state
     with frozen_garbage():
         wall0 = time.perf_counter()
         for k in range(n):
@@ -400,14 +441,22 @@ def _loop(
             try:
                 q, v = object_state.estimate(world.read(), state.grasp)
                 state.update(q, v, t)
+                invalid = 0
             except StateError as exc:
-                raise StateError(
-                    f"simulation state became invalid at t = {t:.4f} s: {exc}"
-                ) from exc
+                # a reading that cannot be a state: this cycle falls back; one that
+                # stays so for INVALID_READINGS cycles ends the run
+                invalid += 1
+                if k == 0 or invalid > INVALID_READINGS:
+                    since = t - (invalid - 1) * world.control_dt
+                    raise StateError(
+                        f"the measurement stayed invalid for {invalid} cycles from "
+                        f"t = {since:.4f} s: {exc}"
+                    ) from exc
+                state.invalidate(t)
             t_model = time.perf_counter() - t0
             if k == 0:
                 controller.reset(state)
-            else:
+            elif not invalid:  # the hooks book what the step did: from a measured state
                 controller.after_step(state)
             t1 = time.perf_counter()
             t_after = t1 - t0 - t_model
@@ -419,6 +468,8 @@ def _loop(
             info = controller.info
             row = dict(
                 t=t,
+                q=state.q,  # what the controller worked from (the log copies arrays)
+                v=state.v,
                 tau=tau,
                 tau_ratio=largest_ratio(tau, limit),
                 fallback=info.fallback,
@@ -443,6 +494,11 @@ def _loop(
                 t2 = time.perf_counter()
                 row.update(record(t, state, world, controller))
                 row["t_record"] = time.perf_counter() - t2
+            if monitor is not None:
+                t3 = time.perf_counter()
+                sensor = monitor.sensor
+                monitor.update(t, state, info, None if sensor is None else sensor(state))
+                row["t_monitor"] = time.perf_counter() - t3
             log.append(**row)
             loop_time[k] = time.perf_counter() - t0
             world.advance()

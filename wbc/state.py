@@ -206,6 +206,17 @@ class State:
         self._cache = {}
         self.tick += 1
 
+    def invalidate(self, t: float) -> None:
+        """Mark the state unmeasured at ``t`` [s]: ``q`` and ``v`` become NaN (the
+        terms stay those of the last update). A controller stepped on it falls
+        back (:class:`wbc.controller.Controller`); the next :meth:`update` makes
+        it valid again."""
+        self.q = np.full(self._q_shape, np.nan)
+        self.q.setflags(write=False)
+        self.v = np.full(self._v_shape, np.nan)
+        self.v.setflags(write=False)
+        self.t = float(t)
+
     def _read_terms(self) -> None:
         """Everything else in one kernel call on views of Pinocchio's data
         (:func:`wbc.terms.state_terms`), into the arrays of the last tick

@@ -15,13 +15,15 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, StateError
 from .jit import kernel, warm_up, warms
 from .linalg import matmul, matvec
 from .model import RobotModel
 from .sensing import Measurement, SensorModel
 from .state import GraspContact, State
 
+#: ``mjtWarning.mjWARN_BADQACC``: MuJoCo's "simulation is unstable" (it then resets)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 #: ``mjtCone.mjCONE_PYRAMIDAL`` as a plain int (comparing with the enum costs µs)
 _PYRAMIDAL = int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
 
@@ -237,8 +239,22 @@ class MujocoWorld(World):
         self.data.xfrc_applied[self._object_body, 3:] = torque
 
     def advance(self) -> None:
+        """Step the simulation one control period.
+
+        Raises:
+            StateError: If MuJoCo found the simulation unstable (a bad
+                acceleration, after which it resets its state): the run is
+                over, it does not go on from a reset.
+        """
+        warnings = self.data.warning
+        unstable = warnings[_BADQACC].number
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
+        if warnings[_BADQACC].number != unstable:
+            raise StateError(
+                f"MuJoCo found the simulation unstable at t = {self.data.time:.4f} s "
+                "(bad acceleration; it reset its state)"
+            )
         # mj_step leaves the kinematics of the state *before* integration;
         # refresh poses for the new qpos (contacts and their forces stay those
         # that acted during the step)

@@ -1,15 +1,17 @@
-"""Command line: ``wbc list``, ``wbc run``, ``wbc bench``, ``wbc compare``.
+"""Command line: ``wbc list``, ``wbc run``, ``wbc faults``, ``wbc bench``, ``wbc compare``.
 
 Exit status, of every command (an expected error prints one line on stderr,
 ``wbc: error: ...``, without a traceback):
 
 ====  ========================================================================
-0     done; ``wbc run``: every metric met its bound
-1     ``wbc run``: a metric missed its bound
+0     done; ``wbc run``: every metric met its bound and the monitor raised no
+      error; ``wbc faults``: every fault row is ok
+1     ``wbc run``: a metric missed its bound; ``wbc faults``: a row is not ok
 2     bad input: unknown scenario, parameter or solver, a bad value, an output
       path that cannot be written (all checked before anything runs)
 3     a fault while running: the simulation failed (invalid state, no QP
-      solution, an unexpected exception), or a file could not be written
+      solution, an unexpected exception), the grasp monitor raised an
+      ``error`` event (also when a metric missed), or a file could not be written
 130   interrupted (Ctrl-C); ``wbc run`` first saves what it computed
 141   the output was closed early (``wbc list | head``), without a message
 ====  ========================================================================
@@ -48,11 +50,13 @@ EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a Unix command killed by it report
 
 EPILOG = """\
 exit status:
-  0    done; wbc run: every metric met its bound
-  1    wbc run: a metric missed its bound
+  0    done; wbc run: every metric met its bound, no error event;
+       wbc faults: every row ok
+  1    wbc run: a metric missed its bound; wbc faults: a row is not ok
   2    bad input: unknown scenario, parameter or solver, a bad value, an output
        path that cannot be written (all checked before anything runs)
-  3    a fault while running: the simulation failed, or a file could not be written
+  3    a fault while running: the simulation failed, the grasp monitor raised an
+       error event (even if a metric also missed), or a file could not be written
   130  interrupted (Ctrl-C); wbc run first saves what it computed
   141  the output was closed early (e.g. `wbc list | head`), without a message
 """
@@ -212,6 +216,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 observer=observer,
                 progress=progress,
+                on_event=lambda event: print(event.line(), flush=True),  # as it happens
             )
             interrupted = False
         except RunInterrupted as stop:  # keep what was computed; a second Ctrl-C stops the saving
@@ -233,10 +238,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"interrupted at t = {result.sim_time:.4g} s of {shown:.3g} s: a partial run")
     summary = result.summary()
     summary["interrupted"] = interrupted
-    summary["ok"] = result.ok and not interrupted  # a partial run has not met the bounds
+    # a partial run has not met the bounds; an error event fails the run
+    summary["ok"] = result.ok and not result.faulted and not interrupted
     summary["solver"] = args.solver
     summary["shortcut"] = not args.no_shortcut
     summary["seed"] = args.seed
+    errors = sum(e.severity == "error" for e in result.events)
+    warnings = sum(e.severity == "warning" for e in result.events)
+    print(f"monitor: {errors} error and {warnings} warning events")
     print(
         f"simulated {result.sim_time:.3g} s in {result.wall_time:.3g} s "
         f"({summary['real_time_factor']:.2f}x real time)"
@@ -266,7 +275,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if interrupted:
         print("wbc: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    if failed:
+    if failed or result.faulted:
         return EXIT_FAULT
     return EXIT_OK if result.ok else EXIT_MISSED
 
@@ -318,6 +327,39 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         print(f"not drawn: {panel}", file=sys.stderr)
     print(f"plot written to {target}")
     return EXIT_OK
+
+
+def _cmd_faults(args: argparse.Namespace) -> int:
+    json_path = _output(args.json, ".json", "--json")
+    import time
+
+    from ..log import write_json
+    from ..solvers import make_solver
+    from .faults import fault_matrix, format_faults
+
+    make_solver(args.solver)  # checks the name before any run
+    start = time.perf_counter()
+    rows = fault_matrix(
+        args.scenario,
+        solver=args.solver,
+        jobs=args.jobs,
+        progress=lambda line: print(line, file=sys.stderr, flush=True),
+    )
+    wall = time.perf_counter() - start
+    print(format_faults(rows))
+    print(f"{len(rows)} fault runs in {wall:.1f} s ({args.jobs} at a time)")
+    report = {
+        "scenario": args.scenario,
+        "solver": args.solver,
+        "ok": all(r.ok for r in rows),
+        "wall_time": wall,
+        "rows": [r.as_dict() for r in rows],
+    }
+    if json_path is not None and not _save(
+        "fault matrix", json_path, lambda: write_json(json_path, report)
+    ):
+        return EXIT_FAULT
+    return EXIT_OK if report["ok"] else EXIT_MISSED
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -427,6 +469,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="time of the picture [s], within the run (default: its end)",
     )
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "faults",
+        help="inject one fault per short run and print the matrix: finite, within limits, "
+        "slip, height error, recovered, reported by the monitor (exit 1 if a row is not ok)",
+    )
+    p.add_argument("scenario", help="box scenario: lift or push")
+    p.add_argument("--solver", default="proxsuite", help="QP backend (default: proxsuite)")
+    p.add_argument("--json", metavar="PATH.json", help="write the rows as JSON")
+    p.add_argument("--jobs", type=int, default=2, help="runs at a time, in processes (default: 2)")
+    p.set_defaults(func=_cmd_faults)
 
     p = sub.add_parser(
         "bench", help="time the control cycle per scenario and solver (informational targets)"
