@@ -397,7 +397,7 @@ class QPController(Controller):
         self.solver.budget = self.deadline
         result = self.solver.solve(qp)
         t2 = time.perf_counter()
-        used = cpu_clock() - c1
+        used = cpu_clock() - c1 - self.solver.setup_time  # a workspace set up is not the solve
         self.last_result = result
         info.t_solve = t2 - t1
         info.status, info.iterations = result.status, result.iterations

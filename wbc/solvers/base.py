@@ -227,11 +227,16 @@ class Solver(abc.ABC):
     #: unbounded. Set by the caller before a solve (:class:`~wbc.controller.QPController`
     #: sets it every cycle); backends that cannot bound their work ignore it.
     budget: float | None = None
+    #: CPU time [s] the last :meth:`solve` spent setting up a workspace (a first
+    #: solve, a new problem size, a grown sparsity pattern): one-off work that the
+    #: budget does not cover and the caller does not count against it.
+    setup_time: float = 0.0
 
     def __init__(self, *, feasibility_tol: float = 1e-6) -> None:
         _check_positive("feasibility_tol", feasibility_tol)
         self.feasibility_tol = float(feasibility_tol)
         self.budget = None
+        self.setup_time = 0.0
         warm_up()  # no control cycle loads a compiled kernel
 
     @abc.abstractmethod

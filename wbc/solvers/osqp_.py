@@ -244,8 +244,10 @@ class OSQPSolver(Solver):
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
-        deadline = None if self.budget is None else cpu_clock() + self.budget
+        c0 = cpu_clock()
         n_eq = qp.n_eq
+        setups = self.setups
+        self.setup_time = 0.0
         try:
             fresh = self._reset_iterate  # after a failure, start from zero
             if fresh:
@@ -268,6 +270,11 @@ class OSQPSolver(Solver):
                     if fresh:
                         m = n_eq + qp.n_in
                         self._solver.warm_start(x=np.zeros(qp.n), y=np.zeros(m))
+            # the budget is for iterating: a workspace set up in this call (the first
+            # solve, a grown pattern: a few per run, ~2-3 ms here) is not counted
+            if self.setups != setups:
+                self.setup_time = cpu_clock() - c0
+            deadline = None if self.budget is None else cpu_clock() + self.budget
             info, status, x, y_all = self._run(deadline)  # copies, kept past the next solve
             if status is None:
                 status = self._status.get(int(info.status_val))
@@ -279,7 +286,9 @@ class OSQPSolver(Solver):
             return self._failure(qp, exc, t0)
         elapsed = time.perf_counter() - t0
         result = self._result(qp, x, y_all[:n_eq], y_all[n_eq:], status, iterations, elapsed)
-        if result.success:
+        if result.success or status == OUT_OF_TIME:
+            # a slice stopped by the budget is a better start than zero: starting the
+            # next cycle cold after an overrun only made the next one overrun too
             self._iterate = (x, y_all)
         else:
             self._reset_iterate = True

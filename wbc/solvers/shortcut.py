@@ -109,6 +109,7 @@ class ActiveSetShortcut(Solver):
         _check_shapes(qp)
         t0 = time.perf_counter()
         c0 = cpu_clock()
+        self.setup_time = 0.0
         self.calls += 1
         side, n_in = self._side, qp.C.shape[0]
         if side.shape[0] != n_in:
@@ -142,6 +143,7 @@ class ActiveSetShortcut(Solver):
                 return self._result(qp, x, y, z, OUT_OF_TIME, 0, time.perf_counter() - t0)
         self.backend.budget = budget
         result = self.backend.solve(qp)
+        self.setup_time = self.backend.setup_time
         result.solve_time = time.perf_counter() - t0
         if result.success:
             active_rows(qp, result.x, result.z, out=side)
