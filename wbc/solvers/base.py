@@ -256,6 +256,11 @@ class Solver(abc.ABC):
     def reset(self) -> None:
         """Drop the warm start and every persistent structure."""
 
+    def observe_solution(self, x: np.ndarray) -> None:  # noqa: B027 - optional hook
+        """Take note of a solution ``(n,)`` of the current problem found elsewhere
+        (:class:`~wbc.solvers.ActiveSetShortcut`'s guess), as a starting point for
+        a later solve; a backend may ignore it."""
+
     def primal_tolerance(self, qp: QuadraticProgram) -> float:
         """Largest primal residual accepted as success.
 

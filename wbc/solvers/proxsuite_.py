@@ -39,6 +39,15 @@ class ProxSuiteSolver(Solver):
     takes two (48 instead of 68 µs). ProxSuite 0.8 accepts ``±inf`` in
     ``l``/``u`` directly (same iterates as with ``±1e20``).
 
+    A new problem size (a contact added to or removed from the grasp: the
+    decision vector ``x = (q̈, λ_1, …, λ_k)`` grows or shrinks at its end)
+    builds a new object; building and ``init`` (preconditioner,
+    factorisation) are one-off work reported as :attr:`Solver.setup_time`,
+    outside the budget, and the solve starts from the last solution cut or
+    padded with zeros to the new size: ``q̈`` as it was, a new contact's
+    wrench at 0 (where a contact handed over from a support starts), and
+    zero multipliers.
+
     ProxSuite 0.8 sometimes declares a feasible problem primal infeasible,
     mostly after such a warm start (measured on random 32/18/60 problems whose
     solution is a vertex: 31 % of warm solves with its default
@@ -115,15 +124,32 @@ class ProxSuiteSolver(Solver):
         #: CPU time per (inner or outer) iteration, for the slices' caps
         self.iteration_cost = IterationCost(first=16)
         self._cold_cost = 0.0  # CPU time of the last cold solve [s] (0: none yet)
+        self._last_x = np.zeros(0)  # the last successful solution, the guess of a new size
 
     def reset(self) -> None:
-        """Drop the ProxQP object; the next solve builds, initialises and cold-starts."""
+        """Drop the ProxQP object and the last solution; the next solve builds,
+        initialises and cold-starts."""
         self._qp = None
         self._dims = None
+        self._last_x = np.zeros(0)
 
-    def _cold_solve(self, qp: QuadraticProgram, deadline: float | None) -> tuple[str, int]:
+    def observe_solution(self, x: np.ndarray) -> None:
+        """Keep ``x`` as the last solution: the guess of a solve of a new size."""
+        self._last_x = x
+
+    def _cold_solve(
+        self,
+        qp: QuadraticProgram,
+        deadline: float | None,
+        guess: np.ndarray | None = None,
+        *,
+        setup_free: bool = True,
+    ) -> tuple[str, int]:
         """Build a fresh ProxQP object, ``init`` it with ``qp`` and solve (until
-        ``deadline``, a :data:`cpu_clock` time); the status and iterations."""
+        ``deadline``, a :data:`cpu_clock` time; from the primal ``guess`` ``(n,)``
+        if given); the status and iterations. With ``setup_free`` building and
+        ``init`` are :attr:`~Solver.setup_time`, outside the budget (a first
+        solve, a new size; not a retry)."""
         c0 = cpu_clock()
         dims = (qp.n, qp.n_eq, qp.n_in)
         solver = self._proxqp.dense.QP(*dims)
@@ -138,17 +164,25 @@ class ProxSuiteSolver(Solver):
             setattr(s, key, value)
         self._qp, self._dims = solver, dims
         solver.init(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
-        outcome = self._run(deadline)
+        if setup_free:
+            setup = cpu_clock() - c0
+            self.setup_time += setup
+            if deadline is not None:
+                deadline += setup
+        outcome = self._run(deadline, guess)
         self._cold_cost = cpu_clock() - c0
         return outcome
 
-    def _run(self, deadline: float | None) -> tuple[str, int]:
+    def _run(self, deadline: float | None, guess: np.ndarray | None = None) -> tuple[str, int]:
         """Solve the loaded problem: at once with the configured caps without a
-        ``deadline``, else in slices until it (see the class docstring)."""
+        ``deadline``, else in slices until it (see the class docstring); the
+        first slice from the primal ``guess`` when one is given."""
         qp, s = self._qp, self._qp.settings
+        if guess is not None:
+            s.initial_guess = self._proxqp.InitialGuess.WARM_START
         if deadline is None:
             s.max_iter, s.max_iter_in = self.max_iter, self.max_iter_in
-            qp.solve()
+            self._solve_once(guess)
             return self._status(), qp.results.info.iter
         cost = self.iteration_cost
         iterations = outer = 0
@@ -158,7 +192,8 @@ class ProxSuiteSolver(Solver):
             inner = max(1, min(self.max_iter_in, math.isqrt(n)))
             s.max_iter_in = inner
             s.max_iter = max(1, min(self.max_iter - outer, n // (inner + 1)))
-            qp.solve()
+            self._solve_once(guess)
+            guess = None  # the next slices go on from this one's result
             info = qp.results.info
             cost.observe(cpu_clock() - c0, info.iter)
             iterations += info.iter
@@ -168,6 +203,16 @@ class ProxSuiteSolver(Solver):
                 return status, iterations
             if deadline - cpu_clock() < cost.value:  # not one more iteration
                 return OUT_OF_TIME, iterations
+
+    def _solve_once(self, guess: np.ndarray | None) -> None:
+        """One ``solve`` call: from ``guess`` (then back to warm starts from the
+        previous result), else from the previous result."""
+        qp = self._qp
+        if guess is None:
+            qp.solve()
+            return
+        qp.solve(guess, None, None)
+        qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
 
     def _cold_fits(self, deadline: float | None) -> bool:
         """Whether a cold retry fits before ``deadline``: the last cold solve's CPU time."""
@@ -183,9 +228,15 @@ class ProxSuiteSolver(Solver):
         _check_shapes(qp)
         t0 = time.perf_counter()
         deadline = None if self.budget is None else cpu_clock() + self.budget
+        self.setup_time = 0.0
         try:
-            if self._qp is None or (qp.n, qp.n_eq, qp.n_in) != self._dims:
+            if self._qp is None and self._last_x.size == 0:
                 status, iterations = self._cold_solve(qp, deadline)
+            elif self._qp is None or (qp.n, qp.n_eq, qp.n_in) != self._dims:
+                guess = np.zeros(qp.n)  # a new size: from the last x, cut or padded
+                m = min(qp.n, self._last_x.size)
+                guess[:m] = self._last_x[:m]
+                status, iterations = self._cold_solve(qp, deadline, guess)
             else:
                 self._qp.update(
                     qp.H,
@@ -199,7 +250,7 @@ class ProxSuiteSolver(Solver):
                 )
                 status, iterations = self._run(deadline)
                 if status != SOLVED and self.retry_cold and self._cold_fits(deadline):
-                    status, more = self._cold_solve(qp, deadline)
+                    status, more = self._cold_solve(qp, deadline, setup_free=False)
                     iterations += more
             res = self._qp.results
             x = np.array(res.x)
@@ -209,6 +260,8 @@ class ProxSuiteSolver(Solver):
             self.reset()
             return self._failure(qp, exc, t0)
         result = self._result(qp, x, y, z, status, iterations, time.perf_counter() - t0)
-        if not result.success:
+        if result.success:
+            self._last_x = x
+        else:
             self.reset()
         return result

@@ -121,6 +121,7 @@ class ActiveSetShortcut(Solver):
         )
         if status == 0:
             self.hits += 1
+            self.backend.observe_solution(x)
             return SolverResult(
                 x=x,
                 y=y,
