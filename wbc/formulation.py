@@ -7,7 +7,7 @@ actuated rows and ``u`` the unactuated ones (the object's free-flyer),
 
     \begin{aligned}
     \min_x\ & \textstyle\sum_t \tfrac12 \|A_t x - b_t\|^2_{W_t} \\
-    \text{s.t.}\ & M_u \ddot q + h_u = J_{c,u}^T \lambda
+    \text{s.t.}\ & M_u \ddot q + h_u - \sigma g_u = J_{c,u}^T \lambda
         && \text{(unactuated dynamics)} \\
     & J_c \ddot q + \dot J_c v = -K_d J_c v - K_p e
         && \text{(no slip, Baumgarte)} \\
@@ -16,6 +16,15 @@ actuated rows and ``u`` the unactuated ones (the object's free-flyer),
 
 and the torques follow from the actuated rows,
 ``τ = M_a q̈ + h_a − J_{c,a}ᵀ λ`` (TSID's elimination of ``τ``).
+
+``σ ∈ [0, 1]`` (:attr:`Formulation.support`) is the share of the object's
+weight ``g_u`` that a support it rests on (the table) carries: 0 while the
+pads hold it up, 1 before a grasp and after a release. Between the two the
+weight is handed over, so a contact made on an object at rest on the table
+starts with ``λ = 0`` (the pads' wrench ramps in from nothing: no torque
+jump at the switch) and one taken away ends with ``λ = 0``. The support is
+a statement about the scene that the schedule makes (where the object rests
+is planned), not a force the QP computes; the arms' rows are unchanged.
 """
 
 from __future__ import annotations
@@ -67,6 +76,9 @@ class Formulation:
         contact_damping: Baumgarte gain ``K_d`` on the relative twist [1/s].
         regularization: Weight of the Tikhonov term on ``x`` that keeps the
             Hessian positive definite.
+        support: Share ``σ ∈ [0, 1]`` of the object's weight that a support
+            carries (module docstring), a plain attribute the schedule sets
+            between ticks (:attr:`support`).
     """
 
     def __init__(
@@ -75,6 +87,7 @@ class Formulation:
         contact_stiffness: float = 100.0,
         contact_damping: float = 20.0,
         regularization: float = 1e-8,
+        support: float = 0.0,
     ) -> None:
         for name, value in (
             ("contact_stiffness", contact_stiffness),
@@ -87,11 +100,25 @@ class Formulation:
         self.contact_stiffness = float(contact_stiffness)
         self.contact_damping = float(contact_damping)
         self.regularization = float(regularization)
+        self.support = support
+        self._h_supported = np.zeros(0)  # h − σ g, written in place when σ > 0
         self._context: Context | None = None
         self._context_tick = -1
         self._layout: Layout | None = None
         self._layout_grasp: tuple | None = None
         self._buffers: _Buffers | None = None
+
+    @property
+    def support(self) -> float:
+        """Share ``σ ∈ [0, 1]`` of the object's weight a support carries [-]."""
+        return self._support
+
+    @support.setter
+    def support(self, value: float) -> None:
+        value = float(value)
+        if not 0.0 <= value <= 1.0:  # NaN too
+            raise ConfigurationError(f"support must be in [0, 1], got {value!r}")
+        self._support = value
 
     # ------------------------------------------------------------------ ctx
 
@@ -142,9 +169,16 @@ class Formulation:
         columns are not (they are zero: the caller zeroes them once).
         """
         state = ctx.state
+        h = state.h
+        if self._support > 0.0:  # only the unactuated rows read it: h_u − σ g_u
+            if self._h_supported.shape != h.shape:
+                self._h_supported = np.empty(h.shape)
+            np.multiply(state.g, -self._support, out=self._h_supported)
+            self._h_supported += h
+            h = self._h_supported
         equality_rows(
             state.M,
-            state.h,
+            h,
             state.J_contacts,
             state.robot.unactuated_v,
             state.contact_drift,
