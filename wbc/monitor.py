@@ -425,6 +425,16 @@ class GraspMonitor:
             self._reasons[0] = str(getattr(info, "reason", ""))
         return self._emit(t, changed)
 
+    def note(self, t: float, kind: str, message: str) -> Event:
+        """Record an ``info`` event that the schedule raises (a phase switch:
+        ``approach``, ``contact``, ``release``, ...), in time order with the
+        monitor's own, and pass it to :attr:`on_event`."""
+        event = Event(float(t), kind, "info", message)
+        self.events.append(event)
+        if self.on_event is not None:
+            self.on_event(event)
+        return event
+
     def _emit(self, t: float, changed: int) -> list[Event]:
         new = []
         for i, (kind, severity) in enumerate(CONDITIONS):
