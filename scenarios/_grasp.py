@@ -31,6 +31,7 @@ from wbc.constraints import (
 from wbc.controller import Controller, QPController
 from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
+from wbc.formulation import Formulation
 from wbc.grasp import minimum_squeeze
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
@@ -121,6 +122,15 @@ COMMON_PARAMETERS = (
         "control rate (a divisor of the 1 kHz simulation)",
         minimum=10.0,
         maximum=1000.0,
+    ),
+    Parameter(
+        "contact_stiffness",
+        0.0,
+        "1/s²",
+        "Baumgarte gain K_p of the no-slip rows on the pad drift since the grasp "
+        "(0: damping only, wbc.formulation.Formulation)",
+        minimum=0.0,
+        maximum=1e4,
     ),
     Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
     Parameter(
@@ -403,6 +413,7 @@ class GraspScenario(Scenario):
             solver=solver,
             dt=1.0 / p["control_rate"],
             deadline=p["deadline"] or None,  # 0: the control period
+            formulation=Formulation(contact_stiffness=p["contact_stiffness"]),
         )
 
     def build_baseline(self, robot: RobotModel) -> Controller:

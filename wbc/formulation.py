@@ -62,8 +62,29 @@ class Formulation:
     formulation writes its own equality rows. The buffers are laid out once
     per stack and grasp, so a tick allocates nothing.
 
+    The no-slip rows damp the relative twist but, by default, leave the
+    pose drift since the grasp alone (``K_p = 0``): a sticking pad holds
+    the object where it is *now*. The drift ``e`` of a pad that sticks is
+    slip that already happened (or, with the object estimated from the pads,
+    :mod:`wbc.estimation`, the pads' disagreement about it, and the normal
+    offset by which the squeeze presses the pad into the object); the pad
+    never moves back, as that would mean sliding against its friction cone.
+    A bias ``−K_p e`` asks for a relative acceleration the plant does not
+    perform, so the QP plans ``λ`` and ``τ`` for a motion that does not
+    happen: measured in ``lift`` with the simulator's object pose
+    (``object_state=true``), ``K_p = 100 /s²`` against ``0.24 mm`` of slip
+    holds the box ``0.6 mm`` off its target (``0.003 mm`` with ``K_p = 0``),
+    and, with the estimated object, it pulls the pads off the squeeze
+    (``0.37 %`` squeeze error instead of ``0.03 %``). Baumgarte's position
+    term (Baumgarte 1972) stabilises a constraint that a simulation's
+    *integration* lets drift; here the state is measured every tick, and
+    what drifted is the contact itself, which the controller cannot undo.
+    Use ``K_p > 0`` for a bilateral contact that can be pulled back (a weld
+    or a suction cup).
+
     Keyword Args:
-        contact_stiffness: Baumgarte gain ``K_p`` on the hand–object pose drift [1/s²].
+        contact_stiffness: Baumgarte gain ``K_p`` on the hand–object pose drift
+            [1/s²]; 0 (default): damping only, as a sticking pad is (above).
         contact_damping: Baumgarte gain ``K_d`` on the relative twist [1/s].
         regularization: Weight of the Tikhonov term on ``x`` that keeps the
             Hessian positive definite.
@@ -72,7 +93,7 @@ class Formulation:
     def __init__(
         self,
         *,
-        contact_stiffness: float = 100.0,
+        contact_stiffness: float = 0.0,
         contact_damping: float = 20.0,
         regularization: float = 1e-8,
     ) -> None:
