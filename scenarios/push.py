@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
 from wbc.log import Log
-from wbc.metrics import Metric, within
+from wbc.metrics import Metric, not_applicable, within
 from wbc.monitor import MonitorSettings
 from wbc.scenario import Parameter
 from wbc.state import State
@@ -105,6 +105,10 @@ class Push(GraspScenario):
         return (t >= start - w) & (t < start), (t >= start + T - w) & (t < start + T)
 
     def metrics(self, log: Log) -> list[Metric]:
+        """Rendered stiffnesses (applied load over steady displacement), then the
+        grasp metrics. A stiffness whose load is 0 (``push_force=0``,
+        ``push_torque=0``) renders no displacement to divide by: it is not
+        applicable (:func:`wbc.metrics.not_applicable`), not failed."""
         p, ph = self.params, self.phases
         t = log["t"]
         pos = log["object_position"]
@@ -117,16 +121,15 @@ class Push(GraspScenario):
         else:
             k = np.nan
         if p["stiffen_to"] == 0:
-            metrics.append(
-                within(
-                    "stiffness_translational",
-                    k,
-                    p["stiffness_translational"],
-                    0.05,
-                    "N/m",
-                    "push force / steady box displacement (MuJoCo pose)",
-                )
+            what = "push force / steady box displacement (MuJoCo pose)"
+            translational = within(
+                "stiffness_translational", k, p["stiffness_translational"], 0.05, "N/m", what
             )
+            if p["push_force"] == 0:
+                translational = not_applicable(
+                    translational, "push_force = 0 N: no push", description=what
+                )
+            metrics.append(translational)
         before, during = self._windows(t, ph["torque"])
         if before.any() and during.any():
             R0 = rot[before][-1]
@@ -134,16 +137,15 @@ class Push(GraspScenario):
             kr = p["push_torque"] / float(np.mean(angles)) if np.mean(angles) else np.inf
         else:
             kr = np.nan
-        metrics.append(
-            within(
-                "stiffness_rotational",
-                kr,
-                p["stiffness_rotational"],
-                0.10,
-                "N·m/rad",
-                "push torque / steady box rotation (MuJoCo pose)",
-            )
+        what = "push torque / steady box rotation (MuJoCo pose)"
+        rotational = within(
+            "stiffness_rotational", kr, p["stiffness_rotational"], 0.10, "N·m/rad", what
         )
+        if p["push_torque"] == 0:
+            rotational = not_applicable(
+                rotational, "push_torque = 0 N·m: no twist", description=what
+            )
+        metrics.append(rotational)
         return metrics + self.grasp_metrics(log, t >= self.squeeze_time)
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -13,13 +13,21 @@ import numpy as np
 class Metric:
     """One number of a run and its pass bound.
 
+    A metric that the run cannot measure (a stiffness without a push: no
+    force, no displacement) is *not applicable*: it has no value and is
+    neither passed nor failed. It says why (``reason``); tables print it as
+    ``n/a``, JSON gives ``"value": null, "ok": null``, and it does not count
+    against a run (:attr:`failed`). Make one with :func:`not_applicable`.
+
     Attributes:
         name: Identifier (``"slip_max"``).
-        value: Measured value.
+        value: Measured value (NaN when not applicable).
         bound: Pass bound.
         comparison: ``"<="`` (value must not exceed ``bound``) or ``">="``.
         unit: Unit of ``value`` and ``bound``.
         description: What was measured, and from what.
+        applicable: Whether the run measures it.
+        reason: Why it is not applicable (empty when it is).
     """
 
     name: str
@@ -28,24 +36,58 @@ class Metric:
     comparison: str
     unit: str
     description: str
+    applicable: bool = True
+    reason: str = ""
 
     @property
-    def ok(self) -> bool:
-        """Whether the value meets its bound (NaN never does)."""
+    def passed(self) -> bool:
+        """Whether it was measured and meets its bound (NaN never does)."""
+        if not self.applicable:
+            return False
         if not np.isfinite(self.value) and not (self.comparison == "<=" and self.value == -np.inf):
             return False
         return self.value <= self.bound if self.comparison == "<=" else self.value >= self.bound
 
+    @property
+    def failed(self) -> bool:
+        """Whether it was measured and misses its bound."""
+        return self.applicable and not self.passed
+
+    @property
+    def ok(self) -> bool:
+        """Whether it does not fail the run: :attr:`passed`, or not applicable."""
+        return not self.failed
+
     def as_dict(self) -> dict[str, object]:
-        """JSON-friendly form."""
+        """JSON-friendly form (``value`` and ``ok`` are ``None`` when not applicable)."""
         return {
-            "value": float(self.value),
+            "value": float(self.value) if self.applicable else None,
             "bound": float(self.bound),
             "comparison": self.comparison,
             "unit": self.unit,
-            "ok": bool(self.ok),
+            "ok": bool(self.passed) if self.applicable else None,
+            "applicable": self.applicable,
+            **({} if self.applicable else {"reason": self.reason}),
             "description": self.description,
         }
+
+
+def not_applicable(metric: Metric, reason: str, *, description: str | None = None) -> Metric:
+    """``metric`` marked not applicable because of ``reason`` (its value dropped;
+    ``description`` replaces its own, e.g. one that quoted the value).
+
+    Raises:
+        ValueError: If ``reason`` is empty (a metric left out must say why).
+    """
+    if not reason:
+        raise ValueError(f"metric {metric.name!r}: a not applicable metric needs a reason")
+    return replace(
+        metric,
+        value=float("nan"),
+        applicable=False,
+        reason=reason,
+        description=metric.description if description is None else description,
+    )
 
 
 def at_most(name: str, value: float, bound: float, unit: str, description: str) -> Metric:
@@ -131,13 +173,21 @@ def masked_min(values: np.ndarray, mask: np.ndarray | None = None) -> float:
 
 
 def format_table(metrics: Sequence[Metric]) -> str:
-    """Human-readable table of metrics."""
+    """Human-readable table of metrics; a not applicable one reads ``n/a`` with its reason."""
     lines = [f"{'metric':<28} {'value':>12} {'bound':>14}  {'unit':<8} ok"]
     for m in metrics:
+        bound = f"{m.comparison + ' ' + format(m.bound, '.4g'):>14}"
+        if not m.applicable:
+            lines.append(f"{m.name:<28} {'n/a':>12} {bound}  {m.unit:<8} n/a ({m.reason})")
+            continue
         lines.append(
-            f"{m.name:<28} {m.value:>12.4g} {m.comparison + ' ' + format(m.bound, '.4g'):>14}  "
-            f"{m.unit:<8} {'yes' if m.ok else 'NO'}"
+            f"{m.name:<28} {m.value:>12.4g} {bound}  {m.unit:<8} {'yes' if m.passed else 'NO'}"
         )
-    passed = sum(m.ok for m in metrics)
-    lines.append(f"{passed}/{len(metrics)} metrics within bounds")
+    judged = [m for m in metrics if m.applicable]
+    passed = sum(m.passed for m in judged)
+    line = f"{passed}/{len(judged)} metrics within bounds"
+    skipped = [m.name for m in metrics if not m.applicable]
+    if skipped:
+        line += f" ({len(skipped)} not applicable: {', '.join(skipped)})"
+    lines.append(line)
     return "\n".join(lines)

@@ -89,9 +89,10 @@ class ControllerRun:
         return {
             "controller": self.controller,
             "ok": self.ok,
-            "passed": sum(m.ok for m in self.metrics),
-            "total": len(self.metrics),
-            "failed": [m.name for m in self.metrics if not m.ok],
+            "passed": sum(m.passed for m in self.metrics),
+            "total": sum(m.applicable for m in self.metrics),
+            "failed": [m.name for m in self.metrics if m.failed],
+            "not_applicable": [m.name for m in self.metrics if not m.applicable],
             "columns": self.columns,
             "metrics": {m.name: m.as_dict() for m in self.metrics},
             "wall_time": self.wall_time,
