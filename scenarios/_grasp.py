@@ -286,6 +286,7 @@ class GraspScenario(Scenario):
         "wrench_measured": "N, N·m (contact frame)",
         "wrench_qp": "N, N·m (contact frame)",
         "pad_offset": "m",
+        "pad_rotation_offset": "-",
         "squeeze_setpoint": "N",
         "tank": "J",
         "spring_energy": "J",
@@ -553,6 +554,9 @@ class GraspScenario(Scenario):
             # origin of each contact frame in its pad's frame: x, y the tangential
             # slip of the pad on the box since the grasp, z its normal offset [m]
             pad_offset=world.pad_offsets(state),
+            # orientation of each contact frame in its pad's frame, R_padᵀ R_C:
+            # the identity at the grasp, then the pad's rotation on the box
+            pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
@@ -567,7 +571,9 @@ class GraspScenario(Scenario):
             ``cone_margin`` ``(N, k)`` [-] of each pad's measured wrench in its
             contact wrench cone (true friction, full pad); ``squeeze`` ``(N,)``
             [N], the mean pad normal force; ``slip`` ``(N, k)`` [m], each pad's
-            tangential displacement on the box since the grasp.
+            tangential displacement on the box since the grasp;
+            ``rotation_slip`` ``(N, k)`` [rad], the angle by which each pad
+            turned on the box since the grasp (:func:`rotation_angles`).
         """
         wrenches = log["wrench_measured"]
         n, k = wrenches.shape[:2]
@@ -576,6 +582,7 @@ class GraspScenario(Scenario):
             "cone_margin": self._cone_margins(wrenches.reshape(n * k, 6)).reshape(n, k),
             "squeeze": wrenches[:, :, 2].mean(axis=1),
             "slip": np.hypot(offset[:, :, 0], offset[:, :, 1]),
+            "rotation_slip": rotation_angles(log["pad_rotation_offset"]),
         }
 
     def derived(self, log: Log) -> dict[str, tuple[np.ndarray, str]]:
@@ -585,6 +592,7 @@ class GraspScenario(Scenario):
             "cone_margin": (measured["cone_margin"], "-"),
             "squeeze_measured": (measured["squeeze"], "N"),
             "slip": (measured["slip"], "m"),
+            "rotation_slip": (measured["rotation_slip"], "rad"),
             "tank_floor": (np.full(log.n, self.params["tank_minimum"]), "J"),
         }
 
@@ -603,6 +611,13 @@ class GraspScenario(Scenario):
                 1.0,
                 "mm",
                 "largest tangential hand-box displacement since grasp (MuJoCo poses)",
+            ),
+            at_most(
+                "rotation_slip_max",
+                1e3 * float(measured["rotation_slip"].max()),
+                5.0,
+                "mrad",
+                "largest hand-box rotation since grasp, any axis (MuJoCo poses)",
             ),
             at_least(
                 "cone_margin_min",
@@ -638,6 +653,35 @@ class GraspScenario(Scenario):
             ),
             *controller_metrics(log),
         ]
+
+
+def relative_rotations(world: MujocoWorld, state: State) -> np.ndarray:
+    """``R_padᵀ R_C`` of each grasp contact ``(k, 3, 3)``, from MuJoCo's poses.
+
+    ``R_C = R_o R_oc`` is the contact frame, fixed to the box, that
+    coincided with the pad site at the grasp (:meth:`State.set_grasp`).
+    """
+    R_pad, _ = world.pad_frames(state)
+    R_contact, _ = world.contact_frames(state)
+    return np.matmul(R_pad.transpose(0, 2, 1), R_contact)
+
+
+def rotation_angles(R: np.ndarray) -> np.ndarray:
+    r"""Angle [rad] of each rotation matrix in ``R`` ``(..., 3, 3)``, shape ``(...)``.
+
+    .. math:: θ = \operatorname{atan2}\big(\tfrac12 \|\operatorname{vee}(R − R^T)\|,
+        \tfrac12 (\operatorname{tr} R − 1)\big),
+
+    accurate to round-off also near 0, where ``arccos`` of the trace alone
+    loses half the digits (``sin θ`` and ``cos θ`` of the axis-angle form).
+    """
+    sine = 0.5 * np.sqrt(
+        (R[..., 2, 1] - R[..., 1, 2]) ** 2
+        + (R[..., 0, 2] - R[..., 2, 0]) ** 2
+        + (R[..., 1, 0] - R[..., 0, 1]) ** 2
+    )
+    cosine = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    return np.arctan2(sine, cosine)
 
 
 def port_work(log: Log) -> np.ndarray:
