@@ -614,10 +614,12 @@ class GraspScenario(Scenario):
             ),
             at_most(
                 "rotation_slip_max",
-                1e3 * float(measured["rotation_slip"].max()),
+                1e3 * masked_max(measured["rotation_slip"].max(axis=1), hold),
                 5.0,
                 "mrad",
-                "largest hand-box rotation since grasp, any axis (MuJoCo poses)",
+                "largest hand-box rotation since grasp, any axis, while holding (MuJoCo "
+                "poses): what the pads turned on the box and kept; their rocking while the "
+                "box still rests on the table and the squeeze ramps up is not counted",
             ),
             at_least(
                 "cone_margin_min",
