@@ -43,9 +43,11 @@ def _number(value: float) -> str:
 class Parameter:
     """A scenario parameter settable with ``--set NAME=VALUE``.
 
-    A number is accepted when it is finite and in ``[minimum, maximum]``;
-    anything else is refused with one line that names the parameter, the
-    value and the range, e.g. ``squeeze = 1e+12 N is outside [1, 120] N``.
+    A number is accepted when it is finite and in ``[minimum, maximum]``,
+    or when it is one of the parameter's ``keywords`` (``squeeze=auto``: the
+    scenario computes the value); anything else is refused with one line
+    that names the parameter, the value and the range, e.g.
+    ``squeeze = 1e+12 N is outside [1, 120] N``.
 
     Attributes:
         name: Identifier.
@@ -55,6 +57,8 @@ class Parameter:
         minimum: Smallest allowed value (numbers), inclusive, in ``unit``.
         maximum: Largest allowed value (numbers), inclusive, in ``unit``.
         choices: Allowed values (strings).
+        keywords: Words a number parameter also accepts in place of a
+            number (lower case), which the scenario resolves (``("auto",)``).
 
     Raises:
         ConfigurationError: If the bounds are reversed or the default is outside
@@ -68,6 +72,7 @@ class Parameter:
     minimum: float | None = None
     maximum: float | None = None
     choices: tuple[str, ...] = ()
+    keywords: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         low = -np.inf if self.minimum is None else self.minimum
@@ -99,11 +104,14 @@ class Parameter:
         low = "-inf" if self.minimum is None else _number(self.minimum)
         high = "inf" if self.maximum is None else _number(self.maximum)
         suffix = "" if self.unit == "-" or not unit else f" {self.unit}"
-        return f"[{low}, {high}]{suffix}"
+        words = "".join(f" or {word}" for word in self.keywords)
+        return f"[{low}, {high}]{suffix}{words}"
 
     def parse(self, value: Any) -> Any:
         """Convert and check a value (a string from the command line, or a Python value)."""
         kind = type(self.default)
+        if isinstance(value, str) and value.strip().lower() in self.keywords:
+            return value.strip().lower()
         try:
             if kind is bool:
                 if isinstance(value, str):
@@ -120,8 +128,9 @@ class Parameter:
             else:
                 parsed = str(value)
         except (TypeError, ValueError):
+            words = "".join(f" or {word!r}" for word in self.keywords)
             raise ConfigurationError(
-                f"parameter {self.name!r}: cannot read {value!r} as {kind.__name__}"
+                f"parameter {self.name!r}: cannot read {value!r} as {kind.__name__}{words}"
             ) from None
         if self.numeric:
             low = -np.inf if self.minimum is None else self.minimum
@@ -219,6 +228,11 @@ class Scenario(abc.ABC):
     def check(self) -> None:  # noqa: B027 - optional hook
         """Cross-parameter checks; raise :class:`ConfigurationError`."""
 
+    def notes(self) -> list[str]:
+        """Lines for the run header (``wbc run`` prints them): values the
+        scenario derived from its parameters, e.g. a computed squeeze."""
+        return []
+
     @abc.abstractmethod
     def setup(self, *, solver: str | Solver, seed: int) -> tuple[MujocoWorld, State, Controller]:
         """Build the world (at its initial state), the state and the controller
@@ -288,7 +302,16 @@ class Scenario(abc.ABC):
         )
         self.describe(log)
         wall = log.wall_time  # type: ignore[attr-defined]
-        return RunResult(self.name, dict(self.params), log, self.metrics(log), wall, duration)
+        notes = self.notes()
+        return RunResult(
+            self.name,
+            dict(self.params),
+            log,
+            self.metrics(log),
+            wall,
+            duration,
+            extra={"notes": notes} if notes else {},
+        )
 
     def describe(self, log: Log) -> None:
         """Give ``log`` its units (the loop's and :attr:`units`) and the :meth:`derived` columns."""

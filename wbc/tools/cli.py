@@ -207,6 +207,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"(seed {args.seed})",
         flush=True,
     )
+    for note in scenario.notes():
+        print(f"  {note}", flush=True)
     progress = _progress(shown) if sys.stderr.isatty() and shown > 3.0 else None
     try:
         try:
