@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from _requests import Plan, check_request
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
 from wbc.constraints import (
     CollisionAvoidance,
@@ -32,7 +33,6 @@ from wbc.controller import Controller, QPController
 from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
-from wbc.grasp import minimum_squeeze
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
@@ -89,7 +89,14 @@ COMMON_PARAMETERS = (
         maximum=0.16,
     ),
     Parameter(
-        "squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0, maximum=200.0
+        "squeeze",
+        30.0,
+        "N",
+        "squeeze setpoint (mean pad normal force); auto: from the mass, the friction and the "
+        "planned accelerations (scenarios/_requests.py)",
+        minimum=0.0,
+        maximum=200.0,
+        keywords=("auto",),
     ),
     Parameter(
         "stiffness_translational",
@@ -297,17 +304,10 @@ class GraspScenario(Scenario):
     hold_start: float = 0.5
 
     def check(self) -> None:
+        """The parameters together, then the request: squeeze, torques and reach
+        along :meth:`planned_motion` (:func:`_requests.check_request`, which
+        resolves ``squeeze=auto``)."""
         p = self.params
-        mu_tilde = inner_friction_coefficient(
-            p["object_friction"], n_facets=4, safety=p["friction_safety"]
-        )
-        s_min = minimum_squeeze(p["object_mass"], mu_tilde)
-        if p["squeeze"] < s_min:
-            raise ConfigurationError(
-                f"squeeze = {p['squeeze']:.3g} N cannot hold the box: with mass "
-                f"{p['object_mass']:.3g} kg and inner friction {mu_tilde:.3g} it needs at least "
-                f"{s_min:.3g} N per pad"
-            )
         if p["tank_minimum"] >= p["tank_initial"]:
             raise ConfigurationError(
                 f"tank_minimum = {p['tank_minimum']!r} J must be below tank_initial = "
@@ -318,6 +318,21 @@ class GraspScenario(Scenario):
             raise ConfigurationError(
                 f"control_rate = {p['control_rate']!r} Hz must divide the 1000 Hz simulation rate"
             )
+        self.request = check_request(self)
+
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """Samples of the box's planned motion from ``T_world_object``, for the
+        pre-run checks; here: held still for the run. Subclasses that move it
+        sample their schedule."""
+        return Plan.hold(T_world_object, float(self.default_duration))
+
+    def request_text(self) -> str:
+        """The parameters that set the planned motion, for a refusal's message."""
+        return "the grasp"
+
+    def notes(self) -> list[str]:
+        """The run header's lines: the squeeze and what the plan needs."""
+        return [self.request.line()]
 
     # ------------------------------------------------------------ building
 
@@ -519,11 +534,13 @@ class GraspScenario(Scenario):
         position: np.ndarray,
         velocity: np.ndarray | None = None,
         acceleration: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
     ) -> None:
-        """Ask the object impedance for the box at ``position`` [m] in its initial
-        orientation, with twist ``velocity`` and its derivative ``acceleration``
-        ``(6,)`` (world frame); the log records what was asked."""
-        R = self._initial_rotation
+        """Ask the object impedance for the box at ``position`` [m] in ``rotation``
+        ``(3, 3)`` (default: its initial orientation), with twist ``velocity`` and
+        its derivative ``acceleration`` ``(6,)`` (world frame); the log records
+        what was asked."""
+        R = self._initial_rotation if rotation is None else rotation
         self._reference = (position, R)
         self.impedance.set_target(pin.SE3(R, position), velocity, acceleration)
 

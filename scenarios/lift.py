@@ -9,8 +9,10 @@ import math
 from functools import cached_property
 
 import numpy as np
+import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
+from _requests import Plan
 from wbc.log import Log
 from wbc.metrics import Metric, at_most, masked_max
 from wbc.scenario import Parameter
@@ -28,6 +30,14 @@ class Lift(GraspScenario):
         ),
         Parameter("lift_time", 1.5, "s", "duration of the lift", minimum=0.2, maximum=20.0),
         Parameter("circle_time", 4.0, "s", "duration of the circle", minimum=0.5, maximum=60.0),
+        Parameter(
+            "yaw",
+            0.0,
+            "deg",
+            "turn of the box about the vertical during the circle (min-jerk)",
+            minimum=-180.0,
+            maximum=180.0,
+        ),
     )
     squeeze_time = 0.5
     settle_time = 0.3
@@ -46,9 +56,10 @@ class Lift(GraspScenario):
     def default_duration(self) -> float:  # type: ignore[override]
         return self.phases["end"]
 
-    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Box position ``(3,)``, twist ``(6,)`` and twist derivative ``(6,)`` targets
-        at ``t`` (world frame; the box does not rotate)."""
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Box position ``(3,)``, twist ``(6,)``, twist derivative ``(6,)`` and
+        orientation ``(3, 3)`` targets at ``t`` (world frame): the box turns by
+        ``yaw`` about the world's ``z`` along the circle, ``R = R_z(ψ s) R_0``."""
         p, ph = self.params, self.phases
         vel, acc = np.zeros(6), np.zeros(6)
         h, T_lift = p["lift_height"], p["lift_time"]
@@ -65,11 +76,30 @@ class Lift(GraspScenario):
         vel[0], vel[1] = -r * sin * dtheta, r * cos * dtheta
         acc[0] = -r * (cos * dtheta**2 + sin * ddtheta)
         acc[1] = r * (-sin * dtheta**2 + cos * ddtheta)
-        return pos, vel, acc
+        psi = math.radians(p["yaw"])
+        vel[5], acc[5] = psi * ds / T, psi * dds / T**2
+        c, s_ = math.cos(psi * s), math.sin(psi * s)
+        turn = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        return pos, vel, acc, turn @ self._initial_rotation
+
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """The reference every 10 ms (:meth:`reference`), for the pre-run checks."""
+        t = np.arange(0.0, self.phases["end"] + 1e-9, 0.01)
+        samples = [self.reference(float(tk)) for tk in t]
+        columns = zip(*samples, strict=True)
+        position, twist, acceleration, rotation = (np.array(column) for column in columns)
+        return Plan(t, position, rotation, twist, acceleration, np.zeros_like(twist))
+
+    def request_text(self) -> str:
+        p = self.params
+        if p["yaw"]:
+            return f"yaw = {p['yaw']:g} deg"
+        return f"lift_height = {p['lift_height']:g} m with circle_radius = {p['circle_radius']:g} m"
 
     def on_tick(self, t: float, state: State, world: MujocoWorld) -> None:
         self.internal.set_squeeze(self.squeeze_setpoint(t, self.squeeze_time))
-        self.set_reference(*self.reference(t))
+        position, velocity, acceleration, rotation = self.reference(t)
+        self.set_reference(position, velocity, acceleration, rotation)
 
     def metrics(self, log: Log) -> list[Metric]:
         t = log["t"]

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
+from _requests import Plan
 from wbc.log import Log
 from wbc.metrics import Metric, not_applicable, within
 from wbc.monitor import MonitorSettings
@@ -89,6 +90,29 @@ class Push(GraspScenario):
         force = p["push_force"] if ph["force"] <= t < ph["force"] + p["push_time"] else 0.0
         torque = p["push_torque"] if ph["torque"] <= t < ph["torque"] + p["push_time"] else 0.0
         self.push(world, np.array([force, 0.0, 0.0]), np.array([0.0, 0.0, torque]))
+
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """The lift, then the push force and twist, every 10 ms (pre-run checks)."""
+        p, ph = self.params, self.phases
+        t = np.arange(0.0, ph["end"] + 1e-9, 0.01)
+        n = len(t)
+        position = np.tile(T_world_object.translation, (n, 1))
+        twist, acceleration, external = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
+        h, T = p["hold_height"], self.lift_time
+        for k, tk in enumerate(t):
+            s, ds, dds = min_jerk((tk - self.squeeze_time) / T)
+            position[k, 2] += h * s
+            twist[k, 2], acceleration[k, 2] = h * ds / T, h * dds / T**2
+        pushed = (t >= ph["force"]) & (t < ph["force"] + p["push_time"])
+        twisted = (t >= ph["torque"]) & (t < ph["torque"] + p["push_time"])
+        external[pushed, 0] = p["push_force"]
+        external[twisted, 5] = p["push_torque"]
+        rotation = np.tile(T_world_object.rotation, (n, 1, 1))
+        return Plan(t, position, rotation, twist, acceleration, external)
+
+    def request_text(self) -> str:
+        p = self.params
+        return f"push_force = {p['push_force']:g} N, push_torque = {p['push_torque']:g} N·m"
 
     def monitor_settings(self) -> MonitorSettings:
         """The push moves the box by ``F / K`` on purpose: the target tolerances

@@ -1,0 +1,227 @@
+r"""What a box scenario is asked to do, judged before the run (:mod:`wbc.feasibility`).
+
+A :class:`Plan` samples the box's planned motion; :func:`check_request`
+refuses, with one line naming the request, a plan that
+
+* **slips**: a set squeeze below what the plan needs even with the full
+  friction of the inscribed pyramid and the whole pad (``friction_safety``
+  and the pad shrink at 1), the physical limit;
+* **exceeds the torques**: the static torques that hold the box along the
+  plan (gravity and the pads' wrenches through ``Jᵀ``) above
+  :data:`TORQUE_MARGIN` of a joint's limit;
+* **is out of reach**: no IK solution puts the pads on the box's planned
+  poses (joint limits included).
+
+``squeeze=auto`` is resolved here: :data:`AUTO_SQUEEZE_MARGIN` times the
+smallest squeeze that keeps every pad in the controller's own cone (with
+its safety factors) along the plan (:func:`wbc.feasibility.required_squeeze`):
+the mass, the friction and the planned accelerations, linear and angular.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.constraints import ContactWrenchCone
+from wbc.exceptions import ConfigurationError
+from wbc.feasibility import object_wrench, required_squeeze, static_torques
+from wbc.grasp import grasp_matrix
+from wbc.ik import solve_pad_poses
+
+if TYPE_CHECKING:
+    from _grasp import GraspScenario
+
+#: ``squeeze=auto`` is this times the least squeeze of the controller's cone
+#: along the plan: the lift's transient and the soft contact need more than
+#: the bare minimum (DESIGN §7: a squeeze barely above ``m g / 2μ`` sags).
+AUTO_SQUEEZE_MARGIN = 1.5
+#: Share of a joint's torque limit the static torques may use; the rest is
+#: for the arms' own acceleration and the impedance's corrections.
+TORQUE_MARGIN = 0.9
+#: Time between the plan's samples for the IK and torque checks [s].
+REACH_STEP = 0.25
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Samples of the box's planned motion (world frame, about its origin).
+
+    Attributes:
+        t: Times ``(n,)`` [s].
+        position: Positions ``(n, 3)`` [m].
+        rotation: Orientations ``(n, 3, 3)``.
+        twist: ``(ṗ, ω)`` ``(n, 6)`` [m/s, rad/s].
+        acceleration: ``(p̈, ω̇)`` ``(n, 6)`` [m/s², rad/s²].
+        external: Other wrenches on the box ``(n, 6)`` [N, N·m] (a push).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    twist: np.ndarray
+    acceleration: np.ndarray
+    external: np.ndarray
+
+    @classmethod
+    def hold(cls, T: pin.SE3, duration: float) -> Plan:
+        """The box held still at ``T`` for ``duration`` [s]."""
+        t = np.array([0.0, duration])
+        z = np.zeros((2, 6))
+        return cls(t, np.tile(T.translation, (2, 1)), np.tile(T.rotation, (2, 1, 1)), z, z, z)
+
+
+@dataclass(frozen=True)
+class Request:
+    """What :func:`check_request` found: the squeeze the plan needs and the one set.
+
+    Attributes:
+        needed: Least squeeze [N] per pad in the controller's cone along the plan.
+        squeeze: The squeeze set [N] (``squeeze=auto``: resolved).
+        auto: Whether it was ``auto``.
+        binding_time: Plan time [s] where ``needed`` binds.
+        torque_ratio: Largest static ``|τ| / τ_max`` along the plan.
+    """
+
+    needed: float
+    squeeze: float
+    auto: bool
+    binding_time: float
+    torque_ratio: float
+
+    def line(self) -> str:
+        """One line for the run header."""
+        how = "auto" if self.auto else "set"
+        return (
+            f"squeeze {self.squeeze:.3g} N per pad ({how}; the plan needs {self.needed:.3g} N "
+            f"at t = {self.binding_time:.3g} s in the controller's cone); static torques up "
+            f"to {100 * self.torque_ratio:.0f} % of the limits"
+        )
+
+
+def check_request(scenario: GraspScenario) -> Request:
+    """Judge ``scenario``'s plan (module docstring); resolve ``squeeze=auto`` in its params.
+
+    Raises:
+        ConfigurationError: If the plan slips, exceeds the torques or is out of
+            reach (one line naming the request), or ``auto`` exceeds the squeeze range.
+    """
+    p = scenario.params
+    robot = scenario.build_robot()
+    q0 = scenario.initial_configuration(robot)
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, q0)
+    T_object = data.oMf[robot.object_frame_id].copy()
+    # the schedule's origin until setup() reads it from the world (the same pose)
+    scenario.initial_object = T_object
+    scenario._initial_rotation = T_object.rotation.copy()
+    pads = robot.pads
+    T_object_pad = [T_object.actInv(data.oMf[pad.frame_id]) for pad in pads]
+    plan = scenario.planned_motion(T_object)
+    inertia = model.inertias[model.frames[robot.object_frame_id].parentJoint]
+    samples = zip(plan.rotation, plan.twist, plan.acceleration, plan.external, strict=True)
+    wrenches = np.array(
+        [
+            object_wrench(inertia.mass, inertia.inertia, R, v[3:], a, f, lever=inertia.lever)
+            for R, v, a, f in samples
+        ]
+    )
+    G = grasp_matrix([(T.rotation, T.translation) for T in T_object_pad])
+
+    def squeeze_in(cone: ContactWrenchCone) -> tuple[float, float]:
+        need = required_squeeze(
+            G, wrenches, [cone.matrix(pad.half_length, pad.half_width) for pad in pads]
+        )
+        return max(need.force, 0.0), float(plan.t[need.sample])
+
+    controller_cone = ContactWrenchCone(
+        p["object_friction"], friction_safety=p["friction_safety"], model=p["cone_model"]
+    )
+    needed, when = squeeze_in(controller_cone)
+    full_cone = ContactWrenchCone(p["object_friction"], friction_safety=1.0, pad_shrink=1.0)
+    limit, limit_when = squeeze_in(full_cone)
+    auto = p["squeeze"] == "auto"
+    top = next(q for q in scenario.parameters if q.name == "squeeze").maximum
+    if auto:
+        squeeze = AUTO_SQUEEZE_MARGIN * needed
+        if top is not None and squeeze > top:
+            raise ConfigurationError(
+                f"squeeze = auto needs {squeeze:.3g} N per pad ({AUTO_SQUEEZE_MARGIN:g} x "
+                f"{needed:.3g} N at t = {when:.3g} s) for object_mass = {p['object_mass']:g} kg "
+                f"and object_friction = {p['object_friction']:g}, above the {top:g} N maximum"
+            )
+        p["squeeze"] = squeeze
+    squeeze = float(p["squeeze"])
+    if squeeze < limit:
+        raise ConfigurationError(
+            f"squeeze = {squeeze:.3g} N cannot hold the box: with mass {p['object_mass']:.3g} kg "
+            f"and friction {p['object_friction']:.3g} the plan needs at least {limit:.3g} N "
+            f"per pad at t = {limit_when:.3g} s, even with the full friction cone"
+        )
+    ratio = _check_torques_and_reach(scenario, robot, q0, plan, G, wrenches, squeeze)
+    return Request(needed, squeeze, auto, when, ratio)
+
+
+def _check_torques_and_reach(
+    scenario: GraspScenario,
+    robot: object,
+    q0: np.ndarray,
+    plan: Plan,
+    G: np.ndarray,
+    wrenches: np.ndarray,
+    squeeze: float,
+) -> float:
+    """IK and static torques on samples of ``plan`` every :data:`REACH_STEP`; the
+    largest ``|τ| / τ_max``.
+
+    Raises:
+        ConfigurationError: Out of reach, or over :data:`TORQUE_MARGIN` of a limit.
+    """
+    p = scenario.params
+    pads = robot.pads  # type: ignore[attr-defined]
+    model = robot.model  # type: ignore[attr-defined]
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q0)
+    T0 = data.oMf[robot.object_frame_id].copy()  # type: ignore[attr-defined]
+    T_object_pad = [T0.actInv(data.oMf[pad.frame_id]) for pad in pads]
+    limit = robot.torque_limit * p["torque_limit_scale"]  # type: ignore[attr-defined]
+    mj = robot.mj_model  # type: ignore[attr-defined]
+    names = [mj.actuator(int(a)).name for a in robot.actuator_ids]  # type: ignore[attr-defined]
+    lam0 = (np.linalg.pinv(G) @ wrenches.T).T.reshape(len(wrenches), len(pads), 6)
+    lam0[:, :, 2] += squeeze
+    cm = robot.coordinates  # type: ignore[attr-defined]
+    frames = [pad.frame_id for pad in pads]
+    q = q0.copy()
+    worst = 0.0
+    last = -np.inf
+    for k, t in enumerate(plan.t):
+        if t - last < REACH_STEP - 1e-9 and k != len(plan.t) - 1:
+            continue
+        last = t
+        T = pin.SE3(plan.rotation[k], plan.position[k])
+        q_object = pin.SE3ToXYZQUAT(T)
+        q[cm.object_q_pin : cm.object_q_pin + 7] = q_object
+        targets = {pad.name: T * T_pad for pad, T_pad in zip(pads, T_object_pad, strict=True)}
+        try:
+            q = solve_pad_poses(robot, targets, q)  # type: ignore[arg-type]
+        except ConfigurationError as exc:
+            raise ConfigurationError(
+                f"{scenario.request_text()} is out of reach: at t = {t:.3g} s of the plan the "
+                f"pads cannot be put on the box ({exc})"
+            ) from None
+        tau = static_torques(robot, q, frames, lam0[k])  # type: ignore[arg-type]
+        ratio = np.abs(tau) / limit
+        j = int(np.argmax(ratio))
+        worst = max(worst, float(ratio[j]))
+        if ratio[j] > TORQUE_MARGIN:
+            joint = f"actuator {names[j]!r}"
+            raise ConfigurationError(
+                f"object_mass = {p['object_mass']:g} kg with squeeze {squeeze:.3g} N needs "
+                f"{abs(tau[j]):.3g} N·m at {joint} at t = {t:.3g} s of the plan "
+                f"({scenario.request_text()}), over {TORQUE_MARGIN:g} x its "
+                f"{limit[j]:.3g} N·m limit"
+            )
+    return worst
