@@ -237,6 +237,13 @@ COMMON_PARAMETERS = (
         minimum=0.0,
         maximum=0.01,
     ),
+    Parameter(
+        "preflight",
+        True,
+        "-",
+        "refuse a request the plan shows infeasible before the run (squeeze, torques, reach; "
+        "scenarios/_requests.py); off: run it anyway, as a fault",
+    ),
     Parameter("monitor", True, "-", "grasp monitor on: events while running (wbc.monitor)"),
     Parameter(
         "monitor_ft",

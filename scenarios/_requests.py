@@ -12,7 +12,9 @@ refuses, with one line naming the request, a plan that
 * **is out of reach**: no IK solution puts the pads on the box's planned
   poses (joint limits included).
 
-``squeeze=auto`` is resolved here: :data:`AUTO_SQUEEZE_MARGIN` times the
+``preflight=false`` runs a refused request anyway (a fault injected on
+purpose, e.g. ``wbc faults``' torque limits at 0.35x). ``squeeze=auto`` is
+resolved here either way: :data:`AUTO_SQUEEZE_MARGIN` times the
 smallest squeeze that keeps every pad in the controller's own cone (with
 its safety factors) along the plan (:func:`wbc.feasibility.required_squeeze`):
 the mass, the friction and the planned accelerations, linear and angular.
@@ -83,7 +85,8 @@ class Request:
         squeeze: The squeeze set [N] (``squeeze=auto``: resolved).
         auto: Whether it was ``auto``.
         binding_time: Plan time [s] where ``needed`` binds.
-        torque_ratio: Largest static ``|τ| / τ_max`` along the plan.
+        torque_ratio: Largest static ``|τ| / τ_max`` along the plan (NaN: not
+            checked, ``preflight=false``).
     """
 
     needed: float
@@ -95,10 +98,14 @@ class Request:
     def line(self) -> str:
         """One line for the run header."""
         how = "auto" if self.auto else "set"
+        checked = (
+            f"static torques up to {100 * self.torque_ratio:.0f} % of the limits"
+            if np.isfinite(self.torque_ratio)
+            else "pre-run checks off (preflight=false)"
+        )
         return (
             f"squeeze {self.squeeze:.3g} N per pad ({how}; the plan needs {self.needed:.3g} N "
-            f"at t = {self.binding_time:.3g} s in the controller's cone); static torques up "
-            f"to {100 * self.torque_ratio:.0f} % of the limits"
+            f"at t = {self.binding_time:.3g} s in the controller's cone); {checked}"
         )
 
 
@@ -155,6 +162,8 @@ def check_request(scenario: GraspScenario) -> Request:
             )
         p["squeeze"] = squeeze
     squeeze = float(p["squeeze"])
+    if not p["preflight"]:  # run it anyway (a fault injected on purpose)
+        return Request(needed, squeeze, auto, when, float("nan"))
     if squeeze < limit:
         raise ConfigurationError(
             f"squeeze = {squeeze:.3g} N cannot hold the box: with mass {p['object_mass']:.3g} kg "

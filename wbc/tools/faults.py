@@ -120,7 +120,12 @@ FAULTS: tuple[Fault, ...] = (
     Fault("impulse x", "50 N along world x for 20 ms on the box", world=_impulse((1, 0, 0))),
     Fault("impulse y", "50 N along world y for 20 ms on the box", world=_impulse((0, 1, 0))),
     Fault("impulse z", "50 N along world z for 20 ms on the box", world=_impulse((0, 0, 1))),
-    Fault("torque 0.35", "torque limits 0.35x (robot and QP)", {"torque_limit_scale": 0.35}),
+    Fault(
+        "torque 0.35",
+        "torque limits 0.35x (robot and QP)",
+        # a request the pre-run check refuses (static torques over the limits): run anyway
+        {"torque_limit_scale": 0.35, "preflight": False},
+    ),
 )  # fmt: skip
 
 
