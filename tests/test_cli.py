@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from wbc.log import read_log
 from wbc.tools.cli import main
 
 
@@ -369,9 +370,9 @@ def test_ctrl_c_saves_the_partial_run_and_exits_130(tmp_path: Path) -> None:
     assert summary["interrupted"] is True and summary["ok"] is False
     assert 0 < summary["sim_time"] < 600
     assert "slip_max" in summary["metrics"]  # computed on the partial log
-    with np.load(full) as whole, np.load(paths["l.npz"]) as partial:
-        assert sorted(partial.files) == sorted(whole.files)
-        rows = {len(partial[key]) for key in partial.files if key != "__units__"}
+    whole, partial = read_log(full), read_log(paths["l.npz"])
+    assert sorted(partial.columns) == sorted(whole.columns)
+    rows = {len(column) for column in partial.columns.values()}
     assert rows == {round(summary["sim_time"] / 0.001)}  # whole rows, every column
     assert paths["p.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(tmp_path.iterdir()) == sorted([full, *paths.values()])  # no temporary file
@@ -396,10 +397,9 @@ def test_an_interrupt_in_the_loop_keeps_whole_rows(
     assert ("metrics_error" in summary) != metrics
     assert ("no metrics on the partial log" in err) != metrics
     assert err.splitlines()[-1] == "wbc: interrupted"
-    with np.load(log_path) as log:
-        columns = [key for key in log.files if key != "__units__"]  # a 0-d JSON string
-        assert {len(log[key]) for key in columns} == {round(summary["sim_time"] / 0.001)}
-        assert len(log.files) > 20
+    columns = read_log(log_path).columns
+    assert {len(column) for column in columns.values()} == {round(summary["sim_time"] / 0.001)}
+    assert len(columns) > 20
 
 
 def test_an_output_closed_early_ends_quietly() -> None:

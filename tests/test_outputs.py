@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wbc.io import atomic_write
-from wbc.log import Log, write_json
+from wbc.log import Log, read_log, write_json
 from wbc.tools.render import write_png
 
 
@@ -51,9 +51,9 @@ def test_a_log_whose_save_fails_midway_leaves_the_old_log(
     with pytest.raises(error):
         bad.save(path)  # t and tau are in the archive by then, junk fails
     assert _files(tmp_path) == ["log.npz"]
-    with np.load(path) as saved:
-        assert sorted(saved.files) == ["t", "tau"]
-        np.testing.assert_array_equal(saved["tau"][:, 0], [0.0, 1.0, 2.0])
+    saved = read_log(path)
+    assert sorted(saved.columns) == ["t", "tau"] and saved.events == []
+    np.testing.assert_array_equal(saved.columns["tau"][:, 0], [0.0, 1.0, 2.0])
 
 
 def test_json_and_png_replace_the_old_file_whole(tmp_path: Path) -> None:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from wbc.log import read_log
 from wbc.tools.cli import main
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -21,12 +21,10 @@ def lift_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_the_log_carries_a_units_table_and_the_grasp_seen_from_mujoco(lift_log: Path) -> None:
-    with np.load(lift_log) as npz:
-        units = json.loads(str(npz["__units__"]))
-        columns = set(npz.files) - {"__units__"}
-        n = len(npz["t"])
-        slip, offset = npz["slip"], npz["pad_offset"]
-        squeeze, wrenches = npz["squeeze_measured"], npz["wrench_measured"]
+    columns, units, _ = read_log(lift_log)
+    n = len(columns["t"])
+    slip, offset = columns["slip"], columns["pad_offset"]
+    squeeze, wrenches = columns["squeeze_measured"], columns["wrench_measured"]
     assert units["t"] == "s" and units["tau"] == "N·m" and units["slip"] == "m"
     assert units["wrench_measured"].startswith("N, N·m")
     missing = {c for c in columns if c not in units}

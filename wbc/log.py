@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -225,10 +225,53 @@ class Log:
             arrays["__units__"] = np.array(json.dumps(units, ensure_ascii=False))
         events = self.events
         arrays["event_time"] = np.array([e.time for e in events], dtype=float)
-        for field in ("kind", "severity", "message"):
+        for field in _EVENT_FIELDS[1:]:
             arrays[f"event_{field}"] = np.array([getattr(e, field) for e in events], dtype=str)
         with atomic_write(path) as file:
             np.savez_compressed(file, **arrays)  # type: ignore[arg-type]
+
+
+class SavedLog(NamedTuple):
+    """A log read back from its ``.npz`` file (:func:`read_log`).
+
+    Attributes:
+        columns: One array per column, one row per control cycle.
+        units: Unit of each column that has one (``{}`` for an old log).
+        events: The run's events as dicts (``time`` [s], ``kind``, ``severity``,
+            ``message``), in the order they were raised.
+    """
+
+    columns: dict[str, np.ndarray]
+    units: dict[str, str]
+    events: list[dict[str, Any]]
+
+
+_EVENT_FIELDS = ("time", "kind", "severity", "message")
+
+
+def read_log(path: str | Path) -> SavedLog:
+    """Read a log written by :meth:`Log.save`: its columns, units and events apart.
+
+    Raises:
+        ConfigurationError: If the file is missing or not a log (no ``t`` column).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigurationError(f"no log at {str(path)!r}")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {key: npz[key] for key in npz.files}
+    except (OSError, ValueError) as exc:
+        raise ConfigurationError(f"{str(path)!r} is not an .npz log: {exc}") from None
+    units = json.loads(str(arrays.pop("__units__"))) if "__units__" in arrays else {}
+    fields = {name: arrays.pop(f"event_{name}", np.array([])) for name in _EVENT_FIELDS}
+    events = [
+        {name: value.item() for name, value in zip(_EVENT_FIELDS, row, strict=True)}
+        for row in zip(*fields.values(), strict=True)
+    ]
+    if "t" not in arrays:
+        raise ConfigurationError(f"{str(path)!r} has no time column 't': not a wbc log")
+    return SavedLog(arrays, units, events)
 
 
 def write_json(path: str | Path, payload: Mapping[str, Any]) -> None:

@@ -316,12 +316,13 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plot import plot_log, read_log
+    from ..log import read_log
+    from .plot import plot_log
 
     source = Path(args.log)
     target = _output(args.output or str(source.with_suffix(".png")), ".png", "-o")
     assert target is not None
-    columns, _ = read_log(source)
+    columns = read_log(source).columns
     missing = plot_log(columns, target, title=source.name)
     for panel in missing:
         print(f"not drawn: {panel}", file=sys.stderr)

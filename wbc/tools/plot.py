@@ -12,7 +12,6 @@ Needs matplotlib (``pip install "wbc[view]"``).
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,26 +20,6 @@ import numpy as np
 
 from ..exceptions import ConfigurationError
 from ..io import atomic_write
-
-
-def read_log(path: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """The columns of an ``.npz`` log and its units table (``{}`` if it has none).
-
-    Raises:
-        ConfigurationError: If the file is missing or not a log (no ``t`` column).
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigurationError(f"no log at {os.fspath(path)!r}")
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            columns = {key: npz[key] for key in npz.files}
-    except (OSError, ValueError) as exc:
-        raise ConfigurationError(f"{os.fspath(path)!r} is not an .npz log: {exc}") from None
-    units = json.loads(str(columns.pop("__units__"))) if "__units__" in columns else {}
-    if "t" not in columns:
-        raise ConfigurationError(f"{os.fspath(path)!r} has no time column 't': not a wbc log")
-    return columns, units
 
 
 def plot_log(
