@@ -9,6 +9,7 @@ import pytest
 
 from wbc.constraints import CollisionAvoidance, JointLimits, TorqueLimits
 from wbc.controller import QPController
+from wbc.estimation import make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.model import RobotModel
 from wbc.scenario import simulate
@@ -40,7 +41,7 @@ def closest_approach(
     d.qpos[m.jnt_qposadr[box.jntadr[0]] :][:3] = (1.5, 0.0, 0.075)  # out of the way
     mujoco.mj_forward(m, d)
     state = State(robot)
-    state.update(*world.read())
+    state.update(*make_object_state("estimated", world).estimate(world.read()))
     target = state.q[robot.actuated_q].copy()
     for joint, delta in shift.items():
         target[joint] += delta
@@ -92,7 +93,7 @@ def test_unknown_bodies_and_bad_distances_are_refused(robot: RobotModel) -> None
     world = MujocoWorld(robot)
     world.reset_keyframe("grasp")
     state = State(robot)
-    state.update(*world.read())
+    state.update(*make_object_state("estimated", world).estimate(world.read()))
     controller = QPController(
         robot, [Regularization()], [CollisionAvoidance([("left_hand", "nowhere")])]
     )

@@ -145,7 +145,8 @@ def test_lowered_torque_limit_bounds_every_torque_sent(new_grasp_scene) -> None:
         assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limit)
         scene.world.write(tau)
         scene.world.advance()
-        scene.state.update(*scene.world.read(), scene.world.time)
+        q, v = scene.scenario.object_state.estimate(scene.world.read(), scene.state.grasp)
+        scene.state.update(q, v, scene.world.time)
         controller.after_step(scene.state)
     assert fallbacks > 0  # the bound was exercised by the fallback too
 

@@ -10,6 +10,7 @@ import pytest
 from wbc.constraints import JointLimits, TorqueLimits
 from wbc.constraints.joint_limits import joint_limit_rows
 from wbc.controller import QPController
+from wbc.estimation import make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.model import RobotModel
 from wbc.scenario import simulate
@@ -96,7 +97,7 @@ def drive_joint_past_its_limit(arm: RobotModel, limits: JointLimits | None) -> n
     world = MujocoWorld(arm)
     world.reset_keyframe("home")
     state = State(arm)
-    state.update(*world.read())
+    state.update(*make_object_state("estimated", world).estimate(world.read()))
     upper = arm.model.upperPositionLimit[arm.actuated_q]
     target = state.q[arm.actuated_q].copy()
     target[3] = upper[3] + 0.5
