@@ -195,9 +195,11 @@ def joint_limit_rows(
 def _warm_up() -> None:
     z = np.zeros(3)
     index = np.arange(3)
+    frozen = z.copy()
+    frozen.setflags(write=False)  # as State.q and State.v are
     joint_limit_rows(
-        z,
-        z,
+        frozen,
+        frozen,
         index,
         index,
         0,
