@@ -75,6 +75,8 @@ def measure(name: str, seconds: float, solver: str) -> tuple[dict[str, tuple[flo
     world.write = switch(world.write, False, False)  # type: ignore[method-assign]
     world.advance = switch(world.advance, False, True)  # type: ignore[method-assign]
     on_tick = switch(scenario.on_tick, False, True)
+    # the first cycle's reset primes the controller (a solve of its own): not a cycle's
+    controller.reset = switch(controller.reset, False, True)  # type: ignore[method-assign]
     inside[0] = True
     log = simulate(
         world, state, controller, duration=seconds, on_tick=on_tick, record=scenario.record

@@ -123,6 +123,7 @@ def test_rows_of_the_assembly(solved: Solved) -> None:
         "contact_wrench_cone": ("in", 32),
         "normal_force": ("in", 2),
         "torque_limits": ("in", 14),
+        "joint_limits": ("in", 14),  # two-sided q̈ bounds, one row per joint
         "energy_tank": ("in", 1),
     }
     layout = solved.assembly.ctx.layout
