@@ -15,6 +15,7 @@ import pytest
 
 from wbc.controller import StepInfo
 from wbc.exceptions import ConfigurationError
+from wbc.log import read_log
 from wbc.monitor import Event, GraspMonitor, MonitorSettings
 from wbc.scenario import RunResult, load_scenario
 from wbc.tools.cli import main
@@ -49,10 +50,11 @@ def test_nominal_runs_raise_no_warning(name: str) -> None:
     assert np.all(result.log["t_monitor"] > 0)
 
 
-def test_low_friction_box_is_reported_before_the_metrics_see_it() -> None:
+def test_low_friction_box_is_reported_before_the_metrics_see_it_with_a_tracker() -> None:
     # box friction 0.45 in MuJoCo, 0.8 in the controller, and a squeeze of 10 N that
-    # the controller's friction (inner 0.51) says holds 1 kg but the true 0.45 does not
-    result = _run("lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0)
+    # the controller's friction (inner 0.51) says holds 1 kg but the true 0.45 does not;
+    # the object pose from a tracker (here the simulator's): the pads' drift on it is seen
+    result = _run("lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0, object_state="true")
     log = result.log
     t = log["t"]
     slip = _slip(log)
@@ -65,6 +67,22 @@ def test_low_friction_box_is_reported_before_the_metrics_see_it() -> None:
     assert first.time < _first(slip, t, 1e-3)  # before the slip metric's bound
     assert first.time < _first(dz, t, 2e-3)  # before the height metric's bound
     assert any(e.severity == "error" for e in raised)
+
+
+def test_low_friction_box_is_reported_from_the_pad_sensors_alone() -> None:
+    # the same drop with the object estimated from the pads (it moves with them: no
+    # drift to see) and pad F/T: the measured wrench leaves the cone as the box slides
+    # out (later than a tracker sees the drift), and the lost contact is an error
+    result = _run("lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0, monitor_ft=True)
+    log = result.log
+    t = log["t"]
+    slip = _slip(log)
+    assert slip.max() > 5e-3  # the box is dropped (MuJoCo)
+    raised = _raised(result)
+    assert raised and raised[0].kind in ("cone", "friction")
+    assert raised[0].time <= _first(slip, t, 5e-3) + 0.02  # within 20 ms of a 5 mm slide
+    errors = [e for e in raised if e.severity == "error"]
+    assert errors and errors[0].kind in ("contact_loss", "pad_distance", "slip")
 
 
 def test_heavy_box_is_reported_before_the_metrics_see_it() -> None:
@@ -145,7 +163,7 @@ def test_wbc_run_prints_events_saves_them_and_exits_3(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     summary, log = tmp_path / "m.json", tmp_path / "log.npz"
-    argv = ["run", "lift", "--duration", "1.5", "--set", "sim_friction_scale=0.5625"]
+    argv = ["run", "lift", "--duration", "2", "--set", "sim_friction_scale=0.5625"]
     argv += ["--set", "squeeze=10", "--json", str(summary), "--log", str(log)]
     assert main(argv) == 3  # a missed metric (1) and an error event (3): 3
     out = capsys.readouterr().out
@@ -154,9 +172,9 @@ def test_wbc_run_prints_events_saves_them_and_exits_3(
     events = json.loads(summary.read_text())["events"]
     assert any(e["severity"] == "error" for e in events)
     assert json.loads(summary.read_text())["ok"] is False
-    saved = np.load(log)
-    assert list(saved["event_kind"]) == [e["kind"] for e in events]
-    np.testing.assert_allclose(saved["event_time"], [e["time"] for e in events])
+    saved = read_log(log).events
+    assert [e["kind"] for e in saved] == [e["kind"] for e in events]
+    np.testing.assert_allclose([e["time"] for e in saved], [e["time"] for e in events])
 
 
 def test_monitor_parameter_turns_it_off() -> None:
