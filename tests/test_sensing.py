@@ -13,7 +13,16 @@ from wbc.scenario import load_scenario
 from wbc.sensing import MOMENT_NOISE_ARM, Measurement, SensorModel
 
 #: Log columns that are wall-clock times (they differ between any two runs).
-TIMINGS = ("t_model", "t_after", "t_assembly", "t_solve", "t_step", "t_tick", "t_record")
+TIMINGS = (
+    "t_model",
+    "t_after",
+    "t_assembly",
+    "t_solve",
+    "t_step",
+    "t_tick",
+    "t_record",
+    "t_monitor",
+)
 
 
 def _exact(k: int, n: int = 3) -> Measurement:
@@ -131,24 +140,36 @@ def _run(duration: float = 0.3, *, seed: int = 0, ideal_world: bool = False, **p
     return Lift(**params).run(duration=duration, seed=seed).log
 
 
-def _same_bits(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
-    return a.keys() == b.keys() and all(
-        np.array_equal(np.asarray(a[k]), np.asarray(b[k]), equal_nan=True) for k in a
-    )
+def _same_run(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    """The same columns, equal up to round-off: 1e-9 of each float column's scale.
+
+    Not bit for bit: ProxSuite's Eigen reductions sum in an order that follows
+    the alignment of the arrays it is handed, so two runs of one process can
+    differ in the last bit of a solve (5.6e-17 N·m seen), which the closed loop
+    then carries (it does not amplify it over these 0.3 s)."""
+
+    def same(x: np.ndarray, y: np.ndarray) -> bool:
+        if x.shape != y.shape:
+            return False
+        if x.dtype.kind not in "fc":
+            return bool(np.array_equal(x, y))
+        scale = max(float(np.nanmax(np.abs(x), initial=0.0)), 1.0)
+        return bool(np.allclose(x, y, rtol=0.0, atol=1e-9 * scale, equal_nan=True))
+
+    return a.keys() == b.keys() and all(same(np.asarray(a[k]), np.asarray(b[k])) for k in a)
 
 
 def test_noise_is_reproducible_by_seed_and_absent_at_zero() -> None:
-    """Whole logs, bit for bit, in one process. The first QP step of a process differs
-    from later ones at round-off (3.6e-15 N·m on the first torque, with or without
-    noise: the controller's, not the sensors'), so a short run goes first."""
+    """The same seed gives the same run (the noise itself is the same bits:
+    :func:`test_the_same_seed_gives_the_same_bits_another_seed_others`), another
+    seed another run; zero noise is a world without a sensor model."""
     noisy = dict(joint_noise_q=5e-4, joint_noise_v=1e-2, ft_noise=0.5)
-    _run(duration=0.01)
     first = _physics(_run(seed=1, **noisy))
-    assert _same_bits(first, _physics(_run(seed=1, **noisy)))
+    assert _same_run(first, _physics(_run(seed=1, **noisy)))
     other = _physics(_run(seed=2, **noisy))
-    assert not np.array_equal(first["tau"], other["tau"])
-    # zero noise: the same bits as a world without any sensor model, whatever the seed
-    assert _same_bits(_physics(_run(seed=5)), _physics(_run(seed=0, ideal_world=True)))
+    assert np.abs(first["tau"] - other["tau"]).max() > 1e-3  # N·m, far above round-off
+    # zero noise: the run of a world without any sensor model, whatever the seed
+    assert _same_run(_physics(_run(seed=5)), _physics(_run(seed=0, ideal_world=True)))
 
 
 def test_noise_reaches_the_controller_but_not_the_simulation_s_judges(
