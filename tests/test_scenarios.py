@@ -45,7 +45,8 @@ def closed_loop(scenario: str, solver: str) -> RunResult:
         return load_scenario(scenario)().run()
     if solver not in available_solvers():
         pytest.skip(f"QP backend {solver!r} is not installed")
-    return load_scenario(scenario)().run(solver=make_solver(solver, shortcut=False))
+    backend = make_solver(solver, shortcut=False)
+    return load_scenario(scenario)(deadline=1.0).run(solver=backend)
 
 
 @pytest.fixture(scope="module", params=CLOSED_LOOP_SOLVERS)
