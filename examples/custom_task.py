@@ -18,6 +18,7 @@ from wbc import (
     RobotModel,
     State,
     Task,
+    assets,
     simulate,
 )
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
@@ -41,7 +42,7 @@ class SpinDamping(Task):
         return Objective(A, b, self.weight)
 
 
-robot = RobotModel.from_mjcf("scenarios/assets/dual_panda.xml")
+robot = RobotModel.from_mjcf(assets.path("dual_panda.xml"))
 world = MujocoWorld(robot)
 world.reset_keyframe("grasp")
 state = State(robot)

@@ -3,11 +3,11 @@
 import numpy as np
 import pinocchio as pin
 
-from wbc import MujocoWorld, ObjectEstimator, QPController, RobotModel, State, simulate
+from wbc import MujocoWorld, ObjectEstimator, QPController, RobotModel, State, assets, simulate
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
 
-robot = RobotModel.from_mjcf("scenarios/assets/dual_panda.xml")  # two arms, pads, a 1 kg box
+robot = RobotModel.from_mjcf(assets.path("dual_panda.xml"))  # two arms, pads, a 1 kg box
 world = MujocoWorld(robot)
 world.reset_keyframe("grasp")  # pads touching the box as it rests on the table
 state = State(robot)
