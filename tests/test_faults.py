@@ -41,3 +41,16 @@ def test_impulse_is_applied_and_table_prints() -> None:
 def test_unknown_scenario_is_refused() -> None:
     with pytest.raises(ConfigurationError, match="no schedule for scenario 'reach'"):
         run_fault("reach", _fault("nominal"))
+
+
+def test_a_50_ms_solver_outage_keeps_the_grasp_and_is_reported() -> None:
+    row = run_fault("lift", _fault("outage 50ms"))
+    assert row.finite and row.within_limits
+    assert row.slip_max <= 1.0 and row.recovered and row.ok  # slip in mm (MuJoCo)
+    assert any(e["kind"] == "fallback" for e in row.events)
+
+
+def test_invalid_readings_give_finite_torques_within_limits_and_an_event() -> None:
+    row = run_fault("lift", _fault("NaN 10"))
+    assert row.finite and row.within_limits and row.recovered and row.ok
+    assert any(e["kind"] == "fallback" and e["severity"] != "info" for e in row.events)

@@ -8,6 +8,8 @@
 * ``slip_max`` [mm]: the largest pad slip on the box (MuJoCo poses);
 * ``height_error_max`` [mm]: the worst ``|z_box − z_target|`` from the fault on (MuJoCo);
 * ``recovered``: the box within ``RECOVERY_TOLERANCE`` of its target at the end;
+* ``step_max`` [ms]: the longest controller step of the run (wall time, so a
+  loaded machine shows here; the budget itself is CPU time: ``deadline``);
 * ``reported``: the monitor raised a warning or an error from the fault on,
   or none was needed (the run stayed finite, within limits, slip ≤ 1 mm and
   recovered: a transient height error the impedance undoes needs no event);
@@ -15,10 +17,10 @@
   (an ``error`` event: ``wbc run`` would exit 3).
 
 A fault is injected only through public hooks: scenario parameters (the
-simulation-only mass and friction, the torque-limit scale) or a wrapper of
-the world (an impulse on the box). Adding a row is one line in :data:`FAULTS`.
-Rows whose injectors another part provides (joint noise, a one-cycle delay,
-solver outages, a NaN state, a garbage solution) join once those exist.
+sensor model's noise and delay, the simulation-only mass and friction, the
+torque-limit scale), a wrapper of the world (an impulse on the box, invalid
+readings) or a wrapper of the controller's solver (:mod:`wbc.faults`: an
+outage, a garbage solution). Adding a row is one line in :data:`FAULTS`.
 """
 
 from __future__ import annotations
@@ -84,6 +86,28 @@ class Impulse:
                 applied -= self.force
 
 
+class InvalidReadings:
+    """The world with ``cycles`` readings from ``start`` [s] on whose joint
+    positions and velocities are NaN (a dropped bus frame): the loop must fall
+    back on them and carry on. Everything else is the wrapped world's."""
+
+    def __init__(self, world: Any, start: float, cycles: int) -> None:
+        self._world = world
+        self.start, self.cycles = float(start), int(cycles)
+        self.corrupted = 0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._world, name)
+
+    def read(self) -> Any:
+        measurement = self._world.read()
+        if measurement.t < self.start - 1e-9 or self.corrupted >= self.cycles:
+            return measurement
+        self.corrupted += 1
+        nan = np.full(measurement.q.shape, np.nan)
+        return measurement._replace(q=nan, v=nan.copy())
+
+
 @dataclass(frozen=True)
 class Fault:
     """One row of the matrix.
@@ -93,17 +117,20 @@ class Fault:
         description: What is injected, with its numbers.
         overrides: Scenario parameters that inject it (from the start of the run).
         world: Wraps the world ``(world, fault_time) -> world`` (a timed fault).
+        solver: Wraps the controller's solver ``(solver, fault_time, clock) ->
+            solver``, ``clock`` returning the controller's time [s] (a timed fault).
     """
 
     name: str
     description: str
     overrides: dict[str, Any] = field(default_factory=dict)
     world: Callable[[Any, float], Any] | None = None
+    solver: Callable[[Any, float, Callable[[], float]], Any] | None = None
 
     @property
     def timed(self) -> bool:
         """Whether it acts at the schedule's fault time (else from the start)."""
-        return self.world is not None
+        return self.world is not None or self.solver is not None
 
 
 def _impulse(direction: Sequence[float]) -> Callable[[Any, float], Any]:
@@ -111,9 +138,40 @@ def _impulse(direction: Sequence[float]) -> Callable[[Any, float], Any]:
     return lambda world, t: Impulse(world, force, t, 0.02)
 
 
+def _outage(duration: float) -> Callable[[Any, float, Callable[[], float]], Any]:
+    def wrap(solver: Any, t: float, clock: Callable[[], float]) -> Any:
+        from ..faults import SolverOutage
+
+        return SolverOutage(solver, start=t, duration=duration, clock=clock)
+
+    return wrap
+
+
+def _garbage(solver: Any, t: float, clock: Callable[[], float]) -> Any:
+    from ..faults import GarbageSolution
+
+    return GarbageSolution(solver, start=t, duration=0.02, clock=clock)
+
+
+def _invalid(cycles: int) -> Callable[[Any, float], Any]:
+    return lambda world, t: InvalidReadings(world, t, cycles)
+
+
+_NOISE_SMALL = {"joint_noise_q": 5e-4, "joint_noise_v": 1e-2}
+_NOISE_LARGE = {"joint_noise_q": 1e-3, "joint_noise_v": 2e-2}
+_FT_NOISE = {"ft_noise": 0.5, "monitor_ft": True}
+
 #: The rows, in order. One line each.
 FAULTS: tuple[Fault, ...] = (
     Fault("nominal", "no fault (the reference row)"),
+    Fault("noise 5e-4", "joint noise 5e-4 rad, 1e-2 rad/s", _NOISE_SMALL),
+    Fault("noise 1e-3", "joint noise 1e-3 rad, 2e-2 rad/s", _NOISE_LARGE),
+    Fault("F/T noise 0.5", "pad F/T noise 0.5 N (moments 0.01 N·m), monitor on F/T", _FT_NOISE),
+    Fault("delay 1", "every reading one cycle old", {"sensor_delay": 1}),
+    Fault("outage 50ms", "the QP solver fails for 50 ms", solver=_outage(0.05)),
+    Fault("outage 500ms", "the QP solver fails for 500 ms", solver=_outage(0.5)),
+    Fault("NaN 10", "10 joint readings NaN", world=_invalid(10)),
+    Fault("garbage", "20 ms of solutions 'solved' but off by 1 in x", solver=_garbage),
     Fault("mass +30%", "box mass 1.3x in the simulation only", {"sim_mass_scale": 1.3}),
     Fault("mass -30%", "box mass 0.7x in the simulation only", {"sim_mass_scale": 0.7}),
     Fault("friction 0.45", "box friction 0.45, controller 0.8", {"sim_friction_scale": 0.5625}),
@@ -139,6 +197,7 @@ class FaultRow:
     ok: bool
     events: list[dict[str, Any]]
     error: str = ""  # the run's failure, if it raised
+    step_max: float = np.nan  # [ms]
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -169,6 +228,8 @@ def run_fault(scenario_name: str, fault: Fault, *, solver: str = "proxsuite") ->
     judged_from = schedule["fault_time"] if fault.timed else schedule["hold"]
     if fault.world is not None:
         world = fault.world(world, start)
+    if fault.solver is not None:
+        controller.solver = fault.solver(controller.solver, start, lambda: state.t)
     error = ""
     try:
         log = simulate(
@@ -213,6 +274,7 @@ def run_fault(scenario_name: str, fault: Fault, *, solver: str = "proxsuite") ->
         ok,
         [e.as_dict() for e in events],
         error,
+        1e3 * float(log["t_step"].max()),
     )
 
 
@@ -259,7 +321,7 @@ def format_faults(rows: Sequence[FaultRow]) -> str:
 
     head = (
         f"{'fault':<15} {'finite':>6} {'limits':>6} {'slip [mm]':>10} {'dz [mm]':>9} "
-        f"{'recovered':>9} {'reported':>8} {'ok':>4}  events"
+        f"{'recovered':>9} {'reported':>8} {'ok':>4} {'step [ms]':>9}  events"
     )
     lines = [head]
     for r in rows:
@@ -269,7 +331,7 @@ def format_faults(rows: Sequence[FaultRow]) -> str:
         lines.append(
             f"{r.fault:<15} {yes(r.finite):>6} {yes(r.within_limits):>6} {r.slip_max:>10.3f} "
             f"{r.height_error_max:>9.3f} {yes(r.recovered):>9} {yes(r.reported):>8} "
-            f"{yes(r.ok):>4}  {counts}"
+            f"{yes(r.ok):>4} {r.step_max:>9.2f}  {counts}"
         )
     passed = sum(r.ok for r in rows)
     lines.append(f"{passed}/{len(rows)} fault rows ok")
