@@ -519,19 +519,20 @@ def write_atomic(path: Path, text: str) -> None:
         raise
 
 
-def replace_between_markers(text: str, block: str) -> str:
-    """``text`` with what lies between :data:`START` and :data:`END` replaced by ``block``.
+def replace_between_markers(text: str, block: str, start: str = START, end: str = END) -> str:
+    """``text`` with what lies between ``start`` and ``end`` (default: the
+    benchmark table's markers) replaced by ``block``.
 
     Raises:
         ValueError: When the markers are missing, repeated or out of order.
     """
-    if text.count(START) != 1 or text.count(END) != 1:
-        raise ValueError(f"expected one {START} and one {END}")
-    head, rest = text.split(START)
-    if END not in rest:
-        raise ValueError(f"{END} comes before {START}")
-    _, tail = rest.split(END)
-    return f"{head}{START}\n{block}\n{END}{tail}"
+    if text.count(start) != 1 or text.count(end) != 1:
+        raise ValueError(f"expected one {start} and one {end}")
+    head, rest = text.split(start)
+    if end not in rest:
+        raise ValueError(f"{end} comes before {start}")
+    _, tail = rest.split(end)
+    return f"{head}{start}\n{block}\n{end}{tail}"
 
 
 # ------------------------------------------------------------------ main
