@@ -45,6 +45,15 @@ def test_custom_task_runs_in_the_quickstart_stack() -> None:
     assert "fallback cycles 0" in out
 
 
+def test_external_loop_lifts_the_box_through_the_driver_interface_alone() -> None:
+    """``examples/external_loop.py``: a plain loop over a :class:`wbc.World` driver
+    (a bare MuJoCo model behind read/write/advance, encoders only); the box,
+    judged from MuJoCo's own pose, rises 5 cm and no cycle falls back."""
+    rise, out = _box_rise("external_loop.py")
+    assert abs(rise - 0.05) < 2e-3
+    assert "fallback" not in out
+
+
 def _benchmark(script: str) -> str:
     """The output of a short run of ``benchmarks/<script>``."""
     return subprocess.run(
