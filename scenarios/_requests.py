@@ -9,8 +9,8 @@ refuses, with one line naming the request, a plan that
 * **exceeds the torques**: the static torques that hold the box along the
   plan (gravity and the pads' wrenches through ``Jᵀ``) above
   :data:`TORQUE_MARGIN` of a joint's limit;
-* **is out of reach**: no IK solution puts the pads on the box's planned
-  poses (joint limits included).
+* **is out of reach**: the IK, following the plan, cannot put the pads on
+  the box's planned poses (joint limits included).
 
 ``preflight=false`` runs a refused request anyway (a fault injected on
 purpose, e.g. ``wbc faults``' torque limits at 0.35x). ``squeeze=auto`` is
@@ -33,6 +33,7 @@ from wbc.exceptions import ConfigurationError
 from wbc.feasibility import object_wrench, required_squeeze, static_torques
 from wbc.grasp import grasp_matrix
 from wbc.ik import solve_pad_poses
+from wbc.model import RobotModel
 
 if TYPE_CHECKING:
     from _grasp import GraspScenario
@@ -170,14 +171,15 @@ def check_request(scenario: GraspScenario) -> Request:
             f"and friction {p['object_friction']:.3g} the plan needs at least {limit:.3g} N "
             f"per pad at t = {limit_when:.3g} s, even with the full friction cone"
         )
-    ratio = _check_torques_and_reach(scenario, robot, q0, plan, G, wrenches, squeeze)
+    ratio = _check_torques_and_reach(scenario, robot, q0, T_object_pad, plan, G, wrenches, squeeze)
     return Request(needed, squeeze, auto, when, ratio)
 
 
 def _check_torques_and_reach(
     scenario: GraspScenario,
-    robot: object,
+    robot: RobotModel,
     q0: np.ndarray,
+    T_object_pad: list[pin.SE3],
     plan: Plan,
     G: np.ndarray,
     wrenches: np.ndarray,
@@ -186,22 +188,24 @@ def _check_torques_and_reach(
     """IK and static torques on samples of ``plan`` every :data:`REACH_STEP`; the
     largest ``|τ| / τ_max``.
 
+    The IK follows the plan, each sample warm-started from the last, as the
+    arms move: a solution on another branch of the IK does not count (the
+    controller would have to jump to it). Measured in ``lift``: a 40° yaw is
+    accepted and runs with every metric met; 45° is refused here, and run
+    anyway (``preflight=false``) the box falls behind its target and the QP
+    falls back. The pads stay on their contact frames along the plan, so a
+    contact wrench of ``λ = G⁺ w + s e_z`` is also the pad's LOCAL wrench.
+
     Raises:
         ConfigurationError: Out of reach, or over :data:`TORQUE_MARGIN` of a limit.
     """
     p = scenario.params
-    pads = robot.pads  # type: ignore[attr-defined]
-    model = robot.model  # type: ignore[attr-defined]
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q0)
-    T0 = data.oMf[robot.object_frame_id].copy()  # type: ignore[attr-defined]
-    T_object_pad = [T0.actInv(data.oMf[pad.frame_id]) for pad in pads]
-    limit = robot.torque_limit * p["torque_limit_scale"]  # type: ignore[attr-defined]
-    mj = robot.mj_model  # type: ignore[attr-defined]
-    names = [mj.actuator(int(a)).name for a in robot.actuator_ids]  # type: ignore[attr-defined]
+    pads = robot.pads
+    limit = robot.torque_limit * p["torque_limit_scale"]
+    names = [robot.mj_model.actuator(int(a)).name for a in robot.actuator_ids]
     lam0 = (np.linalg.pinv(G) @ wrenches.T).T.reshape(len(wrenches), len(pads), 6)
     lam0[:, :, 2] += squeeze
-    cm = robot.coordinates  # type: ignore[attr-defined]
+    cm = robot.coordinates
     frames = [pad.frame_id for pad in pads]
     q = q0.copy()
     worst = 0.0
@@ -215,13 +219,13 @@ def _check_torques_and_reach(
         q[cm.object_q_pin : cm.object_q_pin + 7] = q_object
         targets = {pad.name: T * T_pad for pad, T_pad in zip(pads, T_object_pad, strict=True)}
         try:
-            q = solve_pad_poses(robot, targets, q)  # type: ignore[arg-type]
+            q = solve_pad_poses(robot, targets, q)
         except ConfigurationError as exc:
             raise ConfigurationError(
                 f"{scenario.request_text()} is out of reach: at t = {t:.3g} s of the plan the "
                 f"pads cannot be put on the box ({exc})"
             ) from None
-        tau = static_torques(robot, q, frames, lam0[k])  # type: ignore[arg-type]
+        tau = static_torques(robot, q, frames, lam0[k])
         ratio = np.abs(tau) / limit
         j = int(np.argmax(ratio))
         worst = max(worst, float(ratio[j]))
