@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from .conversions import CoordinateMap
 from .exceptions import ConfigurationError
+from .pinocchio_from_mujoco import pinocchio_from_mujoco
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,11 @@ class RobotModel:
             actuator order, shape ``(na,)``.
         actuated_q: Pinocchio configuration indices of the same joints, ``(na,)``.
         actuator_ids: MuJoCo actuator id of each actuated joint, shape ``(na,)``.
-        torque_limit: Symmetric torque limit of each actuated joint [N·m], ``(na,)``.
+        actuator_gear: Gear of each actuator, ``(na,)``: the joint torque is
+            ``gear · ctrl`` (:meth:`wbc.world.MujocoWorld.write` divides).
+        torque_limit: Symmetric torque limit of each actuated joint [N·m], ``(na,)``:
+            ``|gear| · min(−ctrl_lo, ctrl_hi)`` (the smaller side of an asymmetric
+            ``ctrlrange``).
         velocity_limit: Velocity limit of each actuated joint [rad/s], ``(na,)``
             (``inf`` where the MJCF gives none).
         pads: The contact pads.
@@ -122,6 +127,43 @@ class RobotModel:
         # 6 digits). It reads only the robot tree, which `edit` must leave
         # alone; _check_agreement() verifies that.
         model = pin.buildModelFromMJCF(str(path))
+        if object_body is not None:
+            cls._add_free_object(model, mj_model, object_body)
+        robot = cls(mj_model, model, pad_names=pads, object_body=object_body)
+        robot._check_agreement()
+        return robot
+
+    @classmethod
+    def from_spec(
+        cls,
+        spec: mujoco.MjSpec,
+        *,
+        pads: Sequence[str] = ("left", "right"),
+        object_body: str | None = "box",
+    ) -> RobotModel:
+        """Build both models from one ``mujoco.MjSpec`` (a scene assembled in code).
+
+        MuJoCo compiles the spec; the Pinocchio model is read from the
+        compiled model (:func:`~wbc.pinocchio_from_mujoco.pinocchio_from_mujoco`),
+        so every body outside the object is robot, wherever it sits in the
+        tree, and the two engines share every number. Pads and the object
+        follow the conventions of :meth:`from_mjcf`.
+
+        Args:
+            spec: The scene (compiled here; not modified).
+            pads: Pad names, as in :meth:`from_mjcf`.
+            object_body: Top-level body with a free joint, or ``None``.
+
+        Raises:
+            ConfigurationError: If the spec does not compile, or a body, joint,
+                actuator or pad is not as :meth:`from_mjcf` describes.
+        """
+        try:
+            mj_model = spec.compile()
+        except ValueError as exc:  # mujoco reports compile errors as ValueError
+            raise ConfigurationError(f"MuJoCo could not compile the scene: {exc}") from exc
+        exclude = [object_body] if object_body is not None else []
+        model = pinocchio_from_mujoco(mj_model, exclude=exclude)
         if object_body is not None:
             cls._add_free_object(model, mj_model, object_body)
         robot = cls(mj_model, model, pad_names=pads, object_body=object_body)
@@ -210,32 +252,49 @@ class RobotModel:
             model.getFrameId(self.object_body) if self.object_body is not None else -1
         )
 
-        # Actuators: one motor per robot joint, gear 1.
+        # Actuators: one motor per robot joint, any gear, in any order.
         dof_to_v = dict(zip(dof_mj, v_pin, strict=True))
-        actuated_v, actuator_ids, limits = [], [], []
+        actuated_v, actuator_ids, limits, gears = [], [], [], []
         for a in range(m.nu):
+            name = m.actuator(a).name
             if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
-                raise ConfigurationError(f"actuator {m.actuator(a).name!r} is not a joint actuator")
+                raise ConfigurationError(f"actuator {name!r} is not a joint actuator")
+            if (
+                m.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
+                or m.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE
+                or m.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE
+                or m.actuator_gainprm[a, 0] != 1.0
+            ):
+                raise ConfigurationError(
+                    f"actuator {name!r} is not a torque motor (<motor>: gain 1, no bias, "
+                    "no activation dynamics)"
+                )
             dof = int(m.jnt_dofadr[m.actuator_trnid[a, 0]])
             if dof not in dof_to_v:
+                raise ConfigurationError(f"actuator {name!r} drives a joint outside the robot tree")
+            gear = float(m.actuator_gear[a, 0])
+            if gear == 0.0 or np.any(m.actuator_gear[a, 1:] != 0.0):
                 raise ConfigurationError(
-                    f"actuator {m.actuator(a).name!r} drives a joint outside the robot tree"
+                    f"actuator {name!r} has gear {m.actuator_gear[a].tolist()}; "
+                    "expected one non-zero scalar gear"
                 )
-            if not np.isclose(m.actuator_gear[a, 0], 1.0):
-                raise ConfigurationError(f"actuator {m.actuator(a).name!r} must have gear 1")
             lo, hi = m.actuator_ctrlrange[a]
-            if not m.actuator_ctrllimited[a] or not np.isclose(lo, -hi) or hi <= 0:
+            if not m.actuator_ctrllimited[a] or not lo < 0.0 < hi:
                 raise ConfigurationError(
-                    f"actuator {m.actuator(a).name!r} needs a symmetric ctrlrange, got {lo, hi}"
+                    f"actuator {name!r} needs a ctrlrange with lo < 0 < hi, got "
+                    f"{(float(lo), float(hi)) if m.actuator_ctrllimited[a] else 'none'}"
                 )
             actuated_v.append(dof_to_v[dof])
             actuator_ids.append(a)
-            limits.append(hi)
-        if len(set(actuated_v)) != len(v_pin):
+            # torque = gear * ctrl; the symmetric limit is the smaller side
+            limits.append(abs(gear) * min(-lo, hi))
+            gears.append(gear)
+        if len(set(actuated_v)) != len(v_pin) or len(actuated_v) != len(v_pin):
             raise ConfigurationError("every robot joint must be driven by exactly one motor")
         self.actuated_v = np.array(actuated_v, dtype=int)
         self.actuator_ids = np.array(actuator_ids, dtype=int)
         self.torque_limit = np.array(limits, dtype=float)
+        self.actuator_gear = np.array(gears, dtype=float)
         vel = np.full(len(actuated_v), np.inf)
         nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "velocity_limit")
         if nid >= 0:

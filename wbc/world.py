@@ -128,6 +128,9 @@ class MujocoWorld(World):
         self._actuators: slice | np.ndarray = (
             slice(int(ids[0]), int(ids[0]) + ids.size) if contiguous else ids
         )
+        # control per unit torque (1 / gear), or None where every gear is 1
+        gear = robot.actuator_gear
+        self._control_per_torque: np.ndarray | None = None if np.all(gear == 1.0) else 1.0 / gear
         self.sensors = sensors
         # the actuated joints' qpos and qvel addresses, in actuator order
         cm = robot.coordinates
@@ -229,7 +232,8 @@ class MujocoWorld(World):
         return self.robot.coordinates.state_from_mujoco(self.data.qpos, self.data.qvel)
 
     def write(self, tau: np.ndarray) -> None:
-        self._controls[self._actuators] = tau
+        per_torque = self._control_per_torque
+        self._controls[self._actuators] = tau if per_torque is None else tau * per_torque
 
     def set_object_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
         """External wrench on the object at its centre of mass, world frame [N, N·m]."""
