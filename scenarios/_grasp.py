@@ -1,6 +1,11 @@
 """Shared setup, logging and metrics of the dual-arm box scenarios.
 
-Two Panda-like arms hold a box between their pads (``assets/dual_panda.xml``).
+Two arms hold a box between their pads: by default the capsule Pandas of
+``assets/dual_panda.xml``; with the parameter ``robot`` two copies of a
+robot of :mod:`wbc.robots` (``ur5``, ``xarm7``, ``panda``, ...) or of a
+URDF/MJCF file, assembled by :func:`wbc.setup.build_setup` with the bases
+spaced for the arm's size (:meth:`GraspScenario.arms`; override it to place
+the arms anywhere).
 The controller is the QP stack of ``wbc``: object impedance, squeeze
 regulation, null-space posture and regularisation; contact wrench cones,
 minimum normal force, torque limits and an energy tank. With the parameter
@@ -12,6 +17,7 @@ same parameters and driven by the same schedule.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -37,8 +43,10 @@ from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
+from wbc.robots import ROBOTS, home_posture
 from wbc.scenario import Parameter, Scenario
 from wbc.sensing import SensorModel
+from wbc.setup import Arm, Box, Table, build_setup
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
@@ -69,7 +77,31 @@ COLLISION_PAIRS = [
 #: the constrained operational-space law and the decentralized per-arm impedance.
 CONTROLLERS = ("qp", "constrained_osc", "decentralized_impedance")
 
+#: The default robot: the hand-written MJCF of two capsule Pandas (``ASSET``).
+CAPSULE_PANDA = "panda_capsule"
+
+#: Where the capsule Pandas stand (``ASSET``): bases at ``y = ±0.42`` m, the box
+#: centre at ``x = 0.5`` m; other arms get this layout scaled by their size.
+BASE_SPACING, BOX_X = 0.42, 0.5
+
+#: Pad x axes (world) the grasp IK tries for arms without a known grasp; the
+#: pad z axis faces the box, its rotation about it is free.
+PAD_X_CANDIDATES = (
+    np.array([0.0, 0.0, -1.0]),
+    np.array([1.0, 0.0, 0.0]),
+    np.array([0.0, 0.0, 1.0]),
+    np.array([-1.0, 0.0, 0.0]),
+)
+
 COMMON_PARAMETERS = (
+    Parameter(
+        "robot",
+        CAPSULE_PANDA,
+        "-",
+        f"the two arms: {CAPSULE_PANDA} (assets/dual_panda.xml), a robot of `wbc list` "
+        f"({', '.join(ROBOTS)}; needs example-robot-data) or a URDF/MJCF file (set flange)",
+    ),
+    Parameter("flange", "", "-", "flange body of a robot file (robot=PATH); named robots know it"),
     Parameter("object_mass", 1.0, "kg", "mass of the box", minimum=0.01, maximum=20.0),
     Parameter(
         "object_friction",
@@ -322,8 +354,36 @@ class GraspScenario(Scenario):
         friction[0] = p["object_friction"]
         geom.friction = friction
 
+    def arms(self) -> list[Arm]:
+        """The two arms of a ``robot`` other than the capsule Pandas.
+
+        Bases at ``y = ±s`` facing ``x``, the box at ``x = b`` between them,
+        with ``(s, b)`` the capsule Pandas' layout scaled by the arm's length
+        over the Panda's (:func:`arm_scale`).
+        """
+        p = self.params
+        scale = arm_scale(p["robot"], p["flange"] or None)
+        spacing = BASE_SPACING * scale
+        return [
+            Arm(p["robot"], "left_", base=((0.0, spacing, 0.0), (0.0, 0.0, 0.0)),
+                flange=p["flange"] or None),
+            Arm(p["robot"], "right_", base=((0.0, -spacing, 0.0), (0.0, 0.0, 0.0)),
+                flange=p["flange"] or None),
+        ]  # fmt: skip
+
+    def box_position(self) -> np.ndarray:
+        """Initial box centre [m] for :meth:`arms`: between the bases, on the table."""
+        p = self.params
+        return np.array([BOX_X * arm_scale(p["robot"], p["flange"] or None), 0.0, 0.325])
+
     def build_robot(self) -> RobotModel:
-        return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
+        if self.params["robot"] == CAPSULE_PANDA:
+            return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
+        box = self.box_position()
+        table = Table(position=(float(box[0]), float(box[1]), 0.125))
+        return build_setup(
+            self.arms(), box=Box(position=tuple(box)), table=table, edit=self.edit_model
+        )
 
     def edit_simulation(self, robot: RobotModel) -> None:
         """Apply the simulation-only parameters to the MuJoCo model, after the
@@ -342,23 +402,37 @@ class GraspScenario(Scenario):
             m.actuator_ctrlrange[robot.actuator_ids] *= scale
 
     def initial_configuration(self, robot: RobotModel) -> np.ndarray:
-        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table."""
-        q0 = robot.neutral()
-        cm = robot.coordinates
-        for k, name in enumerate(("left", "right")):
-            q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
+        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table.
+
+        The capsule Pandas start from their known grasp (``ARM_GUESS``);
+        other arms from each arm's home posture (:attr:`wbc.robots.Robot.home`,
+        else mid-range), its first joint also turned toward the box, with
+        every pad x axis of ``PAD_X_CANDIDATES``: the IK solution farthest
+        from singularity and joint limits wins (score: the pads' smallest
+        Jacobian singular value times the joint-limit margin, capped at 0.3 rad).
+        """
         m = robot.mj_model
         box = m.body(robot.object_body)
         centre = m.body_pos[box.id].copy()
         half = m.geom_size[m.geom("box").id]
-        targets = {}
-        for name, side in (("left", 1.0), ("right", -1.0)):
-            z_axis = np.array([0.0, -side, 0.0])
-            x_axis = PAD_X_AXIS[name]
-            R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
-            p = centre + np.array([0.0, side * (half[1] - 5e-5), 0.0])
-            targets[name] = pin.SE3(R, p)
-        return solve_pad_poses(robot, targets, q0)
+        sides = (("left", 1.0), ("right", -1.0))
+
+        def targets(x_axes: dict[str, np.ndarray]) -> dict[str, pin.SE3]:
+            out = {}
+            for name, side in sides:
+                z_axis = np.array([0.0, -side, 0.0])
+                x_axis = x_axes[name]
+                R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+                out[name] = pin.SE3(R, centre + np.array([0.0, side * (half[1] - 5e-5), 0.0]))
+            return out
+
+        q0 = robot.neutral()
+        cm = robot.coordinates
+        if self.params["robot"] == CAPSULE_PANDA:
+            for k, name in enumerate(("left", "right")):
+                q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
+            return solve_pad_poses(robot, targets(PAD_X_AXIS), q0)
+        return best_grasp(robot, [targets(x) for x in _pad_axis_choices()], self.arms(), centre)
 
     @property
     def tank_active(self) -> bool:
@@ -644,3 +718,88 @@ def energy_audit(log: Log, params: dict[str, Any]) -> float:
     storage = log["kinetic_energy"] + log["spring_energy"]
     injected = storage - storage[0] - port_work(log)
     return float(np.max(injected) - (params["tank_initial"] - params["tank_minimum"]))
+
+
+def _pad_axis_choices() -> list[dict[str, np.ndarray]]:
+    return [{"left": a, "right": b} for a in PAD_X_CANDIDATES for b in PAD_X_CANDIDATES]
+
+
+def arm_scale(description: str, flange: str | None = None) -> float:
+    """Size of an arm relative to the capsule Panda: the summed distances
+    between consecutive joint axes' origins and the pad site at the zero
+    configuration, over the same sum for the capsule Panda (1.0 for it)."""
+    if description == CAPSULE_PANDA:
+        return 1.0
+    arm = build_setup([Arm(description, "a_", flange=flange)], box=None, table=None)
+    return chain_length(arm) / chain_length(RobotModel.from_mjcf(ASSET, object_body=None), 7)
+
+
+def chain_length(robot: RobotModel, joints: int | None = None) -> float:
+    """Summed distances [m] from joint origin to joint origin to the first pad
+    site along the first ``joints`` joints (all by default), at ``q = 0``."""
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    n = model.njoints - 1 if joints is None else joints
+    points = [data.oMi[j].translation for j in range(1, n + 1)]
+    points.append(data.oMf[robot.pads[0].frame_id].translation)
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:], strict=False)))
+
+
+def best_grasp(
+    robot: RobotModel,
+    target_sets: list[dict[str, pin.SE3]],
+    arms: list[Arm],
+    box: np.ndarray,
+) -> np.ndarray:
+    """Best IK solution over starts and pad targets (see
+    :meth:`GraspScenario.initial_configuration`).
+
+    Raises:
+        ConfigurationError: If no start reaches any target set.
+    """
+    model = robot.model
+    cm = robot.coordinates
+    names = [model.names[j] for j in range(1, model.njoints)]
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    starts = []
+    for turn in (False, True):
+        q0 = robot.neutral()
+        for arm in arms:
+            idx = [cm.joint_q_pin[i] for i, n in enumerate(names) if n.startswith(arm.prefix)]
+            home = home_posture(str(arm.description), lower[idx], upper[idx])
+            if turn:  # the box's azimuth in the base frame
+                toward = arm.base_pose.actInv(box)
+                home[0] += math.atan2(toward[1], toward[0])
+            q0[idx] = np.clip(home, lower[idx], upper[idx])
+        starts.append(q0)
+    data = model.createData()
+    best, best_score = None, -np.inf
+    for q0 in starts:
+        for targets in target_sets:
+            try:
+                q = solve_pad_poses(robot, targets, q0)
+            except ConfigurationError:
+                continue
+            qa = q[cm.joint_q_pin]
+            margin = float(
+                np.min(np.minimum(qa - lower[cm.joint_q_pin], upper[cm.joint_q_pin] - qa))
+            )
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            sv = min(
+                np.linalg.svd(
+                    pin.getFrameJacobian(model, data, p.frame_id, pin.LOCAL)[:, cm.joint_v_pin],
+                    compute_uv=False,
+                )[5]
+                for p in robot.pads
+            )
+            score = sv * min(margin, 0.3)
+            if score > best_score:
+                best, best_score = q, score
+    if best is None:
+        raise ConfigurationError(
+            f"no grasp found: the pads cannot reach the box faces at {box.round(3).tolist()} m "
+            "(box out of the arms' reach)"
+        )
+    return best
