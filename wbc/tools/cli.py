@@ -86,7 +86,27 @@ def _cmd_list(args: argparse.Namespace) -> int:
         ", ".join(available_solvers()),
         "(wbc run puts each behind the active-set shortcut unless --no-shortcut)",
     )
+    print()
+    _list_robots()
     return 0
+
+
+def _list_robots() -> None:
+    """The robots ``--set robot=NAME`` picks (box scenarios), and whether their
+    descriptions are installed."""
+    from ..exceptions import ConfigurationError
+    from ..robots import ROBOTS, example_robot_data
+
+    try:
+        example_robot_data()
+        missing = ""
+    except ConfigurationError:
+        missing = "  [needs: pip install 'wbc[robots]']"
+    print("robots (--set robot=NAME, or robot=PATH.urdf|.xml with flange=BODY):")
+    capsule = "two capsule Pandas, scenarios/assets/dual_panda.xml (default)"
+    print(f"    {'panda_capsule':<14} {capsule}")
+    for robot in ROBOTS.values():
+        print(f"    {robot.name:<14} {robot.summary}, flange {robot.flange}{missing}")
 
 
 def _output(path: str | None, suffix: str, option: str) -> Path | None:
