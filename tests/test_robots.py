@@ -200,10 +200,6 @@ def test_wbc_list_shows_the_robots(capsys: pytest.CaptureFixture[str]) -> None:
 
 # ---------------------------------------------------------------- the scenarios
 
-#: Shorter schedules than the defaults (same metrics, same bounds): lift 1 s,
-#: circle 2 s; push and twist 1 s each (the steady windows are 0.5 s).
-SHORT = {"lift": {"lift_time": 1.0, "circle_time": 2.0}, "push": {"push_time": 1.0}}
-
 
 def failing(result) -> list[str]:
     return [f"{m.name}={m.value:.4g} (bound {m.comparison} {m.bound:.4g})"
@@ -213,8 +209,10 @@ def failing(result) -> list[str]:
 @pytest.mark.parametrize("scenario", ["lift", "push"])
 @pytest.mark.parametrize("name", ARMS)
 def test_scenarios_pass_with_the_arms(scenario: str, name: str) -> None:
-    """Every metric of lift and push (MuJoCo-measured) with two of each arm."""
-    result = load_scenario(scenario)(robot=name, **SHORT[scenario]).run()
+    """Every metric of lift and push (MuJoCo-measured) with two of each arm, on
+    the default schedules (a faster circle or shorter pushes are not settled
+    enough for the tank floor and the rendered rotational stiffness)."""
+    result = load_scenario(scenario)(robot=name).run()
     assert not failing(result), failing(result)
     assert len(result.metrics) >= 12
 
@@ -229,5 +227,5 @@ def test_lift_passes_with_a_turned_and_offset_base() -> None:
             left, right = super().arms()
             return [Arm("xarm7", "left_", base=TURNED_BASE), right]
 
-    result = TurnedLift(robot="xarm7", **SHORT["lift"]).run()
+    result = TurnedLift(robot="xarm7").run()
     assert not failing(result), failing(result)
