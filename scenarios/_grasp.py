@@ -17,6 +17,7 @@ same parameters and driven by the same schedule.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -355,34 +356,36 @@ class GraspScenario(Scenario):
         geom.friction = friction
 
     def arms(self) -> list[Arm]:
-        """The two arms of a ``robot`` other than the capsule Pandas.
+        """The arms of the scene; empty for the capsule Pandas (``ASSET``).
 
-        Bases at ``y = ±s`` facing ``x``, the box at ``x = b`` between them,
-        with ``(s, b)`` the capsule Pandas' layout scaled by the arm's length
-        over the Panda's (:func:`arm_scale`).
+        For another ``robot``: two of it, bases at ``y = ±s`` facing ``x``,
+        with ``s`` the capsule Pandas' spacing scaled by the arm's size
+        (:func:`arm_scale`). Override to bring any arms, placed anywhere.
         """
         p = self.params
-        scale = arm_scale(p["robot"], p["flange"] or None)
-        spacing = BASE_SPACING * scale
+        if p["robot"] == CAPSULE_PANDA:
+            return []
+        flange = p["flange"] or None
+        spacing = BASE_SPACING * arm_scale(p["robot"], flange)
         return [
-            Arm(p["robot"], "left_", base=((0.0, spacing, 0.0), (0.0, 0.0, 0.0)),
-                flange=p["flange"] or None),
-            Arm(p["robot"], "right_", base=((0.0, -spacing, 0.0), (0.0, 0.0, 0.0)),
-                flange=p["flange"] or None),
-        ]  # fmt: skip
+            Arm(p["robot"], "left_", base=((0.0, spacing, 0.0), (0.0, 0.0, 0.0)), flange=flange),
+            Arm(p["robot"], "right_", base=((0.0, -spacing, 0.0), (0.0, 0.0, 0.0)), flange=flange),
+        ]
 
-    def box_position(self) -> np.ndarray:
-        """Initial box centre [m] for :meth:`arms`: between the bases, on the table."""
-        p = self.params
-        return np.array([BOX_X * arm_scale(p["robot"], p["flange"] or None), 0.0, 0.325])
+    def box_position(self, arms: list[Arm]) -> np.ndarray:
+        """Initial box centre [m] for ``arms``: at the capsule Pandas' ``x``
+        scaled by the arms' mean size, on the table."""
+        scale = float(np.mean([arm_scale(str(a.description), a.flange) for a in arms]))
+        return np.array([BOX_X * scale, 0.0, 0.325])
 
     def build_robot(self) -> RobotModel:
-        if self.params["robot"] == CAPSULE_PANDA:
+        self._arms = self.arms()
+        if not self._arms:
             return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
-        box = self.box_position()
+        box = self.box_position(self._arms)
         table = Table(position=(float(box[0]), float(box[1]), 0.125))
         return build_setup(
-            self.arms(), box=Box(position=tuple(box)), table=table, edit=self.edit_model
+            self._arms, box=Box(position=tuple(box)), table=table, edit=self.edit_model
         )
 
     def edit_simulation(self, robot: RobotModel) -> None:
@@ -428,11 +431,14 @@ class GraspScenario(Scenario):
 
         q0 = robot.neutral()
         cm = robot.coordinates
-        if self.params["robot"] == CAPSULE_PANDA:
+        arms = getattr(self, "_arms", None)
+        if arms is None:
+            arms = self._arms = self.arms()
+        if not arms:
             for k, name in enumerate(("left", "right")):
                 q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
             return solve_pad_poses(robot, targets(PAD_X_AXIS), q0)
-        return best_grasp(robot, [targets(x) for x in _pad_axis_choices()], self.arms(), centre)
+        return best_grasp(robot, [targets(x) for x in _pad_axis_choices()], arms, centre)
 
     @property
     def tank_active(self) -> bool:
@@ -471,7 +477,16 @@ class GraspScenario(Scenario):
                 NormalForceLimits(1.0),
                 TorqueLimits(),
                 *([JointLimits()] if p["joint_limits"] else []),
-                *([CollisionAvoidance(COLLISION_PAIRS)] if p["collision_avoidance"] else []),
+                *(
+                    [
+                        CollisionAvoidance(
+                            arm_collision_pairs(robot, getattr(self, "_arms", []))
+                            or COLLISION_PAIRS
+                        )
+                    ]
+                    if p["collision_avoidance"]
+                    else []
+                ),
                 self.tank,
             ],
             solver=solver,
@@ -724,6 +739,7 @@ def _pad_axis_choices() -> list[dict[str, np.ndarray]]:
     return [{"left": a, "right": b} for a in PAD_X_CANDIDATES for b in PAD_X_CANDIDATES]
 
 
+@functools.lru_cache(maxsize=32)
 def arm_scale(description: str, flange: str | None = None) -> float:
     """Size of an arm relative to the capsule Panda: the summed distances
     between consecutive joint axes' origins and the pad site at the zero
@@ -803,3 +819,31 @@ def best_grasp(
             "(box out of the arms' reach)"
         )
     return best
+
+
+def arm_collision_pairs(robot: RobotModel, arms: list[Arm]) -> list[tuple[str, str]]:
+    """``COLLISION_PAIRS`` for assembled arms (empty without): the bodies of each
+    arm's last three joints (those with geoms) and its pad bodies against the
+    other arms'. Not against the table: a wrist of an arm that is not a Panda
+    may start within the dampers' range of it where the box rests."""
+    m = robot.mj_model
+    per_arm = []
+    for arm in arms:
+        joints = [j for j in range(m.njnt) if m.joint(j).name.startswith(arm.prefix)]
+        bodies = [m.body(m.jnt_bodyid[j]).name for j in joints[-3:]]
+        bodies = [b for b in bodies if m.body_geomnum[m.body(b).id] > 0]
+        root = m.body_rootid[m.jnt_bodyid[joints[0]]]
+        pads = [
+            f"{p.name}_pad_body"
+            for p in robot.pads
+            if m.body_rootid[m.body(f"{p.name}_pad_body").id] == root
+        ]
+        per_arm.append((bodies, pads))
+    pairs = [
+        (a, b)
+        for i, (links_i, pads_i) in enumerate(per_arm)
+        for links_j, pads_j in per_arm[i + 1 :]
+        for a in links_i + pads_i
+        for b in links_j + pads_j
+    ]
+    return pairs
