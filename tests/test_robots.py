@@ -6,6 +6,7 @@ number judged comes from MuJoCo (poses, forces, the scenario metrics).
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import mujoco
@@ -28,6 +29,7 @@ except ConfigurationError:  # a data-only package: nothing to import
     pytest.skip("needs the example-robot-data package", allow_module_level=True)
 
 ASSETS = Path(__file__).resolve().parents[1] / "scenarios" / "assets"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 #: The arms judged here besides the capsule Panda (6 and 7 DoF, three makers).
 ARMS = ("ur5", "xarm7", "panda")
 #: A base turned and lifted off the floor: yaw 90° and 0.2 rad of roll, 5 cm up.
@@ -217,15 +219,15 @@ def test_scenarios_pass_with_the_arms(scenario: str, name: str) -> None:
     assert len(result.metrics) >= 12
 
 
-def test_lift_passes_with_a_turned_and_offset_base() -> None:
-    """The left arm turned (yaw 90°, roll 0.2 rad) and lifted 5 cm, the right
-    as usual: the grasp search and every lift metric adapt."""
-    base = load_scenario("lift")
-
-    class TurnedLift(base):  # type: ignore[misc, valid-type]
-        def arms(self) -> list[Arm]:
-            left, right = super().arms()
-            return [Arm("xarm7", "left_", base=TURNED_BASE), right]
-
-    result = TurnedLift(robot="xarm7").run()
+def test_own_robot_example_lifts_with_a_turned_and_offset_base() -> None:
+    """``examples/own_robot.py`` (the README's section): a UR5 by name beside an
+    xArm7 from its URDF file, whose base is turned (yaw 90°, roll −0.2 rad) and
+    offset (5 cm up and forward); every lift metric passes."""
+    spec = importlib.util.spec_from_file_location("own_robot", EXAMPLES / "own_robot.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    arms = module.MixedLift().arms()
+    assert str(arms[1].description).endswith(".urdf") and arms[1].base_pose.translation[2] > 0
+    result = module.MixedLift().run()
     assert not failing(result), failing(result)
