@@ -4,7 +4,7 @@ Two arms hold a box between their pads: by default the capsule Pandas of
 ``assets/dual_panda.xml``; with the parameter ``robot`` two copies of a
 robot of :mod:`wbc.robots` (``ur5``, ``xarm7``, ``panda``, ...) or of a
 URDF/MJCF file, assembled by :func:`wbc.setup.build_setup` with the bases
-spaced for the arm's size (:meth:`GraspScenario.arms`; override it to place
+spaced for the arm's reach (:meth:`GraspScenario.arms`; override it to place
 the arms anywhere).
 The controller is the QP stack of ``wbc``: object impedance, squeeze
 regulation, null-space posture and regularisation; contact wrench cones,
@@ -82,7 +82,7 @@ CONTROLLERS = ("qp", "constrained_osc", "decentralized_impedance")
 CAPSULE_PANDA = "panda_capsule"
 
 #: Where the capsule Pandas stand (``ASSET``): bases at ``y = ±0.42`` m, the box
-#: centre at ``x = 0.5`` m; other arms get this layout scaled by their size.
+#: centre at ``x = 0.5`` m; other arms get this layout scaled by their reach.
 BASE_SPACING, BOX_X = 0.42, 0.5
 
 #: Pad x axes (world) the grasp IK tries for arms without a known grasp; the
@@ -359,7 +359,7 @@ class GraspScenario(Scenario):
         """The arms of the scene; empty for the capsule Pandas (``ASSET``).
 
         For another ``robot``: two of it, bases at ``y = ±s`` facing ``x``,
-        with ``s`` the capsule Pandas' spacing scaled by the arm's size
+        with ``s`` the capsule Pandas' spacing scaled by the arm's reach
         (:func:`arm_scale`). Override to bring any arms, placed anywhere.
         """
         p = self.params
@@ -374,7 +374,7 @@ class GraspScenario(Scenario):
 
     def box_position(self, arms: list[Arm]) -> np.ndarray:
         """Initial box centre [m] for ``arms``: at the capsule Pandas' ``x``
-        scaled by the arms' mean size, on the table."""
+        scaled by the arms' mean reach, on the table."""
         scale = float(np.mean([arm_scale(str(a.description), a.flange) for a in arms]))
         return np.array([BOX_X * scale, 0.0, 0.325])
 
@@ -741,25 +741,30 @@ def _pad_axis_choices() -> list[dict[str, np.ndarray]]:
 
 @functools.lru_cache(maxsize=32)
 def arm_scale(description: str, flange: str | None = None) -> float:
-    """Size of an arm relative to the capsule Panda: the summed distances
-    between consecutive joint axes' origins and the pad site at the zero
-    configuration, over the same sum for the capsule Panda (1.0 for it)."""
+    """Reach of an arm over the capsule Panda's (:func:`arm_reach`; 1.0 for it)."""
     if description == CAPSULE_PANDA:
         return 1.0
     arm = build_setup([Arm(description, "a_", flange=flange)], box=None, table=None)
-    return chain_length(arm) / chain_length(RobotModel.from_mjcf(ASSET, object_body=None), 7)
+    return arm_reach(arm) / arm_reach(RobotModel.from_mjcf(ASSET, pads=("left",), object_body=None))
 
 
-def chain_length(robot: RobotModel, joints: int | None = None) -> float:
-    """Summed distances [m] from joint origin to joint origin to the first pad
-    site along the first ``joints`` joints (all by default), at ``q = 0``."""
+def arm_reach(robot: RobotModel, samples: int = 2000) -> float:
+    """Reach [m] of the first arm: the largest distance from its first joint's
+    origin to its first pad's site over ``samples`` configurations drawn
+    uniformly in the joint limits (within ±π; seed 0, so repeatable)."""
     model = robot.model
     data = model.createData()
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
-    n = model.njoints - 1 if joints is None else joints
-    points = [data.oMi[j].translation for j in range(1, n + 1)]
-    points.append(data.oMf[robot.pads[0].frame_id].translation)
-    return float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:], strict=False)))
+    rng = np.random.default_rng(0)
+    lower = np.maximum(model.lowerPositionLimit, -np.pi)
+    upper = np.minimum(model.upperPositionLimit, np.pi)
+    pad = robot.pads[0].frame_id
+    reach = 0.0
+    for _ in range(samples):
+        pin.framesForwardKinematics(model, data, rng.uniform(lower, upper))
+        reach = max(
+            reach, float(np.linalg.norm(data.oMf[pad].translation - data.oMi[1].translation))
+        )
+    return reach
 
 
 def best_grasp(
