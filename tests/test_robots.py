@@ -19,7 +19,7 @@ from wbc.exceptions import ConfigurationError
 from wbc.model import RobotModel
 from wbc.robots import ROBOTS, example_robot_data
 from wbc.scenario import load_scenario
-from wbc.setup import Arm, PadMount, build_setup
+from wbc.setup import Arm, Box, PadMount, Table, build_setup
 from wbc.tools.cli import main
 from wbc.world import MujocoWorld
 
@@ -182,6 +182,10 @@ def test_bad_arm_values_raise() -> None:
         Arm("ur5", "a_", base=((0, 0), (0, 0, 0)))
     with pytest.raises(ConfigurationError, match="half_length=0.0 must be in"):
         PadMount("p", half_length=0.0)
+    with pytest.raises(ConfigurationError, match="box mass=0.0 kg must be > 0"):
+        Box(mass=0.0)
+    with pytest.raises(ConfigurationError, match=r"table half_size=\(0.2, 0.3, -1.0\) must be"):
+        Table(half_size=(0.2, 0.3, -1.0))
     with pytest.raises(ConfigurationError, match="prefixes .* must be distinct"):
         build_setup([Arm("ur5", "a_"), Arm("ur5", "a_")])
 

@@ -153,6 +153,9 @@ class Table:
     position: tuple[float, float, float] = (0.5, 0.0, 0.125)
     half_size: tuple[float, float, float] = (0.2, 0.3, 0.125)
 
+    def __post_init__(self) -> None:
+        _check_box("table", self.position, self.half_size)
+
     @property
     def top(self) -> float:
         """Height of the table top [m]."""
@@ -174,6 +177,23 @@ class Box:
     half_size: tuple[float, float, float] = (0.075, 0.1, 0.075)
     mass: float = 1.0
     friction: float = 0.8
+
+    def __post_init__(self) -> None:
+        _check_box("box", self.position, self.half_size)
+        if not (np.isfinite(self.mass) and self.mass > 0.0):
+            raise ConfigurationError(f"box mass={self.mass!r} kg must be > 0")
+        if not (np.isfinite(self.friction) and self.friction > 0.0):
+            raise ConfigurationError(f"box friction={self.friction!r} must be > 0")
+
+
+def _check_box(what: str, position: Sequence[float], half_size: Sequence[float]) -> None:
+    p, h = np.asarray(position, dtype=float), np.asarray(half_size, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ConfigurationError(
+            f"{what} position={tuple(position)!r} must be 3 finite numbers [m]"
+        )
+    if h.shape != (3,) or not np.all((h > 0.0) & np.isfinite(h)):
+        raise ConfigurationError(f"{what} half_size={tuple(half_size)!r} must be 3 numbers > 0 [m]")
 
 
 # ---------------------------------------------------------------- descriptions
@@ -254,7 +274,7 @@ def _load_description(path: Path, package_dirs: Sequence[Path]) -> tuple[mujoco.
             # a link without <inertial> weighs nothing (as in Pinocchio's URDF
             # parser), not what its collision meshes would
             for body in spec.bodies:
-                if body is not spec.worldbody and not body.explicitinertial:
+                if body.name != "world" and not body.explicitinertial:
                     body.explicitinertial = True
                     body.mass = 0.0
                     body.inertia = np.zeros(3)
@@ -273,7 +293,7 @@ def _load_description(path: Path, package_dirs: Sequence[Path]) -> tuple[mujoco.
 def _root_of(spec: mujoco.MjSpec, flange: mujoco.MjsBody) -> mujoco.MjsBody:
     """Top-level body of the tree that holds ``flange``."""
     body = flange
-    while body.parent is not spec.worldbody and body.parent.name != "world":
+    while body.parent.name != "world":  # MuJoCo's world body (a URDF "world" link too)
         body = body.parent
     return body
 
@@ -288,6 +308,10 @@ def _strip_below(spec: mujoco.MjSpec, flange: mujoco.MjsBody) -> None:
 
 
 def _scene(table: Table | None, box: Box | None) -> mujoco.MjSpec:
+    """The world of ``scenarios/assets/dual_panda.xml`` without its arms: 1 ms
+    step, implicit-fast integrator, elliptic cones with 10 no-slip iterations
+    (a held box does not creep, DESIGN §7), floor, light, the ``front``
+    camera, the table and the box (condim 4, 5 ms contact time constant)."""
     spec = mujoco.MjSpec()
     spec.modelname = "wbc_setup"
     spec.compiler.degree = False
@@ -372,7 +396,7 @@ def _add_pad(spec: mujoco.MjSpec, flange: mujoco.MjsBody, pad: PadMount) -> None
         ),
         explicitinertial=True,
     )
-    body.add_geom(
+    body.add_geom(  # the pad class of dual_panda.xml
         name=f"{pad.name}_pad",
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=half,
