@@ -128,6 +128,40 @@ def test_mjcf_and_urdf_arms_mix() -> None:
     np.testing.assert_array_equal(robot.torque_limit[7:], [150.0] * 3 + [28.0] * 3)
 
 
+def test_three_arms_four_pads_feel_their_weight() -> None:
+    """Three arms of three makers, one with two pads side by side. Holding the
+    arms still with Pinocchio's gravity torques (box and table away), MuJoCo
+    accelerates nothing and each pad's F/T sensor reads the pad's own weight,
+    ``m g`` along world ``-z`` expressed in the pad frame."""
+    small = {"half_length": 0.02, "half_width": 0.02, "mass": 0.05}
+    arms = [
+        Arm("ur5", "a_", base=((0.0, 0.6, 0.0), (0.0, 0.0, 0.0))),
+        Arm("xarm7", "b_", base=((0.0, -0.6, 0.0), (0.0, 0.0, 0.0))),
+        Arm("panda", "c_", base=((0.8, 0.0, 0.0), (0.0, 0.0, np.pi)),
+            pads=[PadMount("c_one", position=(0.03, 0, 0.1), **small),
+                  PadMount("c_two", position=(-0.03, 0, 0.1), **small)]),
+    ]  # fmt: skip
+    robot = build_setup(arms, box=None, table=None)
+    assert [p.name for p in robot.pads] == ["a", "b", "c_one", "c_two"]
+    world = MujocoWorld(robot)
+    q = robot.neutral()
+    q[robot.actuated_q] = np.clip(0.3, robot.model.lowerPositionLimit[robot.actuated_q],
+                                  robot.model.upperPositionLimit[robot.actuated_q])  # fmt: skip
+    world.reset(q)
+    g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
+    world.write(g[robot.actuated_v])
+    mujoco.mj_forward(world.model, world.data)
+    assert np.abs(world.data.qacc).max() < 1e-9
+    wrenches = world.read().wrenches
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    for pad, wrench in zip(robot.pads, wrenches, strict=True):
+        mass = world.model.body_mass[world.model.body(f"{pad.name}_pad_body").id]
+        weight_in_pad = data.oMf[pad.frame_id].rotation.T @ np.array([0.0, 0.0, -9.81 * mass])
+        # the sensor reads the force from the flange on the pad: minus its weight
+        np.testing.assert_allclose(-wrench[:3], weight_in_pad, atol=1e-9)
+
+
 def test_gear_order_and_asymmetric_ctrlrange() -> None:
     """Motors in reverse order, one with gear 2 and ctrlrange (-30, 75): its
     limit is 2·30 N·m, and the torque MuJoCo applies to each joint is the one
