@@ -167,11 +167,17 @@ class RobotModel:
         if object_body is not None:
             cls._add_free_object(model, mj_model, object_body)
         robot = cls(mj_model, model, pad_names=pads, object_body=object_body)
-        robot._check_agreement()
+        robot._check_agreement(hint="the scene has a body or joint wbc cannot read")
         return robot
 
-    def _check_agreement(self, tol: float = 1e-8) -> None:
-        """Raise if MuJoCo's and Pinocchio's mass matrices differ at ``qpos0``."""
+    def _check_agreement(
+        self,
+        tol: float = 1e-8,
+        hint: str = "the robot tree must be the first top-level body and must not be "
+        "changed by `edit`",
+    ) -> None:
+        """Raise if MuJoCo's and Pinocchio's mass matrices differ at ``qpos0``
+        (``hint``: what the builder requires, for the message)."""
         data = mujoco.MjData(self.mj_model)
         mujoco.mj_forward(self.mj_model, data)
         M_mj = np.zeros((self.mj_model.nv, self.mj_model.nv))
@@ -183,8 +189,7 @@ class RobotModel:
         err = float(np.abs(T.T @ M_mj @ T - M).max())
         if err > tol * max(1.0, float(np.abs(M).max())):
             raise ConfigurationError(
-                f"MuJoCo and Pinocchio mass matrices differ by {err:.3g}: the robot tree "
-                "must be the first top-level body and must not be changed by `edit`"
+                f"MuJoCo and Pinocchio mass matrices differ by {err:.3g}: {hint}"
             )
 
     @staticmethod
