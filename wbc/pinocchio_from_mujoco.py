@@ -97,7 +97,7 @@ def pinocchio_from_mujoco(m: mujoco.MjModel, *, exclude: Collection[str] = ()) -
         name = m.body(b).name
         if m.body_gravcomp[b] != 0:
             raise ConfigurationError(
-                f"body {name!r} has gravcomp={m.body_gravcomp[b]!r}; only 0 is supported"
+                f"body {name!r} has gravcomp={float(m.body_gravcomp[b])!r}; only 0 is supported"
             )
         T = in_joint[parent] * pin.SE3(_rotation(m.body_quat[b]), m.body_pos[b].copy())
         joint = joint_of[parent]
