@@ -132,16 +132,17 @@ def resolve(arm: Arm) -> tuple[Path, str, tuple[PadMount, ...]]:
     text = str(arm.description)
     registered = ROBOTS.get(text)
     if registered is not None:
-        path, flange, offset = robot_path(text), registered.flange, registered.pad_offset
+        path, offset = robot_path(text), registered.pad_offset
+        flange = arm.flange or registered.flange
     else:
-        path, flange, offset = Path(text), arm.flange, 0.05
+        path, offset = Path(text), 0.05
         if not path.is_file():
             raise ConfigurationError(
                 f"robot {text!r} is neither a file nor a registered robot {sorted(ROBOTS)}"
             )
-        if flange is None:
+        if arm.flange is None:
             raise ConfigurationError(f"arm {text!r}: give the flange body (Arm(flange=...))")
-    flange = arm.flange or flange
+        flange = arm.flange
     if arm.pads is not None:
         pads = tuple(arm.pads)
     else:
