@@ -225,9 +225,8 @@ def test_bad_arm_values_raise() -> None:
 
 
 def test_unknown_robot_parameter_is_one_line() -> None:
-    lift = load_scenario("lift")(robot="kuka")
     with pytest.raises(ConfigurationError, match="'kuka' is neither a file") as info:
-        lift.build_robot()
+        load_scenario("lift")(robot="kuka").build_robot()  # refused when built, at the latest
     assert "\n" not in str(info.value)
 
 
