@@ -1,6 +1,11 @@
 """Shared setup, logging and metrics of the dual-arm box scenarios.
 
-Two Panda-like arms hold a box between their pads (``assets/dual_panda.xml``).
+Two arms hold a box between their pads: by default the capsule Pandas of
+``assets/dual_panda.xml``; with the parameter ``robot`` two copies of a
+robot of :mod:`wbc.robots` (``ur5``, ``xarm7``, ``panda``, ...) or of a
+URDF/MJCF file, assembled by :func:`wbc.setup.build_setup` with the bases
+spaced for the arm's reach (:meth:`GraspScenario.arms`; override it to place
+the arms anywhere).
 The controller is the QP stack of ``wbc``: object impedance, squeeze
 regulation, null-space posture and regularisation; contact wrench cones,
 minimum normal force, torque limits and an energy tank. With the parameter
@@ -12,6 +17,8 @@ same parameters and driven by the same schedule.
 
 from __future__ import annotations
 
+import functools
+import math
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +26,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from _requests import Plan, check_request
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
 from wbc.constraints import (
     CollisionAvoidance,
@@ -31,14 +39,16 @@ from wbc.constraints import (
 from wbc.controller import Controller, QPController
 from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
-from wbc.grasp import minimum_squeeze
+from wbc.formulation import Formulation
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
+from wbc.robots import ROBOTS, home_posture
 from wbc.scenario import Parameter, Scenario
 from wbc.sensing import SensorModel
+from wbc.setup import Arm, Box, Table, build_setup
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
@@ -69,7 +79,31 @@ COLLISION_PAIRS = [
 #: the constrained operational-space law and the decentralized per-arm impedance.
 CONTROLLERS = ("qp", "constrained_osc", "decentralized_impedance")
 
+#: The default robot: the hand-written MJCF of two capsule Pandas (``ASSET``).
+CAPSULE_PANDA = "panda_capsule"
+
+#: Where the capsule Pandas stand (``ASSET``): bases at ``y = ±0.42`` m, the box
+#: centre at ``x = 0.5`` m; other arms get this layout scaled by their reach.
+BASE_SPACING, BOX_X = 0.42, 0.5
+
+#: Pad x axes (world) the grasp IK tries for arms without a known grasp; the
+#: pad z axis faces the box, its rotation about it is free.
+PAD_X_CANDIDATES = (
+    np.array([0.0, 0.0, -1.0]),
+    np.array([1.0, 0.0, 0.0]),
+    np.array([0.0, 0.0, 1.0]),
+    np.array([-1.0, 0.0, 0.0]),
+)
+
 COMMON_PARAMETERS = (
+    Parameter(
+        "robot",
+        CAPSULE_PANDA,
+        "-",
+        f"the two arms: {CAPSULE_PANDA} (assets/dual_panda.xml), a robot of `wbc list` "
+        f"({', '.join(ROBOTS)}; needs example-robot-data) or a URDF/MJCF file (set flange)",
+    ),
+    Parameter("flange", "", "-", "flange body of a robot file (robot=PATH); named robots know it"),
     Parameter("object_mass", 1.0, "kg", "mass of the box", minimum=0.01, maximum=20.0),
     Parameter(
         "object_friction",
@@ -88,7 +122,14 @@ COMMON_PARAMETERS = (
         maximum=0.16,
     ),
     Parameter(
-        "squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0, maximum=200.0
+        "squeeze",
+        30.0,
+        "N",
+        "squeeze setpoint (mean pad normal force); auto: from the mass, the friction and the "
+        "planned accelerations (scenarios/_requests.py)",
+        minimum=0.0,
+        maximum=200.0,
+        keywords=("auto",),
     ),
     Parameter(
         "stiffness_translational",
@@ -121,6 +162,15 @@ COMMON_PARAMETERS = (
         "control rate (a divisor of the 1 kHz simulation)",
         minimum=10.0,
         maximum=1000.0,
+    ),
+    Parameter(
+        "contact_stiffness",
+        0.0,
+        "1/s²",
+        "Baumgarte gain K_p of the no-slip rows on the pad drift since the grasp "
+        "(0: damping only, wbc.formulation.Formulation)",
+        minimum=0.0,
+        maximum=1e4,
     ),
     Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
     Parameter(
@@ -220,6 +270,13 @@ COMMON_PARAMETERS = (
         minimum=0.0,
         maximum=0.01,
     ),
+    Parameter(
+        "preflight",
+        True,
+        "-",
+        "refuse a request the plan shows infeasible before the run (squeeze, torques, reach; "
+        "scenarios/_requests.py); off: run it anyway, as a fault",
+    ),
     Parameter("monitor", True, "-", "grasp monitor on: events while running (wbc.monitor)"),
     Parameter(
         "monitor_ft",
@@ -276,6 +333,7 @@ class GraspScenario(Scenario):
         "wrench_measured": "N, N·m (contact frame)",
         "wrench_qp": "N, N·m (contact frame)",
         "pad_offset": "m",
+        "pad_rotation_offset": "-",
         "squeeze_setpoint": "N",
         "tank": "J",
         "spring_energy": "J",
@@ -286,17 +344,10 @@ class GraspScenario(Scenario):
     hold_start: float = 0.5
 
     def check(self) -> None:
+        """The parameters together, then the request: squeeze, torques and reach
+        along :meth:`planned_motion` (:func:`_requests.check_request`, which
+        resolves ``squeeze=auto``)."""
         p = self.params
-        mu_tilde = inner_friction_coefficient(
-            p["object_friction"], n_facets=4, safety=p["friction_safety"]
-        )
-        s_min = minimum_squeeze(p["object_mass"], mu_tilde)
-        if p["squeeze"] < s_min:
-            raise ConfigurationError(
-                f"squeeze = {p['squeeze']:.3g} N cannot hold the box: with mass "
-                f"{p['object_mass']:.3g} kg and inner friction {mu_tilde:.3g} it needs at least "
-                f"{s_min:.3g} N per pad"
-            )
         if p["tank_minimum"] >= p["tank_initial"]:
             raise ConfigurationError(
                 f"tank_minimum = {p['tank_minimum']!r} J must be below tank_initial = "
@@ -307,6 +358,21 @@ class GraspScenario(Scenario):
             raise ConfigurationError(
                 f"control_rate = {p['control_rate']!r} Hz must divide the 1000 Hz simulation rate"
             )
+        self.request = check_request(self)
+
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """Samples of the box's planned motion from ``T_world_object``, for the
+        pre-run checks; here: held still for the run. Subclasses that move it
+        sample their schedule."""
+        return Plan.hold(T_world_object, float(self.default_duration))
+
+    def request_text(self) -> str:
+        """The parameters that set the planned motion, for a refusal's message."""
+        return "the grasp"
+
+    def notes(self) -> list[str]:
+        """The run header's lines: the squeeze and what the plan needs."""
+        return [self.request.line()]
 
     # ------------------------------------------------------------ building
 
@@ -322,8 +388,38 @@ class GraspScenario(Scenario):
         friction[0] = p["object_friction"]
         geom.friction = friction
 
+    def arms(self) -> list[Arm]:
+        """The arms of the scene; empty for the capsule Pandas (``ASSET``).
+
+        For another ``robot``: two of it, bases at ``y = ±s`` facing ``x``,
+        with ``s`` the capsule Pandas' spacing scaled by the arm's reach
+        (:func:`arm_scale`). Override to bring any arms, placed anywhere.
+        """
+        p = self.params
+        if p["robot"] == CAPSULE_PANDA:
+            return []
+        flange = p["flange"] or None
+        spacing = BASE_SPACING * arm_scale(p["robot"], flange)
+        return [
+            Arm(p["robot"], "left_", base=((0.0, spacing, 0.0), (0.0, 0.0, 0.0)), flange=flange),
+            Arm(p["robot"], "right_", base=((0.0, -spacing, 0.0), (0.0, 0.0, 0.0)), flange=flange),
+        ]
+
+    def box_position(self, arms: list[Arm]) -> np.ndarray:
+        """Initial box centre [m] for ``arms``: at the capsule Pandas' ``x``
+        scaled by the arms' mean reach, on the table."""
+        scale = float(np.mean([arm_scale(str(a.description), a.flange) for a in arms]))
+        return np.array([BOX_X * scale, 0.0, 0.325])
+
     def build_robot(self) -> RobotModel:
-        return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
+        self._arms = self.arms()
+        if not self._arms:
+            return RobotModel.from_mjcf(ASSET, edit=self.edit_model)
+        box = self.box_position(self._arms)
+        table = Table(position=(float(box[0]), float(box[1]), 0.125))
+        return build_setup(
+            self._arms, box=Box(position=tuple(box)), table=table, edit=self.edit_model
+        )
 
     def edit_simulation(self, robot: RobotModel) -> None:
         """Apply the simulation-only parameters to the MuJoCo model, after the
@@ -342,23 +438,40 @@ class GraspScenario(Scenario):
             m.actuator_ctrlrange[robot.actuator_ids] *= scale
 
     def initial_configuration(self, robot: RobotModel) -> np.ndarray:
-        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table."""
-        q0 = robot.neutral()
-        cm = robot.coordinates
-        for k, name in enumerate(("left", "right")):
-            q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
+        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table.
+
+        The capsule Pandas start from their known grasp (``ARM_GUESS``);
+        other arms from each arm's home posture (:attr:`wbc.robots.Robot.home`,
+        else mid-range), its first joint also turned toward the box, with
+        every pad x axis of ``PAD_X_CANDIDATES``: the IK solution farthest
+        from singularity and joint limits wins (score: the pads' smallest
+        Jacobian singular value times the joint-limit margin, capped at 0.3 rad).
+        """
         m = robot.mj_model
         box = m.body(robot.object_body)
         centre = m.body_pos[box.id].copy()
         half = m.geom_size[m.geom("box").id]
-        targets = {}
-        for name, side in (("left", 1.0), ("right", -1.0)):
-            z_axis = np.array([0.0, -side, 0.0])
-            x_axis = PAD_X_AXIS[name]
-            R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
-            p = centre + np.array([0.0, side * (half[1] - 5e-5), 0.0])
-            targets[name] = pin.SE3(R, p)
-        return solve_pad_poses(robot, targets, q0)
+        sides = (("left", 1.0), ("right", -1.0))
+
+        def targets(x_axes: dict[str, np.ndarray]) -> dict[str, pin.SE3]:
+            out = {}
+            for name, side in sides:
+                z_axis = np.array([0.0, -side, 0.0])
+                x_axis = x_axes[name]
+                R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+                out[name] = pin.SE3(R, centre + np.array([0.0, side * (half[1] - 5e-5), 0.0]))
+            return out
+
+        q0 = robot.neutral()
+        cm = robot.coordinates
+        arms = getattr(self, "_arms", None)
+        if arms is None:
+            arms = self._arms = self.arms()
+        if not arms:
+            for k, name in enumerate(("left", "right")):
+                q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
+            return solve_pad_poses(robot, targets(PAD_X_AXIS), q0)
+        return best_grasp(robot, [targets(x) for x in _pad_axis_choices()], arms, centre)
 
     @property
     def tank_active(self) -> bool:
@@ -397,12 +510,22 @@ class GraspScenario(Scenario):
                 NormalForceLimits(1.0),
                 TorqueLimits(),
                 *([JointLimits()] if p["joint_limits"] else []),
-                *([CollisionAvoidance(COLLISION_PAIRS)] if p["collision_avoidance"] else []),
+                *(
+                    [
+                        CollisionAvoidance(
+                            arm_collision_pairs(robot, getattr(self, "_arms", []))
+                            or COLLISION_PAIRS
+                        )
+                    ]
+                    if p["collision_avoidance"]
+                    else []
+                ),
                 self.tank,
             ],
             solver=solver,
             dt=1.0 / p["control_rate"],
             deadline=p["deadline"] or None,  # 0: the control period
+            formulation=Formulation(contact_stiffness=p["contact_stiffness"]),
         )
 
     def build_baseline(self, robot: RobotModel) -> Controller:
@@ -507,11 +630,13 @@ class GraspScenario(Scenario):
         position: np.ndarray,
         velocity: np.ndarray | None = None,
         acceleration: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
     ) -> None:
-        """Ask the object impedance for the box at ``position`` [m] in its initial
-        orientation, with twist ``velocity`` and its derivative ``acceleration``
-        ``(6,)`` (world frame); the log records what was asked."""
-        R = self._initial_rotation
+        """Ask the object impedance for the box at ``position`` [m] in ``rotation``
+        ``(3, 3)`` (default: its initial orientation), with twist ``velocity`` and
+        its derivative ``acceleration`` ``(6,)`` (world frame); the log records
+        what was asked."""
+        R = self._initial_rotation if rotation is None else rotation
         self._reference = (position, R)
         self.impedance.set_target(pin.SE3(R, position), velocity, acceleration)
 
@@ -542,6 +667,9 @@ class GraspScenario(Scenario):
             # origin of each contact frame in its pad's frame: x, y the tangential
             # slip of the pad on the box since the grasp, z its normal offset [m]
             pad_offset=world.pad_offsets(state),
+            # orientation of each contact frame in its pad's frame, R_padᵀ R_C:
+            # the identity at the grasp, then the pad's rotation on the box
+            pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
@@ -556,7 +684,9 @@ class GraspScenario(Scenario):
             ``cone_margin`` ``(N, k)`` [-] of each pad's measured wrench in its
             contact wrench cone (true friction, full pad); ``squeeze`` ``(N,)``
             [N], the mean pad normal force; ``slip`` ``(N, k)`` [m], each pad's
-            tangential displacement on the box since the grasp.
+            tangential displacement on the box since the grasp;
+            ``rotation_slip`` ``(N, k)`` [rad], the angle by which each pad
+            turned on the box since the grasp (:func:`rotation_angles`).
         """
         wrenches = log["wrench_measured"]
         n, k = wrenches.shape[:2]
@@ -565,6 +695,7 @@ class GraspScenario(Scenario):
             "cone_margin": self._cone_margins(wrenches.reshape(n * k, 6)).reshape(n, k),
             "squeeze": wrenches[:, :, 2].mean(axis=1),
             "slip": np.hypot(offset[:, :, 0], offset[:, :, 1]),
+            "rotation_slip": rotation_angles(log["pad_rotation_offset"]),
         }
 
     def derived(self, log: Log) -> dict[str, tuple[np.ndarray, str]]:
@@ -574,6 +705,7 @@ class GraspScenario(Scenario):
             "cone_margin": (measured["cone_margin"], "-"),
             "squeeze_measured": (measured["squeeze"], "N"),
             "slip": (measured["slip"], "m"),
+            "rotation_slip": (measured["rotation_slip"], "rad"),
             "tank_floor": (np.full(log.n, self.params["tank_minimum"]), "J"),
         }
 
@@ -592,6 +724,15 @@ class GraspScenario(Scenario):
                 1.0,
                 "mm",
                 "largest tangential hand-box displacement since grasp (MuJoCo poses)",
+            ),
+            at_most(
+                "rotation_slip_max",
+                1e3 * masked_max(measured["rotation_slip"].max(axis=1), hold),
+                5.0,
+                "mrad",
+                "largest hand-box rotation since grasp, any axis, while holding (MuJoCo "
+                "poses): what the pads turned on the box and kept; their rocking while the "
+                "box still rests on the table and the squeeze ramps up is not counted",
             ),
             at_least(
                 "cone_margin_min",
@@ -629,6 +770,35 @@ class GraspScenario(Scenario):
         ]
 
 
+def relative_rotations(world: MujocoWorld, state: State) -> np.ndarray:
+    """``R_padᵀ R_C`` of each grasp contact ``(k, 3, 3)``, from MuJoCo's poses.
+
+    ``R_C = R_o R_oc`` is the contact frame, fixed to the box, that
+    coincided with the pad site at the grasp (:meth:`State.set_grasp`).
+    """
+    R_pad, _ = world.pad_frames(state)
+    R_contact, _ = world.contact_frames(state)
+    return np.matmul(R_pad.transpose(0, 2, 1), R_contact)
+
+
+def rotation_angles(R: np.ndarray) -> np.ndarray:
+    r"""Angle [rad] of each rotation matrix in ``R`` ``(..., 3, 3)``, shape ``(...)``.
+
+    .. math:: θ = \operatorname{atan2}\big(\tfrac12 \|\operatorname{vee}(R − R^T)\|,
+        \tfrac12 (\operatorname{tr} R − 1)\big),
+
+    accurate to round-off also near 0, where ``arccos`` of the trace alone
+    loses half the digits (``sin θ`` and ``cos θ`` of the axis-angle form).
+    """
+    sine = 0.5 * np.sqrt(
+        (R[..., 2, 1] - R[..., 1, 2]) ** 2
+        + (R[..., 0, 2] - R[..., 2, 0]) ** 2
+        + (R[..., 1, 0] - R[..., 0, 1]) ** 2
+    )
+    cosine = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    return np.arctan2(sine, cosine)
+
+
 def port_work(log: Log) -> np.ndarray:
     """Cumulative work [J] of the external wrench on the box, from MuJoCo poses."""
     ext = log["external"]
@@ -644,3 +814,122 @@ def energy_audit(log: Log, params: dict[str, Any]) -> float:
     storage = log["kinetic_energy"] + log["spring_energy"]
     injected = storage - storage[0] - port_work(log)
     return float(np.max(injected) - (params["tank_initial"] - params["tank_minimum"]))
+
+
+def _pad_axis_choices() -> list[dict[str, np.ndarray]]:
+    return [{"left": a, "right": b} for a in PAD_X_CANDIDATES for b in PAD_X_CANDIDATES]
+
+
+@functools.lru_cache(maxsize=32)
+def arm_scale(description: str, flange: str | None = None) -> float:
+    """Reach of an arm over the capsule Panda's (:func:`arm_reach`; 1.0 for it)."""
+    if description == CAPSULE_PANDA:
+        return 1.0
+    arm = build_setup([Arm(description, "a_", flange=flange)], box=None, table=None)
+    return arm_reach(arm) / arm_reach(RobotModel.from_mjcf(ASSET, pads=("left",), object_body=None))
+
+
+def arm_reach(robot: RobotModel, samples: int = 2000) -> float:
+    """Reach [m] of the first arm: the largest distance from its first joint's
+    origin to its first pad's site over ``samples`` configurations drawn
+    uniformly in the joint limits (within ±π; seed 0, so repeatable)."""
+    model = robot.model
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    lower = np.maximum(model.lowerPositionLimit, -np.pi)
+    upper = np.minimum(model.upperPositionLimit, np.pi)
+    pad = robot.pads[0].frame_id
+    reach = 0.0
+    for _ in range(samples):
+        pin.framesForwardKinematics(model, data, rng.uniform(lower, upper))
+        reach = max(
+            reach, float(np.linalg.norm(data.oMf[pad].translation - data.oMi[1].translation))
+        )
+    return reach
+
+
+def best_grasp(
+    robot: RobotModel,
+    target_sets: list[dict[str, pin.SE3]],
+    arms: list[Arm],
+    box: np.ndarray,
+) -> np.ndarray:
+    """Best IK solution over starts and pad targets (see
+    :meth:`GraspScenario.initial_configuration`).
+
+    Raises:
+        ConfigurationError: If no start reaches any target set.
+    """
+    model = robot.model
+    cm = robot.coordinates
+    names = [model.names[j] for j in range(1, model.njoints)]
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    starts = []
+    for turn in (False, True):
+        q0 = robot.neutral()
+        for arm in arms:
+            idx = [cm.joint_q_pin[i] for i, n in enumerate(names) if n.startswith(arm.prefix)]
+            home = home_posture(str(arm.description), lower[idx], upper[idx])
+            if turn:  # the box's azimuth in the base frame
+                toward = arm.base_pose.actInv(box)
+                home[0] += math.atan2(toward[1], toward[0])
+            q0[idx] = np.clip(home, lower[idx], upper[idx])
+        starts.append(q0)
+    data = model.createData()
+    best, best_score = None, -np.inf
+    for q0 in starts:
+        for targets in target_sets:
+            try:
+                q = solve_pad_poses(robot, targets, q0)
+            except ConfigurationError:
+                continue
+            qa = q[cm.joint_q_pin]
+            margin = float(
+                np.min(np.minimum(qa - lower[cm.joint_q_pin], upper[cm.joint_q_pin] - qa))
+            )
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            sv = min(
+                np.linalg.svd(
+                    pin.getFrameJacobian(model, data, p.frame_id, pin.LOCAL)[:, cm.joint_v_pin],
+                    compute_uv=False,
+                )[5]
+                for p in robot.pads
+            )
+            score = sv * min(margin, 0.3)
+            if score > best_score:
+                best, best_score = q, score
+    if best is None:
+        raise ConfigurationError(
+            f"no grasp found: the pads cannot reach the box faces at {box.round(3).tolist()} m "
+            "(box out of the arms' reach)"
+        )
+    return best
+
+
+def arm_collision_pairs(robot: RobotModel, arms: list[Arm]) -> list[tuple[str, str]]:
+    """``COLLISION_PAIRS`` for assembled arms (empty without): the bodies of each
+    arm's last three joints (those with geoms) and its pad bodies against the
+    other arms'. Not against the table: a wrist of an arm that is not a Panda
+    may start within the dampers' range of it where the box rests."""
+    m = robot.mj_model
+    per_arm = []
+    for arm in arms:
+        joints = [j for j in range(m.njnt) if m.joint(j).name.startswith(arm.prefix)]
+        bodies = [m.body(m.jnt_bodyid[j]).name for j in joints[-3:]]
+        bodies = [b for b in bodies if m.body_geomnum[m.body(b).id] > 0]
+        root = m.body_rootid[m.jnt_bodyid[joints[0]]]
+        pads = [
+            f"{p.name}_pad_body"
+            for p in robot.pads
+            if m.body_rootid[m.body(f"{p.name}_pad_body").id] == root
+        ]
+        per_arm.append((bodies, pads))
+    pairs = [
+        (a, b)
+        for i, (links_i, pads_i) in enumerate(per_arm)
+        for links_j, pads_j in per_arm[i + 1 :]
+        for a in links_i + pads_i
+        for b in links_j + pads_j
+    ]
+    return pairs

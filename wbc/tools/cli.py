@@ -86,7 +86,27 @@ def _cmd_list(args: argparse.Namespace) -> int:
         ", ".join(available_solvers()),
         "(wbc run puts each behind the active-set shortcut unless --no-shortcut)",
     )
+    print()
+    _list_robots()
     return 0
+
+
+def _list_robots() -> None:
+    """The robots ``--set robot=NAME`` picks (box scenarios), and whether their
+    descriptions are installed."""
+    from ..exceptions import ConfigurationError
+    from ..robots import ROBOTS, example_robot_data
+
+    try:
+        example_robot_data()
+        missing = ""
+    except ConfigurationError:
+        missing = "  [needs: pip install 'wbc[robots]']"
+    print("robots (--set robot=NAME, or robot=PATH.urdf|.xml with flange=BODY):")
+    capsule = "two capsule Pandas, scenarios/assets/dual_panda.xml (default)"
+    print(f"    {'panda_capsule':<14} {capsule}")
+    for robot in ROBOTS.values():
+        print(f"    {robot.name:<14} {robot.summary}, flange {robot.flange}{missing}")
 
 
 def _output(path: str | None, suffix: str, option: str) -> Path | None:
@@ -207,6 +227,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"(seed {args.seed})",
         flush=True,
     )
+    for note in scenario.notes():
+        print(f"  {note}", flush=True)
     progress = _progress(shown) if sys.stderr.isatty() and shown > 3.0 else None
     try:
         try:
@@ -316,12 +338,13 @@ def _partial_result(scenario: Scenario, stop: RunInterrupted) -> RunResult:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plot import plot_log, read_log
+    from ..log import read_log
+    from .plot import plot_log
 
     source = Path(args.log)
     target = _output(args.output or str(source.with_suffix(".png")), ".png", "-o")
     assert target is not None
-    columns, _ = read_log(source)
+    columns = read_log(source).columns
     missing = plot_log(columns, target, title=source.name)
     for panel in missing:
         print(f"not drawn: {panel}", file=sys.stderr)
