@@ -368,7 +368,7 @@ def simulate(
     The state is built from what the world measures (``world.read()``) by
     ``object_state`` (default: an :class:`~wbc.estimation.ObjectEstimator`
     holding the object where ``state`` has it now, placed by the pads once
-    grasped).
+    grasped); the measurement's pad F/T readings go to ``state.pad_wrenches``.
 
     Ctrl-C stops the loop with :class:`RunInterrupted`, which holds the log of
     the cycles run so far.
@@ -439,8 +439,9 @@ def _loop(
             t = world.time
             t0 = time.perf_counter()
             try:
-                q, v = object_state.estimate(world.read(), state.grasp)
-                state.update(q, v, t)
+                measurement = world.read()
+                q, v = object_state.estimate(measurement, state.grasp)
+                state.update(q, v, t, pad_wrenches=measurement.wrenches)
                 invalid = 0
             except StateError as exc:
                 # a reading that cannot be a state: this cycle falls back; one that

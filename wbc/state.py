@@ -23,6 +23,9 @@ from .terms import closed_chain_inertia, state_terms
 # the fixed arguments of wbc.terms.state_terms read off Pinocchio (State._views_of_data)
 _A = np.ndarray
 _DataViews = tuple[_A, _A, _A, _A, tuple, tuple, tuple, _A, _A, _A, _A]
+#: :attr:`State.pad_wrenches` of a tick without F/T readings (read-only)
+_NO_PAD_WRENCHES = np.zeros((0, 6))
+_NO_PAD_WRENCHES.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -114,6 +117,10 @@ class State:
         contact_drift: Their ``J̇_c v``, stacked ``(6 k,)``.
         contact_error: Their pose drifts since grasp, stacked ``(6 k,)``.
         tick: Counter of :meth:`update` calls (keys per-tick caches).
+        pad_wrenches: The pads' force–torque readings of the tick as the
+            sensors give them (:attr:`wbc.sensing.Measurement.wrenches`: per
+            pad of ``robot.pads``, sensor frame, raw), ``(P, 6)`` [N, N·m];
+            ``(0, 6)`` where none are fitted or none were passed to :meth:`update`.
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -146,6 +153,7 @@ class State:
         self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
+        self.pad_wrenches = _NO_PAD_WRENCHES
 
     # ----------------------------------------------------------------- grasp
 
@@ -175,8 +183,22 @@ class State:
 
     # ---------------------------------------------------------------- update
 
-    def update(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
+    def update(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        t: float = 0.0,
+        *,
+        pad_wrenches: np.ndarray | None = None,
+    ) -> None:
         """Compute every rigid-body term at ``(q, v)``.
+
+        Args:
+            q: Configuration ``(nq,)``.
+            v: Velocity ``(nv,)``.
+            t: Time [s].
+            pad_wrenches: The tick's raw pad F/T readings ``(P, 6)`` [N, N·m]
+                (kept as :attr:`pad_wrenches`, not copied); ``None``: none.
 
         Raises:
             StateError: If ``q`` or ``v`` has the wrong shape or is not finite.
@@ -196,6 +218,7 @@ class State:
         self.v = v.copy()
         self.v.setflags(write=False)
         self.t = float(t)
+        self.pad_wrenches = _NO_PAD_WRENCHES if pad_wrenches is None else pad_wrenches
 
         # one pass: M (upper triangle), nle, g, both energies, the joint
         # Jacobians, and the spatial accelerations at q̈ = 0 (the drift terms)
