@@ -7,9 +7,16 @@ torsion, coupled. The cone is an inner approximation of the true one:
 * the circular friction cone ``μ`` is replaced by the inscribed square
   pyramid ``μ̃ = s μ cos(π/4)`` (``s`` = ``friction_safety``);
 * the pad half-sizes are multiplied by ``pad_shrink``.
+
+With pad force–torque feedback (keyword ``feedback``, an
+:class:`~wbc.force_control.InternalWrenchFeedback`), the rows bound the
+wrench the pad is predicted to really apply, the plan plus the measured
+mismatch ``δ̂_i`` of the feedback: ``U (λ_i + δ̂_i) ≤ 0``, i.e. ``U λ_i ≤ −U δ̂_i``.
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +24,9 @@ from wbc.constraint import InequalityConstraint
 from wbc.exceptions import ConfigurationError
 from wbc.layout import Context
 from wbc.wrench_cone import contact_wrench_cone, friction_pyramid, inner_friction_coefficient
+
+if TYPE_CHECKING:
+    from wbc.force_control import InternalWrenchFeedback
 
 
 class ContactWrenchCone(InequalityConstraint):
@@ -30,6 +40,8 @@ class ContactWrenchCone(InequalityConstraint):
         pad_shrink: Factor ``∈ (0, 1]`` on the pad half-sizes.
         model: ``"wrench_cone"`` (16 coupled rows) or ``"friction_pyramid"``
             (4 friction rows only, no CoP or torsion limits: for comparison).
+        feedback: Measured mismatch ``δ̂`` (its ``mismatch``, ``(k, 6)``) that
+            shifts the rows; ``None``: they bound the plan ``λ``.
     """
 
     name = "contact_wrench_cone"
@@ -41,6 +53,7 @@ class ContactWrenchCone(InequalityConstraint):
         friction_safety: float = 0.9,
         pad_shrink: float = 0.9,
         model: str = "wrench_cone",
+        feedback: InternalWrenchFeedback | None = None,
     ) -> None:
         if not np.isfinite(friction) or friction <= 0:
             raise ConfigurationError(f"friction must be > 0, got {friction!r}")
@@ -56,6 +69,7 @@ class ContactWrenchCone(InequalityConstraint):
         self.mu = inner_friction_coefficient(friction, n_facets=4, safety=friction_safety)
         self.pad_shrink = float(pad_shrink)
         self.model = model
+        self.feedback = feedback
         self._rows: tuple = (None, None)  # (key, C) of the last layout
         self._written: tuple = (None, None)  # (view, C): the rows last written into that view
 
@@ -86,9 +100,21 @@ class ContactWrenchCone(InequalityConstraint):
     def compute_into(self, ctx: Context, C: np.ndarray, l: np.ndarray, u: np.ndarray) -> None:
         rows = self._rows_of(ctx)
         written_to, written = self._written
+        if self.feedback is not None:
+            self._shift(ctx, rows, u)
         if written_to is C and written is rows:  # these views already hold these rows
             return
         C[:] = rows
         l[:] = -np.inf
-        u[:] = 0.0
+        if self.feedback is None:
+            u[:] = 0.0
         self._written = (C, rows)
+
+    def _shift(self, ctx: Context, rows: np.ndarray, u: np.ndarray) -> None:
+        """``u = −U δ̂`` per contact, from the feedback's mismatch (zero before it has one)."""
+        mismatch = self.feedback.mismatch  # type: ignore[union-attr]
+        layout = ctx.layout
+        if mismatch.shape != (layout.n_contacts, 6):
+            u[:] = 0.0
+            return
+        u[:] = -(rows[:, layout.wrenches] @ mismatch.reshape(-1))

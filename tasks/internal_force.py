@@ -13,11 +13,18 @@ where ``n`` has a unit normal force at every contact: the squeeze
 wrenches (for two hands: 2 shears, 3 opposing moments) to zero. Minimising
 ``‖λ‖`` alone would be wrong: ``G⁺`` gives zero normal force and the object
 drops.
+
+With pad force–torque sensing, an
+:class:`~wbc.force_control.InternalWrenchFeedback` (keyword ``feedback``)
+closes the loop on the measured wrenches: the targets ``r_d = (s_d ŝᵀn, 0)``
+of these rows become the corrected ``r_ref`` of its PI law, so what the pads
+really apply, not what the QP plans, meets the squeeze and the zeros.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +33,10 @@ from wbc.grasp import internal_wrench_basis
 from wbc.jit import kernel, warms
 from wbc.layout import Context
 from wbc.task import Objective, Task
+
+if TYPE_CHECKING:
+    from wbc.controller import StepInfo
+    from wbc.force_control import InternalWrenchFeedback
 
 
 class InternalForce(Task):
@@ -37,13 +48,22 @@ class InternalForce(Task):
     Keyword Args:
         weight: Weight [1/N²] of the squeeze row.
         rest_weight: Weight of the other internal wrench rows.
+        feedback: Force feedback from the pads' F/T sensors; ``None``: open loop.
     """
 
     name = "internal_force"
 
-    def __init__(self, squeeze: float, *, weight: float = 1e-2, rest_weight: float = 1e-3) -> None:
+    def __init__(
+        self,
+        squeeze: float,
+        *,
+        weight: float = 1e-2,
+        rest_weight: float = 1e-3,
+        feedback: InternalWrenchFeedback | None = None,
+    ) -> None:
         super().__init__(weight=weight)
         self.rest_weight = float(rest_weight)
+        self.feedback = feedback
         # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR,
         #  and for add_to the squeeze row and its weight as a float)
         self._rows: tuple = (None, None)
@@ -102,9 +122,26 @@ class InternalForce(Task):
         rows, scale, w, _ = self._grasp_rows(ctx)
         A = np.zeros((rows.shape[0], layout.n))
         A[:, layout.wrenches] = rows
+        return Objective(A, self._target(rows, scale), w.copy())
+
+    def _target(self, rows: np.ndarray, scale: float) -> np.ndarray:
+        """The rows' target: ``r_d = (s_d ŝᵀn, 0, …)``, or with :attr:`feedback` its ``r_ref``."""
         b = np.zeros(rows.shape[0])
         b[0] = self.squeeze * scale
-        return Objective(A, b, w.copy())
+        return b if self.feedback is None else self.feedback.reference(b, rows)
+
+    def reset(self, ctx: Context) -> None:
+        if self.feedback is not None:
+            self.feedback.reset()
+
+    def after_step(self, ctx: Context, info: StepInfo) -> None:
+        """Feed :attr:`feedback` the tick's measured pads and the wrenches last
+        planned (none after a fallback cycle); nothing without feedback."""
+        if self.feedback is None or ctx.layout.n_contacts < 2:
+            return
+        self._update_rows(ctx)
+        planned = None if info.fallback or not info.success else info.wrenches
+        self.feedback.update(ctx.state, self._rows[2], planned)
 
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """Only the wrench block, with ``RᵀWR`` fixed while the grasp lasts
@@ -113,8 +150,13 @@ class InternalForce(Task):
         if layout.n_contacts < 2:
             return
         self._update_rows(ctx)
-        _, _, _, scale, _, RtWR, squeeze_row, w0 = self._rows
-        add_block(H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)
+        _, _, rows, scale, w, RtWR, squeeze_row, w0 = self._rows
+        if self.feedback is None:
+            add_block(H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)
+            return
+        block = slice(layout.nv, layout.nv + rows.shape[1])
+        H[block, block] += RtWR
+        g[block] -= rows.T @ (w * self._target(rows, scale))
 
 
 # ---------------------------------------------------------------- kernels
