@@ -31,12 +31,14 @@ from wbc.constraints import (
 from wbc.controller import Controller, QPController
 from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
+from wbc.force_control import InternalWrenchFeedback
 from wbc.grasp import minimum_squeeze
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
+from wbc.pad_load import PadLoadCompensation
 from wbc.scenario import Parameter, Scenario
 from wbc.sensing import SensorModel
 from wbc.solvers import Solver
@@ -228,6 +230,13 @@ COMMON_PARAMETERS = (
         "the monitor reads pad F/T sensors (ideal: MuJoCo's contact wrenches); off: joints only",
     ),
     Parameter(
+        "force_feedback",
+        False,
+        "-",
+        "the QP closes the squeeze and internal wrenches on the pads' F/T readings "
+        "(wbc.force_control; the cone bounds the predicted real wrench); off: open loop",
+    ),
+    Parameter(
         "sim_mass_scale",
         1.0,
         "-",
@@ -301,6 +310,10 @@ class GraspScenario(Scenario):
             raise ConfigurationError(
                 f"tank_minimum = {p['tank_minimum']!r} J must be below tank_initial = "
                 f"{p['tank_initial']!r} J"
+            )
+        if p["force_feedback"] and p["controller"] != "qp":
+            raise ConfigurationError(
+                f"force_feedback = true needs controller = qp, got controller = {p['controller']}"
             )
         steps = 1000.0 / p["control_rate"]
         if abs(steps - round(steps)) > 1e-9:
@@ -377,7 +390,10 @@ class GraspScenario(Scenario):
             p["stiffness_rotational"],
             damping_ratio=p["damping_ratio"],
         )
-        self.internal = InternalForce(0.0)
+        self.feedback = (
+            InternalWrenchFeedback(PadLoadCompensation(robot)) if p["force_feedback"] else None
+        )
+        self.internal = InternalForce(0.0, feedback=self.feedback)
         posture = Posture(p["posture_stiffness"], null_space_of=[self.impedance])
         self.tank = EnergyTank(
             [self.impedance],
@@ -387,7 +403,10 @@ class GraspScenario(Scenario):
             enabled=p["tank"],
         )
         self.cone = ContactWrenchCone(
-            p["object_friction"], friction_safety=p["friction_safety"], model=p["cone_model"]
+            p["object_friction"],
+            friction_safety=p["friction_safety"],
+            model=p["cone_model"],
+            feedback=self.feedback,
         )
         return QPController(
             robot,
