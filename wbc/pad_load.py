@@ -44,6 +44,7 @@ import mujoco
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .jit import kernel, warm_up, warms
 from .model import RobotModel
 from .state import State
 
@@ -186,7 +187,16 @@ class PadLoadCompensation:
         self.gravity = np.array(robot.mj_model.opt.gravity if gravity is None else gravity, float)
         self.acceleration_filter = float(acceleration_filter)
         self._index = {p.name: i for i, p in enumerate(robot.pads)}
+        self._constants = np.array(
+            [
+                np.concatenate([[i.mass], i.com, i.inertia.ravel(), i.R_sensor.ravel(), i.p_sensor])
+                for i in self.inertials
+            ]
+        ).reshape(-1, 25)
+        self._grasp: tuple = ()
+        self._slots = np.zeros(0, dtype=np.int64)
         self.reset()
+        warm_up()
 
     def reset(self) -> None:
         """Forget the pads' last twists and accelerations (a new run)."""
@@ -205,7 +215,7 @@ class PadLoadCompensation:
 
         In the grasp contact frames, about their origins, force first
         (``state.grasp`` order); from ``state.pad_wrenches`` (raw) and the
-        pads' kinematics of ``state``.
+        pads' kinematics of ``state``. One compiled call (:func:`pad_wrenches`).
 
         Raises:
             ConfigurationError: If ``state.pad_wrenches`` is not ``(P, 6)``.
@@ -217,51 +227,143 @@ class PadLoadCompensation:
                 f"pad F/T readings have shape {raw.shape}, expected ({P}, 6): the world "
                 "must measure every pad's wrench (State.update(..., pad_wrenches=...))"
             )
-        twists = np.array([state.pad_kinematics(i).velocity for i in range(P)])
+        if state.grasp is not self._grasp:
+            self._grasp = state.grasp
+            self._slots = np.array([self._index[c.pad.name] for c in state.grasp], dtype=np.int64)
         dt = state.t - self._t
-        if dt > 0.0:  # not the first tick, nor a repeated one
-            finite_difference = (twists - self._twist) / dt
-            blend = dt / (self.acceleration_filter + dt)
-            self._acceleration += blend * (finite_difference - self._acceleration)
         if dt != 0.0:
             self._t = state.t
-            self._twist = twists
+        T_pad, _, v_pad, _ = state.pad_arrays
         out = np.empty((len(state.grasp), 6))
-        for k, contact in enumerate(state.grasp):
-            i = self._index[contact.pad.name]
-            out[k] = self._contact_wrench(
-                state, i, raw[i], twists[i], self._acceleration[i], contact.pad.name, k
-            )
+        pad_wrenches(
+            np.ascontiguousarray(raw, dtype=np.float64),
+            T_pad,
+            v_pad,
+            state.T_world_contacts,
+            self._slots,
+            self._constants,
+            self._twist,
+            self._acceleration,
+            -1.0 if math.isnan(dt) else max(dt, 0.0),
+            self.acceleration_filter,
+            self.gravity,
+            out,
+        )
         return out
 
-    def _contact_wrench(
-        self,
-        state: State,
-        i: int,
-        raw: np.ndarray,
-        twist: np.ndarray,
-        acceleration: np.ndarray,
-        name: str,
-        k: int,
-    ) -> np.ndarray:
-        """Pad ``i``'s wrench on the object in contact ``k``'s frame (module docstring)."""
-        pad = self.inertials[i]
-        T_pad = state.T_world_pad[i]
-        R, p = T_pad.rotation, T_pad.translation
-        omega, dp_dot, domega = twist[3:], acceleration[:3], acceleration[3:]
-        r = R @ pad.com
-        a_com = dp_dot + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
-        inertia = R @ pad.inertia @ R.T
-        load_force = pad.mass * (a_com - self.gravity)
-        R_s = R @ pad.R_sensor
-        p_s = p + R @ pad.p_sensor
-        force = R_s @ raw[:3] - load_force
-        moment = (
-            R_s @ raw[3:]
-            - inertia @ domega
-            - np.cross(omega, inertia @ omega)
-            - np.cross(p + r - p_s, load_force)
-        )
-        T_c = state.contacts[k].T_world_contact
-        R_c, p_c = T_c.rotation, T_c.translation
-        return np.concatenate([R_c.T @ force, R_c.T @ (moment + np.cross(p_s - p_c, force))])
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def pad_wrenches(
+    raw: np.ndarray,
+    T_pad: np.ndarray,
+    v_pad: np.ndarray,
+    T_contact: np.ndarray,
+    slots: np.ndarray,
+    constants: np.ndarray,
+    twist: np.ndarray,
+    acceleration: np.ndarray,
+    dt: float,
+    filter_time: float,
+    gravity: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The compensation of :class:`PadLoadCompensation` (module docstring), in place.
+
+    Args:
+        raw: Raw F/T readings per pad ``(P, 6)`` (sensor frames).
+        T_pad: World poses of the pad sites ``(P, 4, 4)``.
+        v_pad: LOCAL twists of the pad sites ``(P, 6)``.
+        T_contact: World poses of the grasp contact frames ``(k, 4, 4)``.
+        slots: Pad index of each contact ``(k,)``.
+        constants: Per pad ``(P, 25)``: mass, com (3), inertia (9, row-major),
+            sensor rotation (9) and origin (3), in the pad site frame.
+        twist: Last world-aligned twists ``(P, 6)``; updated when ``dt > 0``.
+        acceleration: Filtered accelerations ``(P, 6)``; updated when ``dt > 0``.
+        dt: Time since the last call [s] (0: keep the accelerations).
+        filter_time: Low-pass time constant [s].
+        gravity: ``(3,)`` [m/s²].
+        out: Written with the wrenches ``(k, 6)`` in the contact frames.
+    """
+    P = raw.shape[0]
+    blend = dt / (filter_time + dt) if dt > 0.0 else 0.0
+    for i in range(P):
+        for c in range(3):
+            lin = T_pad[i, c, 0] * v_pad[i, 0] + T_pad[i, c, 1] * v_pad[i, 1]
+            lin += T_pad[i, c, 2] * v_pad[i, 2]
+            ang = T_pad[i, c, 0] * v_pad[i, 3] + T_pad[i, c, 1] * v_pad[i, 4]
+            ang += T_pad[i, c, 2] * v_pad[i, 5]
+            if dt > 0.0:
+                acceleration[i, c] += blend * ((lin - twist[i, c]) / dt - acceleration[i, c])
+                acceleration[i, 3 + c] += blend * (
+                    (ang - twist[i, 3 + c]) / dt - acceleration[i, 3 + c]
+                )
+            if dt != 0.0:  # dt < 0: the first call, which only records the twists
+                twist[i, c] = lin
+                twist[i, 3 + c] = ang
+    R = np.empty((3, 3))
+    inertia_local = np.empty((3, 3))
+    for k in range(out.shape[0]):
+        i = slots[k]
+        cst = constants[i]
+        for a in range(3):
+            for b in range(3):
+                R[a, b] = T_pad[i, a, b]
+                inertia_local[a, b] = cst[4 + 3 * a + b]
+        p = T_pad[i, :3, 3]
+        omega = twist[i, 3:]
+        dp = acceleration[i, :3]
+        domega = acceleration[i, 3:]
+        r = _rotate(R, cst[1:4])
+        inertia = R @ inertia_local @ R.T
+        a_com = dp + _cross(domega, r) + _cross(omega, _cross(omega, r))
+        load = cst[0] * (a_com - gravity)
+        R_s = np.empty((3, 3))
+        for a in range(3):
+            for b in range(3):
+                R_s[a, b] = R[a, 0] * cst[13 + b] + R[a, 1] * cst[16 + b] + R[a, 2] * cst[19 + b]
+        p_s = p + _rotate(R, cst[22:25])
+        force = _rotate(R_s, raw[i, :3]) - load
+        moment = _rotate(R_s, raw[i, 3:]) - _rotate(inertia, domega)
+        moment -= _cross(omega, _rotate(inertia, omega))
+        moment -= _cross(p + r - p_s, load)
+        arm = np.empty(3)
+        for c in range(3):
+            arm[c] = p_s[c] - T_contact[k, c, 3]
+        moment += _cross(arm, force)
+        for c in range(3):  # R_cᵀ (force, moment)
+            out[k, c] = 0.0
+            out[k, 3 + c] = 0.0
+            for a in range(3):
+                out[k, c] += T_contact[k, a, c] * force[a]
+                out[k, 3 + c] += T_contact[k, a, c] * moment[a]
+
+
+@kernel
+def _rotate(R: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``R x`` of a 3 × 3 ``R`` and a 3-vector."""
+    out = np.empty(3)
+    for a in range(3):
+        out[a] = R[a, 0] * x[0] + R[a, 1] * x[1] + R[a, 2] * x[2]
+    return out
+
+
+@kernel
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` of 3-vectors."""
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@warms
+def _warm_up() -> None:
+    T = np.eye(4)[None].copy()
+    z6 = np.zeros((1, 6))
+    constants = np.zeros((1, 25))
+    pad_wrenches(z6.copy(), T, z6.copy(), T.copy(), np.zeros(1, dtype=np.int64), constants,
+                 z6.copy(), z6.copy(), 1e-3, 0.0, np.zeros(3), z6.copy())  # fmt: skip

@@ -468,6 +468,12 @@ class State:
         return constants
 
     @property
+    def T_world_contacts(self) -> np.ndarray:
+        """World poses of the grasp contact frames, stacked ``(k, 4, 4)`` (the state's
+        own array, written in place each tick; for kernels)."""
+        return self._T_world_contact
+
+    @property
     def contacts(self) -> list[ContactTerms]:
         """Grasp contact terms, views into the stacked arrays (empty when nothing is grasped)."""
         if "contacts" not in self._cache:
