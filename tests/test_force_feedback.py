@@ -33,12 +33,17 @@ PUSH = dict(push_force=20.0, push_torque=0.6)
 def centre_of_pressure_ratio(log: Log, robot_pads: list) -> np.ndarray:
     """Per cycle and pad, the measured CoP over the pad half-size (largest axis), ``(N, k)``.
 
-    ``CoP = (−m_y, m_x) / f_z`` in the contact frame (MuJoCo contact forces).
+    ``CoP = (−m_y, m_x) / f_z`` in the contact frame (MuJoCo contact forces);
+    ``inf`` where the pad does not press (``f_z ≤ 0``).
     """
     w = log["wrench_measured"]
     X = np.array([p.half_length for p in robot_pads])
     Y = np.array([p.half_width for p in robot_pads])
-    return np.maximum(np.abs(w[..., 4] / w[..., 2]) / X, np.abs(w[..., 3] / w[..., 2]) / Y)
+    fz = w[..., 2]
+    pressing = fz > 0.0
+    safe = np.where(pressing, fz, 1.0)
+    ratio = np.maximum(np.abs(w[..., 4] / safe) / X, np.abs(w[..., 3] / safe) / Y)
+    return np.where(pressing, ratio, np.inf)  # a pad that does not press has no CoP
 
 
 # ---------------------------------------------------------------- compensation
@@ -163,19 +168,41 @@ def test_integral_stays_bounded_when_the_qp_cannot_follow() -> None:
     integral at a fixed point instead of winding up."""
     rows = _grasp_rows()
     r_d = np.zeros(rows.shape[0])
+    r_d[0] = 0.5 * np.sqrt(2.0)  # 0.5 N a pad: a squeeze the clipped QP can realise
     mismatch = np.zeros((2, 6))
     mismatch[0, 3], mismatch[1, 4] = -2.0, 2.0
-    feedback = InternalWrenchFeedback(_Pads(mismatch))  # type: ignore[arg-type]
+    feedback = InternalWrenchFeedback(_Pads(mismatch), contact_force=0.1)  # type: ignore[arg-type]
     pads = feedback.compensation
     pads.clip = 0.5  # type: ignore[attr-defined]
     _, integral = _run_loop(feedback, pads, rows, r_d, 2000)  # type: ignore[arg-type]
     growth = np.abs(integral[-1] - integral[-1000]).max()
     assert growth < 1e-9 * np.abs(integral[-1]).max(), (growth, integral[-1])
     # the correction saturates in wrench space (force_limit, moment_limit)
-    limited = InternalWrenchFeedback(_Pads(mismatch), moment_limit=0.3)  # type: ignore[arg-type]
+    limited = InternalWrenchFeedback(_Pads(mismatch), moment_limit=0.3, contact_force=0.0)  # type: ignore[arg-type]
     _run_loop(limited, limited.compensation, rows, r_d, 500)  # type: ignore[arg-type]
     correction = (rows.T @ limited.correction).reshape(2, 6)
     assert np.abs(correction[:, 3:]).max() <= 0.3 + 1e-12
+
+
+def test_loop_pauses_out_of_contact() -> None:
+    """A pad pressing with less than ``contact_force`` pauses the loop: no
+    integration, no proportional part (seed 002: force control without contact
+    accelerates the robot from nothing)."""
+    rows = _grasp_rows()
+    r_d = np.zeros(rows.shape[0])
+    r_d[0] = np.sqrt(2.0)  # 1 N a pad
+    mismatch = np.zeros((2, 6))
+    mismatch[:, 2] = 1.0  # the pads press 2 N
+    mismatch[0, 3] = 0.02
+    feedback = InternalWrenchFeedback(_Pads(mismatch), contact_force=5.0)  # type: ignore[arg-type]
+    measured, integral = _run_loop(feedback, feedback.compensation, rows, r_d, 50)  # type: ignore[arg-type]
+    assert not integral.any()
+    assert not feedback.correction.any()
+    np.testing.assert_allclose(measured[-1], r_d + rows @ mismatch.reshape(-1), atol=1e-14)
+    # in contact (1 N above a 0.5 N threshold) the same mismatch is cancelled
+    active = InternalWrenchFeedback(_Pads(mismatch), contact_force=0.5)  # type: ignore[arg-type]
+    measured, _ = _run_loop(active, active.compensation, rows, r_d, 200)  # type: ignore[arg-type]
+    assert np.abs(measured[-1] - r_d).max() < 1e-9
 
 
 @pytest.mark.parametrize(
@@ -186,6 +213,7 @@ def test_integral_stays_bounded_when_the_qp_cannot_follow() -> None:
         ("tracking_time", 0.0, r"tracking_time = 0.0 s is outside \(0, 10\] s"),
         ("moment_limit", float("nan"), r"moment_limit = nan N·m is outside"),
         ("mismatch_filter", 2.0, r"mismatch_filter = 2.0 s is outside \[0, 1\] s"),
+        ("contact_force", -1.0, r"contact_force = -1.0 N is outside \[0, inf\) N"),
     ],
 )
 def test_bad_gains_are_refused_by_name(keyword: str, value: float, match: str) -> None:
@@ -206,9 +234,9 @@ def test_force_feedback_needs_the_qp() -> None:
 # ---------------------------------------------------------------- system
 
 
-def _push(stiffness: float, feedback: bool) -> tuple[RunResult, object]:
+def _push(stiffness: float, feedback: bool, **sensing: float) -> tuple[RunResult, object]:
     scenario = load_scenario("push")(
-        **PUSH, stiffness_translational=stiffness, force_feedback=feedback
+        **PUSH, stiffness_translational=stiffness, force_feedback=feedback, **sensing
     )
     return scenario.run(), scenario
 
@@ -241,3 +269,16 @@ def test_without_feedback_the_same_push_tips_the_pads(robot) -> None:
     # open loop the opposing pad moments reach the pad's edge (measured 1.004)
     assert cop.max() > 0.99, cop.max()
     assert not {m.name: m for m in result.metrics}["stiffness_translational"].ok
+
+
+def test_feedback_tolerates_a_noisy_delayed_sensor(robot) -> None:
+    """2 ms of sensor delay and 1 N (0.02 N·m) of F/T noise: the loop stays stable,
+    the pads flat and the stiffness rendered (measured: CoP 0.62, cone margin 0.21)."""
+    result, scenario = _push(1000.0, True, sensor_delay=2, ft_noise=1.0)
+    log = result.log
+    hold = log["t"] >= scenario.squeeze_time  # type: ignore[attr-defined]
+    assert centre_of_pressure_ratio(log, robot.pads)[hold].max() <= 0.8
+    assert scenario.measured(log)["cone_margin"][hold].min() > 0.0  # type: ignore[attr-defined]
+    metrics = {m.name: m for m in result.metrics}
+    for name in ("stiffness_translational", "stiffness_rotational", "slip_max"):
+        assert metrics[name].ok, metrics[name]

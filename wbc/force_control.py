@@ -40,6 +40,13 @@ the filtered mismatch ``δ̂ = LP(w_{meas} − λ)`` (time constant
 which then bounds the predicted real wrench ``λ + δ̂`` (a pad is kept inside
 its cone and CoP polygon by what it really applies).
 
+The loop acts only in contact (seed 002: a force loop without contact
+accelerates the robot "from nothing"): while any pad's measured normal force
+is below ``contact_force``, it neither integrates nor applies its
+proportional part, and the correction holds its last integral (bounded by
+the limits). The QP keeps the pads on the object meanwhile (the grasp
+equality and its damping).
+
 Gains and limits are plain attributes (checked in :meth:`check`, which the
 constructor calls):
 
@@ -49,7 +56,11 @@ constructor calls):
   with which a constant mismatch is cancelled;
 * ``tracking_time`` ``T_t`` ∈ (0, 10] [s];
 * ``force_limit`` [N] and ``moment_limit`` [N·m] > 0;
-* ``mismatch_filter`` ∈ [0, 1] [s].
+* ``mismatch_filter`` ∈ [0, 1] [s]: ``w`` and ``λ`` are paired in the
+  same tick, so a sensor delay makes ``δ̂`` see the plan's own changes; 50 ms
+  keeps the cone shift from feeding them back (a 5 ms filter with a 2 ms
+  sensor delay dropped the box), while the mismatch of a push settles slower;
+* ``contact_force`` ∈ [0, inf) [N].
 """
 
 from __future__ import annotations
@@ -81,6 +92,8 @@ class InternalWrenchFeedback:
         force_limit: Largest force component of the correction per contact [N].
         moment_limit: Largest moment component of the correction per contact [N·m].
         mismatch_filter: Time constant of the low-pass on ``w − λ`` [s] (0: none).
+        contact_force: Measured normal force [N] below which a pad is out of
+            contact and the loop pauses.
 
     Attributes:
         measured: The pads' wrenches on the object of the last update ``(k, 6)``
@@ -102,7 +115,8 @@ class InternalWrenchFeedback:
         tracking_time: float = 0.02,
         force_limit: float = 30.0,
         moment_limit: float = 3.0,
-        mismatch_filter: float = 0.005,
+        mismatch_filter: float = 0.05,
+        contact_force: float = 2.0,
     ) -> None:
         self.compensation = compensation
         self.proportional_gain = proportional_gain
@@ -111,6 +125,7 @@ class InternalWrenchFeedback:
         self.force_limit = force_limit
         self.moment_limit = moment_limit
         self.mismatch_filter = mismatch_filter
+        self.contact_force = contact_force
         self.check()
         self.reset()
 
@@ -123,6 +138,7 @@ class InternalWrenchFeedback:
             ("force_limit", self.force_limit, 0.0, math.inf, "N", None),
             ("moment_limit", self.moment_limit, 0.0, math.inf, "N·m", None),
             ("mismatch_filter", self.mismatch_filter, 0.0, 1.0, "s", False),
+            ("contact_force", self.contact_force, 0.0, math.inf, "N", True),
         )
         for name, value, low, high, unit, open_top in ranges:
             v = float(value)
@@ -180,8 +196,10 @@ class InternalWrenchFeedback:
         if self._reference is None or not dt > 0.0:
             return  # nothing was asked yet (or the same tick again)
         r_d, r_ref = self._reference
-        flat = w.reshape(-1)
-        e = r_d - rows @ flat
+        if w.shape[0] == 0 or w[:, 2].min() < self.contact_force:
+            self._error = np.zeros_like(self._error)  # out of contact: pause
+            return
+        e = r_d - rows @ w.reshape(-1)
         self._error = e
         if planned is None or planned.shape != w.shape:
             return
