@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from _requests import Plan, check_request
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance
 from wbc.constraints import (
     CollisionAvoidance,
@@ -39,7 +40,7 @@ from wbc.controller import Controller, QPController
 from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.force_control import InternalWrenchFeedback
-from wbc.grasp import minimum_squeeze
+from wbc.formulation import Formulation
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
@@ -123,7 +124,14 @@ COMMON_PARAMETERS = (
         maximum=0.16,
     ),
     Parameter(
-        "squeeze", 30.0, "N", "squeeze setpoint (mean pad normal force)", minimum=0.0, maximum=200.0
+        "squeeze",
+        30.0,
+        "N",
+        "squeeze setpoint (mean pad normal force); auto: from the mass, the friction and the "
+        "planned accelerations (scenarios/_requests.py)",
+        minimum=0.0,
+        maximum=200.0,
+        keywords=("auto",),
     ),
     Parameter(
         "stiffness_translational",
@@ -156,6 +164,15 @@ COMMON_PARAMETERS = (
         "control rate (a divisor of the 1 kHz simulation)",
         minimum=10.0,
         maximum=1000.0,
+    ),
+    Parameter(
+        "contact_stiffness",
+        0.0,
+        "1/s²",
+        "Baumgarte gain K_p of the no-slip rows on the pad drift since the grasp "
+        "(0: damping only, wbc.formulation.Formulation)",
+        minimum=0.0,
+        maximum=1e4,
     ),
     Parameter("tank", True, "-", "energy tank on (passivity constraint and gating)"),
     Parameter(
@@ -255,6 +272,13 @@ COMMON_PARAMETERS = (
         minimum=0.0,
         maximum=0.01,
     ),
+    Parameter(
+        "preflight",
+        True,
+        "-",
+        "refuse a request the plan shows infeasible before the run (squeeze, torques, reach; "
+        "scenarios/_requests.py); off: run it anyway, as a fault",
+    ),
     Parameter("monitor", True, "-", "grasp monitor on: events while running (wbc.monitor)"),
     Parameter(
         "monitor_ft",
@@ -318,6 +342,7 @@ class GraspScenario(Scenario):
         "wrench_measured": "N, N·m (contact frame)",
         "wrench_qp": "N, N·m (contact frame)",
         "pad_offset": "m",
+        "pad_rotation_offset": "-",
         "squeeze_setpoint": "N",
         "tank": "J",
         "spring_energy": "J",
@@ -328,17 +353,10 @@ class GraspScenario(Scenario):
     hold_start: float = 0.5
 
     def check(self) -> None:
+        """The parameters together, then the request: squeeze, torques and reach
+        along :meth:`planned_motion` (:func:`_requests.check_request`, which
+        resolves ``squeeze=auto``)."""
         p = self.params
-        mu_tilde = inner_friction_coefficient(
-            p["object_friction"], n_facets=4, safety=p["friction_safety"]
-        )
-        s_min = minimum_squeeze(p["object_mass"], mu_tilde)
-        if p["squeeze"] < s_min:
-            raise ConfigurationError(
-                f"squeeze = {p['squeeze']:.3g} N cannot hold the box: with mass "
-                f"{p['object_mass']:.3g} kg and inner friction {mu_tilde:.3g} it needs at least "
-                f"{s_min:.3g} N per pad"
-            )
         if p["tank_minimum"] >= p["tank_initial"]:
             raise ConfigurationError(
                 f"tank_minimum = {p['tank_minimum']!r} J must be below tank_initial = "
@@ -353,6 +371,21 @@ class GraspScenario(Scenario):
             raise ConfigurationError(
                 f"control_rate = {p['control_rate']!r} Hz must divide the 1000 Hz simulation rate"
             )
+        self.request = check_request(self)
+
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """Samples of the box's planned motion from ``T_world_object``, for the
+        pre-run checks; here: held still for the run. Subclasses that move it
+        sample their schedule."""
+        return Plan.hold(T_world_object, float(self.default_duration))
+
+    def request_text(self) -> str:
+        """The parameters that set the planned motion, for a refusal's message."""
+        return "the grasp"
+
+    def notes(self) -> list[str]:
+        """The run header's lines: the squeeze and what the plan needs."""
+        return [self.request.line()]
 
     # ------------------------------------------------------------ building
 
@@ -511,6 +544,7 @@ class GraspScenario(Scenario):
             solver=solver,
             dt=1.0 / p["control_rate"],
             deadline=p["deadline"] or None,  # 0: the control period
+            formulation=Formulation(contact_stiffness=p["contact_stiffness"]),
         )
 
     def build_baseline(self, robot: RobotModel) -> Controller:
@@ -615,11 +649,13 @@ class GraspScenario(Scenario):
         position: np.ndarray,
         velocity: np.ndarray | None = None,
         acceleration: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
     ) -> None:
-        """Ask the object impedance for the box at ``position`` [m] in its initial
-        orientation, with twist ``velocity`` and its derivative ``acceleration``
-        ``(6,)`` (world frame); the log records what was asked."""
-        R = self._initial_rotation
+        """Ask the object impedance for the box at ``position`` [m] in ``rotation``
+        ``(3, 3)`` (default: its initial orientation), with twist ``velocity`` and
+        its derivative ``acceleration`` ``(6,)`` (world frame); the log records
+        what was asked."""
+        R = self._initial_rotation if rotation is None else rotation
         self._reference = (position, R)
         self.impedance.set_target(pin.SE3(R, position), velocity, acceleration)
 
@@ -650,6 +686,9 @@ class GraspScenario(Scenario):
             # origin of each contact frame in its pad's frame: x, y the tangential
             # slip of the pad on the box since the grasp, z its normal offset [m]
             pad_offset=world.pad_offsets(state),
+            # orientation of each contact frame in its pad's frame, R_padᵀ R_C:
+            # the identity at the grasp, then the pad's rotation on the box
+            pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
@@ -664,7 +703,9 @@ class GraspScenario(Scenario):
             ``cone_margin`` ``(N, k)`` [-] of each pad's measured wrench in its
             contact wrench cone (true friction, full pad); ``squeeze`` ``(N,)``
             [N], the mean pad normal force; ``slip`` ``(N, k)`` [m], each pad's
-            tangential displacement on the box since the grasp.
+            tangential displacement on the box since the grasp;
+            ``rotation_slip`` ``(N, k)`` [rad], the angle by which each pad
+            turned on the box since the grasp (:func:`rotation_angles`).
         """
         wrenches = log["wrench_measured"]
         n, k = wrenches.shape[:2]
@@ -673,6 +714,7 @@ class GraspScenario(Scenario):
             "cone_margin": self._cone_margins(wrenches.reshape(n * k, 6)).reshape(n, k),
             "squeeze": wrenches[:, :, 2].mean(axis=1),
             "slip": np.hypot(offset[:, :, 0], offset[:, :, 1]),
+            "rotation_slip": rotation_angles(log["pad_rotation_offset"]),
         }
 
     def derived(self, log: Log) -> dict[str, tuple[np.ndarray, str]]:
@@ -682,6 +724,7 @@ class GraspScenario(Scenario):
             "cone_margin": (measured["cone_margin"], "-"),
             "squeeze_measured": (measured["squeeze"], "N"),
             "slip": (measured["slip"], "m"),
+            "rotation_slip": (measured["rotation_slip"], "rad"),
             "tank_floor": (np.full(log.n, self.params["tank_minimum"]), "J"),
         }
 
@@ -700,6 +743,15 @@ class GraspScenario(Scenario):
                 1.0,
                 "mm",
                 "largest tangential hand-box displacement since grasp (MuJoCo poses)",
+            ),
+            at_most(
+                "rotation_slip_max",
+                1e3 * masked_max(measured["rotation_slip"].max(axis=1), hold),
+                5.0,
+                "mrad",
+                "largest hand-box rotation since grasp, any axis, while holding (MuJoCo "
+                "poses): what the pads turned on the box and kept; their rocking while the "
+                "box still rests on the table and the squeeze ramps up is not counted",
             ),
             at_least(
                 "cone_margin_min",
@@ -735,6 +787,35 @@ class GraspScenario(Scenario):
             ),
             *controller_metrics(log),
         ]
+
+
+def relative_rotations(world: MujocoWorld, state: State) -> np.ndarray:
+    """``R_padᵀ R_C`` of each grasp contact ``(k, 3, 3)``, from MuJoCo's poses.
+
+    ``R_C = R_o R_oc`` is the contact frame, fixed to the box, that
+    coincided with the pad site at the grasp (:meth:`State.set_grasp`).
+    """
+    R_pad, _ = world.pad_frames(state)
+    R_contact, _ = world.contact_frames(state)
+    return np.matmul(R_pad.transpose(0, 2, 1), R_contact)
+
+
+def rotation_angles(R: np.ndarray) -> np.ndarray:
+    r"""Angle [rad] of each rotation matrix in ``R`` ``(..., 3, 3)``, shape ``(...)``.
+
+    .. math:: θ = \operatorname{atan2}\big(\tfrac12 \|\operatorname{vee}(R − R^T)\|,
+        \tfrac12 (\operatorname{tr} R − 1)\big),
+
+    accurate to round-off also near 0, where ``arccos`` of the trace alone
+    loses half the digits (``sin θ`` and ``cos θ`` of the axis-angle form).
+    """
+    sine = 0.5 * np.sqrt(
+        (R[..., 2, 1] - R[..., 1, 2]) ** 2
+        + (R[..., 0, 2] - R[..., 2, 0]) ** 2
+        + (R[..., 1, 0] - R[..., 0, 1]) ** 2
+    )
+    cosine = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    return np.arctan2(sine, cosine)
 
 
 def port_work(log: Log) -> np.ndarray:
