@@ -55,16 +55,15 @@ import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
 from wbc.constraints import NormalForceLimits
-from wbc.contact_sensing import ContactDetector, PadWrenches
+from wbc.contact_sensing import ContactDetector
 from wbc.controller import Controller
-from wbc.estimation import ObjectState
 from wbc.exceptions import ConfigurationError
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, masked_max
 from wbc.monitor import GraspMonitor
+from wbc.pad_load import PadLoadCompensation
 from wbc.scenario import Parameter
-from wbc.sensing import Measurement
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import PadPose, Posture
@@ -80,19 +79,6 @@ def _with_default(parameters: tuple[Parameter, ...], **defaults: object) -> tupl
         dataclasses.replace(p, default=defaults[p.name]) if p.name in defaults else p
         for p in parameters
     )
-
-
-class _Reading(ObjectState):
-    """The loop's object state, which also keeps the cycle's measurement (for the F/T)."""
-
-    def __init__(self, inner: ObjectState) -> None:
-        super().__init__(inner.robot)
-        self.inner = inner
-        self.measurement: Measurement | None = None
-
-    def _state(self, measurement: Measurement, grasp: tuple) -> tuple[np.ndarray, np.ndarray]:
-        self.measurement = measurement
-        return self.inner._state(measurement, grasp)
 
 
 class PickPlace(GraspScenario):
@@ -221,7 +207,6 @@ class PickPlace(GraspScenario):
         starts = {pad.name: T * back for pad, T in zip(robot.pads, self.T_grasp, strict=True)}
         q_start = solve_pad_poses(robot, starts, q_grasp)
         world.reset(q_start)
-        self.object_state = _Reading(self.object_state)
         state.set_grasp([])
         state.update(*self.object_state.estimate(world.read()), 0.0)
         self.formulation = controller.formulation
@@ -240,7 +225,7 @@ class PickPlace(GraspScenario):
         self._use_pads(controller, True)
         self.controller = controller
         self.internal.set_squeeze(0.0)
-        self.pad_wrenches = PadWrenches(robot)
+        self.pad_load = PadLoadCompensation(robot)
         self.detector = ContactDetector(len(robot.pads), threshold=p["contact_threshold"])
         # the schedule: phase index, its start time, and what the switches fixed
         self.phase, self.phase_start = 0, 0.0
@@ -308,9 +293,7 @@ class PickPlace(GraspScenario):
         self._tick += 1
         if self._tick == 1:
             self._note(t, "approach", f"pads {p['approach_distance']:.3f} m from the box")
-        measurement = self.object_state.measurement  # type: ignore[attr-defined]
-        R_pads = state.pad_arrays[0][:, :3, :3]
-        wrenches = self.pad_wrenches(measurement.wrenches, R_pads)
+        wrenches = self.pad_load.pads(state)  # F/T, the pads' load taken out
         touching = self.detector.update(wrenches[:, 2])
         if phase == "approach":
             s, ds, dds = min_jerk(elapsed / p["approach_time"])
@@ -330,7 +313,7 @@ class PickPlace(GraspScenario):
                     self._stopped_pads = self._stopped_pads | {k}
                     self._note(
                         t, "contact", f"{self.robot.pads[k].name} pad touches: "
-                        f"{wrenches[k, 2]:.2f} N (F/T, pad weight removed)"
+                        f"{wrenches[k, 2]:.2f} N (F/T, pad load removed)"
                     )  # fmt: skip
                 else:
                     task.set_target(

@@ -5,36 +5,45 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wbc.contact_sensing import ContactDetector, PadWrenches
+from wbc.contact_sensing import ContactDetector
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
+from wbc.pad_load import PadLoadCompensation
+from wbc.state import State
 
 
-def test_pad_wrenches_match_mujocos_contact_wrenches_once_the_weight_is_out(
+def test_pad_wrenches_match_mujocos_contact_wrenches_once_the_load_is_out(
     new_grasp_scene,
 ) -> None:
-    """Holding the box at 30 N: the F/T readings with the pads' weight taken out equal
-    the wrench MuJoCo's contacts apply (the contact frames are the pad sites at the
-    grasp, the pads barely move); without the compensation they are a pad weight off."""
+    """Holding the box at 30 N: every pad's F/T reading with its load taken out, in
+    the pad site frames (what a guarded approach reads before any grasp), equals the
+    wrench MuJoCo's contacts apply (the contact frames are the pad sites at the
+    grasp, the pads barely move), and the grasp-frame compensation of the same tick;
+    the raw readings are a pad weight off."""
     scene = new_grasp_scene()
     scene.run(300)
-    sensing = PadWrenches(scene.robot)
-    assert np.allclose(sensing.masses, 0.1)  # the pads of dual_panda.xml
-    reading = scene.world.read().wrenches
-    R = scene.state.pad_arrays[0][:, :3, :3]
-    measured = sensing(reading, R)
-    truth = scene.world.contact_wrenches(scene.state)
-    weight = 0.1 * 9.81  # [N]
-    # the pads' inertia at their slow motion is below 1e-2 N; MuJoCo's contact wrench is
-    # taken about the contact frame, which moved by the slip (< 1 mm: 3e-2 N·m at 30 N)
+    state, world = scene.state, scene.world
+    reading = world.read().wrenches
+    state.update(state.q, state.v, state.t, pad_wrenches=reading)
+    compensation = PadLoadCompensation(scene.robot)
+    in_grasp = compensation.update(state)
+    measured = compensation.pads(state)
+    truth = world.contact_wrenches(state)
+    weight = 0.1 * 9.81  # [N], the pads of dual_panda.xml
+    # MuJoCo's contact wrench is taken about the contact frame, which moved by the
+    # slip since the grasp (< 1 mm: 3e-2 N·m at 30 N)
     assert np.abs(measured[:, :3] - truth[:, :3]).max() < 2e-2 * weight
     assert np.abs(measured[:, 3:] - truth[:, 3:]).max() < 3e-2
+    assert np.abs(measured[:, :3] - in_grasp[:, :3]).max() < 2e-2 * weight
     assert np.abs(reading[:, :3] - truth[:, :3]).max() > 0.9 * weight
 
 
-def test_pad_wrenches_name_a_reading_of_the_wrong_shape(robot) -> None:
-    with pytest.raises(ConfigurationError, match=r"F/T readings have shape \(3, 6\), expected"):
-        PadWrenches(robot)(np.zeros((3, 6)), np.tile(np.eye(3), (2, 1, 1)))
+def test_pad_wrenches_name_a_reading_of_the_wrong_shape(grasp_scene) -> None:
+    """A state updated without F/T readings: refused with the shape it has."""
+    state = State(grasp_scene.robot)
+    state.update(grasp_scene.state.q, grasp_scene.state.v, 0.0)  # no pad_wrenches
+    with pytest.raises(ConfigurationError, match=r"pad F/T readings have shape \(0, 6\)"):
+        PadLoadCompensation(grasp_scene.robot).pads(state)
 
 
 def test_detector_debounces_and_releases_with_hysteresis() -> None:

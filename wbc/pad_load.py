@@ -195,6 +195,7 @@ class PadLoadCompensation:
         ).reshape(-1, 25)
         self._grasp: tuple = ()
         self._slots = np.zeros(0, dtype=np.int64)
+        self._all_pads = np.arange(len(robot.pads), dtype=np.int64)
         self.reset()
         warm_up()
 
@@ -220,6 +221,27 @@ class PadLoadCompensation:
         Raises:
             ConfigurationError: If ``state.pad_wrenches`` is not ``(P, 6)``.
         """
+        if state.grasp is not self._grasp:
+            self._grasp = state.grasp
+            self._slots = np.array([self._index[c.pad.name] for c in state.grasp], dtype=np.int64)
+        return self._compensate(state, state.T_world_contacts, self._slots)
+
+    def pads(self, state: State) -> np.ndarray:
+        """The wrench each pad applies to what it touches, ``(P, 6)`` [N, N·m].
+
+        Every pad (``robot.pads`` order), in or out of the grasp, in its pad
+        site's frame about the site: what a guarded approach reads to feel a
+        touch (:class:`wbc.contact_sensing.ContactDetector`), before a grasp
+        has contact frames. A second call in the same tick as :meth:`update`
+        reuses that tick's accelerations.
+
+        Raises:
+            ConfigurationError: If ``state.pad_wrenches`` is not ``(P, 6)``.
+        """
+        return self._compensate(state, state.pad_arrays[0], self._all_pads)
+
+    def _compensate(self, state: State, T_frames: np.ndarray, slots: np.ndarray) -> np.ndarray:
+        """:func:`pad_wrenches` of the pads ``slots`` into the frames ``T_frames`` ``(k, 4, 4)``."""
         P = len(self.robot.pads)
         raw = state.pad_wrenches
         if raw.shape != (P, 6):
@@ -227,20 +249,17 @@ class PadLoadCompensation:
                 f"pad F/T readings have shape {raw.shape}, expected ({P}, 6): the world "
                 "must measure every pad's wrench (State.update(..., pad_wrenches=...))"
             )
-        if state.grasp is not self._grasp:
-            self._grasp = state.grasp
-            self._slots = np.array([self._index[c.pad.name] for c in state.grasp], dtype=np.int64)
         dt = state.t - self._t
         if dt != 0.0:
             self._t = state.t
         T_pad, _, v_pad, _ = state.pad_arrays
-        out = np.empty((len(state.grasp), 6))
+        out = np.empty((len(slots), 6))
         pad_wrenches(
             np.ascontiguousarray(raw, dtype=np.float64),
             T_pad,
             v_pad,
-            state.T_world_contacts,
-            self._slots,
+            np.ascontiguousarray(T_frames),
+            slots,
             self._constants,
             self._twist,
             self._acceleration,
@@ -276,7 +295,8 @@ def pad_wrenches(
         raw: Raw F/T readings per pad ``(P, 6)`` (sensor frames).
         T_pad: World poses of the pad sites ``(P, 4, 4)``.
         v_pad: LOCAL twists of the pad sites ``(P, 6)``.
-        T_contact: World poses of the grasp contact frames ``(k, 4, 4)``.
+        T_contact: World poses of the frames to express the wrenches in ``(k, 4, 4)``
+            (the grasp contact frames, or the pad sites).
         slots: Pad index of each contact ``(k,)``.
         constants: Per pad ``(P, 25)``: mass, com (3), inertia (9, row-major),
             sensor rotation (9) and origin (3), in the pad site frame.
