@@ -284,7 +284,8 @@ COMMON_PARAMETERS = (
         "monitor_ft",
         False,
         "-",
-        "the monitor reads pad F/T sensors (ideal: MuJoCo's contact wrenches); off: joints only",
+        "the monitor also reads the pads' F/T sensors (their load taken out, wbc.pad_load); "
+        "off: joints only",
     ),
     Parameter(
         "force_feedback",
@@ -486,6 +487,15 @@ class GraspScenario(Scenario):
             return solve_pad_poses(robot, targets(PAD_X_AXIS), q0)
         return best_grasp(robot, [targets(x) for x in _pad_axis_choices()], arms, centre)
 
+    def pad_load_compensation(self, robot: RobotModel) -> PadLoadCompensation:
+        """The one :class:`~wbc.pad_load.PadLoadCompensation` of the run: the pads'
+        raw F/T readings to the wrenches they apply, shared by the force feedback
+        and the monitor (each tick's second call reuses its accelerations)."""
+        pad_load = getattr(self, "_pad_load", None)
+        if pad_load is None or pad_load.robot is not robot:
+            pad_load = self._pad_load = PadLoadCompensation(robot)
+        return pad_load
+
     @property
     def tank_active(self) -> bool:
         """Whether an energy tank gates the controller (the QP with ``tank`` on).
@@ -504,7 +514,9 @@ class GraspScenario(Scenario):
             damping_ratio=p["damping_ratio"],
         )
         self.feedback = (
-            InternalWrenchFeedback(PadLoadCompensation(robot)) if p["force_feedback"] else None
+            InternalWrenchFeedback(self.pad_load_compensation(robot))
+            if p["force_feedback"]
+            else None
         )
         self.internal = InternalForce(0.0, feedback=self.feedback)
         posture = Posture(p["posture_stiffness"], null_space_of=[self.impedance])
@@ -626,8 +638,9 @@ class GraspScenario(Scenario):
         self, world: MujocoWorld, state: State, controller: Controller
     ) -> GraspMonitor | None:
         """The grasp monitor (parameter ``monitor``), fed with the pads' measured
-        wrenches when ``monitor_ft`` is on. A baseline has no requested-target
-        record or cone: its monitor watches slip, pads and fallbacks."""
+        wrenches (their F/T readings, load compensated) when ``monitor_ft`` is on.
+        A baseline has no requested-target record or cone: its monitor watches
+        slip, pads and fallbacks."""
         p = self.params
         if not p["monitor"]:
             return None
@@ -639,7 +652,7 @@ class GraspScenario(Scenario):
             internal=self.internal,
             cone=self.cone if qp else None,
             settings=self.monitor_settings(),
-            sensor=world.contact_wrenches if p["monitor_ft"] else None,
+            sensor=self.pad_load_compensation(state.robot).update if p["monitor_ft"] else None,
         )
 
     # ------------------------------------------------------------ schedule helpers
