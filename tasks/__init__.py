@@ -7,9 +7,12 @@ from .internal_force import InternalForce
 from .object_impedance import ObjectImpedance
 from .posture import Posture
 from .regularization import Regularization
+from .repulsive_potential import CollisionPotential, JointLimitPotential
 
 __all__ = [
+    "CollisionPotential",
     "InternalForce",
+    "JointLimitPotential",
     "ObjectImpedance",
     "PadPose",
     "Posture",
