@@ -83,7 +83,10 @@ def test_default_row_is_the_shortcut_and_a_backend_row_the_backend_alone() -> No
 def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
     """The ``settings_every_tick`` row assigns the stack's stiffness, damping ratio
     and squeeze their own values every tick: a plain attribute write, so the
-    torques are those of the untouched loop, bit for bit."""
+    torques are those of the untouched loop up to round-off (1e-12 of their
+    scale: ProxSuite's Eigen reductions follow the alignment of the arrays they
+    are handed, so two runs of one process can differ in a last bit, 1.7e-18
+    N·m seen, which the closed loop carries without amplifying)."""
     from wbc.scenario import load_scenario, simulate
     from wbc.tools.cliffs import _assign_settings
 
@@ -98,7 +101,8 @@ def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
                 _assign_settings(controller)
 
         logs.append(simulate(world, state, controller, duration=0.3, on_tick=on_tick))
-    np.testing.assert_array_equal(logs[0]["tau"], logs[1]["tau"])
+    scale = np.abs(logs[0]["tau"]).max()
+    np.testing.assert_allclose(logs[0]["tau"], logs[1]["tau"], rtol=0.0, atol=1e-12 * scale)
 
 
 def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
