@@ -42,7 +42,7 @@ def readme_table(results: dict[str, list[FaultRow]]) -> str:
         for name in names:
             row = results[name][i]
             cells += [f"{row.slip_max:.2f} / {row.height_error_max:.2f}", _yes(row.ok)]
-        lines.append(f"| {fault.name}: {fault.description} | " + " | ".join(cells) + " |")
+        lines.append(f"| {fault.name} | " + " | ".join(cells) + " |")
     ok = {n: sum(r.ok for r in rows) for n, rows in results.items()}
     summary = ", ".join(f"{n} {ok[n]}/{len(results[n])}" for n in names)
     lines += [
