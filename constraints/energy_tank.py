@@ -23,18 +23,27 @@ instead: each spring asks the tank's :attr:`EnergyTank.gate` (a
 :class:`wbc.tank.EnergyGate`) before injecting energy, and
 gets only what the tank holds, so the row can never make the QP infeasible.
 
-The tank is updated after every step from the measured motion, as the port
-power of the torque held over the step at the velocity measured *after* it:
+The tank is updated after every step from the measured motion, as the power
+of the torque held over the step and of the conservative forces (gravity and
+the springs) at the velocity measured *after* it:
 
 .. math::
 
     \Delta T = -\Delta t \left(\tau_k^T \tilde v_{a,k+1}
-        - \bar g^T \tilde v_{k+1}\right) - \Delta V,
+        - \bar g^T \tilde v_{k+1} + \bar f^T \tilde v_{k+1}\right),
     \qquad \bar g = \tfrac12 \left(g(\tilde q_k) + g(\tilde q_{k+1})\right),
+    \quad \bar f = \tfrac12 \left(\nabla V(\tilde q_k) + \nabla V(\tilde q_{k+1})\right),
 
-with ``ΔV`` the change of the springs' energy between the measured states.
-The gravity term is the trapezoid rule for ``ΔU``, the gravitational
-potential's change (exact to third order in the step).
+with ``∇V = ∂V/∂q`` the springs' gradient (:meth:`Spring.energy_gradient`)
+with their parameters (reference, stiffness) as they were over the step.
+Both terms are the trapezoid rule for a potential's change, ``ΔU`` and the
+motion's ``ΔV`` (exact to third order in the step). At each tick, after the
+tasks moved their references or stiffnesses (as far as the gate allowed),
+the tank books ``ΔT = −(V(q̃_k, p_k) − V(q̃_k, p_{k−1}))``: the energy the new
+parameters ``p_k`` give the springs at the one reading ``q̃_k``. So the
+motion and the parameters are booked apart, nothing twice: the gradient
+holds the parameters fixed, and the reference's velocity, which the
+parameter change books, is not in ``∇V``.
 
 Why the velocity after the step: ``τ_k`` was computed from the reading
 ``q̃_k``, so booking the work as ``τ_kᵀ (q̃_{k+1} − q̃_k)`` pairs the torque
@@ -42,17 +51,28 @@ with its own reading's noise ``n_k`` (a joint-space stiffness ``K`` puts
 ``−K n_k`` into ``τ_k``): it books ``E[−τ_kᵀ n_k] = tr(K) σ_q²`` of work
 nobody did, every step; on the dual-arm push held still with ``σ_q = 1e-3``
 rad, about 1 J/s. The reading ``ṽ_{k+1}`` is taken after ``τ_k`` was sent, so
-its noise is independent of ``τ_k`` and of ``q̃_k``: the booking is unbiased.
+its noise is independent of ``τ_k`` and of ``q̃_k``, and of ``q̃_{k+1}`` (the
+joints' position and velocity noises are independent): the booking is
+unbiased.
 
-Why gravity as a power, not as ``U(q̃_{k+1}) − U(q̃_k)``: both are unbiased,
-but the difference of two readings of ``U`` carries each reading's noise
-(``|g| σ_q``, 0.04 J per reading there) into the level, and the gate and the
-row spend whatever the level shows above the floor but cannot take back what
-a later reading removes, so an empty tank would pay out the largest excursion
-of that noise. As a power the level's noise is a zero-mean random walk of
-steps ``Δt |τ − g| σ_v`` (6e-4 J there; gravity compensation cancels in it).
-At the floor that walk is reflected: a tank held empty for ``N`` ticks can
-still overspend about ``σ_step √(2N/π)`` (0.014 J per 1000 ticks there).
+Why gravity and the springs as powers, not as ``U(q̃_{k+1}) − U(q̃_k)`` and
+``V(q̃_{k+1}) − V(q̃_k)``: both are unbiased, but the difference of two
+readings of a potential carries each reading's noise into the level
+(``|∇U| σ_q``, 0.04 J per reading on the push held still with
+``σ_q = 1e-3`` rad; ``|∇V| σ_x`` for the springs, which grows with the
+stiffness and the stretch), and the gate and the row spend whatever the
+level shows above the floor but cannot take back what a later reading
+removes, so an empty tank pays out the largest excursion of that noise. On
+``push`` with ``stiffen_to=1e4``, a 20 N push, ``σ_q = 5e-4`` rad and
+``σ_v = 1e-2`` rad/s (the object pose estimated from the pads, so ``V``
+reads that noise: 0.03 J rms) the V difference let the tank fall to
+0.007 J against a 0.1 J floor; booked as a power it stays above 0.1 J. As a power
+the level's noise is a zero-mean random walk, of steps
+``Δt (τ_k − ḡ + f̄)ᵀ n_{v,k+1}`` with ``n_v`` the velocity reading's noise
+(6e-4 J on the push held still, where gravity compensation cancels in it
+and the spring is near its rest). At the floor that walk is reflected: a
+tank held empty for ``N`` ticks can still overspend about
+``σ_step √(2N/π)`` (0.014 J per 1000 ticks there).
 
 Both need a velocity reading whose noise is independent of the previous
 reading's; a velocity made by differencing or filtering ``q̃`` would bring
@@ -64,8 +84,12 @@ The booking is exact for MuJoCo's semi-implicit Euler (``Euler``,
 ``q_{k+1} = q_k ⊕ Δt v_{k+1}``, up to the trapezoid rule's third-order
 error. With ``n`` substeps (a control rate below the simulation rate, or a
 real robot) the step moves less than ``Δt v_{k+1}`` and the booking charges
-``≈ ½ Δt² (n − 1)/n q̈ᵀ M q̈ ≥ 0`` more than the work done, the safe side,
-vanishing with ``Δt``.
+``≈ ½ Δt² (n − 1)/n (Sᵀτ − ḡ + f̄)ᵀ q̈`` more than the energy change. The
+torque's part, ``q̈ᵀ M q̈ ≥ 0`` (the contact forces do no work), is on the
+safe side; the springs' part ``f̄ᵀ q̈`` has either sign. Where the object
+impedance renders ``Λ ν̇ = −K e − D ν`` the object's share of the two adds
+up to ``−ν̇ᵀ D ν``, whose sum over a run is the boundary term
+``−¼ Δt (n − 1)/n [νᵀ D ν]``; the rest stays ``≥ 0``. Both vanish with ``Δt``.
 """
 
 from __future__ import annotations
@@ -88,7 +112,9 @@ class Spring(Protocol):
     The tank sets :attr:`energy_gate` (its :class:`wbc.tank.EnergyGate`, or
     ``None`` when disabled); the spring asks it before it injects energy by a
     change no decision variable controls. The tank's row of a tick reads the
-    spring's energy and power after the tasks have added their costs.
+    spring's energy, power and gradient after the tasks have added their
+    costs; after each step it reads the energy and the gradient at the new
+    state, before the next tick changes the spring's parameters.
     """
 
     energy_gate: object
@@ -98,7 +124,16 @@ class Spring(Protocol):
         ...
 
     def power(self, ctx: Context) -> float:
-        """``V̇`` [W], the rate of :meth:`potential_energy` at the current velocity."""
+        """``V̇`` [W], the rate of :meth:`potential_energy` at the current velocity,
+        the motion of the spring's reference included (the tank's row)."""
+        ...
+
+    def energy_gradient(self, ctx: Context) -> np.ndarray:
+        """``∂V/∂q`` ``(nv,)`` [N, N·m], the gradient of :meth:`potential_energy`
+        in the model's velocity coordinates at this tick's state, the spring's
+        parameters (reference, stiffness) held fixed: ``V̇ = (∂V/∂q)ᵀ v`` for
+        any velocity ``v`` ``(nv,)``. The tank copies it at once (the spring
+        may overwrite the array at its next call)."""
         ...
 
 
@@ -107,7 +142,8 @@ class EnergyTank(InequalityConstraint):
 
     Args:
         springs: Tasks with a virtual spring (:class:`Spring`: ``energy_gate``,
-            ``potential_energy``, ``power``), e.g. :class:`wbc.tasks.ObjectImpedance`.
+            ``potential_energy``, ``power``, ``energy_gradient``), e.g.
+            :class:`wbc.tasks.ObjectImpedance`.
 
     Keyword Args:
         initial: ``T(0)`` [J].
@@ -148,6 +184,8 @@ class EnergyTank(InequalityConstraint):
         self.gate = EnergyGate(self.initial, float(minimum), float(margin))
         self.dissipated = 0.0  # [J] spilled at the cap
         self._gravity = np.zeros(0)  # g(q) [N·m, N] at the last compute, ``(nv,)``
+        self._gradient = np.zeros(0)  # Σ ∂V/∂q [N·m, N] at the last compute, ``(nv,)``
+        self._gradient_after = np.zeros(0)  # ... at the state after the step, ``(nv,)``
         self._computed = False  # whether a tick ran since the reset
         for spring in self.springs:
             spring.energy_gate = self.gate if self.enabled else None
@@ -192,6 +230,13 @@ class EnergyTank(InequalityConstraint):
             P += spring.power(ctx)
         return float(P)
 
+    def spring_gradient(self, ctx: Context, out: np.ndarray) -> np.ndarray:
+        """``Σ ∂V/∂q`` ``(nv,)`` [N·m, N] of the springs into ``out``, returned."""
+        out[:] = 0.0
+        for spring in self.springs:
+            out += spring.energy_gradient(ctx)
+        return out
+
     def _book(self, delta: float) -> None:
         """Add ``delta`` [J] to the level, spill what exceeds the cap."""
         self.dissipated += book_energy(self.gate.books, delta, self.maximum)
@@ -203,9 +248,14 @@ class EnergyTank(InequalityConstraint):
         self.gate.books[0]["spring_energy"] = self.spring_energy(ctx)
 
     def after_step(self, ctx: Context, info: object) -> None:
-        """Book the energy of the step just taken, the torque held over it at the
-        velocity measured after it: ``ΔT = −Δt (τᵀ v_a − ḡᵀ v) − ΔV``
-        (:func:`wbc.constraints.energy_tank.tank_step`)."""
+        """Book the energy of the step just taken, the torque held over it and
+        the conservative forces' power at the velocity measured after it:
+        ``ΔT = −Δt (τᵀ v_a − ḡᵀ v + f̄ᵀ v)``, ``f̄`` the mean of the springs'
+        gradients at the tick's state and at this one
+        (:func:`wbc.constraints.energy_tank.tank_step`). The springs' energy
+        here becomes the one the next tick's parameter changes are booked
+        against.
+        """
         if not self._computed:
             return
         tau = np.ascontiguousarray(info.tau, dtype=np.float64)  # type: ignore[attr-defined]
@@ -215,18 +265,17 @@ class EnergyTank(InequalityConstraint):
             raise ConfigurationError(
                 f"the step's torques have shape {tau.shape}, expected {v_index.shape}"
             )
-        V = self.spring_energy(ctx)
-        books = self.gate.books[0]
-        booked, books["spring_energy"] = float(books["spring_energy"]), V
+        gradient = self.spring_gradient(ctx, self._gradient_after)
+        self.gate.books[0]["spring_energy"] = self.spring_energy(ctx)
         self.dissipated += tank_step(
             tau,
             state.v,
             v_index,
             self._gravity,
             state.g,
+            self._gradient,
+            gradient,
             ctx.dt,
-            V,
-            booked,
             self.gate.books,
             self.maximum,
         )
@@ -241,10 +290,13 @@ class EnergyTank(InequalityConstraint):
         gate's tick and write the row (one call, :func:`wbc.constraints.energy_tank.tank_tick`).
 
         The springs' energy and power are those of this tick, after the tasks
-        added their costs (a stiffness or reference update gated by the tank
-        is then booked here). The budget is never below "inject nothing": if
-        the zero-order-hold error left the tank a hair under its floor, the
-        row stays feasible. Disabled, the tank only keeps its books.
+        added their costs: the change booked is that of the springs'
+        parameters (a stiffness or reference update gated by the tank) at
+        this tick's state, against the energy read at the same state after the
+        step. The springs' gradient and ``g`` are kept for the step's booking.
+        The budget is never below "inject nothing": if the zero-order-hold
+        error left the tank a hair under its floor, the row stays feasible.
+        Disabled, the tank only keeps its books.
         """
         state = ctx.state
         V = self.spring_energy(ctx)
@@ -271,7 +323,10 @@ class EnergyTank(InequalityConstraint):
             self.gate.new_tick()
         if self._gravity.shape != state.g.shape:
             self._gravity = np.empty(state.g.shape)
+            self._gradient = np.empty(state.g.shape)
+            self._gradient_after = np.empty(state.g.shape)
         self._gravity[:] = state.g
+        self.spring_gradient(ctx, self._gradient)
         self._computed = True
 
 
@@ -356,26 +411,40 @@ def tank_work(
 
 
 @kernel
+def spring_work(
+    gradient_before: np.ndarray, gradient: np.ndarray, v: np.ndarray, dt: float
+) -> float:
+    """``½ Δt (∂V/∂q|_k + ∂V/∂q|_{k+1})ᵀ v``: the springs' energy change [J] over a
+    step of ``dt`` [s] at the velocity ``v`` ``(nv,)`` measured after it, the
+    trapezoid rule with the springs' gradients ``(nv,)`` [N·m, N] at the states
+    before and after the step (their parameters held fixed)."""
+    power = 0.0
+    for i in range(v.shape[0]):
+        power += 0.5 * (gradient_before[i] + gradient[i]) * v[i]
+    return dt * power
+
+
+@kernel
 def tank_step(
     tau: np.ndarray,
     v: np.ndarray,
     v_index: np.ndarray,
     g_before: np.ndarray,
     g: np.ndarray,
+    gradient_before: np.ndarray,
+    gradient: np.ndarray,
     dt: float,
-    spring_energy: float,
-    spring_energy_before: float,
     books: np.ndarray,
     maximum: float,
 ) -> float:
     """Book the step just taken into the tank level ``books[0].level``
     (:meth:`wbc.constraints.EnergyTank.after_step`): ``ΔT = −(W + ΔV)`` with
-    ``W`` = :func:`tank_work` and ``ΔV = spring_energy − spring_energy_before``,
-    capped at ``maximum`` (:func:`book_energy`); returns the energy spilled at
-    the cap.
+    ``W`` = :func:`tank_work` and ``ΔV`` = :func:`spring_work`, capped at
+    ``maximum`` (:func:`book_energy`); returns the energy spilled at the cap.
     """
     work = tank_work(tau, v, v_index, g_before, g, dt)
-    return book_energy(books, -(work + spring_energy - spring_energy_before), maximum)
+    dV = spring_work(gradient_before, gradient, v, dt)
+    return book_energy(books, -(work + dV), maximum)
 
 
 @kernel
@@ -413,7 +482,7 @@ def _warm_up() -> None:
     frozen = np.zeros(6)
     frozen.flags.writeable = False
     index = np.arange(6, dtype=np.int64)
-    tank_step(z1, frozen, index, z1, z1, 1e-3, 0.0, 0.0, new_books(1.0), 1.0)
+    tank_step(z1, frozen, index, z1, z1, z1, z1, 1e-3, new_books(1.0), 1.0)
     book_energy(new_books(1.0), 0.0, 1.0)
     row = np.zeros((1, 12))
     tank_tick(new_books(1.0), 0.0, 0.0, 1.0, 1.0, frozen, z1, index[:3],

@@ -41,7 +41,7 @@ from wbc.linalg import (
     quadratic_form,
     symmetric_eigen_from,
 )
-from wbc.se3 import pose_error, se3_interpolate, se3_is_approx
+from wbc.se3 import pose_error, pose_error_pullback, se3_interpolate, se3_is_approx
 from wbc.se3 import pose_error as pose_error_kernel
 from wbc.state import State
 from wbc.tank import EnergyGate, gate_energy, new_books
@@ -89,6 +89,7 @@ class ObjectImpedance(AccelerationTask):
         # eigenvectors of the last damping design, its next one's starting guess
         self._basis = np.eye(6)
         self._acceleration = np.empty(6)  # ν̇_des − J̇_o v of the last tick, written in place
+        self._gradient = np.zeros(0)  # ∂V/∂q of the last energy_gradient, ``(nv,)``
         self._e = np.zeros(6)  # pose error to the target in force ...
         self._error_key: tuple | None = None  # ... for this (state, tick)
         #: the last tick's reference rate, stiffness flag (1: K reached K_target, which the
@@ -199,6 +200,23 @@ class ObjectImpedance(AccelerationTask):
         if self._computed == (state, state.tick):
             return float(self._terms[3])
         return quadratic_form(self.K, self.error(ctx), self.error_rate(ctx))
+
+    def energy_gradient(self, ctx: Context) -> np.ndarray:
+        r"""``∂V/∂q = J_oᵀ (∂ė/∂ν)ᵀ K e`` ``(nv,)`` [N, N·m]: the gradient of
+        :meth:`potential_energy` in the model's velocity coordinates, at this
+        tick's state with the reference and the stiffness held fixed, so that
+        ``V̇ = (∂V/∂q)ᵀ v`` for any velocity ``v`` (:func:`spring_gradient`).
+
+        Unlike :meth:`power` it has no reference-velocity term: the energy
+        tank books the reference's moves at its ticks, as changes of ``V`` at
+        one state. The array is the task's own, overwritten by the next call.
+        """
+        state = ctx.state
+        e = self.error(ctx)
+        if self._gradient.shape != (state.model.nv,):
+            self._gradient = np.zeros(state.model.nv)
+        spring_gradient(e, self.K, state.J_object, self._gradient)
+        return self._gradient
 
     # ------------------------------------------------------------ task
 
@@ -345,6 +363,24 @@ def spring_energy(T: np.ndarray, T_target: np.ndarray, K: np.ndarray) -> float:
 
 
 @kernel
+def spring_gradient(e: np.ndarray, K: np.ndarray, J_object: np.ndarray, out: np.ndarray) -> None:
+    r"""``out = J_oᵀ (∂ė/∂ν)ᵀ K e`` ``(nv,)``: the gradient of ``V = ½ eᵀ K e`` in ``v``.
+
+    ``e`` ``(6,)`` is the pose error (:func:`wbc.se3.pose_error`), ``K``
+    ``(6, 6)`` the stiffness and ``J_object`` ``(6, nv)`` the Jacobian of the
+    world-frame object twist ``ν = J_o v``; with the reference fixed,
+    ``V̇ = (K e)ᵀ ė = ((∂ė/∂ν)ᵀ K e)ᵀ ν`` (:func:`wbc.se3.pose_error_pullback`).
+    """
+    w = np.empty(6)
+    pose_error_pullback(e, matvec(K, e), w)
+    for j in range(out.shape[0]):
+        s = 0.0
+        for i in range(6):
+            s += J_object[i, j] * w[i]
+        out[j] = s
+
+
+@kernel
 def object_impedance(
     T_object: np.ndarray,
     v_object: np.ndarray,
@@ -447,3 +483,4 @@ def _warm_up() -> None:
         np.zeros(4),
     )  # fmt: skip
     spring_energy(T, T, e)
+    spring_gradient(z1, e, np.zeros((6, 12)), g)

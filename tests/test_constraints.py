@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -10,6 +11,7 @@ import pinocchio as pin
 import pytest
 
 from wbc.constraints import ContactWrenchCone, EnergyTank, NormalForceLimits, TorqueLimits
+from wbc.constraints.energy_tank import Spring
 from wbc.controller import StepInfo
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
@@ -312,15 +314,30 @@ class TankCase:
         K = np.diag([1000.0] * 3 + [30.0] * 3)
         return 0.5 * e @ K @ e
 
+    def spring_rate(self, state: State, v: np.ndarray, h: float = 1e-7) -> float:
+        """``V̇`` [W] at ``state`` moving with ``v``, by central differences of
+        :meth:`spring_energy` along ``q ⊕ s v`` (the target fixed)."""
+        model = state.robot.model
+        ends = []
+        for sign in (1.0, -1.0):
+            moved = State(state.robot)
+            moved.update(pin.integrate(model, state.q, sign * h * v), np.zeros(model.nv))
+            ends.append(self.spring_energy(moved))
+        return (ends[0] - ends[1]) / (2 * h)
+
     def expected_booking(self, tau: np.ndarray) -> float:
         """``−(τᵀ Δq_a − ḡᵀ Δq + ΔV)``, ``ḡ`` the mean of the gravity torques at the
-        two states (Pinocchio) and ``Δq = q⁺ ⊖ q``: the work of the held torque
-        from the positions, every term computed here (the tank books it from ``v⁺``)."""
+        two states (Pinocchio), ``Δq = q⁺ ⊖ q = DT v⁺`` and ``ΔV = ½ DT (V̇ + V̇⁺)``
+        the trapezoid of the spring's rates at both states moving with ``v⁺``
+        (:meth:`spring_rate`): the work of the held torque from the positions,
+        every term computed here (the tank books it from ``v⁺`` and the springs'
+        gradients)."""
         model = self.before.robot.model
         dq = actuated_positions(self.after) - actuated_positions(self.before)
         step = pin.difference(model, self.before.q, self.after.q)
         g = sum(pin.computeGeneralizedGravity(model, model.createData(), s.q) for s in self.states)
-        dV = self.spring_energy(self.after) - self.spring_energy(self.before)
+        v = self.after.v
+        dV = 0.5 * DT * (self.spring_rate(self.before, v) + self.spring_rate(self.after, v))
         return -(tau @ dq - 0.5 * g @ step + dV)
 
     @property
@@ -337,7 +354,12 @@ def test_tank_books_the_energy_of_a_step(grasp_state: State) -> None:
     expected = case.expected_booking(tau)
     assert 0.01 < abs(expected) < 0.5  # a real booking that stays within [0, maximum]
     case.step(tau)
-    assert case.tank.energy - case.energy_before == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    # central differences of ``V`` ~ 0.2 J at h = 1e-7: round-off ~ 1e-9 W, times DT
+    assert case.tank.energy - case.energy_before == pytest.approx(expected, rel=1e-9, abs=1e-11)
+    # the booked ΔV is the trapezoid, not the difference of the two readings of V
+    dV = case.spring_energy(case.after) - case.spring_energy(case.before)
+    trapezoid = 0.5 * DT * sum(case.spring_rate(s, case.after.v) for s in case.states)
+    assert abs(trapezoid - dV) > 1e-6 * abs(dV)
     assert case.tank.dissipated == 0.0
     # the next tick books nothing more for the same state
     energy = case.tank.energy
@@ -364,11 +386,97 @@ def test_booked_gravity_work_is_the_potential_change_to_third_order(grasp_state:
     assert all(6.0 < r < 10.0 for r in ratios), (errors, ratios)
 
 
+def grasped_at(grasp_state: State, q: np.ndarray, v: np.ndarray) -> State:
+    """A state at ``(q, v)`` holding the grasp fixed at ``grasp_state``'s configuration."""
+    state = State(grasp_state.robot)
+    state.update(grasp_state.q, np.zeros(grasp_state.model.nv))
+    state.set_grasp()
+    state.update(q, v)
+    return state
+
+
+def object_impedance_spring(grasp_state: State) -> ObjectImpedance:
+    """A coupled, anisotropic object spring 20 mm and 0.4 rad off its target."""
+    K_t = np.array([[800.0, 100.0, 0.0], [100.0, 1200.0, 50.0], [0.0, 50.0, 1000.0]])
+    spring = ObjectImpedance(K_t, np.array([20.0, 30.0, 40.0]))
+    spring.set_target(displaced_target(grasp_state))
+    return spring
+
+
+def displaced_target(grasp_state: State) -> pin.SE3:
+    T = grasp_state.T_world_object
+    R = pin.exp3(np.array([0.2, -0.3, 0.1])) @ T.rotation
+    return pin.SE3(R, T.translation + np.array([0.02, -0.01, 0.005]))
+
+
+def object_reference_spring(grasp_state: State) -> Spring:
+    from wbc.baselines import ConstrainedOSC
+
+    controller = ConstrainedOSC(
+        grasp_state.robot, translational_stiffness=np.diag([800.0, 1000.0, 1200.0])
+    )
+    controller.impedance.set_target(displaced_target(grasp_state))
+    return controller.spring
+
+
+def pad_springs(grasp_state: State) -> Spring:
+    from wbc.baselines import DecentralizedImpedance
+
+    controller = DecentralizedImpedance(
+        grasp_state.robot, translational_stiffness=1000.0, rotational_stiffness=30.0
+    )
+    controller.impedance.set_target(displaced_target(grasp_state))
+    return controller.spring
+
+
+@pytest.mark.parametrize("make", [object_impedance_spring, object_reference_spring, pad_springs])
+def test_every_springs_gradient_is_the_rate_of_its_energy(
+    grasp_state: State, make: Callable[[State], Spring]
+) -> None:
+    """``(∂V/∂q)ᵀ v`` against central differences of ``V`` along ``q ⊕ s v``, for
+    the springs of the QP and of both grasp baselines."""
+    spring = make(grasp_state)
+    model = grasp_state.model
+    rng = np.random.default_rng(4)
+    q = pin.integrate(model, grasp_state.q, 0.05 * rng.normal(size=model.nv))
+    at = grasped_at(grasp_state, q, np.zeros(model.nv))
+    gradient = spring.energy_gradient(context(at)).copy()
+    assert gradient.shape == (model.nv,) and np.abs(gradient).max() > 1.0
+    h = 1e-6
+    for _ in range(5):
+        v = rng.normal(size=model.nv)
+        # both states alive at once: the pad springs cache per id(state) and tick
+        ends = [grasped_at(grasp_state, pin.integrate(model, q, s), v) for s in (h * v, -h * v)]
+        rate = spring.potential_energy(context(ends[0])) - spring.potential_energy(context(ends[1]))
+        rate /= 2 * h
+        # O(h²) truncation; round-off ε V / h with V ~ 1 J
+        assert gradient @ v == pytest.approx(rate, rel=1e-6, abs=1e-8)
+
+
+def test_booked_spring_energy_is_its_change_to_third_order(grasp_state: State) -> None:
+    """``½ (∂V/∂q|₀ + ∂V/∂q|₁)ᵀ Δq`` (trapezoid) against ``V₁ − V₀``: the error
+    falls 8x when the step halves."""
+    spring = object_impedance_spring(grasp_state)
+    model = grasp_state.model
+    direction = np.random.default_rng(12).normal(size=model.nv)
+    start = grasped_at(grasp_state, grasp_state.q, np.zeros(model.nv))
+    V0 = spring.potential_energy(context(start))
+    g0 = spring.energy_gradient(context(start)).copy()
+    errors = []
+    for h in (0.04, 0.02, 0.01):
+        end = grasped_at(grasp_state, pin.integrate(model, grasp_state.q, h * direction), direction)
+        g1 = spring.energy_gradient(context(end))
+        dV = spring.potential_energy(context(end)) - V0
+        errors.append(abs(0.5 * (g0 + g1) @ (h * direction) - dV))
+    ratios = errors[0] / errors[1], errors[1] / errors[2]
+    assert all(6.0 < r < 10.0 for r in ratios), (errors, ratios)
+
+
 def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy(
     grasp_state: State,
 ) -> None:
-    """A spring that only answers the protocol (``potential_energy``, ``power``)
-    books the same step as the impedance it wraps."""
+    """A spring that only answers the protocol (``potential_energy``, ``power``,
+    ``energy_gradient``) books the same step as the impedance it wraps."""
 
     class Asked:
         """A Spring by the protocol only."""
@@ -383,6 +491,9 @@ def test_tank_books_alike_springs_with_arrays_and_springs_asked_for_their_energy
 
         def power(self, ctx: Context) -> float:
             return self.task.power(ctx)
+
+        def energy_gradient(self, ctx: Context) -> np.ndarray:
+            return self.task.energy_gradient(ctx)
 
     case = TankCase(grasp_state, initial=1.0, minimum=0.1, maximum=2.0)
     asked = EnergyTank([Asked(case.impedance)], initial=1.0, minimum=0.1, maximum=2.0)

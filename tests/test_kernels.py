@@ -226,6 +226,40 @@ def test_pose_error_kernel_matches_the_definition() -> None:
         np.testing.assert_allclose(out[3:], pin.log3(T.rotation @ T_d.rotation.T), atol=1e-13)
 
 
+@pytest.mark.parametrize("angle", [0.0, 1e-4, 0.3, 2.5])
+def test_pose_error_pullback_is_the_transpose_of_the_error_rate(angle: float) -> None:
+    """``outᵀ ν = yᵀ ė`` with ``ė`` from central differences of :func:`se3.pose_error`
+    along ``ṗ`` and a left rotation ``ω`` (world frame), the reference fixed."""
+    import pinocchio as pin
+
+    rng = np.random.default_rng(int(angle * 1e4) + 5)
+    h = 1e-6
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        R_d = pin.exp3(rng.normal(size=3))
+        T = np.eye(4)
+        T[:3, :3] = pin.exp3(angle * axis / np.linalg.norm(axis)) @ R_d
+        T[:3, 3] = rng.normal(size=3)
+        T_d = np.eye(4)
+        T_d[:3, :3], T_d[:3, 3] = R_d, rng.normal(size=3)
+        nu, y = rng.normal(size=6), rng.normal(size=6)
+        errors = []
+        for sign in (1.0, -1.0):
+            moved = T.copy()
+            moved[:3, :3] = pin.exp3(sign * h * nu[3:]) @ T[:3, :3]
+            moved[:3, 3] += sign * h * nu[:3]
+            out = np.empty(6)
+            se3.pose_error(moved, T_d, out)
+            errors.append(out)
+        e_dot = (errors[0] - errors[1]) / (2 * h)
+        e, pulled = np.empty(6), np.empty(6)
+        se3.pose_error(T, T_d, e)
+        se3.pose_error_pullback(e, y, pulled)
+        # central differences: O(h²) truncation, O(ε/h) round-off of the errors
+        assert pulled @ nu == pytest.approx(y @ e_dot, rel=0, abs=1e-8 * np.abs(y).sum())
+        np.testing.assert_array_equal(pulled[:3], y[:3])
+
+
 def exp_series(xi: np.ndarray) -> np.ndarray:
     """``exp`` of the 4×4 twist matrix by its power series in extended precision."""
     X = np.zeros((4, 4), dtype=np.longdouble)

@@ -76,6 +76,41 @@ def pose_error(T: np.ndarray, T_target: np.ndarray, out: np.ndarray) -> None:
 
 
 @kernel
+def pose_error_pullback(e: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    r"""``out = (∂ė/∂ν)ᵀ y`` ``(6,)``: a covector ``y`` ``(6,)`` of the pose error
+    :func:`pose_error` ``e`` ``(6,)`` pulled back to the world-frame twist ``ν = (ṗ, ω)``.
+
+    With ``e = (p − p_d, θ)``, ``θ = log(R R_dᵀ)`` and the reference fixed,
+    ``ė = (ṗ, J_l⁻¹(θ) ω)`` (a left perturbation ``ω`` of ``R``), so
+    ``yᵀ ė = outᵀ ν`` with
+
+    .. math::
+
+        out = \begin{pmatrix} y_t \\ J_l^{-T}(θ)\, y_r \end{pmatrix},
+        \qquad J_l^{-T}(θ) = I + \tfrac12 [θ]_× + β [θ]_×^2,
+        \quad β = \frac{1 − (θ/2)\cot(θ/2)}{θ^2}
+
+    (the ``V⁻¹`` of :func:`se3_log`, transposed; a Taylor series below 1e-3
+    rad). For ``y = K e`` it is the gradient of ``½ eᵀ K e`` in ``ν``; when
+    the rotational block of ``K`` is isotropic and uncoupled, ``J_l⁻ᵀ(θ) θ = θ``
+    leaves ``y_r`` unchanged.
+    """
+    t2 = e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
+    if t2 < 1e-6:
+        beta = 1.0 / 12.0 + t2 / 720.0
+    else:
+        half = 0.5 * np.sqrt(t2)
+        beta = (1.0 - half * np.cos(half) / np.sin(half)) / t2
+    S, S2 = _skew_square_terms(e[3:])
+    for r in range(3):
+        out[r] = y[r]
+        s = y[3 + r]
+        for c in range(3):
+            s += (0.5 * S[r, c] + beta * S2[r, c]) * y[3 + c]
+        out[3 + r] = s
+
+
+@kernel
 def _skew_square_terms(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``[ω]×`` and ``[ω]×²`` ``(3, 3)``."""
     S = np.zeros((3, 3))
@@ -185,3 +220,4 @@ def se3_is_approx(T0: np.ndarray, T1: np.ndarray, prec: float) -> bool:
 @warms
 def _warm_up() -> None:
     pose_error(np.eye(4), np.eye(4), np.zeros(6))
+    pose_error_pullback(np.zeros(6), np.zeros(6), np.zeros(6))

@@ -99,6 +99,7 @@ from wbc.grasp import internal_wrench_basis
 from wbc.layout import Context
 from wbc.linalg import spd_inverse, spd_solve
 from wbc.model import RobotModel
+from wbc.se3 import pose_error_pullback
 from wbc.state import State
 from wbc.task import check_pose_reference, pose_error
 
@@ -126,7 +127,7 @@ class ObjectReference:
     ``set_stiffness``, ``requested_target``, ``K``, ``D``, ``damping_ratio``)
     without the QP task: the baselines read the reference and compute their own
     law. It also fits the spring protocol of :class:`wbc.constraints.EnergyTank`
-    (``potential_energy``, ``error``, ``error_rate``, ``K``, ``energy_gate``), so a
+    (``potential_energy``, ``power``, ``energy_gradient``, ``energy_gate``), so a
     tank kept for the books can account for the spring's energy.
 
     Args:
@@ -218,6 +219,14 @@ class ObjectReference:
     def power(self, ctx: Any) -> float:
         """Power of the virtual spring ``eᵀ K ė`` [W]."""
         return float(self.error(ctx) @ self.K @ self.error_rate(ctx))
+
+    def energy_gradient(self, ctx: Any) -> np.ndarray:
+        """``∂V/∂q = J_oᵀ (∂ė/∂ν)ᵀ K e`` ``(nv,)`` [N, N·m], the target held fixed
+        (:func:`wbc.se3.pose_error_pullback`): ``V̇ = (∂V/∂q)ᵀ v``."""
+        e = self.error(ctx)
+        pulled = np.empty(6)
+        pose_error_pullback(e, self.K @ e, pulled)
+        return ctx.state.J_object.T @ pulled
 
 
 class SqueezeSetpoint:

@@ -49,6 +49,7 @@ import numpy as np
 from wbc.damping import damping_from_ratio_fast
 from wbc.linalg import cross, spd_inverse
 from wbc.model import RobotModel
+from wbc.se3 import pose_error_pullback
 from wbc.state import State
 from wbc.task import pose_error
 
@@ -114,7 +115,8 @@ def _pad_targets(state: State, reference: ObjectReference) -> PadTargets:
 class PadSprings:
     """The pad springs of :class:`DecentralizedImpedance`, seen by an energy tank.
 
-    Fits the spring protocol of :class:`wbc.constraints.EnergyTank`:
+    Fits the spring protocol of :class:`wbc.constraints.EnergyTank`
+    (``potential_energy``, ``power``, ``energy_gradient``, ``energy_gate``):
     ``V = Σ ½ e_iᵀ K_i e_i``.
     """
 
@@ -144,6 +146,21 @@ class PadSprings:
     def power(self, ctx: Any) -> float:
         targets = _pad_targets(ctx.state, self._controller.impedance)
         return float(targets.error @ self.K @ targets.error_rate)
+
+    def energy_gradient(self, ctx: Any) -> np.ndarray:
+        """``∂V/∂q = Σ_i J_iᵀ (∂ė_i/∂ẋ_i)ᵀ K_i e_i`` ``(nv,)`` [N·m, N], ``J_i`` the
+        world-aligned pad Jacobians, the targets held fixed
+        (:func:`wbc.se3.pose_error_pullback`): ``V̇ = (∂V/∂q)ᵀ v``."""
+        state = ctx.state
+        targets = _pad_targets(state, self._controller.impedance)
+        K = self._controller.pad_stiffness
+        errors = targets.error.reshape(-1, 6)
+        pulled = np.empty_like(errors)
+        for e, out in zip(errors, pulled, strict=True):
+            pose_error_pullback(e, K @ e, out)
+        gradient = np.zeros(state.model.nv)
+        gradient[state.robot.actuated_v] = targets.J.T @ pulled.reshape(-1)
+        return gradient
 
 
 class DecentralizedImpedance(GraspLaw):
