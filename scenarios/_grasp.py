@@ -31,6 +31,7 @@ from wbc.constraints import (
 from wbc.controller import Controller, QPController
 from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
+from wbc.formulation import Formulation
 from wbc.grasp import minimum_squeeze
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
@@ -472,6 +473,12 @@ class GraspScenario(Scenario):
         )
         self._external = np.zeros(6)
         self._no_wrenches = np.zeros((len(state.grasp), 6))  # logged for a law without any
+        # the judge's state: MuJoCo's (q, v), the pads fixed to the box where they truly
+        # are, on which the log evaluates the springs' energy (the energy audit)
+        judge = State(robot)
+        judge.update(*world.true_state(), 0.0)
+        judge.set_grasp([contact.pad.name for contact in state.grasp])
+        self._judge = Formulation().context(judge, world.control_dt)
         return world, state, controller
 
     # ------------------------------------------------------------ monitor
@@ -528,10 +535,13 @@ class GraspScenario(Scenario):
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
         """What MuJoCo measured and the controller did this cycle, as it is: the
         metrics derive cone margins, slip and squeeze from it after the run
-        (:meth:`measured`), so the control loop pays for no more than the copies."""
+        (:meth:`measured`), so the control loop pays for no more than the copies
+        and the judge's state (one :meth:`State.update` at MuJoCo's ``(q, v)``,
+        on which the controller's springs' energy is logged)."""
         R_object, p_object = world.object_frame()
         target_position, target_rotation = self._reference
         wrenches = controller.info.wrenches
+        self._judge.state.update(*world.true_state(), t)
         return dict(
             object_position=p_object,
             object_rotation=R_object,
@@ -544,7 +554,9 @@ class GraspScenario(Scenario):
             pad_offset=world.pad_offsets(state),
             squeeze_setpoint=self.internal.squeeze,
             tank=self.tank.energy,
-            spring_energy=self.tank.booked_spring_energy,
+            # the controller's springs (reference, stiffness) at MuJoCo's state: the
+            # reading the tank books from would judge the controller by its own noise
+            spring_energy=self.tank.spring_energy(self._judge),
             kinetic_energy=world.kinetic_energy(),
             external=self._external,  # the log copies arrays
         )
@@ -621,7 +633,8 @@ class GraspScenario(Scenario):
                 1e-2,
                 "J",
                 "largest energy the controller put into the storage KE + V beyond the tank's "
-                "budget T(0) - T_min: max_t [dKE (MuJoCo) + dV - W_port] - (T(0) - T_min); "
+                "budget T(0) - T_min: max_t [dKE + dV - W_port] - (T(0) - T_min), KE and "
+                "the springs' V at MuJoCo's state; "
                 "with the tank off (or a baseline controller) the budget is still counted "
                 "(the tank only keeps books)",
             ),
