@@ -127,28 +127,15 @@ def test_push_under_small_joint_noise_misses_only_a_squeeze_bound_the_tank_does_
     )
 
 
-@pytest.mark.parametrize(
-    "tank",
-    [
-        pytest.param(
-            True,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="known defect: with the object estimated from the pads, q noise puts "
-                "~0.5 mm on its pose and V = ½ K e² read at K = 1e4 N/m moves ~0.1 J per "
-                "reading; booked as a difference of readings, the empty tank pays the upward "
-                "excursions (audit +0.09 J, level 0.007 J under a 0.1 J floor)",
-            ),
-        ),
-        False,
-    ],
-)
+@pytest.mark.parametrize("tank", [True, False])
 def test_the_tank_still_gates_a_non_passive_stiffening_under_joint_noise(tank: bool) -> None:
     """The stiffening of tests/test_scenarios.py (10x the stiffness while a 20 N push
     holds the box 20 mm off target: several times what a 0.5 J tank holds),
     read with noise. With the tank the controller still pays only what the tank
-    holds (MuJoCo energy audit) and the tank stays above its floor; without it
-    the same run injects more than the budget and the books show the overdraft."""
+    holds (MuJoCo energy audit) and the tank stays above its floor (lowest
+    0.1019 J against 0.1 J: the gate leaves ``T_min + 2δ``, the walk of the
+    bookings takes 0.08 mJ of it); without it the same run injects more than
+    the budget and the books show the overdraft."""
     scenario, log, metrics = run_noisy(
         "push",
         5e-4,
