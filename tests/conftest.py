@@ -7,64 +7,31 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.util
 import os
-import sys
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-class _CheckoutPackages(importlib.abc.MetaPathFinder):
-    """Import ``wbc``, ``wbc.tasks`` and ``wbc.constraints`` from this checkout.
-
-    The editable install maps ``wbc.tasks`` -> ``tasks/`` and
-    ``wbc.constraints`` -> ``constraints/`` of the tree it was installed from
-    (``package-dir`` in pyproject.toml). Those folders are not inside ``wbc/``,
-    so in any other checkout (a git worktree) ``wbc`` came from the working
-    directory but its tasks and constraints from the installed tree: the
-    tests ran another branch's tasks and tank. First on ``sys.meta_path``,
-    this finder maps the three packages to the folders beside these tests;
-    their submodules follow through the packages' ``__path__``.
-    """
-
-    PACKAGES = {
-        "wbc": ROOT / "wbc",
-        "wbc.tasks": ROOT / "tasks",
-        "wbc.constraints": ROOT / "constraints",
-    }
-
-    def find_spec(self, fullname, path=None, target=None):  # type: ignore[no-untyped-def]
-        folder = self.PACKAGES.get(fullname)
-        if folder is None:
-            return None
-        return importlib.util.spec_from_file_location(
-            fullname, folder / "__init__.py", submodule_search_locations=[str(folder)]
-        )
-
-
-sys.meta_path.insert(0, _CheckoutPackages())
 
 # Compiled kernels index without bounds checks in production; the tests turn
 # the checks on (before numba is imported), so an out-of-bounds write raises
 # IndexError instead of corrupting the heap. Numba's on-disk cache does not
 # key on that flag, so the checked builds get a cache of their own.
 os.environ.setdefault("NUMBA_BOUNDSCHECK", "1")
-os.environ.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".pytest_cache" / "numba"))
+os.environ.setdefault(
+    "NUMBA_CACHE_DIR", str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "numba")
+)
 
 # first: MUJOCO_GL and BLAS threads, as `import wbc` sets them
 import wbc._env  # noqa: F401, E402  # isort: skip
 
 # isort: split
 
-from collections.abc import Callable  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-SCENARIOS = ROOT / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 if str(SCENARIOS) not in sys.path:
     sys.path.insert(0, str(SCENARIOS))
 
