@@ -14,8 +14,9 @@ import numpy as np
 import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
+from _requests import Plan
 from wbc.log import Log
-from wbc.metrics import Metric, within
+from wbc.metrics import Metric, not_applicable, within
 from wbc.monitor import MonitorSettings
 from wbc.scenario import Parameter
 from wbc.state import State
@@ -90,6 +91,29 @@ class Push(GraspScenario):
         torque = p["push_torque"] if ph["torque"] <= t < ph["torque"] + p["push_time"] else 0.0
         self.push(world, np.array([force, 0.0, 0.0]), np.array([0.0, 0.0, torque]))
 
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """The lift, then the push force and twist, every 10 ms (pre-run checks)."""
+        p, ph = self.params, self.phases
+        t = np.arange(0.0, ph["end"] + 1e-9, 0.01)
+        n = len(t)
+        position = np.tile(T_world_object.translation, (n, 1))
+        twist, acceleration, external = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
+        h, T = p["hold_height"], self.lift_time
+        for k, tk in enumerate(t):
+            s, ds, dds = min_jerk((tk - self.squeeze_time) / T)
+            position[k, 2] += h * s
+            twist[k, 2], acceleration[k, 2] = h * ds / T, h * dds / T**2
+        pushed = (t >= ph["force"]) & (t < ph["force"] + p["push_time"])
+        twisted = (t >= ph["torque"]) & (t < ph["torque"] + p["push_time"])
+        external[pushed, 0] = p["push_force"]
+        external[twisted, 5] = p["push_torque"]
+        rotation = np.tile(T_world_object.rotation, (n, 1, 1))
+        return Plan(t, position, rotation, twist, acceleration, external)
+
+    def request_text(self) -> str:
+        p = self.params
+        return f"push_force = {p['push_force']:g} N, push_torque = {p['push_torque']:g} N·m"
+
     def monitor_settings(self) -> MonitorSettings:
         """The push moves the box by ``F / K`` on purpose: the target tolerances
         add that compliance (position [m], rotation [rad]) to the defaults."""
@@ -105,6 +129,10 @@ class Push(GraspScenario):
         return (t >= start - w) & (t < start), (t >= start + T - w) & (t < start + T)
 
     def metrics(self, log: Log) -> list[Metric]:
+        """Rendered stiffnesses (applied load over steady displacement), then the
+        grasp metrics. A stiffness whose load is 0 (``push_force=0``,
+        ``push_torque=0``) renders no displacement to divide by: it is not
+        applicable (:func:`wbc.metrics.not_applicable`), not failed."""
         p, ph = self.params, self.phases
         t = log["t"]
         pos = log["object_position"]
@@ -117,16 +145,15 @@ class Push(GraspScenario):
         else:
             k = np.nan
         if p["stiffen_to"] == 0:
-            metrics.append(
-                within(
-                    "stiffness_translational",
-                    k,
-                    p["stiffness_translational"],
-                    0.05,
-                    "N/m",
-                    "push force / steady box displacement (MuJoCo pose)",
-                )
+            what = "push force / steady box displacement (MuJoCo pose)"
+            translational = within(
+                "stiffness_translational", k, p["stiffness_translational"], 0.05, "N/m", what
             )
+            if p["push_force"] == 0:
+                translational = not_applicable(
+                    translational, "push_force = 0 N: no push", description=what
+                )
+            metrics.append(translational)
         before, during = self._windows(t, ph["torque"])
         if before.any() and during.any():
             R0 = rot[before][-1]
@@ -134,16 +161,15 @@ class Push(GraspScenario):
             kr = p["push_torque"] / float(np.mean(angles)) if np.mean(angles) else np.inf
         else:
             kr = np.nan
-        metrics.append(
-            within(
-                "stiffness_rotational",
-                kr,
-                p["stiffness_rotational"],
-                0.10,
-                "N·m/rad",
-                "push torque / steady box rotation (MuJoCo pose)",
-            )
+        what = "push torque / steady box rotation (MuJoCo pose)"
+        rotational = within(
+            "stiffness_rotational", kr, p["stiffness_rotational"], 0.10, "N·m/rad", what
         )
+        if p["push_torque"] == 0:
+            rotational = not_applicable(
+                rotational, "push_torque = 0 N·m: no twist", description=what
+            )
+        metrics.append(rotational)
         return metrics + self.grasp_metrics(log, t >= self.squeeze_time)
 
 
