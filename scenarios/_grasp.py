@@ -49,7 +49,7 @@ from wbc.monitor import GraspMonitor, MonitorSettings
 from wbc.pad_load import PadLoadCompensation
 from wbc.robots import ROBOTS, home_posture
 from wbc.scenario import Parameter, Scenario
-from wbc.sensing import SensorModel
+from wbc.sensing import Measurement, SensorModel
 from wbc.setup import Arm, Box, Table, build_setup
 from wbc.solvers import Solver
 from wbc.state import State
@@ -58,6 +58,8 @@ from wbc.world import MujocoWorld
 from wbc.wrench_cone import ConeMargins, contact_wrench_cone, inner_friction_coefficient
 
 ASSET = Path(__file__).resolve().parent / "assets" / "dual_panda.xml"
+#: The pad wrenches of the judge's noise-free reading (its object state reads none).
+_NO_WRENCHES = np.zeros((0, 6))
 
 #: Initial guess of each arm's joints for the grasp IK [rad] (a multi-start IK
 #: solution for the default box, far from the joint limits; mirror images).
@@ -614,10 +616,13 @@ class GraspScenario(Scenario):
         )
         self._external = np.zeros(6)
         self._no_wrenches = np.zeros((len(state.grasp), 6))  # logged for a law without any
-        # the judge's state: MuJoCo's (q, v), the pads fixed to the box where they truly
-        # are, on which the log evaluates the springs' energy (the energy audit)
+        # the judge's state: MuJoCo's joints, read without noise, and the object where the
+        # controller's own estimator places it from them (the pads fixed to the box where
+        # they truly are at the grasp), on which the log evaluates the springs' energy
+        # (the energy audit): the springs are functions of that pose, not of the box's
         judge = State(robot)
-        judge.update(*world.true_state(), 0.0)
+        self._judge_object = make_object_state(p["object_state"], world)
+        judge.update(*self._judge_reading(world, judge.grasp), 0.0)
         judge.set_grasp([contact.pad.name for contact in state.grasp])
         self._judge = Formulation().context(judge, world.control_dt)
         return world, state, controller
@@ -675,16 +680,26 @@ class GraspScenario(Scenario):
 
     # ------------------------------------------------------------ logging
 
+    def _judge_reading(self, world: MujocoWorld, grasp: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` of the judge's state: MuJoCo's joints, noise-free, and the object
+        as the controller's kind of object state gives it from them."""
+        q, v = world.true_state()
+        robot = world.robot
+        reading = Measurement(world.time, q[robot.actuated_q], v[robot.actuated_v], _NO_WRENCHES)
+        return self._judge_object.estimate(reading, grasp)
+
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:
         """What MuJoCo measured and the controller did this cycle, as it is: the
         metrics derive cone margins, slip and squeeze from it after the run
         (:meth:`measured`), so the control loop pays for no more than the copies
-        and the judge's state (one :meth:`State.update` at MuJoCo's ``(q, v)``,
-        on which the controller's springs' energy is logged)."""
+        and the judge's state (one :meth:`State.update` at MuJoCo's joints and
+        the object estimated from them, on which the controller's springs'
+        energy is logged)."""
         R_object, p_object = world.object_frame()
         target_position, target_rotation = self._reference
         wrenches = controller.info.wrenches
-        self._judge.state.update(*world.true_state(), t)
+        judge = self._judge.state
+        judge.update(*self._judge_reading(world, judge.grasp), t)
         return dict(
             object_position=p_object,
             object_rotation=R_object,
@@ -700,8 +715,10 @@ class GraspScenario(Scenario):
             pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
             tank=self.tank.energy,
-            # the controller's springs (reference, stiffness) at MuJoCo's state: the
-            # reading the tank books from would judge the controller by its own noise
+            # the controller's springs (reference, stiffness) at MuJoCo's joints, the object
+            # placed by the pads as the controller places it: the reading the tank books
+            # from would judge the controller by its own noise, and MuJoCo's box pose by a
+            # spring the controller does not have where the box moves on the pads
             spring_energy=self.tank.spring_energy(self._judge),
             kinetic_energy=world.kinetic_energy(),
             external=self._external,  # the log copies arrays
@@ -793,7 +810,8 @@ class GraspScenario(Scenario):
                 "J",
                 "largest energy the controller put into the storage KE + V beyond the tank's "
                 "budget T(0) - T_min: max_t [dKE + dV - W_port] - (T(0) - T_min), KE and "
-                "the springs' V at MuJoCo's state; "
+                "the springs' V at MuJoCo's joints (the object placed by the pads, as the "
+                "controller places it); "
                 "with the tank off (or a baseline controller) the budget is still counted "
                 "(the tank only keeps books)",
             ),
