@@ -66,9 +66,9 @@ removes, so an empty tank pays out the largest excursion of that noise. On
 ``push`` with ``stiffen_to=1e4``, a 20 N push, ``σ_q = 5e-4`` rad and
 ``σ_v = 1e-2`` rad/s (the object pose estimated from the pads, so ``V``
 reads that noise: 0.03 J rms) the V difference let the tank fall to
-0.007 J against a 0.1 J floor; booked as a power its lowest is 0.1019 J
-(seed 0; 0.1008 J over seeds 0–30). As a power the level's noise is a
-zero-mean random walk, of steps
+0.007 J against a 0.1 J floor; booked as a power its lowest is 0.1004 J
+(seed 0; 0.1008 J over seeds 0–30 with the no-slip rows' ``K_p = 100``).
+As a power the level's noise is a zero-mean random walk, of steps
 ``Δt (τ_k − ḡ + f̄)ᵀ n_{v,k+1}`` with ``n_v`` the velocity reading's noise
 (6e-4 J on the push held still, where gravity compensation cancels in it
 and the spring is near its rest). At the floor that walk is reflected: a
@@ -86,7 +86,8 @@ that stiffening run the gate empties the tank to ``T_min + 2δ`` in one tick
 spend down to ``T_min + δ`` on its plan at ``ṽ_k``, and each booking at
 ``ṽ_{k+1}`` departs from that plan by ``σ_dev`` = 3.5e-4 J rms; for the ~10 ticks until
 the spring's release lifts the level, that walk took it at most 1.2 mJ
-below ``T_min + 2δ`` (seeds 0–30), inside the default ``2δ = 2`` mJ. At
+below ``T_min + 2δ`` (seeds 0–30, ``K_p = 100``; 1.6 mJ with ``K_p = 0``,
+seed 0), inside the default ``2δ = 2`` mJ. At
 ``σ_q = 1e-3`` rad, ``σ_v = 2e-2`` rad/s the departure is 6.7e-4 J rms and
 the dip 2.1 mJ (seeds 0–11): 0.0999 J with ``δ = 1`` mJ, 0.1019 J with
 ``δ = 2`` mJ. So with noisy readings size ``δ`` to a few ticks of that walk,

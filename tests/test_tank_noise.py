@@ -133,8 +133,8 @@ def test_the_tank_still_gates_a_non_passive_stiffening_under_joint_noise(tank: b
     holds the box 20 mm off target: several times what a 0.5 J tank holds),
     read with noise. With the tank the controller still pays only what the tank
     holds (MuJoCo energy audit) and the tank stays above its floor (lowest
-    0.1019 J against 0.1 J: the gate leaves ``T_min + 2δ``, the walk of the
-    bookings takes 0.08 mJ of it); without it the same run injects more than
+    about 0.1004 J against 0.1 J: the gate leaves ``T_min + 2δ``, the walk of
+    the bookings takes about 1.6 mJ of it); without it the same run injects more than
     the budget and the books show the overdraft."""
     scenario, log, metrics = run_noisy(
         "push",
