@@ -94,14 +94,7 @@ class JointLimits(InequalityConstraint):
 
     def reset(self, ctx: Context) -> None:
         robot = ctx.state.robot
-        q_index = robot.actuated_q
-        lower = robot.model.lowerPositionLimit[q_index] if self.lower is None else self.lower
-        upper = robot.model.upperPositionLimit[q_index] if self.upper is None else self.upper
-        if lower.shape != q_index.shape or upper.shape != q_index.shape:
-            raise ConfigurationError(
-                f"joint limits have shapes {lower.shape} and {upper.shape}, "
-                f"expected ({q_index.size},)"
-            )
+        lower, upper = robot.position_limits(self.lower, self.upper)
         if not np.all(lower + 2 * self.margin < upper):
             bad = int(np.argmin(upper - lower))
             raise ConfigurationError(

@@ -114,16 +114,7 @@ class JointLimitPotential(Task):
         self._limits: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self, ctx: Context) -> None:
-        robot = ctx.state.robot
-        q_index = robot.actuated_q
-        lower = robot.model.lowerPositionLimit[q_index] if self.lower is None else self.lower
-        upper = robot.model.upperPositionLimit[q_index] if self.upper is None else self.upper
-        if lower.shape != q_index.shape or upper.shape != q_index.shape:
-            raise ConfigurationError(
-                f"joint limits have shapes {lower.shape} and {upper.shape}, "
-                f"expected ({q_index.size},)"
-            )
-        self._limits = (lower.copy(), upper.copy())
+        self._limits = ctx.state.robot.position_limits(self.lower, self.upper)
 
     def compute(self, ctx: Context) -> Objective:
         if self._limits is None:

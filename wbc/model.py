@@ -365,6 +365,25 @@ class RobotModel:
                 return p
         raise ConfigurationError(f"unknown pad {name!r}; pads are {[p.name for p in self.pads]}")
 
+    def position_limits(
+        self, lower: np.ndarray | None = None, upper: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Position limits of the actuated joints ``(na,)``, ``(na,)`` [rad or m]:
+        ``lower``/``upper`` where given, else the model's (Pinocchio's
+        ``lowerPositionLimit``/``upperPositionLimit``, from the joint ranges); copies.
+
+        Raises:
+            ConfigurationError: If a given limit is not ``(na,)``.
+        """
+        q_index = self.actuated_q
+        lo = self.model.lowerPositionLimit[q_index] if lower is None else np.asarray(lower, float)
+        hi = self.model.upperPositionLimit[q_index] if upper is None else np.asarray(upper, float)
+        if lo.shape != q_index.shape or hi.shape != q_index.shape:
+            raise ConfigurationError(
+                f"joint limits have shapes {lo.shape} and {hi.shape}, expected ({q_index.size},)"
+            )
+        return lo.copy(), hi.copy()
+
     def neutral(self) -> np.ndarray:
         """A Pinocchio configuration with joints at zero and the object at its MJCF pose."""
         q = pin.neutral(self.model)
