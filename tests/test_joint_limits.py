@@ -6,17 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from drives import drive_joint_past_its_limit
 
-from wbc.constraints import JointLimits, TorqueLimits
+from wbc.constraints import JointLimits
 from wbc.constraints.joint_limits import joint_limit_rows
-from wbc.controller import QPController
-from wbc.estimation import make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.model import RobotModel
-from wbc.scenario import simulate
-from wbc.state import State
-from wbc.tasks import Posture, Regularization
-from wbc.world import MujocoWorld
 
 ASSETS = Path(__file__).resolve().parents[1] / "scenarios" / "assets"
 DT = 1e-3
@@ -91,39 +86,10 @@ def arm() -> RobotModel:
     return RobotModel.from_mjcf(ASSETS / "panda.xml", pads=("hand",), object_body=None)
 
 
-def drive_joint_past_its_limit(arm: RobotModel, limits: JointLimits | None) -> np.ndarray:
-    """A stiff posture task asks joint 4 for 0.5 rad beyond its upper limit;
-    MuJoCo's measured positions of that joint, per cycle."""
-    world = MujocoWorld(arm)
-    world.reset_keyframe("home")
-    state = State(arm)
-    state.update(*make_object_state("estimated", world).estimate(world.read()))
-    upper = arm.model.upperPositionLimit[arm.actuated_q]
-    target = state.q[arm.actuated_q].copy()
-    target[3] = upper[3] + 0.5
-    constraints = [TorqueLimits()] + ([limits] if limits is not None else [])
-    controller = QPController(
-        arm, [Posture(100.0, target=target, weight=1.0), Regularization()], constraints
-    )
-    q4: list[float] = []
-    joint = arm.model.joints[arm.model.idx_qs.tolist().index(arm.actuated_q[3])]
-    simulate(
-        world,
-        state,
-        controller,
-        duration=1.5,
-        observer=lambda t, w: q4.append(
-            float(w.data.qpos[arm.mj_model.joint(joint.id - 1).qposadr[0]])
-        ),
-    )
-    assert not np.any(controller.info.fallback)
-    return np.array(q4)
-
-
 def test_a_posture_beyond_a_joint_limit_stops_at_the_margin_in_mujoco(arm: RobotModel) -> None:
     upper = arm.model.upperPositionLimit[arm.actuated_q][3]
-    held = drive_joint_past_its_limit(arm, JointLimits(margin=0.05, braking=20.0))
-    free = drive_joint_past_its_limit(arm, None)
+    held, _ = drive_joint_past_its_limit(arm, constraints=[JointLimits(margin=0.05, braking=20.0)])
+    free, _ = drive_joint_past_its_limit(arm)
     # without the rows the joint runs into MuJoCo's own limit; with them it stops
     # short by the margin (to the simulation's integration error)
     assert free.max() > upper - 0.01

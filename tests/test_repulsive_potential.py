@@ -7,24 +7,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
+from drives import LEFT, RIGHT, closest_approach, drive_joint_past_its_limit
 
-from wbc.constraints import TorqueLimits
-from wbc.controller import QPController
-from wbc.estimation import make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.model import RobotModel
-from wbc.scenario import simulate
-from wbc.state import State
-from wbc.tasks import CollisionPotential, JointLimitPotential, Posture, Regularization
+from wbc.tasks import CollisionPotential, JointLimitPotential
 from wbc.tasks.repulsive_potential import repulsion
-from wbc.world import MujocoWorld
 
 ASSETS = Path(__file__).resolve().parents[1] / "scenarios" / "assets"
-LEFT = ["left_link5", "left_link6", "left_link7", "left_hand"]
-RIGHT = ["right_link5", "right_link6", "right_link7", "right_hand"]
 
 
 def test_the_law_is_zero_beyond_the_influence_and_fades_in() -> None:
@@ -60,34 +52,6 @@ def arm() -> RobotModel:
     return RobotModel.from_mjcf(ASSETS / "panda.xml", pads=("hand",), object_body=None)
 
 
-def drive_joint_past_its_limit(arm: RobotModel, potential: JointLimitPotential | None):
-    """A posture (100 /s², weight 1) asks joint 4 for 0.5 rad beyond its upper limit;
-    MuJoCo's positions of that joint per cycle, and the posture's target."""
-    world = MujocoWorld(arm)
-    world.reset_keyframe("home")
-    state = State(arm)
-    state.update(*make_object_state("estimated", world).estimate(world.read()))
-    upper = arm.model.upperPositionLimit[arm.actuated_q]
-    target = state.q[arm.actuated_q].copy()
-    target[3] = upper[3] + 0.5
-    tasks = [Posture(100.0, target=target, weight=1.0), Regularization()]
-    if potential is not None:
-        tasks.append(potential)
-    controller = QPController(arm, tasks, [TorqueLimits()])
-    joint = arm.model.joints[arm.model.idx_qs.tolist().index(arm.actuated_q[3])]
-    address = arm.mj_model.joint(joint.id - 1).qposadr[0]
-    q4: list[float] = []
-    simulate(
-        world,
-        state,
-        controller,
-        duration=2.0,
-        observer=lambda t, w: q4.append(float(w.data.qpos[address])),
-    )
-    assert not np.any(controller.info.fallback)
-    return np.array(q4), target[3]
-
-
 def test_a_joint_limit_potential_holds_the_joint_where_the_two_tasks_balance(
     arm: RobotModel,
 ) -> None:
@@ -98,8 +62,10 @@ def test_a_joint_limit_potential_holds_the_joint_where_the_two_tasks_balance(
     MuJoCo's own limit."""
     upper = arm.model.upperPositionLimit[arm.actuated_q][3]
     k, rho, w = 2000.0, 0.3, 10.0
-    held, target = drive_joint_past_its_limit(arm, JointLimitPotential(k, influence=rho, weight=w))
-    free, _ = drive_joint_past_its_limit(arm, None)
+    held, target = drive_joint_past_its_limit(
+        arm, tasks=[JointLimitPotential(k, influence=rho, weight=w)], duration=2.0
+    )
+    free, _ = drive_joint_past_its_limit(arm)
     assert free.max() > upper - 0.01
 
     # 100 (q_d − q_hi + d) = (w k / ρ²) (ρ − d)³, a cubic in d with one root in (0, ρ)
@@ -113,50 +79,14 @@ def test_a_joint_limit_potential_holds_the_joint_where_the_two_tasks_balance(
     assert held.max() < upper  # never at MuJoCo's limit
 
 
-def closest_approach(robot: RobotModel, potential: CollisionPotential | None) -> float:
-    """Drive the arms into each other from the grasp pose (box moved away) with a
-    stiff posture; the smallest MuJoCo distance over 1.5 s between LEFT and RIGHT."""
-    world = MujocoWorld(robot)
-    world.reset_keyframe("grasp")
-    m, d = world.model, world.data
-    box = m.body("box")
-    d.qpos[m.jnt_qposadr[box.jntadr[0]] :][:3] = (1.5, 0.0, 0.075)  # out of the way
-    mujoco.mj_forward(m, d)
-    state = State(robot)
-    state.update(*make_object_state("estimated", world).estimate(world.read()))
-    target = state.q[robot.actuated_q].copy()
-    target[0] -= 0.8
-    target[7] += 0.8
-    tasks = [Posture(50.0, target=target, weight=1.0), Regularization()]
-    if potential is not None:
-        tasks.append(potential)
-    controller = QPController(robot, tasks, [TorqueLimits()])
-    geoms = [
-        (int(i), int(j))
-        for a in LEFT
-        for b in RIGHT
-        for i in np.flatnonzero(m.geom_bodyid == m.body(a).id)
-        for j in np.flatnonzero(m.geom_bodyid == m.body(b).id)
-    ]
-    closest = [np.inf]
-
-    def watch(t: float, w: MujocoWorld) -> None:
-        closest[0] = min(
-            closest[0], *(mujoco.mj_geomDistance(m, d, i, j, 1.0, None) for i, j in geoms)
-        )
-
-    log = simulate(world, state, controller, duration=1.5, observer=watch)
-    assert not np.any(log["fallback"])
-    return closest[0]
-
-
 def test_a_collision_potential_keeps_the_arms_apart_where_the_posture_collides(
     robot: RobotModel,
 ) -> None:
     pairs = [(a, b) for a in LEFT for b in RIGHT]
-    assert closest_approach(robot, None) < 0.0  # the same drive collides without it
+    shift = {0: -0.8, 7: 0.8}  # the arms into each other
+    assert closest_approach(robot, shift, pairs) < 0.0  # the same drive collides without it
     potential = CollisionPotential(pairs, 2000.0, influence=0.1, weight=10.0)
-    closest = closest_approach(robot, potential)
+    closest = closest_approach(robot, shift, pairs, tasks=[potential])
     assert closest > 0.0
     # the potential acted: some pair came within its influence
     assert closest < 0.1
