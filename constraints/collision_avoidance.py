@@ -106,21 +106,12 @@ class CollisionAvoidance(InequalityConstraint):
         scene = self._scene
         assert scene is not None
         state = ctx.state
-        scene.place(state.q)
         span = self.influence - self.safety
         columns = ctx.layout.qdd
-        near = scene.measure(self.influence, self.distances)
         C.fill(0.0)  # every row inactive but those of the pairs in range
         l.fill(-np.inf)
         u.fill(np.inf)
-        for k, (d, p_a, p_b) in near.items():
-            gap = p_b - p_a
-            length = float(np.linalg.norm(gap))
-            if length < 1e-9:  # touching at one point: no direction to keep apart along
-                continue
-            n = gap / length if d >= 0.0 else -gap / length  # from a to b, also when inside
-            J = scene.point_jacobian(state, k, 1, p_b) - scene.point_jacobian(state, k, 0, p_a)
-            row = n @ J
+        for k, d, row in scene.distance_rows(state, self.influence, self.distances):
             speed = float(row @ state.v)
             wanted = -self.approach_speed * (d - self.safety) / span
             C[k, columns] = row

@@ -191,19 +191,10 @@ class CollisionPotential(Task):
         scene = self._scene
         assert scene is not None
         state, layout = ctx.state, ctx.layout
-        scene.place(state.q)
-        near = scene.measure(self.influence, self.distances)
         p = len(self.pairs)
         A = np.zeros((p, layout.n))
         d, d_dot = np.full(p, self.influence), np.zeros(p)
-        for k, (dist, p_a, p_b) in near.items():
-            gap = p_b - p_a
-            length = float(np.linalg.norm(gap))
-            if length < 1e-9:  # touching at one point: no direction to push apart along
-                continue
-            n = gap / length if dist >= 0.0 else -gap / length  # from a to b, also inside
-            J = scene.point_jacobian(state, k, 1, p_b) - scene.point_jacobian(state, k, 0, p_a)
-            row = n @ J
+        for k, dist, row in scene.distance_rows(state, self.influence, self.distances):
             A[k, layout.qdd] = row
             d[k], d_dot[k] = dist, float(row @ state.v)
         accel, activation = repulsion(d, d_dot, self.stiffness, self.influence, self.damping_ratio)

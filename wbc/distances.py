@@ -98,6 +98,27 @@ class BodyDistances:
                 near[k] = (dist, self._fromto[:3].copy(), self._fromto[3:].copy())
         return near
 
+    def distance_rows(
+        self, state, beyond: float, distances: np.ndarray
+    ) -> list[tuple[int, float, np.ndarray]]:
+        """At ``state`` (its ``q`` and Pinocchio data), the pairs nearer than
+        ``beyond`` [m] as ``(pair, d, row)``: the distance ``d`` [m] and the row
+        ``nᵀ(J_b − J_a)`` ``(nv,)`` with ``ḋ = row · v``, ``n`` the unit normal from
+        ``p_a`` to ``p_b`` (reversed when the bodies overlap, ``d < 0``, so that
+        ``ḋ > 0`` still separates them); every pair's distance into ``distances``.
+        A pair touching at one point (no normal) is left out."""
+        self.place(state.q)
+        rows = []
+        for k, (d, p_a, p_b) in self.measure(beyond, distances).items():
+            gap = p_b - p_a
+            length = float(np.linalg.norm(gap))
+            if length < 1e-9:
+                continue
+            n = gap / length if d >= 0.0 else -gap / length
+            J = self.point_jacobian(state, k, 1, p_b) - self.point_jacobian(state, k, 0, p_a)
+            rows.append((k, d, n @ J))
+        return rows
+
     def point_jacobian(self, state, k: int, side: int, point: np.ndarray) -> np.ndarray:
         """``(3, nv)`` Jacobian of a point fixed to body ``side`` of pair ``k`` (zero
         if that body is not in the Pinocchio model)."""
