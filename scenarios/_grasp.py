@@ -88,6 +88,11 @@ CAPSULE_PANDA = "panda_capsule"
 #: centre at ``x = 0.5`` m; other arms get this layout scaled by their reach.
 BASE_SPACING, BOX_X = 0.42, 0.5
 
+#: Largest rotation [rad] and translation [m] steps of the grasp IK that follows
+#: a box moved from its MJCF pose from the known grasp
+#: (:meth:`GraspScenario.initial_configuration`).
+IK_TURN_STEP, IK_SHIFT_STEP = math.radians(5.0), 0.01
+
 #: Pad x axes (world) the grasp IK tries for arms without a known grasp; the
 #: pad z axis faces the box, its rotation about it is free.
 PAD_X_CANDIDATES = (
@@ -451,41 +456,79 @@ class GraspScenario(Scenario):
             robot.torque_limit *= scale
             m.actuator_ctrlrange[robot.actuator_ids] *= scale
 
-    def initial_configuration(self, robot: RobotModel) -> np.ndarray:
-        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table.
+    def initial_box_pose(self, T_world_box: pin.SE3) -> pin.SE3:
+        """Pose of the box on the table at the start, given its MJCF pose
+        ``T_world_box``; here that pose (override to start it elsewhere on the
+        table, or turned about the vertical)."""
+        return T_world_box
 
-        The capsule Pandas start from their known grasp (``ARM_GUESS``);
-        other arms from each arm's home posture (:attr:`wbc.robots.Robot.home`,
-        else mid-range), its first joint also turned toward the box, with
-        every pad x axis of ``PAD_X_CANDIDATES``: the IK solution farthest
+    def initial_configuration(self, robot: RobotModel) -> np.ndarray:
+        """Pads on the box's ±y faces (0.05 mm inside), box resting on the table
+        at :meth:`initial_box_pose` (its pose in the configuration, so the
+        simulation starts with it there).
+
+        The capsule Pandas start from their known grasp (``ARM_GUESS``) and,
+        for a box moved from its MJCF pose, follow it there in steps of at
+        most :data:`IK_TURN_STEP` and :data:`IK_SHIFT_STEP` (each IK warm-started
+        from the last, so the arms stay on one branch); other arms from each
+        arm's home posture (:attr:`wbc.robots.Robot.home`, else mid-range), its
+        first joint also turned toward the box, with every pad x axis of
+        ``PAD_X_CANDIDATES`` (turned with the box): the IK solution farthest
         from singularity and joint limits wins (score: the pads' smallest
         Jacobian singular value times the joint-limit margin, capped at 0.3 rad).
         """
         m = robot.mj_model
-        box = m.body(robot.object_body)
-        centre = m.body_pos[box.id].copy()
         half = m.geom_size[m.geom("box").id]
         sides = (("left", 1.0), ("right", -1.0))
+        cm = robot.coordinates
+        q0 = robot.neutral()
+        i = cm.object_q_pin
+        T_mjcf = pin.XYZQUATToSE3(q0[i : i + 7])
+        T_start = self.initial_box_pose(T_mjcf)
 
-        def targets(x_axes: dict[str, np.ndarray]) -> dict[str, pin.SE3]:
+        def targets(x_axes: dict[str, np.ndarray], T_box: pin.SE3) -> dict[str, pin.SE3]:
+            """Pad poses on the faces of the box at ``T_box``: each pad's z axis
+            along the box's ∓y axis, its x axis ``x_axes`` turned with the box."""
+            turn = T_box.rotation @ T_mjcf.rotation.T
+            y_axis = T_box.rotation[:, 1]
             out = {}
             for name, side in sides:
-                z_axis = np.array([0.0, -side, 0.0])
-                x_axis = x_axes[name]
+                z_axis = -side * y_axis
+                x_axis = turn @ x_axes[name]
                 R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
-                out[name] = pin.SE3(R, centre + np.array([0.0, side * (half[1] - 5e-5), 0.0]))
+                out[name] = pin.SE3(R, T_box.translation + side * (half[1] - 5e-5) * y_axis)
             return out
 
-        q0 = robot.neutral()
-        cm = robot.coordinates
+        q0[i : i + 7] = pin.SE3ToXYZQUAT(T_start)
         arms = getattr(self, "_arms", None)
         if arms is None:
             arms = self._arms = self.arms()
         if not arms:
             for k, name in enumerate(("left", "right")):
                 q0[cm.joint_q_pin[7 * k : 7 * (k + 1)]] = ARM_GUESS[name]
-            return solve_pad_poses(robot, targets(PAD_X_AXIS), q0)
-        return best_grasp(robot, [targets(x) for x in _pad_axis_choices()], arms, centre)
+            move = pin.log6(T_mjcf.actInv(T_start)).vector
+            steps = max(
+                1,
+                math.ceil(np.linalg.norm(move[3:]) / IK_TURN_STEP),
+                math.ceil(np.linalg.norm(move[:3]) / IK_SHIFT_STEP),
+            )
+            for k in range(1, steps + 1):
+                T_box = T_mjcf * pin.exp6(pin.Motion(move * k / steps))
+                try:
+                    q0 = solve_pad_poses(robot, targets(PAD_X_AXIS, T_box), q0)
+                except ConfigurationError as exc:
+                    yaw = math.degrees(math.atan2(T_box.rotation[1, 0], T_box.rotation[0, 0]))
+                    raise ConfigurationError(
+                        f"the box's start pose is out of the pads' reach: at "
+                        f"{T_box.translation.round(3).tolist()} m, yaw {yaw:.3g} deg, followed "
+                        f"from the scene's pose ({exc})"
+                    ) from None
+            return q0
+        q = best_grasp(
+            robot, [targets(x, T_start) for x in _pad_axis_choices()], arms, T_start.translation
+        )
+        q[i : i + 7] = q0[i : i + 7]  # the box where it starts (the IK starts from neutral)
+        return q
 
     def pad_load_compensation(self, robot: RobotModel) -> PadLoadCompensation:
         """The one :class:`~wbc.pad_load.PadLoadCompensation` of the run: the pads'
