@@ -20,6 +20,8 @@ def solve_pad_poses(
     damping: float = 1e-6,
     max_iterations: int = 500,
     tolerance: float = 1e-9,
+    limit_gain: float = 0.0,
+    limit_influence: float = 0.3,
 ) -> np.ndarray:
     """Configuration that puts each pad site on its target pose.
 
@@ -27,6 +29,12 @@ def solve_pad_poses(
     ``q0`` that picks a solution in the redundancy, and joint limits enforced
     by clamping. Only the robot joints move; the object stays where ``q0``
     has it.
+
+    With ``limit_gain > 0`` the redundancy (the elbows) also moves each joint
+    away from a limit it is nearer than ``limit_influence`` ``ρ``: the step
+    adds ``k_l (I − J⁺J) g`` with ``g_i = ±(ρ − d_i)/ρ`` toward the interior
+    (``d_i`` the distance to the nearer limit), until that null-space step
+    is below 1e-6 rad.
 
     Args:
         robot: The setup.
@@ -38,14 +46,21 @@ def solve_pad_poses(
         damping: Levenberg–Marquardt damping.
         max_iterations: Iteration cap.
         tolerance: Stop when the stacked error norm is below this [m, rad].
+        limit_gain: ``k_l`` [-] of the null-space push away from the limits (0: none).
+        limit_influence: ``ρ`` [rad] within which a limit pushes.
 
     Returns:
         The configuration ``(nq,)``.
 
     Raises:
-        ConfigurationError: If a pad is unknown or the targets are not reached
-            to 1e-6 (out of reach or beyond the joint limits).
+        ConfigurationError: If a pad is unknown, the targets are not reached
+            to 1e-6 (out of reach or beyond the joint limits), or ``limit_gain``
+            or ``limit_influence`` is out of range.
     """
+    if not (np.isfinite(limit_gain) and limit_gain >= 0.0):
+        raise ConfigurationError(f"limit_gain = {limit_gain!r} must be finite and >= 0")
+    if not (np.isfinite(limit_influence) and limit_influence > 0.0):
+        raise ConfigurationError(f"limit_influence = {limit_influence!r} rad must be > 0")
     model = robot.model
     data = model.createData()
     pads = [robot.pad(name) for name in targets]
@@ -57,6 +72,7 @@ def solve_pad_poses(
     lower = model.lowerPositionLimit[joints_q]
     upper = model.upperPositionLimit[joints_q]
     err_norm = np.inf
+    centre = 0.5 * (lower + upper)
     for _ in range(max_iterations):
         pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
@@ -69,12 +85,18 @@ def solve_pad_poses(
         e = np.concatenate(errors)
         J = np.vstack(jacobians)
         err_norm = float(np.linalg.norm(e))
-        if err_norm < tolerance:
-            break
         n = J.shape[1]
+        push = np.zeros(n)
+        if limit_gain > 0.0:
+            qa = q[joints_q]
+            d = np.minimum(qa - lower, upper - qa)
+            g = np.sign(centre - qa) * np.clip(limit_influence - d, 0.0, None) / limit_influence
+            push = limit_gain * (g - np.linalg.pinv(J, rcond=1e-6) @ (J @ g))
+        if err_norm < tolerance and float(np.linalg.norm(push)) < 1e-6:
+            break
         H = J.T @ J + (damping + posture_weight * min(1.0, err_norm)) * np.eye(n)
         rhs = J.T @ e + posture_weight * min(1.0, err_norm) * (q_ref[joints_q] - q[joints_q])
-        dq = np.linalg.solve(H, rhs)
+        dq = np.linalg.solve(H, rhs) + push
         q[joints_q] = np.clip(q[joints_q] + dq, lower, upper)
     if err_norm > 1e-6:
         raise ConfigurationError(
