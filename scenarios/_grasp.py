@@ -357,6 +357,10 @@ class GraspScenario(Scenario):
     }
     #: Phases in which the grasp is "holding" (metrics windows), set by subclasses.
     hold_start: float = 0.5
+    #: Null-space push of the reach check's IK away from the joint limits
+    #: (``limit_gain`` of :func:`wbc.ik.solve_pad_poses`); 0: none. A scenario
+    #: whose posture follows that IK sets it (:mod:`pick_place`).
+    reach_limit_gain: float = 0.0
 
     def check(self) -> None:
         """The parameters together, then the request: squeeze, torques and reach

@@ -10,7 +10,8 @@ refuses, with one line naming the request, a plan that
   plan (gravity and the pads' wrenches through ``Jᵀ``) above
   :data:`TORQUE_MARGIN` of a joint's limit;
 * **is out of reach**: the IK, following the plan, cannot put the pads on
-  the box's planned poses (joint limits included).
+  the box's planned poses (joint limits included; the elbows pushed off
+  them by the scenario's ``reach_limit_gain``, :func:`follow_plan`).
 
 ``preflight=false`` runs a refused request anyway (a fault injected on
 purpose, e.g. ``wbc faults``' torque limits at 0.35x). ``squeeze=auto`` is
@@ -22,6 +23,7 @@ the mass, the friction and the planned accelerations, linear and angular.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -175,6 +177,43 @@ def check_request(scenario: GraspScenario) -> Request:
     return Request(needed, squeeze, auto, when, ratio)
 
 
+def follow_plan(
+    scenario: GraspScenario,
+    robot: RobotModel,
+    q0: np.ndarray,
+    T_object_pad: list[pin.SE3],
+    plan: Plan,
+) -> Iterator[tuple[int, np.ndarray]]:
+    """The IK along ``plan`` every :data:`REACH_STEP` (and at its last sample),
+    each warm-started from the last, from the grasp ``q0``: the sample index
+    and the configuration ``(nq,)`` that puts the pads on their contact frames
+    ``T_object_pad`` of the box there. The IK pushes the elbows away from the
+    joint limits by the scenario's ``reach_limit_gain``
+    (:func:`wbc.ik.solve_pad_poses`).
+
+    Raises:
+        ConfigurationError: Out of reach at a sample (its plan time named).
+    """
+    cm = robot.coordinates
+    q = q0.copy()
+    last = -np.inf
+    for k, t in enumerate(plan.t):
+        if t - last < REACH_STEP - 1e-9 and k != len(plan.t) - 1:
+            continue
+        last = t
+        T = pin.SE3(plan.rotation[k], plan.position[k])
+        q[cm.object_q_pin : cm.object_q_pin + 7] = pin.SE3ToXYZQUAT(T)
+        targets = {pad.name: T * T_pad for pad, T_pad in zip(robot.pads, T_object_pad, strict=True)}
+        try:
+            q = solve_pad_poses(robot, targets, q, limit_gain=scenario.reach_limit_gain)
+        except ConfigurationError as exc:
+            raise ConfigurationError(
+                f"{scenario.request_text()} is out of reach: at t = {t:.3g} s of the plan the "
+                f"pads cannot be put on the box ({exc})"
+            ) from None
+        yield k, q.copy()
+
+
 def _check_torques_and_reach(
     scenario: GraspScenario,
     robot: RobotModel,
@@ -205,26 +244,10 @@ def _check_torques_and_reach(
     names = [robot.mj_model.actuator(int(a)).name for a in robot.actuator_ids]
     lam0 = (np.linalg.pinv(G) @ wrenches.T).T.reshape(len(wrenches), len(pads), 6)
     lam0[:, :, 2] += squeeze
-    cm = robot.coordinates
     frames = [pad.frame_id for pad in pads]
-    q = q0.copy()
     worst = 0.0
-    last = -np.inf
-    for k, t in enumerate(plan.t):
-        if t - last < REACH_STEP - 1e-9 and k != len(plan.t) - 1:
-            continue
-        last = t
-        T = pin.SE3(plan.rotation[k], plan.position[k])
-        q_object = pin.SE3ToXYZQUAT(T)
-        q[cm.object_q_pin : cm.object_q_pin + 7] = q_object
-        targets = {pad.name: T * T_pad for pad, T_pad in zip(pads, T_object_pad, strict=True)}
-        try:
-            q = solve_pad_poses(robot, targets, q)
-        except ConfigurationError as exc:
-            raise ConfigurationError(
-                f"{scenario.request_text()} is out of reach: at t = {t:.3g} s of the plan the "
-                f"pads cannot be put on the box ({exc})"
-            ) from None
+    for k, q in follow_plan(scenario, robot, q0, T_object_pad, plan):
+        t = plan.t[k]
         tau = static_torques(robot, q, frames, lam0[k])
         ratio = np.abs(tau) / limit
         j = int(np.argmax(ratio))
