@@ -232,7 +232,10 @@ def _check_torques_and_reach(
     controller would have to jump to it). Measured in ``lift``: a 40° yaw is
     accepted and runs with every metric met; 45° is refused here, and run
     anyway (``preflight=false``) the box falls behind its target and the QP
-    falls back. The pads stay on their contact frames along the plan, so a
+    falls back. In ``pick_place``, whose posture follows this IK with the
+    elbows pushed off the limits (``reach_limit_gain``): −90° from a box
+    turned +45° is accepted and runs with every metric met; −95° is refused.
+    The pads stay on their contact frames along the plan, so a
     contact wrench of ``λ = G⁺ w + s e_z`` is also the pad's LOCAL wrench.
 
     Raises:

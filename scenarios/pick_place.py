@@ -1,6 +1,37 @@
 r"""Pick and place: approach, guarded contact, squeeze, lift, carry, place, release, retreat.
 
-The arms start with their pads ``approach_distance`` from the box's faces.
+The box (issue 20) turns by ``carry_yaw`` = −90° about the vertical and tilts
+by up to ``carry_tilt`` = 20° while it is carried 0.2 m (``place_offset``).
+A Panda wrist cannot turn a side grasp that far from its natural pose: the
+grasp IK, followed from the scene's box (yaw 0, ``y = 0``), reaches yaws of
+about ±42° on the table and ±40° lifted before a fifth joint
+(``left_joint5`` for positive yaws, ``right_joint5`` for negative ones) meets
+its ±2.90 rad limit; turning the pads about their normals changes only the
+seventh joint, which is far from its limits. So the box starts on the table
+already turned by ``start_yaw`` = +45° and ``start_offset_y`` = 0.1 m toward
+the left arm (its pose set in the simulation before the box is perceived;
+the pads go on its turned ±y faces) and is placed turned by −45°, 0.2 m away
+toward the right arm: each wrist turns only through ±45° from its natural
+grasp, where each arm has the most room (measured: on the table, +50° at
+``y = 0.1`` and −50° at ``y = −0.1``, about ±48° lifted). The elbows help:
+the arms' postures along the plan come from the IK with a null-space push
+off the joint limits (:func:`wbc.ik.solve_pad_poses`, ``limit_gain``); the
+approach brings the elbows to the plan's grasp posture and the posture task
+follows the plan while the box is held (measured: with the posture held as
+before, the tank empties, 5 cycles fall back and the place misses by 111 mm
+and 48°; with the approach alone, slip 0.90 mm; with both 0.78 mm, every
+joint 0.18 rad or more inside its limits). The
+pre-run reach check follows the same IK along the same plan and refuses what
+it cannot reach (−95° from +45°; −90° from the natural grasp,
+``start_yaw = 0``). The carry takes 8 s: in 4 s the arms' kinetic energy
+reaches 0.88 J at the middle of the turn and empties the 1 J tank to its
+floor, and MuJoCo's soft contacts let the pads creep 1.43 mm on the box
+(1.01 mm in 6 s, 0.78 mm in 8 s; the squeeze does not change it: 20, 30 and
+40 N all give 1.01 mm in 6 s).
+
+The arms start with their pads ``approach_distance`` from the box's faces
+(7 cm: from the turned box the right pad cannot back off 8 cm along its
+normal).
 
 1. **approach**: each pad follows a minimum-jerk path in free space to
    ``guard_distance`` outside its face (:class:`~wbc.tasks.PadPose` tasks; the
@@ -45,6 +76,7 @@ Run: ``python scenarios/pick_place.py`` or ``wbc run pick_place``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from functools import cached_property
@@ -54,6 +86,7 @@ import numpy as np
 import pinocchio as pin
 
 from _grasp import GraspScenario, min_jerk
+from _requests import Plan, follow_plan
 from wbc.constraints import NormalForceLimits
 from wbc.contact_sensing import ContactDetector
 from wbc.controller import Controller
@@ -61,6 +94,7 @@ from wbc.exceptions import ConfigurationError
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, masked_max
+from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor
 from wbc.pad_load import PadLoadCompensation
 from wbc.scenario import Parameter
@@ -90,10 +124,10 @@ class PickPlace(GraspScenario):
     parameters = _with_default(GraspScenario.parameters, object_half_width=0.075) + (
         Parameter(
             "approach_distance",
-            0.12,
+            0.07,
             "m",
             "distance of each pad from its face at the start",
-            minimum=0.1,
+            minimum=0.03,
             maximum=0.3,
         ),
         Parameter("approach_time", 1.5, "s", "free-space approach", minimum=0.3, maximum=10.0),
@@ -122,18 +156,28 @@ class PickPlace(GraspScenario):
         ),
         Parameter("lift_height", 0.15, "m", "lift height", minimum=0.02, maximum=0.3),
         Parameter("lift_time", 1.5, "s", "duration of the lift", minimum=0.2, maximum=20.0),
-        Parameter("carry_time", 4.0, "s", "duration of the carry", minimum=0.5, maximum=60.0),
+        Parameter("carry_time", 8.0, "s", "duration of the carry", minimum=0.5, maximum=60.0),
         Parameter(
-            "carry_yaw", -45.0, "deg", "box rotation about the vertical, start to place",
+            "carry_yaw", -90.0, "deg", "box rotation about the vertical, start to place",
             minimum=-180.0, maximum=180.0,
+        ),
+        Parameter(
+            "start_yaw", 45.0, "deg",
+            "box yaw on the table at the start, from the arms' natural grasp (the wrists turn "
+            "by start_yaw at the grasp and start_yaw + carry_yaw at the place)",
+            minimum=-90.0, maximum=90.0,
+        ),
+        Parameter(
+            "start_offset_y", 0.1, "m", "box start position on the table minus the scene's, y",
+            minimum=-0.15, maximum=0.15,
         ),
         Parameter(
             "carry_tilt", 20.0, "deg", "largest tilt about the world x axis during the carry",
             minimum=-45.0, maximum=45.0,
         ),
-        Parameter("place_offset_x", -0.1, "m", "placement position minus start, x",
+        Parameter("place_offset_x", 0.0, "m", "placement position minus start, x",
                   minimum=-0.2, maximum=0.2),
-        Parameter("place_offset_y", -0.1732, "m", "placement position minus start, y",
+        Parameter("place_offset_y", -0.2, "m", "placement position minus start, y",
                   minimum=-0.25, maximum=0.25),
         Parameter("lower_time", 1.5, "s", "duration of the lowering", minimum=0.2, maximum=20.0),
         Parameter(
@@ -157,6 +201,9 @@ class PickPlace(GraspScenario):
     #: touch's transient dies out; the squeeze then starts from a steady reading).
     contact_settle = 0.1
     hold_time = 0.5
+    #: The reach check's IK and the posture plan push the elbows away from the
+    #: joint limits (the wrists' fifth joint binds first as the box turns).
+    reach_limit_gain = 0.3
 
     def check(self) -> None:
         super().check()
@@ -203,9 +250,13 @@ class PickPlace(GraspScenario):
         # pad approach_distance back along its normal
         q_grasp = state.q.copy()
         self.T_grasp = [T.copy() for T in state.T_world_pad]
-        back = pin.SE3(np.eye(3), np.array([0.0, 0.0, -p["approach_distance"]]))
-        starts = {pad.name: T * back for pad, T in zip(robot.pads, self.T_grasp, strict=True)}
-        q_start = solve_pad_poses(robot, starts, q_grasp)
+        # (backing off in 1 cm steps, the elbows pushed off the joint limits)
+        q_start = q_grasp
+        steps = math.ceil(p["approach_distance"] / 0.01)
+        for k in range(1, steps + 1):
+            back = pin.SE3(np.eye(3), np.array([0.0, 0.0, -p["approach_distance"] * k / steps]))
+            starts = {pad.name: T * back for pad, T in zip(robot.pads, self.T_grasp, strict=True)}
+            q_start = solve_pad_poses(robot, starts, q_start, limit_gain=self.reach_limit_gain)
         world.reset(q_start)
         state.set_grasp([])
         state.update(*self.object_state.estimate(world.read()), 0.0)
@@ -251,7 +302,84 @@ class PickPlace(GraspScenario):
         self._grasp_rotations = np.tile(np.eye(3), (len(robot.pads), 1, 1))
         self._fromto = np.zeros(6)
         self._world = world
+        self._plan_postures(robot, q_grasp)
+        self._posture_start = state.q_actuated.copy()
         return world, state, controller
+
+    def _plan_postures(self, robot: RobotModel, q_grasp: np.ndarray) -> None:
+        """The arms' postures along the nominal plan (:func:`_requests.follow_plan`,
+        elbows pushed off the joint limits): the approach brings the elbows to
+        the plan's grasp posture and, while the box is held, the posture task
+        follows the plan's change since the grasp, so the self-motion that keeps
+        the wrists within their limits is planned, not left to the null space."""
+        model, data = robot.model, robot.model.createData()
+        pin.framesForwardKinematics(model, data, q_grasp)
+        T_object = data.oMf[robot.object_frame_id].copy()
+        T_object_pad = [T_object.actInv(data.oMf[pad.frame_id]) for pad in robot.pads]
+        plan = self.planned_motion(T_object)
+        samples: list[tuple[int, np.ndarray]] = []
+        # preflight=false runs an unreachable plan anyway: its postures stop where the IK did
+        with contextlib.suppress(ConfigurationError):
+            samples.extend(follow_plan(self, robot, q_grasp, T_object_pad, plan))
+        samples = samples or [(0, q_grasp)]
+        self._posture_times = plan.t[[k for k, _ in samples]]
+        self._postures = np.array([q[robot.actuated_q] for _, q in samples])
+        nominal = self.nominal
+        self._plan_grasp = nominal["approach"] + nominal["guarded"] + nominal["squeeze"]
+        self._posture_grasp = self._postures[0]
+
+    def _planned_posture(self, plan_time: float) -> np.ndarray:
+        """The posture plan at ``plan_time`` [s] (linear between samples) ``(na,)``."""
+        return np.array(
+            [np.interp(plan_time, self._posture_times, column) for column in self._postures.T]
+        )
+
+    def _follow_posture(self, plan_time: float) -> None:
+        """Posture target: the grasp's, plus the plan's change since the grasp."""
+        change = self._planned_posture(plan_time) - self._planned_posture(self._plan_grasp)
+        self.posture.target = self._posture_grasp + change
+
+    def initial_box_pose(self, T_world_box: pin.SE3) -> pin.SE3:
+        """The box starts ``start_offset_y`` from its MJCF position, turned by
+        ``start_yaw`` about the vertical."""
+        p = self.params
+        R = pin.exp3(np.array([0.0, 0.0, math.radians(p["start_yaw"])])) @ T_world_box.rotation
+        return pin.SE3(R, T_world_box.translation + np.array([0.0, p["start_offset_y"], 0.0]))
+
+    def request_text(self) -> str:
+        p = self.params
+        return (
+            f"carry_yaw = {p['carry_yaw']:g} deg from start_yaw = {p['start_yaw']:g} deg "
+            f"with carry_tilt = {p['carry_tilt']:g} deg"
+        )
+
+    def planned_motion(self, T_world_object: pin.SE3) -> Plan:
+        """The box's nominal schedule every 10 ms, for the pre-run checks: held
+        on the table until the grasp is made, lift, carry, lower onto the
+        table (to ``guard_distance`` above its resting height), held for the release
+        and retreat."""
+        nominal = self.nominal
+        target = self.placement_target()
+        dt = 0.01
+        t0 = nominal["approach"] + nominal["guarded"] + nominal["squeeze"]
+        t_lift, t_carry = t0 + nominal["lift"], t0 + nominal["lift"] + nominal["carry"]
+        t_place = t_carry + self.params["lower_time"]
+        end = float(self.default_duration)
+        samples = []
+        for t in np.arange(0.0, end + 1e-9, dt):
+            if t < t0:
+                zero = np.zeros(6)
+                sample = (T_world_object.translation, T_world_object.rotation, zero, zero)
+            elif t < t_lift:
+                sample = self._lift_reference(t - t0, T_world_object)
+            elif t < t_carry:
+                sample = self._carry_reference(t - t_lift, T_world_object, target)
+            else:
+                sample = self._lower_reference(min(t - t_carry, t_place - t_carry), target)
+            samples.append(sample)
+        position, rotation, twist, acceleration = (np.array(c) for c in zip(*samples, strict=True))
+        t = np.arange(len(samples)) * dt
+        return Plan(t, position, rotation, twist, acceleration, np.zeros_like(twist))
 
     def placement_target(self) -> pin.SE3:
         """Where the box is to end: ``place_offset`` from its start, turned by
@@ -300,6 +428,8 @@ class PickPlace(GraspScenario):
             T = p["approach_time"]
             for task, a, b in zip(self.pad_tasks, self.T_start, self.T_pre, strict=True):
                 self._pad_between(task, a, b, s, ds / T, dds / T**2)
+            start, grasp = self._posture_start, self._posture_grasp
+            self.posture.target = start + s * (grasp - start)  # the elbows to the plan's
             if elapsed >= T:
                 self._enter(t, "guarded", f"guarded approach at {p['guard_speed']:.3g} m/s")
         elif phase == "guarded":
@@ -336,15 +466,12 @@ class PickPlace(GraspScenario):
             if elapsed >= p["handover_time"] + self.settle_time:
                 self._enter(t, "lift", f"lift {p['lift_height']:.3f} m")
         elif phase == "lift":
-            T = p["lift_time"]
-            s, ds, dds = min_jerk(elapsed / T)
-            h = p["lift_height"]
-            start = self.T_object_grasp
-            position = start.translation + np.array([0.0, 0.0, h * s])
-            velocity, acceleration = np.zeros(6), np.zeros(6)
-            velocity[2], acceleration[2] = h * ds / T, h * dds / T**2
-            self._object_reference(position, start.rotation, velocity, acceleration)
-            if elapsed >= T:
+            position, rotation, velocity, acceleration = self._lift_reference(
+                elapsed, self.T_object_grasp
+            )
+            self._object_reference(position, rotation, velocity, acceleration)
+            self._follow_posture(self._plan_grasp + elapsed)
+            if elapsed >= p["lift_time"]:
                 self._enter(
                     t,
                     "carry",
@@ -352,7 +479,10 @@ class PickPlace(GraspScenario):
                     f" m, yaw {p['carry_yaw']:.3g} deg, tilt {p['carry_tilt']:.3g} deg",
                 )
         elif phase == "carry":
-            self._carry(elapsed)
+            self._object_reference(
+                *self._carry_reference(elapsed, self.T_object_grasp, self.target)
+            )
+            self._follow_posture(self._plan_grasp + p["lift_time"] + elapsed)
             if elapsed >= p["carry_time"]:
                 self._enter(t, "place", f"lower onto the table, {p['press_depth']:.3f} m below")
         elif phase == "place":
@@ -360,16 +490,13 @@ class PickPlace(GraspScenario):
             # guard_speed until the pads feel the table take the box, at most
             # press_depth below its resting height
             T = p["lower_time"]
-            s, ds, dds = min_jerk(elapsed / T)
-            h = p["lift_height"] - p["guard_distance"]
-            z = p["lift_height"] - h * s
-            velocity, acceleration = np.zeros(6), np.zeros(6)
-            velocity[2], acceleration[2] = -h * ds / T, -h * dds / T**2
+            position, _, velocity, acceleration = self._lower_reference(elapsed, self.target)
+            self._follow_posture(self._plan_grasp + p["lift_time"] + p["carry_time"] + elapsed)
             if elapsed > T:
                 z = max(p["guard_distance"] - p["guard_speed"] * (elapsed - T), -p["press_depth"])
                 velocity[2] = -p["guard_speed"] if z > -p["press_depth"] else 0.0
                 acceleration[2] = 0.0
-            position = self.target.translation + np.array([0.0, 0.0, z])
+                position = self.target.translation + np.array([0.0, 0.0, z])
             load = self._vertical_load(state, wrenches)
             self._touchdown = self._touchdown + 1 if load < self._touchdown_load else 0
             if self._touchdown >= 3 or elapsed >= self.nominal["place"]:
@@ -442,9 +569,40 @@ class PickPlace(GraspScenario):
         self._reference = (position, rotation)
         self.impedance.set_target(pin.SE3(rotation, position), velocity, acceleration)
 
-    def _carry(self, elapsed: float) -> None:
-        r"""Carry reference: position on a line to above the target, yaw ``ψ = ψ_f s``,
-        tilt ``θ = θ_m sin(π s)`` about the world ``x`` axis, ``R = R_z(ψ) R_x(θ) R_0``.
+    def _lift_reference(
+        self, elapsed: float, start: pin.SE3
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Lift reference ``elapsed`` [s] into the lift from ``start``: position
+        ``(3,)`` [m], rotation ``(3, 3)``, twist and its derivative ``(6,)`` (world)."""
+        p = self.params
+        T, h = p["lift_time"], p["lift_height"]
+        s, ds, dds = min_jerk(elapsed / T)
+        velocity, acceleration = np.zeros(6), np.zeros(6)
+        velocity[2], acceleration[2] = h * ds / T, h * dds / T**2
+        position = start.translation + np.array([0.0, 0.0, h * s])
+        return position, start.rotation, velocity, acceleration
+
+    def _lower_reference(
+        self, elapsed: float, target: pin.SE3
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Minimum-jerk lowering from ``lift_height`` to ``guard_distance`` above
+        ``target`` over ``lower_time`` (the guarded motion follows it), as
+        :meth:`_lift_reference`."""
+        p = self.params
+        T = p["lower_time"]
+        s, ds, dds = min_jerk(elapsed / T)
+        h = p["lift_height"] - p["guard_distance"]
+        velocity, acceleration = np.zeros(6), np.zeros(6)
+        velocity[2], acceleration[2] = -h * ds / T, -h * dds / T**2
+        position = target.translation + np.array([0.0, 0.0, p["lift_height"] - h * s])
+        return position, target.rotation, velocity, acceleration
+
+    def _carry_reference(
+        self, elapsed: float, start: pin.SE3, target: pin.SE3
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        r"""Carry reference from above ``start`` to above ``target``, as
+        :meth:`_lift_reference`: position on a line, yaw ``ψ = ψ_f s``, tilt
+        ``θ = θ_m sin(π s)`` about the world ``x`` axis, ``R = R_z(ψ) R_x(θ) R_0``.
 
         Angular velocity and acceleration (world): ``ω = ψ̇ e_z + θ̇ R_z e_x``,
         ``ω̇ = ψ̈ e_z + θ̈ R_z e_x + ψ̇ θ̇ e_z × R_z e_x``.
@@ -453,9 +611,8 @@ class PickPlace(GraspScenario):
         T = p["carry_time"]
         s, ds, dds = min_jerk(elapsed / T)
         ds, dds = ds / T, dds / T**2
-        start = self.T_object_grasp.translation + np.array([0.0, 0.0, p["lift_height"]])
-        end = self.target.translation + np.array([0.0, 0.0, p["lift_height"]])
-        d = end - start
+        lift = np.array([0.0, 0.0, p["lift_height"]])
+        a, d = start.translation + lift, target.translation - start.translation
         yaw, tilt = math.radians(p["carry_yaw"]), math.radians(p["carry_tilt"])
         psi, dpsi, ddpsi = yaw * s, yaw * ds, yaw * dds
         c = math.pi * s
@@ -467,9 +624,9 @@ class PickPlace(GraspScenario):
         ez, ex = np.array([0.0, 0.0, 1.0]), Rz[:, 0]
         omega = dpsi * ez + dtheta * ex
         alpha = ddpsi * ez + ddtheta * ex + dpsi * dtheta * np.cross(ez, ex)
-        self._object_reference(
-            start + s * d,
-            Rz @ Rx @ self.T_object_grasp.rotation,
+        return (
+            a + s * d,
+            Rz @ Rx @ start.rotation,
             np.concatenate([ds * d, omega]),
             np.concatenate([dds * d, alpha]),
         )
@@ -491,6 +648,7 @@ class PickPlace(GraspScenario):
         self.formulation.support = 1.0
         self._use_pads(self.controller, False)
         self.posture.target = state.q_actuated.copy()  # no posture torque jumps at the switch
+        self._posture_grasp = self.posture.target.copy()
         self.switch_ticks.append(("grasp", self._tick))
         self._grasp_state(state)
         self._enter(
