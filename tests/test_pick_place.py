@@ -2,7 +2,7 @@
 
 The default request is the issue's: carry the box 0.2 m while it turns 90°
 about the vertical and tilts by 20°. One full run per solver (about 22 s of
-simulation; OSQP's, slower, is marked ``slow``). Every metric of the
+simulation each). Every metric of the
 scenario must meet its bound: the box ends within 5 mm and 2° of the
 placement target, the pads slip at most 1 mm and 5 mrad while they hold it,
 the touch stays within 1.5x the squeeze, the table is not hit, the torque
@@ -14,7 +14,6 @@ does not jump at the contact switches, the box is released and the pads end
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -107,7 +106,5 @@ def test_the_qp_grows_and_shrinks_with_the_contacts(proxsuite_run: RunResult) ->
     assert np.all(log["wrench_qp"][held][:, :, 2] >= -1e-6)  # unilateral
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("WBC_SLOW_TESTS"), reason="slow: set WBC_SLOW_TESTS=1")
 def test_pick_place_with_osqp() -> None:
     _check(_run("osqp"))
