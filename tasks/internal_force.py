@@ -19,6 +19,11 @@ With pad force–torque sensing, an
 closes the loop on the measured wrenches: the targets ``r_d = (s_d ŝᵀn, 0)``
 of these rows become the corrected ``r_ref`` of its PI law, so what the pads
 really apply, not what the QP plans, meets the squeeze and the zeros.
+
+With a :class:`~wbc.grip_reflex.GripReflex` (keyword ``reflex``) the
+squeeze row's target is the reflex's ``s_ref ≥ s_d``: raised at once to the
+squeeze the pads' measured load needs, decaying back to ``s_d``
+(:attr:`InternalForce.squeeze_target`).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from wbc.task import Objective, Task
 if TYPE_CHECKING:
     from wbc.controller import StepInfo
     from wbc.force_control import InternalWrenchFeedback
+    from wbc.grip_reflex import GripReflex
 
 
 class InternalForce(Task):
@@ -49,6 +55,8 @@ class InternalForce(Task):
         weight: Weight [1/N²] of the squeeze row.
         rest_weight: Weight of the other internal wrench rows.
         feedback: Force feedback from the pads' F/T sensors; ``None``: open loop.
+        reflex: Grip reflex from the pads' F/T sensors, which raises the
+            squeeze target over ``s_d`` under load; ``None``: the target is ``s_d``.
     """
 
     name = "internal_force"
@@ -60,14 +68,17 @@ class InternalForce(Task):
         weight: float = 1e-2,
         rest_weight: float = 1e-3,
         feedback: InternalWrenchFeedback | None = None,
+        reflex: GripReflex | None = None,
     ) -> None:
         super().__init__(weight=weight)
         self.rest_weight = float(rest_weight)
         self.feedback = feedback
+        self.reflex = reflex
         # (grasp, (weight, rest_weight), rows, squeeze scale, row weights, RᵀWR,
         #  and for add_to the squeeze row and its weight as a float)
         self._rows: tuple = (None, None)
-        self._squeeze = np.zeros(1)  # [N], read by the kernel every tick
+        self._squeeze = np.zeros(1)  # [N] the setpoint s_d
+        self._squeeze_target = np.zeros(1)  # [N] the row's target, read by the kernel every tick
         self.set_squeeze(squeeze)
 
     @property
@@ -78,6 +89,18 @@ class InternalForce(Task):
     @squeeze.setter
     def squeeze(self, value: float) -> None:
         self._squeeze[0] = value
+        self._squeeze_target[0] = value
+
+    @property
+    def squeeze_target(self) -> float:
+        """The squeeze the row asked for last [N]: ``s_d``, or the :attr:`reflex`'s
+        ``s_ref ≥ s_d`` (the setpoint until the next cost is built)."""
+        return float(self._squeeze_target[0])
+
+    def _update_target(self) -> None:
+        """:attr:`squeeze_target` of this tick's setpoint (the reflex's, if any)."""
+        s_d = self._squeeze[0]
+        self._squeeze_target[0] = s_d if self.reflex is None else self.reflex.target(s_d)
 
     def set_squeeze(self, squeeze: float) -> None:
         """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
@@ -122,22 +145,31 @@ class InternalForce(Task):
         rows, scale, w, _ = self._grasp_rows(ctx)
         A = np.zeros((rows.shape[0], layout.n))
         A[:, layout.wrenches] = rows
+        self._update_target()
         return Objective(A, self._target(rows, scale), w.copy())
 
     def _target(self, rows: np.ndarray, scale: float) -> np.ndarray:
-        """The rows' target: ``r_d = (s_d ŝᵀn, 0, …)``, or with :attr:`feedback` its ``r_ref``."""
+        """The rows' target: ``r_d = (s ŝᵀn, 0, …)`` with ``s`` the
+        :attr:`squeeze_target`, or with :attr:`feedback` its ``r_ref``."""
         b = np.zeros(rows.shape[0])
-        b[0] = self.squeeze * scale
+        b[0] = self._squeeze_target[0] * scale
         return b if self.feedback is None else self.feedback.reference(b, rows)
 
     def reset(self, ctx: Context) -> None:
         if self.feedback is not None:
             self.feedback.reset()
+        if self.reflex is not None:
+            self.reflex.reset()
 
     def after_step(self, ctx: Context, info: StepInfo) -> None:
-        """Feed :attr:`feedback` the tick's measured pads and the wrenches last
-        planned (none after a fallback cycle); nothing without feedback."""
-        if self.feedback is None or ctx.layout.n_contacts < 2:
+        """Feed :attr:`reflex` the tick's measured pads, and :attr:`feedback` those
+        and the wrenches last planned (none after a fallback cycle); nothing
+        without either."""
+        if ctx.layout.n_contacts < 2:
+            return
+        if self.reflex is not None:
+            self.reflex.update(ctx.state)
+        if self.feedback is None:
             return
         self._update_rows(ctx)
         planned = None if info.fallback or not info.success else info.wrenches
@@ -151,8 +183,10 @@ class InternalForce(Task):
             return
         self._update_rows(ctx)
         _, _, rows, scale, w, RtWR, squeeze_row, w0 = self._rows
+        if self.reflex is not None:
+            self._update_target()
         if self.feedback is None:
-            add_block(H, g, layout.nv, RtWR, w0, self._squeeze, scale, squeeze_row)
+            add_block(H, g, layout.nv, RtWR, w0, self._squeeze_target, scale, squeeze_row)
             return
         block = slice(layout.nv, layout.nv + rows.shape[1])
         H[block, block] += RtWR

@@ -1,0 +1,156 @@
+"""The grip reflex: the squeeze rises at once to what the pads' measured load needs.
+
+Unit level: the normal force a wrench needs (friction, torsion) and the
+squeeze that gives it every pad; the peak hold, the cap and the decay back
+to the setpoint; no raise out of contact; bad settings refused by name.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from wbc.exceptions import ConfigurationError
+from wbc.grip_reflex import GripReflex, required_normal_forces, required_squeeze
+
+MU, SAFETY, MARGIN = 0.8, 0.9, 0.2
+MU_S = SAFETY * MU  # 0.72
+PAD = (0.05, 0.05)  # half-sizes [m] of the pads of dual_panda.xml
+
+
+def _wrench(fx: float = 0.0, fy: float = 0.0, fz: float = 30.0, mz: float = 0.0) -> np.ndarray:
+    return np.array([fx, fy, fz, 0.0, 0.0, mz])
+
+
+# ---------------------------------------------------------------- the law
+
+
+def test_needed_normal_force_keeps_the_tangential_load_inside_the_margin() -> None:
+    sizes = np.array([PAD, PAD])
+    w = np.array([_wrench(fx=20.0, fy=-15.0), _wrench(fy=4.9)])
+    F = required_normal_forces(w, sizes, MU_S, MARGIN)
+    # ‖f_t‖ = 25 N: at F the ratio is exactly (1 − m) μ_s
+    assert F[0] == pytest.approx(25.0 / (MU_S * (1 - MARGIN)))
+    assert 25.0 / F[0] == pytest.approx((1 - MARGIN) * MU_S)
+    # a light load needs less than the wrench has: the pad is fine as it is
+    assert F[1] < w[1, 2]
+
+
+def test_torsion_shares_the_pads_friction() -> None:
+    X, Y = PAD
+    sizes = np.array([PAD])
+    twist = _wrench(mz=0.5)
+    twist_only = required_normal_forces(twist[None], sizes, MU_S, MARGIN)[0]
+    assert twist_only == pytest.approx(0.5 / (MU_S * (X + Y) * (1 - MARGIN)))
+    # with a tangential force as well, the torsion row needs more than either alone
+    both = _wrench(fx=5.0, mz=0.5)
+    F_both = required_normal_forces(both[None], sizes, MU_S, MARGIN)[0]
+    friction_only = 5.0 / (MU_S * (1 - MARGIN))
+    assert F_both == pytest.approx((0.5 + Y * 5.0) / (MU_S * (X + Y) * (1 - MARGIN)))
+    assert F_both > max(twist_only, friction_only)
+
+
+def test_squeeze_gives_the_most_loaded_pad_its_normal_force() -> None:
+    sizes = np.array([PAD, PAD])
+    # pad 0 carries 24 N tangential at 30 N (ratio 0.8: sliding), pad 1 its weight share
+    w = np.array([_wrench(fx=24.0, fz=30.0), _wrench(fy=4.9, fz=28.0)])
+    s = required_squeeze(w, sizes, MU_S, MARGIN)
+    F0 = 24.0 / (MU_S * (1 - MARGIN))
+    assert s == pytest.approx(29.0 + (F0 - 30.0))  # mean f_z + the largest deficit
+    # each pad raised by s − mean f_z meets its need
+    raised = w[:, 2] + (s - w[:, 2].mean())
+    assert np.all(raised >= required_normal_forces(w, sizes, MU_S, MARGIN) - 1e-9)
+
+
+class _Sensor:
+    """A stand-in for PadLoadCompensation: returns the wrenches it is given."""
+
+    def __init__(self) -> None:
+        self.wrenches = np.array([_wrench(fy=4.9), _wrench(fy=4.9)])
+
+    def update(self, state: object) -> np.ndarray:
+        return self.wrenches.copy()
+
+
+def _reflex(**settings: float) -> tuple[GripReflex, _Sensor, SimpleNamespace]:
+    sensor = _Sensor()
+    pad = SimpleNamespace(half_length=PAD[0], half_width=PAD[1])
+    state = SimpleNamespace(t=0.0, grasp=(SimpleNamespace(pad=pad), SimpleNamespace(pad=pad)))
+    reflex = GripReflex(sensor, MU, friction_safety=SAFETY, **settings)  # type: ignore[arg-type]
+    return reflex, sensor, state
+
+
+def _tick(reflex: GripReflex, state: SimpleNamespace, setpoint: float, dt: float = 1e-3) -> float:
+    state.t += dt
+    reflex.update(state)  # type: ignore[arg-type]
+    return reflex.target(setpoint)
+
+
+def test_the_target_rises_at_once_and_decays_back_with_its_time_constant() -> None:
+    reflex, sensor, state = _reflex(decay_time=0.5)
+    s_d = 30.0
+    assert _tick(reflex, state, s_d) == s_d  # the weight alone: the setpoint holds it
+    sensor.wrenches = np.array([_wrench(fx=25.0, fz=27.0), _wrench(fx=25.0, fz=27.0)])
+    raised = _tick(reflex, state, s_d)  # one tick: the whole raise
+    need = 25.0 / (MU_S * (1 - MARGIN))
+    assert raised == pytest.approx(need)
+    sensor.wrenches = np.array([_wrench(fy=4.9), _wrench(fy=4.9)])  # the load is gone
+    excess = raised - s_d
+    targets = [_tick(reflex, state, s_d) for _ in range(500)]  # 0.5 s
+    assert targets[0] == pytest.approx(s_d + excess * math.exp(-1e-3 / 0.5))
+    assert targets[-1] - s_d == pytest.approx(excess * math.exp(-1.0), rel=1e-9)
+    assert all(b <= a for a, b in zip(targets, targets[1:], strict=False))  # monotone
+
+
+def test_the_target_is_capped_by_the_maximum_squeeze() -> None:
+    reflex, sensor, state = _reflex(maximum_squeeze=50.0)
+    sensor.wrenches = np.array([_wrench(fx=60.0, fz=30.0), _wrench(fx=60.0, fz=30.0)])
+    assert _tick(reflex, state, 30.0) == 50.0
+    assert _tick(reflex, state, 60.0) == 60.0  # never below the setpoint
+
+
+def test_out_of_contact_the_reflex_takes_no_new_raise() -> None:
+    reflex, sensor, state = _reflex(contact_force=2.0)
+    # a pad that barely touches reads a large ratio: meaningless, not a load
+    sensor.wrenches = np.array([_wrench(fx=1.0, fz=1.0), _wrench(fz=30.0)])
+    assert _tick(reflex, state, 10.0) == 10.0
+    assert math.isnan(reflex.required)
+
+
+def test_a_lowered_setpoint_is_not_held_up_by_an_old_load() -> None:
+    reflex, sensor, state = _reflex()
+    sensor.wrenches = np.array([_wrench(fy=4.9, fz=9.0), _wrench(fy=4.9, fz=9.0)])
+    assert _tick(reflex, state, 0.0) > 8.0  # the weight on the pads at a zero setpoint
+    sensor.wrenches = np.array([_wrench(fz=30.0), _wrench(fz=30.0)])  # weight gone
+    _tick(reflex, state, 30.0)  # the setpoint covers it: nothing held
+    assert _tick(reflex, state, 1.0) == 1.0  # a release is not held up
+
+
+@pytest.mark.parametrize(
+    ("keyword", "value", "match"),
+    [
+        ("margin", 1.0, r"grip reflex margin = 1.0 - is outside \[0, 1\) -"),
+        ("margin", -0.1, r"grip reflex margin = -0.1 - is outside \[0, 1\) -"),
+        ("decay_time", 0.0, r"grip reflex decay_time = 0.0 s is outside \(0, 60\] s"),
+        ("friction_safety", 1.5, r"grip reflex friction_safety = 1.5 - is outside \(0, 1\] -"),
+        ("maximum_squeeze", -5.0, r"grip reflex maximum_squeeze = -5.0 N is outside \(0, inf\) N"),
+        ("contact_force", math.nan, r"grip reflex contact_force = nan N is outside \[0, inf\) N"),
+        ("friction", 0.0, r"grip reflex friction = 0.0 - is outside \(0, inf\) -"),
+    ],
+)
+def test_bad_settings_are_refused_by_name(keyword: str, value: float, match: str) -> None:
+    settings = {"friction_safety": SAFETY, keyword: value}
+    friction = settings.pop("friction", MU)
+    with pytest.raises(ConfigurationError, match=match) as error:
+        GripReflex(_Sensor(), friction, **settings)  # type: ignore[arg-type]
+    assert "\n" not in str(error.value)
+
+
+def test_a_setting_changed_later_is_checked() -> None:
+    reflex, _, _ = _reflex()
+    reflex.decay_time = -1.0
+    with pytest.raises(ConfigurationError, match="decay_time = -1.0 s"):
+        reflex.check()
