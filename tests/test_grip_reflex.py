@@ -78,7 +78,11 @@ class _Sensor:
 def _reflex(**settings: float) -> tuple[GripReflex, _Sensor, SimpleNamespace]:
     sensor = _Sensor()
     pad = SimpleNamespace(half_length=PAD[0], half_width=PAD[1])
-    state = SimpleNamespace(t=0.0, grasp=(SimpleNamespace(pad=pad), SimpleNamespace(pad=pad)))
+    state = SimpleNamespace(
+        t=0.0,
+        grasp=(SimpleNamespace(pad=pad), SimpleNamespace(pad=pad)),
+        pad_wrenches=np.zeros((2, 6)),  # the raw readings (the stand-in returns its own)
+    )
     reflex = GripReflex(sensor, MU, friction_safety=SAFETY, **settings)  # type: ignore[arg-type]
     return reflex, sensor, state
 
@@ -118,6 +122,14 @@ def test_out_of_contact_the_reflex_takes_no_new_raise() -> None:
     sensor.wrenches = np.array([_wrench(fx=1.0, fz=1.0), _wrench(fz=30.0)])
     assert _tick(reflex, state, 10.0) == 10.0
     assert math.isnan(reflex.required)
+
+
+def test_a_tick_without_readings_takes_no_new_raise() -> None:
+    reflex, sensor, state = _reflex()
+    sensor.wrenches = np.array([_wrench(fx=25.0, fz=27.0), _wrench(fx=25.0, fz=27.0)])
+    state.pad_wrenches = np.zeros((0, 6))  # a loop that passes no F/T readings
+    assert _tick(reflex, state, 30.0) == 30.0
+    assert reflex.measured.shape == (0, 6)
 
 
 def test_a_lowered_setpoint_is_not_held_up_by_an_old_load() -> None:

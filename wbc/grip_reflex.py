@@ -59,7 +59,9 @@ forgotten, so a setpoint lowered later, a release, is not held up by an
 old load). The reflex acts only in contact:
 while a pad measures less than ``contact_force`` no new ``s*`` is taken
 (the ratio of a vanishing normal force means nothing), and the held one
-keeps decaying.
+keeps decaying. So on a tick without F/T readings (``State.pad_wrenches``
+empty: a loop that passes none): the target returns to the setpoint as the
+held value decays.
 
 Settings are plain attributes, checked by :meth:`GripReflex.check` (the
 constructor calls it):
@@ -82,6 +84,10 @@ import numpy as np
 from .exceptions import ConfigurationError
 from .pad_load import PadLoadCompensation
 from .state import State
+
+#: :attr:`GripReflex.measured` of a tick without F/T readings
+_NO_READING = np.zeros((0, 6))
+_NO_READING.flags.writeable = False
 
 
 def required_normal_forces(
@@ -219,7 +225,10 @@ class GripReflex:
 
         Args:
             state: The tick's state, measured after the last torques acted
-                (its ``pad_wrenches`` and ``grasp``).
+                (its ``pad_wrenches``, none or one row per pad, and ``grasp``).
+
+        Raises:
+            ConfigurationError: If ``state.pad_wrenches`` has rows but not one per pad.
         """
         if state.grasp is not self._grasp:
             self.reset()
@@ -227,7 +236,8 @@ class GripReflex:
             self._half_sizes = np.array(
                 [(c.pad.half_length, c.pad.half_width) for c in state.grasp], dtype=float
             ).reshape(-1, 2)
-        w = self.compensation.update(state)
+        # a tick without F/T readings (a loop that passes none): no new s*, as out of contact
+        w = self.compensation.update(state) if state.pad_wrenches.shape[0] else _NO_READING
         self.measured = w
         dt = state.t - self._t
         if not math.isnan(self._t) and not dt > 0.0:
