@@ -41,12 +41,13 @@ from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.force_control import InternalWrenchFeedback
 from wbc.formulation import Formulation
+from wbc.grip_reflex import GripReflex
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
-from wbc.pad_load import PadLoadCompensation
+from wbc.pad_load import PadLoadCompensation, has_pad_sensors
 from wbc.robots import ROBOTS, home_posture
 from wbc.scenario import Parameter, Scenario
 from wbc.sensing import SensorModel
@@ -295,6 +296,23 @@ COMMON_PARAMETERS = (
         "(wbc.force_control; the cone bounds the predicted real wrench); off: open loop",
     ),
     Parameter(
+        "grip_reflex",
+        True,
+        "-",
+        "grip reflex: the QP's squeeze target rises at once to what the pads' measured load "
+        "needs (F/T, friction_safety times the friction, margin 0.2), up to "
+        "reflex_max_squeeze, and decays back with 0.5 s (wbc.grip_reflex); only where every "
+        "pad has an F/T sensor and the controller is the QP; off: the target is the setpoint",
+    ),
+    Parameter(
+        "reflex_max_squeeze",
+        80.0,
+        "N",
+        "largest squeeze the grip reflex asks for",
+        minimum=1.0,
+        maximum=200.0,
+    ),
+    Parameter(
         "sim_mass_scale",
         1.0,
         "-",
@@ -345,6 +363,7 @@ class GraspScenario(Scenario):
         "pad_offset": "m",
         "pad_rotation_offset": "-",
         "squeeze_setpoint": "N",
+        "squeeze_target": "N",
         "tank": "J",
         "spring_energy": "J",
         "kinetic_energy": "J",
@@ -518,7 +537,17 @@ class GraspScenario(Scenario):
             if p["force_feedback"]
             else None
         )
-        self.internal = InternalForce(0.0, feedback=self.feedback)
+        self.reflex = (
+            GripReflex(
+                self.pad_load_compensation(robot),
+                p["object_friction"],
+                friction_safety=p["friction_safety"],
+                maximum_squeeze=p["reflex_max_squeeze"],
+            )
+            if p["grip_reflex"] and has_pad_sensors(robot)
+            else None
+        )
+        self.internal = InternalForce(0.0, feedback=self.feedback, reflex=self.reflex)
         posture = Posture(p["posture_stiffness"], null_space_of=[self.impedance])
         self.tank = EnergyTank(
             [self.impedance],
@@ -582,6 +611,7 @@ class GraspScenario(Scenario):
             controller = DecentralizedImpedance(robot, **common)
         self.impedance = controller.impedance
         self.internal = controller.internal
+        self.feedback = self.reflex = None  # the QP's: a baseline keeps its squeeze setpoint
         self.tank = EnergyTank(
             [controller.spring],
             initial=p["tank_initial"],
@@ -703,6 +733,7 @@ class GraspScenario(Scenario):
             # the identity at the grasp, then the pad's rotation on the box
             pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
+            squeeze_target=getattr(self.internal, "squeeze_target", self.internal.squeeze),
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
             kinetic_energy=world.kinetic_energy(),
@@ -746,9 +777,9 @@ class GraspScenario(Scenario):
     def grasp_metrics(self, log: Log, hold: np.ndarray) -> list[Metric]:
         """Metrics every box scenario shares (``hold``: mask of the holding cycles)."""
         measured = self.measured(log)
-        squeeze_error = np.abs(measured["squeeze"] - log["squeeze_setpoint"]) / np.maximum(
-            log["squeeze_setpoint"], 1e-9
-        )
+        # against what the squeeze row asked for: the setpoint, or the grip reflex's raise
+        asked = log["squeeze_target"] if "squeeze_target" in log else log["squeeze_setpoint"]
+        squeeze_error = np.abs(measured["squeeze"] - asked) / np.maximum(asked, 1e-9)
         return [
             at_most(
                 "slip_max",
@@ -779,7 +810,8 @@ class GraspScenario(Scenario):
                 100.0 * masked_max(squeeze_error, hold),
                 10.0,
                 "%",
-                "largest squeeze error while holding (MuJoCo normal forces)",
+                "largest squeeze error while holding (MuJoCo normal forces), against the "
+                "squeeze asked for (the setpoint, or the grip reflex's target)",
             ),
             at_least(
                 "tank_min",

@@ -33,8 +33,12 @@ SQUEEZE = 30.0  # [N]
 
 
 def _run(*, add: bool, handover: bool) -> tuple[Log, int]:
-    """Lift's scene with the contacts added (``add``) or removed at :data:`SWITCH`."""
-    scenario = load_scenario("lift")(tank=False)
+    """Lift's scene with the contacts added (``add``) or removed at :data:`SWITCH`.
+
+    The contrast run (no handover) runs without the grip reflex: it puts the box's
+    weight on the pads at once at zero squeeze, which the reflex answers a tick
+    later with a squeeze step of its own (1.8 N·m measured), not the switch's."""
+    scenario = load_scenario("lift")(tank=False, grip_reflex=handover)
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)
     formulation = controller.formulation
     for constraint in controller.constraints:

@@ -262,7 +262,8 @@ def test_feedback_keeps_the_pads_flat_under_a_20_n_push(stiffness: float, robot)
 
 
 def test_without_feedback_the_same_push_tips_the_pads(robot) -> None:
-    result, scenario = _push(500.0, False)
+    # open loop: no F/T at all (the grip reflex's extra squeeze would render the stiffness)
+    result, scenario = _push(500.0, False, grip_reflex=False)
     log = result.log
     hold = log["t"] >= scenario.squeeze_time  # type: ignore[attr-defined]
     cop = centre_of_pressure_ratio(log, robot.pads)[hold]

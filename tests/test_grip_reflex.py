@@ -3,10 +3,15 @@
 Unit level: the normal force a wrench needs (friction, torsion) and the
 squeeze that gives it every pad; the peak hold, the cap and the decay back
 to the setpoint; no raise out of contact; bad settings refused by name.
+System level (MuJoCo): the lift fault row ``impulse x`` (50 N for 20 ms along
+world x on the 1 kg box, beyond the 2·0.8·30 = 48 N the pads hold at the
+nominal squeeze) keeps the slip below the row's bound and recovers with the
+reflex, and slips past it without.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -15,6 +20,8 @@ import pytest
 
 from wbc.exceptions import ConfigurationError
 from wbc.grip_reflex import GripReflex, required_normal_forces, required_squeeze
+from wbc.scenario import load_scenario
+from wbc.tools.faults import FAULTS, SCHEDULES, SLIP_BOUND, run_fault
 
 MU, SAFETY, MARGIN = 0.8, 0.9, 0.2
 MU_S = SAFETY * MU  # 0.72
@@ -166,3 +173,48 @@ def test_a_setting_changed_later_is_checked() -> None:
     reflex.decay_time = -1.0
     with pytest.raises(ConfigurationError, match="decay_time = -1.0 s"):
         reflex.check()
+
+
+def test_scenario_parameter_builds_the_reflex_into_the_squeeze_task() -> None:
+    Lift = load_scenario("lift")
+    on, off = Lift(), Lift(grip_reflex=False)
+    for scenario in (on, off):
+        scenario.setup(solver="proxsuite", seed=0)
+    assert isinstance(on.reflex, GripReflex) and on.internal.reflex is on.reflex
+    assert on.reflex.friction == on.params["object_friction"]
+    assert on.reflex.maximum_squeeze == on.params["reflex_max_squeeze"]
+    assert off.reflex is None and off.internal.reflex is None
+    with pytest.raises(ConfigurationError, match=r"reflex_max_squeeze = 500 N is outside"):
+        Lift(reflex_max_squeeze=500.0)
+
+
+# ---------------------------------------------------------------- MuJoCo
+
+
+def _impulse_x(**overrides: object) -> object:
+    fault = next(f for f in FAULTS if f.name == "impulse x")
+    return dataclasses.replace(fault, overrides={**fault.overrides, **overrides})
+
+
+def test_impulse_x_row_is_ok_with_the_reflex_and_slips_without() -> None:
+    with_reflex = run_fault("lift", _impulse_x())  # the default: on
+    assert with_reflex.finite and with_reflex.within_limits
+    assert with_reflex.slip_max < 1e3 * SLIP_BOUND, with_reflex.slip_max  # mm (MuJoCo poses)
+    assert with_reflex.recovered and with_reflex.ok
+    without = run_fault("lift", _impulse_x(grip_reflex=False))
+    # 50 N against 48 N of friction: the box slides on the pads and is held off target
+    assert without.slip_max > 2e3 * SLIP_BOUND, without.slip_max
+    assert not without.recovered
+
+
+def test_nominal_lift_squeezes_the_setpoint_while_holding() -> None:
+    """The reflex stays out of a nominal run once the squeeze is up: its target is the
+    setpoint while the box is lifted and held (it only speeds up the ramp while the
+    pads already carry the resting box's weight)."""
+    Lift = load_scenario("lift")
+    scenario = Lift(**SCHEDULES["lift"]["overrides"])
+    result = scenario.run(duration=SCHEDULES["lift"]["duration"])
+    log = result.log
+    holding = log["t"] >= scenario.squeeze_time
+    assert np.array_equal(log["squeeze_target"][holding], log["squeeze_setpoint"][holding])
+    assert result.ok, [m for m in result.metrics if not m.ok]

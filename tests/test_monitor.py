@@ -53,8 +53,12 @@ def test_nominal_runs_raise_no_warning(name: str) -> None:
 def test_low_friction_box_is_reported_before_the_metrics_see_it_with_a_tracker() -> None:
     # box friction 0.45 in MuJoCo, 0.8 in the controller, and a squeeze of 10 N that
     # the controller's friction (inner 0.51) says holds 1 kg but the true 0.45 does not;
-    # the object pose from a tracker (here the simulator's): the pads' drift on it is seen
-    result = _run("lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0, object_state="true")
+    # the object pose from a tracker (here the simulator's): the pads' drift on it is seen.
+    # The squeeze stays the setpoint (no grip reflex: it would raise it to ~11 N and hold)
+    result = _run(
+        "lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0, object_state="true",
+        grip_reflex=False,
+    )  # fmt: skip
     log = result.log
     t = log["t"]
     slip = _slip(log)
@@ -73,7 +77,10 @@ def test_low_friction_box_is_reported_from_the_pad_sensors_alone() -> None:
     # the same drop with the object estimated from the pads (it moves with them: no
     # drift to see) and pad F/T: the measured wrench leaves the cone as the box slides
     # out (later than a tracker sees the drift), and the lost contact is an error
-    result = _run("lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0, monitor_ft=True)
+    result = _run(
+        "lift", 2.0, sim_friction_scale=0.45 / 0.8, squeeze=10.0, monitor_ft=True,
+        grip_reflex=False,
+    )  # fmt: skip
     log = result.log
     t = log["t"]
     slip = _slip(log)
@@ -168,7 +175,8 @@ def test_wbc_run_prints_events_saves_them_and_exits_3(
 ) -> None:
     summary, log = tmp_path / "m.json", tmp_path / "log.npz"
     argv = ["run", "lift", "--duration", "2", "--set", "sim_friction_scale=0.5625"]
-    argv += ["--set", "squeeze=10", "--json", str(summary), "--log", str(log)]
+    argv += ["--set", "squeeze=10", "--set", "grip_reflex=false"]  # the drop of above
+    argv += ["--json", str(summary), "--log", str(log)]
     assert main(argv) == 3  # a missed metric (1) and an error event (3): 3
     out = capsys.readouterr().out
     lines = [line for line in out.splitlines() if " s  " in line and "slip:" in line]

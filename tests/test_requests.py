@@ -111,7 +111,9 @@ def test_a_yaw_out_of_reach_run_anyway_is_reported_while_running() -> None:
 
 
 def test_auto_squeeze_carries_a_3_kg_box_through_lift() -> None:
-    scenario = Lift(object_mass=3.0, squeeze="auto")
+    # the resolved setpoint alone (no grip reflex, which would raise the squeeze while
+    # the pads take the box's weight in the ramp and keep them from rocking)
+    scenario = Lift(object_mass=3.0, squeeze="auto", grip_reflex=False)
     mu = inner_friction_coefficient(0.8, safety=0.9)
     # the plan binds at the lift's peak upward acceleration, 5.77 h / T²
     expected = 3.0 * (9.81 + 5.7735 * 0.15 / 1.5**2) / (2 * mu)

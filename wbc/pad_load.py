@@ -68,6 +68,17 @@ class PadInertial:
     p_sensor: np.ndarray
 
 
+def has_pad_sensors(robot: RobotModel) -> bool:
+    """Whether every pad of ``robot.pads`` has its F/T sensor pair in the MJCF
+    (``NAME_pad_force``, ``NAME_pad_torque``; at least one pad)."""
+    m = robot.mj_model
+    return bool(robot.pads) and all(
+        mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{pad.name}_pad_{kind}") >= 0
+        for pad in robot.pads
+        for kind in ("force", "torque")
+    )
+
+
 def pad_inertials(robot: RobotModel) -> list[PadInertial]:
     """The :class:`PadInertial` of each pad of ``robot.pads``, from its MuJoCo model.
 

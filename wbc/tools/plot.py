@@ -58,6 +58,8 @@ def plot_log(
     ax = axes[0, 0]
     if need(ax, "squeeze", "squeeze_setpoint", "wrench_qp", "wrench_measured"):
         ax.plot(t, columns["squeeze_setpoint"], "k--", label="setpoint")
+        if "squeeze_target" in columns:  # the grip reflex's raise over the setpoint
+            ax.plot(t, columns["squeeze_target"], "k:", label="target")
         ax.plot(t, columns["wrench_qp"][:, :, 2].mean(axis=1), label="QP")
         ax.plot(t, columns["wrench_measured"][:, :, 2].mean(axis=1), label="measured (MuJoCo)")
         ax.set(title="squeeze (mean pad normal force)", ylabel="N")
