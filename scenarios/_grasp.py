@@ -283,10 +283,10 @@ COMMON_PARAMETERS = (
     Parameter("monitor", True, "-", "grasp monitor on: events while running (wbc.monitor)"),
     Parameter(
         "monitor_ft",
-        False,
+        True,
         "-",
-        "the monitor also reads the pads' F/T sensors (their load taken out, wbc.pad_load); "
-        "off: joints only",
+        "the monitor also reads the pads' F/T sensors (their load taken out, wbc.pad_load), "
+        "where every pad has one; off: joints only",
     ),
     Parameter(
         "force_feedback",
@@ -682,7 +682,11 @@ class GraspScenario(Scenario):
             internal=self.internal,
             cone=self.cone if qp else None,
             settings=self.monitor_settings(),
-            sensor=self.pad_load_compensation(state.robot).update if p["monitor_ft"] else None,
+            sensor=(
+                self.pad_load_compensation(state.robot).update
+                if p["monitor_ft"] and has_pad_sensors(state.robot)
+                else None
+            ),
         )
 
     # ------------------------------------------------------------ schedule helpers
