@@ -19,7 +19,12 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
-from wbc.grip_reflex import GripReflex, required_normal_forces, required_squeeze
+from wbc.grip_reflex import (
+    GripReflex,
+    reflex_squeeze,
+    required_normal_forces,
+    required_squeeze,
+)
 from wbc.scenario import load_scenario
 from wbc.tools.faults import FAULTS, SCHEDULES, SLIP_BOUND, run_fault
 
@@ -70,6 +75,20 @@ def test_squeeze_gives_the_most_loaded_pad_its_normal_force() -> None:
     # each pad raised by s − mean f_z meets its need
     raised = w[:, 2] + (s - w[:, 2].mean())
     assert np.all(raised >= required_normal_forces(w, sizes, MU_S, MARGIN) - 1e-9)
+
+
+def test_the_compiled_tick_is_the_law() -> None:
+    rng = np.random.default_rng(0)
+    sizes = np.array([PAD, (0.03, 0.06)])
+    for _ in range(100):
+        w = rng.normal(scale=(10, 10, 5, 0.3, 0.3, 0.3), size=(2, 6))
+        w[:, 2] += 30.0
+        expected = required_squeeze(w, sizes, MU_S, MARGIN)
+        assert reflex_squeeze(w, sizes, MU_S, MARGIN, 2.0) == pytest.approx(expected, rel=1e-12)
+    w[1, 2] = 1.0  # a pad below the contact force: no value
+    assert math.isnan(reflex_squeeze(w, sizes, MU_S, MARGIN, 2.0))
+    w[1, 2] = np.nan
+    assert math.isnan(reflex_squeeze(w, sizes, MU_S, MARGIN, 0.0))
 
 
 class _Sensor:

@@ -82,6 +82,7 @@ import math
 import numpy as np
 
 from .exceptions import ConfigurationError
+from .jit import kernel, warms
 from .pad_load import PadLoadCompensation
 from .state import State
 
@@ -248,10 +249,13 @@ class GripReflex:
             self.held = 0.0  # the setpoint covers it: nothing to hold (nor after it falls)
         elif not math.isnan(dt):
             self.held = s_d + (self.held - s_d) * math.exp(-dt / self.decay_time)
-        if w.shape[0] == 0 or not np.isfinite(w).all() or w[:, 2].min() < self.contact_force:
-            return  # out of contact (or no reading): hold and decay
-        self.required = required_squeeze(w, self._half_sizes, self.mu, self.margin)
-        self.held = max(self.held, self.required)
+        mu = float(self.friction_safety) * float(self.friction)
+        required = reflex_squeeze(
+            w, self._half_sizes, mu, float(self.margin), float(self.contact_force)
+        )
+        if required == required:  # nan: out of contact (or no reading): hold and decay
+            self.required = required
+            self.held = max(self.held, required)
 
     def target(self, setpoint: float) -> float:
         """The squeeze target ``s_ref`` [N] for the setpoint ``s_d`` [N] (module doc).
@@ -260,3 +264,43 @@ class GripReflex:
         """
         self._setpoint = float(setpoint)
         return max(self._setpoint, min(self.held, float(self.maximum_squeeze)))
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@kernel
+def reflex_squeeze(
+    wrenches: np.ndarray,
+    half_sizes: np.ndarray,
+    mu: float,
+    margin: float,
+    contact_force: float,
+) -> float:
+    """:func:`required_squeeze` of one tick, or ``nan`` when there is no pad, a
+    wrench is not finite or a pad's ``f_z`` is below ``contact_force`` [N]
+    (out of contact: :class:`GripReflex` takes no new ``s*``)."""
+    k = wrenches.shape[0]
+    if k == 0:
+        return np.nan
+    total, deficit = 0.0, -np.inf
+    for i in range(k):
+        for c in range(6):
+            if not np.isfinite(wrenches[i, c]):
+                return np.nan
+        fz = wrenches[i, 2]
+        if fz < contact_force:
+            return np.nan
+        fx, fy = abs(wrenches[i, 0]), abs(wrenches[i, 1])
+        X, Y = half_sizes[i, 0], half_sizes[i, 1]
+        friction = np.sqrt(fx * fx + fy * fy) / mu
+        torsion = (abs(wrenches[i, 5]) + Y * fx + X * fy) / (mu * (X + Y))
+        need = max(friction, torsion) / (1.0 - margin)
+        total += fz
+        deficit = max(deficit, need - fz)
+    return total / k + deficit
+
+
+@warms
+def _warm_up() -> None:
+    reflex_squeeze(np.zeros((2, 6)), np.full((2, 2), 0.05), 0.72, 0.2, 2.0)
