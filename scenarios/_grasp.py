@@ -41,12 +41,13 @@ from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.force_control import InternalWrenchFeedback
 from wbc.formulation import Formulation
+from wbc.grip_reflex import GripReflex
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
-from wbc.pad_load import PadLoadCompensation
+from wbc.pad_load import PadLoadCompensation, has_pad_sensors
 from wbc.robots import ROBOTS, home_posture
 from wbc.scenario import Parameter, Scenario
 from wbc.sensing import Measurement, SensorModel
@@ -289,10 +290,10 @@ COMMON_PARAMETERS = (
     Parameter("monitor", True, "-", "grasp monitor on: events while running (wbc.monitor)"),
     Parameter(
         "monitor_ft",
-        False,
+        True,
         "-",
-        "the monitor also reads the pads' F/T sensors (their load taken out, wbc.pad_load); "
-        "off: joints only",
+        "the monitor also reads the pads' F/T sensors (their load taken out, wbc.pad_load), "
+        "where every pad has one; off: joints only",
     ),
     Parameter(
         "force_feedback",
@@ -300,6 +301,23 @@ COMMON_PARAMETERS = (
         "-",
         "the QP closes the squeeze and internal wrenches on the pads' F/T readings "
         "(wbc.force_control; the cone bounds the predicted real wrench); off: open loop",
+    ),
+    Parameter(
+        "grip_reflex",
+        True,
+        "-",
+        "grip reflex: the QP's squeeze target rises at once to what the pads' measured load "
+        "needs (F/T, friction_safety times the friction, margin 0.2), up to "
+        "reflex_max_squeeze, and decays back with 0.5 s (wbc.grip_reflex); only where every "
+        "pad has an F/T sensor and the controller is the QP; off: the target is the setpoint",
+    ),
+    Parameter(
+        "reflex_max_squeeze",
+        80.0,
+        "N",
+        "largest squeeze the grip reflex asks for",
+        minimum=1.0,
+        maximum=200.0,
     ),
     Parameter(
         "sim_mass_scale",
@@ -352,6 +370,7 @@ class GraspScenario(Scenario):
         "pad_offset": "m",
         "pad_rotation_offset": "-",
         "squeeze_setpoint": "N",
+        "squeeze_target": "N",
         "tank": "J",
         "spring_energy": "J",
         "kinetic_energy": "J",
@@ -567,7 +586,17 @@ class GraspScenario(Scenario):
             if p["force_feedback"]
             else None
         )
-        self.internal = InternalForce(0.0, feedback=self.feedback)
+        self.reflex = (
+            GripReflex(
+                self.pad_load_compensation(robot),
+                p["object_friction"],
+                friction_safety=p["friction_safety"],
+                maximum_squeeze=p["reflex_max_squeeze"],
+            )
+            if p["grip_reflex"] and has_pad_sensors(robot)
+            else None
+        )
+        self.internal = InternalForce(0.0, feedback=self.feedback, reflex=self.reflex)
         posture = Posture(p["posture_stiffness"], null_space_of=[self.impedance])
         self.tank = EnergyTank(
             [self.impedance],
@@ -631,6 +660,7 @@ class GraspScenario(Scenario):
             controller = DecentralizedImpedance(robot, **common)
         self.impedance = controller.impedance
         self.internal = controller.internal
+        self.feedback = self.reflex = None  # the QP's: a baseline keeps its squeeze setpoint
         self.tank = EnergyTank(
             [controller.spring],
             initial=p["tank_initial"],
@@ -710,7 +740,11 @@ class GraspScenario(Scenario):
             internal=self.internal,
             cone=self.cone if qp else None,
             settings=self.monitor_settings(),
-            sensor=self.pad_load_compensation(state.robot).update if p["monitor_ft"] else None,
+            sensor=(
+                self.pad_load_compensation(state.robot).update
+                if p["monitor_ft"] and has_pad_sensors(state.robot)
+                else None
+            ),
         )
 
     # ------------------------------------------------------------ schedule helpers
@@ -774,6 +808,7 @@ class GraspScenario(Scenario):
             # the identity at the grasp, then the pad's rotation on the box
             pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
+            squeeze_target=getattr(self.internal, "squeeze_target", self.internal.squeeze),
             tank=self.tank.energy,
             # the controller's springs (reference, stiffness) at MuJoCo's joints, the object
             # placed by the pads as the controller places it: the reading the tank books
@@ -821,9 +856,9 @@ class GraspScenario(Scenario):
     def grasp_metrics(self, log: Log, hold: np.ndarray) -> list[Metric]:
         """Metrics every box scenario shares (``hold``: mask of the holding cycles)."""
         measured = self.measured(log)
-        squeeze_error = np.abs(measured["squeeze"] - log["squeeze_setpoint"]) / np.maximum(
-            log["squeeze_setpoint"], 1e-9
-        )
+        # against what the squeeze row asked for: the setpoint, or the grip reflex's raise
+        asked = log["squeeze_target"] if "squeeze_target" in log else log["squeeze_setpoint"]
+        squeeze_error = np.abs(measured["squeeze"] - asked) / np.maximum(asked, 1e-9)
         return [
             at_most(
                 "slip_max",
@@ -854,7 +889,8 @@ class GraspScenario(Scenario):
                 100.0 * masked_max(squeeze_error, hold),
                 10.0,
                 "%",
-                "largest squeeze error while holding (MuJoCo normal forces)",
+                "largest squeeze error while holding (MuJoCo normal forces), against the "
+                "squeeze asked for (the setpoint, or the grip reflex's target)",
             ),
             at_least(
                 "tank_min",
