@@ -20,7 +20,6 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
@@ -41,20 +40,36 @@ from wbc.estimation import OBJECT_STATES, make_object_state
 from wbc.exceptions import ConfigurationError
 from wbc.force_control import InternalWrenchFeedback
 from wbc.formulation import Formulation
+from wbc.grasp_pose import (
+    arm_collision_pairs,
+    arm_reach,
+    best_grasp,
+    pad_axis_choices,
+)
 from wbc.grip_reflex import GripReflex
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
-from wbc.metrics import Metric, at_least, at_most, controller_metrics, masked_max, masked_min
+from wbc.metrics import (
+    Metric,
+    at_least,
+    at_most,
+    controller_metrics,
+    energy_audit,
+    masked_max,
+    masked_min,
+)
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
 from wbc.pad_load import PadLoadCompensation, has_pad_sensors
-from wbc.robots import ROBOTS, home_posture
+from wbc.robots import ROBOTS
 from wbc.scenario import Parameter, Scenario
+from wbc.se3 import rotation_angles
 from wbc.sensing import Measurement, SensorModel
 from wbc.setup import Arm, Box, Table, build_setup
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
+from wbc.trajectory import min_jerk
 from wbc.world import MujocoWorld
 from wbc.wrench_cone import ConeMargins, contact_wrench_cone, inner_friction_coefficient
 
@@ -95,15 +110,6 @@ BASE_SPACING, BOX_X = 0.42, 0.5
 #: a box moved from its MJCF pose from the known grasp
 #: (:meth:`GraspScenario.initial_configuration`).
 IK_TURN_STEP, IK_SHIFT_STEP = math.radians(5.0), 0.01
-
-#: Pad x axes (world) the grasp IK tries for arms without a known grasp; the
-#: pad z axis faces the box, its rotation about it is free.
-PAD_X_CANDIDATES = (
-    np.array([0.0, 0.0, -1.0]),
-    np.array([1.0, 0.0, 0.0]),
-    np.array([0.0, 0.0, 1.0]),
-    np.array([-1.0, 0.0, 0.0]),
-)
 
 COMMON_PARAMETERS = (
     Parameter(
@@ -346,16 +352,6 @@ COMMON_PARAMETERS = (
 )
 
 
-def min_jerk(s: float) -> tuple[float, float, float]:
-    """Minimum-jerk profile on ``s ∈ [0, 1]``: value, first and second derivative (per unit s)."""
-    s = min(max(s, 0.0), 1.0)
-    return (
-        10 * s**3 - 15 * s**4 + 6 * s**5,
-        30 * s**2 - 60 * s**3 + 30 * s**4,
-        60 * s - 180 * s**2 + 120 * s**3,
-    )
-
-
 class GraspScenario(Scenario):
     """Base of the box scenarios: builds the scene, the stack and the grasp log."""
 
@@ -498,7 +494,7 @@ class GraspScenario(Scenario):
         from the last, so the arms stay on one branch); other arms from each
         arm's home posture (:attr:`wbc.robots.Robot.home`, else mid-range), its
         first joint also turned toward the box, with every pad x axis of
-        ``PAD_X_CANDIDATES`` (turned with the box): the IK solution farthest
+        ``wbc.grasp_pose.PAD_X_CANDIDATES`` (turned with the box): the IK solution farthest
         from singularity and joint limits wins (score: the pads' smallest
         Jacobian singular value times the joint-limit margin, capped at 0.3 rad).
         """
@@ -550,7 +546,7 @@ class GraspScenario(Scenario):
                     ) from None
             return q0
         q = best_grasp(
-            robot, [targets(x, T_start) for x in _pad_axis_choices()], arms, T_start.translation
+            robot, [targets(x, T_start) for x in pad_axis_choices()], arms, T_start.translation
         )
         q[i : i + 7] = q0[i : i + 7]  # the box where it starts (the IK starts from neutral)
         return q
@@ -828,7 +824,7 @@ class GraspScenario(Scenario):
             [N], the mean pad normal force; ``slip`` ``(N, k)`` [m], each pad's
             tangential displacement on the box since the grasp;
             ``rotation_slip`` ``(N, k)`` [rad], the angle by which each pad
-            turned on the box since the grasp (:func:`rotation_angles`).
+            turned on the box since the grasp (:func:`wbc.se3.rotation_angles`).
         """
         wrenches = log["wrench_measured"]
         n, k = wrenches.shape[:2]
@@ -926,45 +922,6 @@ def relative_rotations(world: MujocoWorld, state: State) -> np.ndarray:
     return np.matmul(R_pad.transpose(0, 2, 1), R_contact)
 
 
-def rotation_angles(R: np.ndarray) -> np.ndarray:
-    r"""Angle [rad] of each rotation matrix in ``R`` ``(..., 3, 3)``, shape ``(...)``.
-
-    .. math:: θ = \operatorname{atan2}\big(\tfrac12 \|\operatorname{vee}(R − R^T)\|,
-        \tfrac12 (\operatorname{tr} R − 1)\big),
-
-    accurate to round-off also near 0, where ``arccos`` of the trace alone
-    loses half the digits (``sin θ`` and ``cos θ`` of the axis-angle form).
-    """
-    sine = 0.5 * np.sqrt(
-        (R[..., 2, 1] - R[..., 1, 2]) ** 2
-        + (R[..., 0, 2] - R[..., 2, 0]) ** 2
-        + (R[..., 1, 0] - R[..., 0, 1]) ** 2
-    )
-    cosine = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
-    return np.arctan2(sine, cosine)
-
-
-def port_work(log: Log) -> np.ndarray:
-    """Cumulative work [J] of the external wrench on the box, from MuJoCo poses."""
-    ext = log["external"]
-    dp = np.diff(log["object_position"], axis=0)
-    R = log["object_rotation"]
-    dtheta = np.array([pin.log3(R[k + 1] @ R[k].T) for k in range(len(R) - 1)])
-    power = np.einsum("ij,ij->i", ext[:-1, :3], dp) + np.einsum("ij,ij->i", ext[:-1, 3:], dtheta)
-    return np.concatenate([[0.0], np.cumsum(power)])
-
-
-def energy_audit(log: Log, params: dict[str, Any]) -> float:
-    """``max_t [ΔKE + ΔV − W_port](t) − (T(0) − T_min)`` [J]: ≤ 0 for a passive controller."""
-    storage = log["kinetic_energy"] + log["spring_energy"]
-    injected = storage - storage[0] - port_work(log)
-    return float(np.max(injected) - (params["tank_initial"] - params["tank_minimum"]))
-
-
-def _pad_axis_choices() -> list[dict[str, np.ndarray]]:
-    return [{"left": a, "right": b} for a in PAD_X_CANDIDATES for b in PAD_X_CANDIDATES]
-
-
 @functools.lru_cache(maxsize=32)
 def arm_scale(description: str, flange: str | None = None) -> float:
     """Reach of an arm over the capsule Panda's (:func:`arm_reach`; 1.0 for it)."""
@@ -972,109 +929,3 @@ def arm_scale(description: str, flange: str | None = None) -> float:
         return 1.0
     arm = build_setup([Arm(description, "a_", flange=flange)], box=None, table=None)
     return arm_reach(arm) / arm_reach(RobotModel.from_mjcf(ASSET, pads=("left",), object_body=None))
-
-
-def arm_reach(robot: RobotModel, samples: int = 2000) -> float:
-    """Reach [m] of the first arm: the largest distance from its first joint's
-    origin to its first pad's site over ``samples`` configurations drawn
-    uniformly in the joint limits (within ±π; seed 0, so repeatable)."""
-    model = robot.model
-    data = model.createData()
-    rng = np.random.default_rng(0)
-    lower = np.maximum(model.lowerPositionLimit, -np.pi)
-    upper = np.minimum(model.upperPositionLimit, np.pi)
-    pad = robot.pads[0].frame_id
-    reach = 0.0
-    for _ in range(samples):
-        pin.framesForwardKinematics(model, data, rng.uniform(lower, upper))
-        reach = max(
-            reach, float(np.linalg.norm(data.oMf[pad].translation - data.oMi[1].translation))
-        )
-    return reach
-
-
-def best_grasp(
-    robot: RobotModel,
-    target_sets: list[dict[str, pin.SE3]],
-    arms: list[Arm],
-    box: np.ndarray,
-) -> np.ndarray:
-    """Best IK solution over starts and pad targets (see
-    :meth:`GraspScenario.initial_configuration`).
-
-    Raises:
-        ConfigurationError: If no start reaches any target set.
-    """
-    model = robot.model
-    cm = robot.coordinates
-    names = [model.names[j] for j in range(1, model.njoints)]
-    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-    starts = []
-    for turn in (False, True):
-        q0 = robot.neutral()
-        for arm in arms:
-            idx = [cm.joint_q_pin[i] for i, n in enumerate(names) if n.startswith(arm.prefix)]
-            home = home_posture(str(arm.description), lower[idx], upper[idx])
-            if turn:  # the box's azimuth in the base frame
-                toward = arm.base_pose.actInv(box)
-                home[0] += math.atan2(toward[1], toward[0])
-            q0[idx] = np.clip(home, lower[idx], upper[idx])
-        starts.append(q0)
-    data = model.createData()
-    best, best_score = None, -np.inf
-    for q0 in starts:
-        for targets in target_sets:
-            try:
-                q = solve_pad_poses(robot, targets, q0)
-            except ConfigurationError:
-                continue
-            qa = q[cm.joint_q_pin]
-            margin = float(
-                np.min(np.minimum(qa - lower[cm.joint_q_pin], upper[cm.joint_q_pin] - qa))
-            )
-            pin.computeJointJacobians(model, data, q)
-            pin.updateFramePlacements(model, data)
-            sv = min(
-                np.linalg.svd(
-                    pin.getFrameJacobian(model, data, p.frame_id, pin.LOCAL)[:, cm.joint_v_pin],
-                    compute_uv=False,
-                )[5]
-                for p in robot.pads
-            )
-            score = sv * min(margin, 0.3)
-            if score > best_score:
-                best, best_score = q, score
-    if best is None:
-        raise ConfigurationError(
-            f"no grasp found: the pads cannot reach the box faces at {box.round(3).tolist()} m "
-            "(box out of the arms' reach)"
-        )
-    return best
-
-
-def arm_collision_pairs(robot: RobotModel, arms: list[Arm]) -> list[tuple[str, str]]:
-    """``COLLISION_PAIRS`` for assembled arms (empty without): the bodies of each
-    arm's last three joints (those with geoms) and its pad bodies against the
-    other arms'. Not against the table: a wrist of an arm that is not a Panda
-    may start within the dampers' range of it where the box rests."""
-    m = robot.mj_model
-    per_arm = []
-    for arm in arms:
-        joints = [j for j in range(m.njnt) if m.joint(j).name.startswith(arm.prefix)]
-        bodies = [m.body(m.jnt_bodyid[j]).name for j in joints[-3:]]
-        bodies = [b for b in bodies if m.body_geomnum[m.body(b).id] > 0]
-        root = m.body_rootid[m.jnt_bodyid[joints[0]]]
-        pads = [
-            f"{p.name}_pad_body"
-            for p in robot.pads
-            if m.body_rootid[m.body(f"{p.name}_pad_body").id] == root
-        ]
-        per_arm.append((bodies, pads))
-    pairs = [
-        (a, b)
-        for i, (links_i, pads_i) in enumerate(per_arm)
-        for links_j, pads_j in per_arm[i + 1 :]
-        for a in links_i + pads_i
-        for b in links_j + pads_j
-    ]
-    return pairs

@@ -85,7 +85,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from _grasp import GraspScenario, min_jerk
+from _grasp import GraspScenario
 from _requests import Plan, follow_plan
 from wbc.constraints import NormalForceLimits
 from wbc.contact_sensing import ContactDetector
@@ -101,6 +101,7 @@ from wbc.scenario import Parameter
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import PadPose, Posture
+from wbc.trajectory import min_jerk
 from wbc.world import MujocoWorld
 
 #: The schedule's phases, in order (logged as their index).

@@ -13,13 +13,14 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from _grasp import GraspScenario, min_jerk
+from _grasp import GraspScenario
 from _requests import Plan
 from wbc.log import Log
 from wbc.metrics import Metric, not_applicable, within
 from wbc.monitor import MonitorSettings
 from wbc.scenario import Parameter
 from wbc.state import State
+from wbc.trajectory import min_jerk
 from wbc.world import MujocoWorld
 
 

@@ -14,9 +14,9 @@ import json
 import numpy as np
 import pytest
 
-import _grasp
 from wbc.metrics import at_most, format_table, not_applicable
 from wbc.scenario import load_scenario
+from wbc.se3 import rotation_angles
 from wbc.solvers import available_solvers, make_solver
 
 #: lift without the circle (3.8 s): the slip it accumulates (0.12 mm, MuJoCo)
@@ -86,4 +86,4 @@ def test_rotation_angles_match_the_log_map() -> None:
     for angle in (1e-7, 1e-3, 0.5, 3.0):
         axis = rng.normal(size=3)
         R = pin.exp3(angle * axis / np.linalg.norm(axis))
-        assert _grasp.rotation_angles(R) == pytest.approx(angle, rel=1e-9)
+        assert rotation_angles(R) == pytest.approx(angle, rel=1e-9)

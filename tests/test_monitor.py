@@ -114,7 +114,7 @@ def test_heavy_box_is_reported_before_the_metrics_see_it() -> None:
 
 
 def test_a_yaw_the_tank_cannot_pay_for_is_reported_as_a_stall() -> None:
-    from _grasp import min_jerk
+    from wbc.trajectory import min_jerk
 
     Lift = load_scenario("lift")
 

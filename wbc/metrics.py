@@ -4,9 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from .log import Log
 
 
 @dataclass(frozen=True)
@@ -191,3 +195,20 @@ def format_table(metrics: Sequence[Metric]) -> str:
         line += f" ({len(skipped)} not applicable: {', '.join(skipped)})"
     lines.append(line)
     return "\n".join(lines)
+
+
+def port_work(log: Log) -> np.ndarray:
+    """Cumulative work [J] of the external wrench on the box, from MuJoCo poses."""
+    ext = log["external"]
+    dp = np.diff(log["object_position"], axis=0)
+    R = log["object_rotation"]
+    dtheta = np.array([pin.log3(R[k + 1] @ R[k].T) for k in range(len(R) - 1)])
+    power = np.einsum("ij,ij->i", ext[:-1, :3], dp) + np.einsum("ij,ij->i", ext[:-1, 3:], dtheta)
+    return np.concatenate([[0.0], np.cumsum(power)])
+
+
+def energy_audit(log: Log, params: dict[str, Any]) -> float:
+    """``max_t [ΔKE + ΔV − W_port](t) − (T(0) − T_min)`` [J]: ≤ 0 for a passive controller."""
+    storage = log["kinetic_energy"] + log["spring_energy"]
+    injected = storage - storage[0] - port_work(log)
+    return float(np.max(injected) - (params["tank_initial"] - params["tank_minimum"]))

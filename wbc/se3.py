@@ -217,6 +217,24 @@ def se3_is_approx(T0: np.ndarray, T1: np.ndarray, prec: float) -> bool:
     return _is_approx(T0[:3, :3], T1[:3, :3], prec) and _is_approx(T0[:3, 3:], T1[:3, 3:], prec)
 
 
+def rotation_angles(R: np.ndarray) -> np.ndarray:
+    r"""Angle [rad] of each rotation matrix in ``R`` ``(..., 3, 3)``, shape ``(...)``.
+
+    .. math:: θ = \operatorname{atan2}\big(\tfrac12 \|\operatorname{vee}(R − R^T)\|,
+        \tfrac12 (\operatorname{tr} R − 1)\big),
+
+    accurate to round-off also near 0, where ``arccos`` of the trace alone
+    loses half the digits (``sin θ`` and ``cos θ`` of the axis-angle form).
+    """
+    sine = 0.5 * np.sqrt(
+        (R[..., 2, 1] - R[..., 1, 2]) ** 2
+        + (R[..., 0, 2] - R[..., 2, 0]) ** 2
+        + (R[..., 1, 0] - R[..., 0, 1]) ** 2
+    )
+    cosine = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    return np.arctan2(sine, cosine)
+
+
 @warms
 def _warm_up() -> None:
     pose_error(np.eye(4), np.eye(4), np.zeros(6))
