@@ -72,6 +72,10 @@ change at each contact switch against the ramp beside it, the released box
 and the pads' distance to it at the end, plus the box scenarios' own.
 
 Run: ``python scenarios/pick_place.py`` or ``wbc run pick_place``.
+
+Why one file of ~880 lines: it is one schedule of eight phases whose
+switches hand state to each other (touch poses, grasp offsets, the weight
+handover); kept together it reads top to bottom as the manipulation does.
 """
 
 from __future__ import annotations

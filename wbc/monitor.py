@@ -52,6 +52,10 @@ target and the tank remain.
 
 The per-cycle arithmetic is one compiled kernel (:func:`monitor_tick`);
 Python runs only when a condition is raised or cleared, to write the event.
+
+Why one file of ~700 lines: the settings, the event bookkeeping and the
+kernel that tests every condition share one list of conditions and their
+indices; split, each would have to restate it.
 """
 
 from __future__ import annotations
