@@ -54,3 +54,37 @@ def test_invalid_readings_give_finite_torques_within_limits_and_an_event() -> No
     row = run_fault("lift", _fault("NaN 10"))
     assert row.finite and row.within_limits and row.recovered and row.ok
     assert any(e["kind"] == "fallback" and e["severity"] != "info" for e in row.events)
+
+
+@pytest.mark.parametrize("name", ["NaN 10", "garbage"])
+def test_no_kernel_is_compiled_or_loaded_inside_the_loop_when_a_fault_strikes(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The fallback paths run only kernels the warm-ups already compiled for the
+    argument types they get (a first NaN once loaded ``all_finite`` for a
+    read-only and a writable vector from the cache inside the loop: a 5 ms
+    cycle). Numba's dispatcher is asked to compile nothing after the setup."""
+    import numba.core.dispatcher as dispatcher
+
+    from wbc.scenario import load_scenario, simulate
+    from wbc.tools.faults import SCHEDULES
+
+    fault = next(f for f in FAULTS if f.name == name)
+    schedule = SCHEDULES["lift"]
+    scenario = load_scenario("lift")(**{**schedule["overrides"], **fault.overrides})
+    world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+    if fault.world is not None:
+        world = fault.world(world, 0.05)
+    if fault.solver is not None:
+        controller.solver = fault.solver(controller.solver, 0.05, lambda: state.t)
+    compiled: list[str] = []
+    original = dispatcher.Dispatcher._compile_for_args
+
+    def record(self, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        compiled.append(self.py_func.__qualname__)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(dispatcher.Dispatcher, "_compile_for_args", record)
+    log = simulate(world, state, controller, duration=0.15, on_tick=scenario.on_tick)
+    assert log["fallback"].any()  # the fault struck
+    assert compiled == []

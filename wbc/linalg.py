@@ -409,8 +409,9 @@ def _warm_up() -> None:
     z1, e = np.zeros(6), np.eye(6)
     frozen = z1.copy()
     frozen.setflags(write=False)  # State.q and State.v are read-only
-    all_finite(z1, z1)
-    all_finite(frozen, frozen)
+    for a in (z1, frozen):  # and the fallback's scratch state mixes both
+        for b in (z1, frozen):
+            all_finite(a, b)
     finite(z1)
     null_space_projector(e[:3].copy())
     add_least_squares(np.zeros((6, 6)), z1.copy(), e, z1, z1)
