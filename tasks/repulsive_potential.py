@@ -34,19 +34,16 @@ from collections.abc import Sequence
 import numpy as np
 
 from wbc.distances import BodyDistances
-from wbc.exceptions import ConfigurationError
+from wbc.exceptions import ConfigurationError, check_interval
 from wbc.layout import Context
 from wbc.task import Objective, Task
 
 
 def _check_potential(stiffness: float, influence: float, damping_ratio: float, unit: str) -> None:
     """One-line errors for the shared settings (``unit``: of the distance)."""
-    if not (np.isfinite(stiffness) and 0.0 < stiffness <= 1e5):
-        raise ConfigurationError(f"stiffness = {stiffness!r} 1/s² is outside (0, 100000]")
-    if not (np.isfinite(influence) and 0.0 < influence <= 1.0):
-        raise ConfigurationError(f"influence = {influence!r} {unit} is outside (0, 1]")
-    if not (np.isfinite(damping_ratio) and 0.0 <= damping_ratio <= 10.0):
-        raise ConfigurationError(f"damping_ratio = {damping_ratio!r} is outside [0, 10]")
+    check_interval("stiffness", stiffness, 0.0, 1e5, "1/s²", "(]")
+    check_interval("influence", influence, 0.0, 1.0, unit, "(]")
+    check_interval("damping_ratio", damping_ratio, 0.0, 10.0)
 
 
 def repulsion(

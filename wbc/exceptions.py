@@ -6,6 +6,7 @@ caller can catch them all at once. Messages name the offending value.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 
@@ -35,3 +36,40 @@ class NoSolutionFound(WbcError):
         self.solver = solver
         self.status = status
         self.problem = problem
+
+
+def check_interval(
+    name: str,
+    value: Any,
+    low: float,
+    high: float,
+    unit: str = "",
+    brackets: str = "[]",
+    *,
+    prefix: str = "",
+) -> float:
+    """``value`` as a float if it lies in the interval from ``low`` to ``high``.
+
+    ``brackets`` is two of ``[ ( ] )``: closed or open at each end. A value
+    must be finite, except ``+inf`` where the interval is closed at
+    ``high = inf``.
+
+    Raises:
+        ConfigurationError: ``"{prefix}{name} = {value!r} {unit} is outside
+            {interval} {unit}"`` (without the units when ``unit`` is empty),
+            also for a value that is not a number.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    above = v > low if brackets[0] == "(" else v >= low
+    below = v < high if brackets[1] == ")" else v <= high
+    finite = math.isfinite(v) or (v == high == math.inf and brackets[1] == "]")
+    if not (finite and above and below):
+        u = f" {unit}" if unit else ""
+        raise ConfigurationError(
+            f"{prefix}{name} = {value!r}{u} is outside "
+            f"{brackets[0]}{low:g}, {high:g}{brackets[1]}{u}"
+        )
+    return v

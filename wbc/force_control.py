@@ -69,7 +69,7 @@ import math
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import check_interval
 from .pad_load import PadLoadCompensation
 from .state import State
 
@@ -131,29 +131,16 @@ class InternalWrenchFeedback:
 
     def check(self) -> None:
         """Raise :class:`ConfigurationError` naming the first attribute outside its range."""
-        ranges = (
-            ("proportional_gain", self.proportional_gain, 0.0, 1.0, "-", True),
-            ("integral_gain", self.integral_gain, 0.0, 1000.0, "1/s", False),
-            ("tracking_time", self.tracking_time, 0.0, 10.0, "s", None),
-            ("force_limit", self.force_limit, 0.0, math.inf, "N", None),
-            ("moment_limit", self.moment_limit, 0.0, math.inf, "N·m", None),
-            ("mismatch_filter", self.mismatch_filter, 0.0, 1.0, "s", False),
-            ("contact_force", self.contact_force, 0.0, math.inf, "N", True),
-        )
-        for name, value, low, high, unit, open_top in ranges:
-            v = float(value)
-            # None: (low, high]; True: [low, high); False: [low, high]
-            ok = (
-                (low < v <= high)
-                if open_top is None
-                else (low <= v < high if open_top else low <= v <= high)
-            )
-            if not (math.isfinite(v) or (high == math.inf and v == math.inf)) or not ok:
-                lo = "(" if open_top is None else "["
-                hi = ")" if open_top else "]"
-                raise ConfigurationError(
-                    f"{name} = {value!r} {unit} is outside {lo}{low:g}, {high:g}{hi} {unit}"
-                )
+        for name, low, high, unit, brackets in (
+            ("proportional_gain", 0.0, 1.0, "-", "[)"),
+            ("integral_gain", 0.0, 1000.0, "1/s", "[]"),
+            ("tracking_time", 0.0, 10.0, "s", "(]"),
+            ("force_limit", 0.0, math.inf, "N", "(]"),
+            ("moment_limit", 0.0, math.inf, "N·m", "(]"),
+            ("mismatch_filter", 0.0, 1.0, "s", "[]"),
+            ("contact_force", 0.0, math.inf, "N", "[)"),
+        ):
+            check_interval(name, getattr(self, name), low, high, unit, brackets)
 
     def reset(self) -> None:
         """Clear the integral, the mismatch and the last reference (a new run or grasp)."""

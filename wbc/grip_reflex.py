@@ -81,7 +81,7 @@ import math
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import check_interval
 from .jit import kernel, warms
 from .pad_load import PadLoadCompensation
 from .state import State
@@ -184,27 +184,17 @@ class GripReflex:
 
     def check(self) -> None:
         """Raise :class:`ConfigurationError` naming the first setting outside its range."""
-        # (name, value, low, high, unit, interval brackets)
-        ranges = (
-            ("friction", self.friction, 0.0, math.inf, "-", "()"),
-            ("friction_safety", self.friction_safety, 0.0, 1.0, "-", "(]"),
-            ("margin", self.margin, 0.0, 1.0, "-", "[)"),
-            ("maximum_squeeze", self.maximum_squeeze, 0.0, math.inf, "N", "()"),
-            ("decay_time", self.decay_time, 0.0, 60.0, "s", "(]"),
-            ("contact_force", self.contact_force, 0.0, math.inf, "N", "[)"),
-        )
-        for name, value, low, high, unit, brackets in ranges:
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                v = math.nan
-            above = v > low if brackets[0] == "(" else v >= low
-            below = v < high if brackets[1] == ")" else v <= high
-            if not (math.isfinite(v) and above and below):
-                raise ConfigurationError(
-                    f"grip reflex {name} = {value!r} {unit} is outside "
-                    f"{brackets[0]}{low:g}, {high:g}{brackets[1]} {unit}"
-                )
+        for name, low, high, unit, brackets in (
+            ("friction", 0.0, math.inf, "-", "()"),
+            ("friction_safety", 0.0, 1.0, "-", "(]"),
+            ("margin", 0.0, 1.0, "-", "[)"),
+            ("maximum_squeeze", 0.0, math.inf, "N", "()"),
+            ("decay_time", 0.0, 60.0, "s", "(]"),
+            ("contact_force", 0.0, math.inf, "N", "[)"),
+        ):
+            check_interval(
+                name, getattr(self, name), low, high, unit, brackets, prefix="grip reflex "
+            )
 
     def reset(self) -> None:
         """Forget the held squeeze and the last measurement (a new run or grasp)."""
