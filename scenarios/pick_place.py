@@ -100,7 +100,6 @@ from wbc.log import Log
 from wbc.metrics import Metric, at_least, at_most, masked_max
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor
-from wbc.pad_load import PadLoadCompensation
 from wbc.scenario import Parameter
 from wbc.solvers import Solver
 from wbc.state import State
@@ -281,7 +280,7 @@ class PickPlace(GraspScenario):
         self._use_pads(controller, True)
         self.controller = controller
         self.internal.set_squeeze(0.0)
-        self.pad_load = PadLoadCompensation(robot)
+        self.pad_load = self.pad_load_compensation(robot)  # the reflex's and monitor's too
         self.detector = ContactDetector(len(robot.pads), threshold=p["contact_threshold"])
         # the schedule: phase index, its start time, and what the switches fixed
         self.phase, self.phase_start = 0, 0.0
