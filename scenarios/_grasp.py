@@ -557,7 +557,7 @@ class GraspScenario(Scenario):
             # the identity at the grasp, then the pad's rotation on the box
             pad_rotation_offset=relative_rotations(world, state),
             squeeze_setpoint=self.internal.squeeze,
-            squeeze_target=getattr(self.internal, "squeeze_target", self.internal.squeeze),
+            squeeze_target=self.internal.squeeze_target,
             tank=self.tank.energy,
             # the controller's springs (reference, stiffness) at MuJoCo's joints, the object
             # placed by the pads as the controller places it: the reading the tank books

@@ -725,7 +725,7 @@ class PickPlace(GraspScenario):
             pad_offset=offsets if held else np.zeros((P, 3)),
             pad_rotation_offset=rotations if held else np.tile(np.eye(3), (P, 1, 1)),
             squeeze_setpoint=self.internal.squeeze,
-            squeeze_target=getattr(self.internal, "squeeze_target", self.internal.squeeze),
+            squeeze_target=self.internal.squeeze_target,
             tank=self.tank.energy,
             spring_energy=self.tank.booked_spring_energy,
             kinetic_energy=world.kinetic_energy(),

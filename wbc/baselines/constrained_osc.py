@@ -248,6 +248,12 @@ class SqueezeSetpoint:
             raise ConfigurationError(f"squeeze must be finite and >= 0, got {squeeze!r}")
         self.squeeze = float(squeeze)
 
+    @property
+    def squeeze_target(self) -> float:
+        """The squeeze the law is asked for [N]: the setpoint (a baseline has no
+        grip reflex), as :attr:`wbc.tasks.InternalForce.squeeze_target`."""
+        return self.squeeze
+
 
 def _check_books(tank: EnergyBooks | None) -> EnergyBooks | None:
     if tank is not None and getattr(tank, "enabled", False):
