@@ -109,6 +109,11 @@ class GraspScenario(Scenario):
     """Base of the box scenarios: builds the scene, the stack and the grasp log."""
 
     parameters = COMMON_PARAMETERS
+    #: The arms of :meth:`arms`, once :meth:`build_robot` or the grasp IK asked
+    #: (``None`` before; empty for the capsule Pandas).
+    _arms: list[Arm] | None = None
+    #: The run's one pad load compensation (:meth:`pad_load_compensation`).
+    _pad_load: PadLoadCompensation | None = None
     units = {
         "object_position": "m",
         "object_rotation": "-",
@@ -274,7 +279,7 @@ class GraspScenario(Scenario):
             return out
 
         q0[i : i + 7] = pin.SE3ToXYZQUAT(T_start)
-        arms = getattr(self, "_arms", None)
+        arms = self._arms
         if arms is None:
             arms = self._arms = self.arms()
         if not arms:
@@ -308,7 +313,7 @@ class GraspScenario(Scenario):
         """The one :class:`~wbc.pad_load.PadLoadCompensation` of the run: the pads'
         raw F/T readings to the wrenches they apply, shared by the force feedback
         and the monitor (each tick's second call reuses its accelerations)."""
-        pad_load = getattr(self, "_pad_load", None)
+        pad_load = self._pad_load
         if pad_load is None or pad_load.robot is not robot:
             pad_load = self._pad_load = PadLoadCompensation(robot)
         return pad_load
@@ -371,8 +376,7 @@ class GraspScenario(Scenario):
                 *(
                     [
                         CollisionAvoidance(
-                            arm_collision_pairs(robot, getattr(self, "_arms", []))
-                            or COLLISION_PAIRS
+                            arm_collision_pairs(robot, self._arms or []) or COLLISION_PAIRS
                         )
                     ]
                     if p["collision_avoidance"]
