@@ -75,10 +75,11 @@ class Solved:
     @property
     def rhs(self) -> np.ndarray:
         F = self.controller.formulation
+        damped = F.damped_velocity(F.context(self.state, self.controller.dt)).reshape(-1, 6)
         return np.concatenate(
             [
-                -c.drift - F.contact_damping * c.velocity - F.contact_stiffness * c.error
-                for c in self.state.contacts
+                -c.drift - F.contact_damping * v - F.contact_stiffness * c.error
+                for c, v in zip(self.state.contacts, damped, strict=True)
             ]
         )
 

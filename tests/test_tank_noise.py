@@ -113,18 +113,34 @@ def test_lift_meets_every_metric_under_small_joint_noise() -> None:
     assert all(m.ok for m in metrics), failing(metrics)
 
 
-def test_push_under_small_joint_noise_misses_only_a_squeeze_bound_the_tank_does_not_move() -> None:
-    """σ_q = 5e-4 rad, σ_v = 1e-2 rad/s from t = 0: every metric passes but the
-    squeeze error (10.9 % against 10 % here; 8.7 % without noise), and that
-    one is the same with the tank off: the noise reaches the squeeze through
-    the model terms, not through the tank."""
+def test_push_meets_every_metric_under_small_joint_noise() -> None:
+    """σ_q = 5e-4 rad, σ_v = 1e-2 rad/s from t = 0: every metric of the run passes,
+    the squeeze error included (its largest value is the dip at the push's onset,
+    8.8 % without noise)."""
     _, _, metrics = run_noisy("push", 5e-4, 1e-2)
-    assert [m.name for m in metrics if not m.ok] in ([], ["squeeze_error_max"]), failing(metrics)
-    _, _, untanked = run_noisy("push", 5e-4, 1e-2, tank=False)
-    squeeze = {m.name: m.value for m in untanked}["squeeze_error_max"]
-    assert {m.name: m.value for m in metrics}["squeeze_error_max"] == pytest.approx(
-        squeeze, rel=1e-6
-    )
+    assert all(m.ok for m in metrics), failing(metrics)
+
+
+def test_the_damping_of_the_no_slip_rows_keeps_velocity_noise_off_the_squeeze(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Velocity noise alone on a still hold (σ_v = 1e-2 rad/s, no push): the squeeze
+    error comes from the no-slip rows' damping of the pads' relative twist, read
+    from noisy joints (wbc.formulation.Formulation). Its 20 ms low-pass keeps the
+    squeeze within 3 % of the setpoint; damping the raw twist moves it by more
+    than 4 % (1.1 % against 6.0 % measured here)."""
+    quiet = dict(duration=4.0, push_force=0.0, push_torque=0.0)
+    _, _, filtered = run_noisy("push", 0.0, 1e-2, **quiet)
+    squeeze = {m.name: m.value for m in filtered}["squeeze_error_max"]
+    assert squeeze < 3.0, squeeze
+    default = Formulation.__init__
+
+    def unfiltered(self: Formulation, **kwargs: Any) -> None:
+        default(self, **kwargs, contact_damping_filter=0.0)
+
+    monkeypatch.setattr(Formulation, "__init__", unfiltered)
+    _, _, raw = run_noisy("push", 0.0, 1e-2, **quiet)
+    assert {m.name: m.value for m in raw}["squeeze_error_max"] > 4.0
 
 
 @pytest.mark.parametrize("tank", [True, False])
