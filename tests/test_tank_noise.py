@@ -121,6 +121,15 @@ def test_push_meets_every_metric_under_small_joint_noise() -> None:
     assert all(m.ok for m in metrics), failing(metrics)
 
 
+@pytest.mark.parametrize("name", ["lift", "push"])
+def test_every_metric_is_met_with_noisy_pad_force_torque_sensors(name: str) -> None:
+    """σ_f = 0.5 N on every pad F/T force (0.01 N·m on the moments) from t = 0,
+    the box estimated from the pads: the monitor, the grip reflex and the pad-load
+    compensation read the noisy sensors, and every metric of the run passes."""
+    _, _, metrics = run_noisy(name, 0.0, 0.0, ft_noise=0.5)
+    assert all(m.ok for m in metrics), failing(metrics)
+
+
 def test_the_damping_of_the_no_slip_rows_keeps_velocity_noise_off_the_squeeze(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
@@ -128,7 +137,7 @@ def test_the_damping_of_the_no_slip_rows_keeps_velocity_noise_off_the_squeeze(
     error comes from the no-slip rows' damping of the pads' relative twist, read
     from noisy joints (wbc.formulation.Formulation). Its 20 ms low-pass keeps the
     squeeze within 3 % of the setpoint; damping the raw twist moves it by more
-    than 4 % (1.1 % against 6.0 % measured here)."""
+    than 4 % (1.1 % against 6.0 % measured over the whole 8 s run)."""
     quiet = dict(duration=4.0, push_force=0.0, push_torque=0.0)
     _, _, filtered = run_noisy("push", 0.0, 1e-2, **quiet)
     squeeze = {m.name: m.value for m in filtered}["squeeze_error_max"]
