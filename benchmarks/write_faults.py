@@ -64,6 +64,11 @@ def page(results: dict[str, list[FaultRow]]) -> str:
         "Written by `python benchmarks/write_faults.py`; do not edit by hand.",
         "",
         (faults.__doc__ or "").strip(),
+        "",
+        "Longest controller step over "
+        + " and ".join(f"`{n}`" for n in results)
+        + f": {max(r.step_cpu_max for rows in results.values() for r in rows):.2f} ms of CPU "
+        f"time, {max(r.step_max for rows in results.values() for r in rows):.2f} ms of wall time.",
     ]
     for name, rows in results.items():
         parts += ["", f"## {name}", "", "```", format_faults(rows), "```"]

@@ -19,6 +19,7 @@ TIMINGS = (
     "t_assembly",
     "t_solve",
     "t_step",
+    "cpu_step",
     "t_tick",
     "t_record",
     "t_monitor",

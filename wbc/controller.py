@@ -67,7 +67,10 @@ class StepInfo:
         wrenches: Contact wrenches of the solution, ``(k, 6)`` in contact frames.
         t_assembly: Time spent assembling the QP [s].
         t_solve: Time spent in the solver [s].
-        t_step: Total time of :meth:`Controller.step` [s].
+        t_step: Total time of :meth:`Controller.step` [s] (wall clock).
+        cpu_step: CPU time of the calling thread in :meth:`Controller.step` [s]
+            (:data:`~wbc.solvers.base.cpu_clock`): the step's own work, which a
+            preemption by other processes does not lengthen.
     """
 
     tau: np.ndarray
@@ -88,6 +91,7 @@ class StepInfo:
     t_assembly: float = 0.0
     t_solve: float = 0.0
     t_step: float = 0.0
+    cpu_step: float = 0.0
 
 
 class Controller(abc.ABC):
@@ -196,7 +200,7 @@ class Controller(abc.ABC):
 
     def step(self, state: State) -> np.ndarray:
         """Torques to send: the law's, or the fallback's if the law fails."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_clock()
         info = self.info = StepInfo(tau=self._no_tau)
         limit = self._torque_limit
         finite = all_finite(state.q, state.v)
@@ -230,6 +234,7 @@ class Controller(abc.ABC):
             self._valid = (state.t, tau, info.wrenches)
         info.tau = tau
         info.t_step = time.perf_counter() - t0
+        info.cpu_step = cpu_clock() - c0
         return tau
 
     def _fallback(self, state: State, finite: bool) -> np.ndarray:

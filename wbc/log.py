@@ -37,6 +37,7 @@ LOOP_UNITS = {
     "t_assembly": "s",
     "t_solve": "s",
     "t_step": "s",
+    "cpu_step": "s",
     "t_tick": "s",
     "t_record": "s",
     "t_monitor": "s",

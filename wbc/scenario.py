@@ -397,17 +397,18 @@ def simulate(
     the cycles run so far.
 
     Logs per cycle: time, torques (``tau_ratio`` against the controller's
-    :attr:`~wbc.controller.Controller.torque_limit`), fallback flag, its reason,
-    the blend weight back to the law and the deadline overrun flag, solver status, iterations
-    (and whether the active-set shortcut served the solve),
-    KKT residuals, and the time spent in the model terms (``t_model``: read
-    and estimation, :meth:`State.update`), the controller's ``after_step`` hooks
-    (``t_after``: ``reset`` on the first cycle), QP assembly, solve and the
-    whole controller step (``t_step``), ``on_tick`` (``t_tick``) and ``record``
-    (``t_record``, when given), plus what ``record`` returns. The loop runs in
-    :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s] and
-    ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s] (read,
-    terms, controller, ``on_tick``, ``record`` and the log row).
+    :attr:`~wbc.controller.Controller.torque_limit`), fallback flag, its
+    reason, the blend weight back to the law and the deadline overrun flag,
+    solver status, iterations (and whether the active-set shortcut served the
+    solve), KKT residuals, and the time spent in the model terms
+    (``t_model``: read and estimation, :meth:`State.update`), the
+    controller's ``after_step`` hooks (``t_after``: ``reset`` on the first
+    cycle), QP assembly, solve and the whole controller step (``t_step``; its
+    thread CPU time ``cpu_step``), ``on_tick`` (``t_tick``) and ``record``
+    (``t_record``, when given), plus what ``record`` returns. The loop runs
+    in :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s]
+    and ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s]
+    (read, terms, controller, ``on_tick``, ``record`` and the log row).
 
     With a ``monitor`` (:class:`~wbc.monitor.GraspMonitor`), each cycle ends
     with its :meth:`~wbc.monitor.GraspMonitor.update` on the cycle's state and
@@ -512,6 +513,7 @@ def _loop(
                 t_assembly=info.t_assembly,
                 t_solve=info.t_solve,
                 t_step=info.t_step,
+                cpu_step=info.cpu_step,
                 t_tick=t_tick,
             )
             if record is not None:

@@ -8,8 +8,10 @@
 * ``slip_max`` [mm]: the largest pad slip on the box (MuJoCo poses);
 * ``height_error_max`` [mm]: the worst ``|z_box − z_target|`` from the fault on (MuJoCo);
 * ``recovered``: the box within ``RECOVERY_TOLERANCE`` of its target at the end;
-* ``step_max`` [ms]: the longest controller step of the run (wall time, so a
-  loaded machine shows here; the budget itself is CPU time: ``deadline``);
+* ``step_max`` [ms]: the longest controller step of the run, wall time (a
+  loaded machine, or one preemption of the process, shows here);
+* ``step_cpu_max`` [ms]: the longest controller step in the thread's CPU
+  time, the clock of the solve's budget (``deadline``): the step's own work;
 * ``reported``: the monitor raised a warning or an error from the fault on,
   or none was needed (the run stayed finite, within limits, slip ≤ 1 mm and
   recovered: a transient height error the impedance undoes needs no event);
@@ -202,7 +204,8 @@ class FaultRow:
     ok: bool
     events: list[dict[str, Any]]
     error: str = ""  # the run's failure, if it raised
-    step_max: float = np.nan  # [ms]
+    step_max: float = np.nan  # [ms], wall time
+    step_cpu_max: float = np.nan  # [ms], thread CPU time
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -280,6 +283,7 @@ def run_fault(scenario_name: str, fault: Fault, *, solver: str = "proxsuite") ->
         [e.as_dict() for e in events],
         error,
         1e3 * float(log["t_step"].max()),
+        1e3 * float(log["cpu_step"].max()),
     )
 
 
@@ -326,7 +330,7 @@ def format_faults(rows: Sequence[FaultRow]) -> str:
 
     head = (
         f"{'fault':<15} {'finite':>6} {'limits':>6} {'slip [mm]':>10} {'dz [mm]':>9} "
-        f"{'recovered':>9} {'reported':>8} {'ok':>4} {'step [ms]':>9}  events"
+        f"{'recovered':>9} {'reported':>8} {'ok':>4} {'step [ms]':>9} {'cpu [ms]':>8}  events"
     )
     lines = [head]
     for r in rows:
@@ -336,7 +340,7 @@ def format_faults(rows: Sequence[FaultRow]) -> str:
         lines.append(
             f"{r.fault:<15} {yes(r.finite):>6} {yes(r.within_limits):>6} {r.slip_max:>10.3f} "
             f"{r.height_error_max:>9.3f} {yes(r.recovered):>9} {yes(r.reported):>8} "
-            f"{yes(r.ok):>4} {r.step_max:>9.2f}  {counts}"
+            f"{yes(r.ok):>4} {r.step_max:>9.2f} {r.step_cpu_max:>8.2f}  {counts}"
         )
     passed = sum(r.ok for r in rows)
     lines.append(f"{passed}/{len(rows)} fault rows ok")
