@@ -16,8 +16,9 @@ import pinocchio as pin
 import pytest
 
 from wbc.constraints import NormalForceLimits
-from wbc.controller import Controller, QPController
+from wbc.controller import CLIP_TOLERANCE, Controller, QPController
 from wbc.exceptions import ConfigurationError
+from wbc.metrics import controller_metrics
 from wbc.model import RobotModel
 from wbc.qp import QuadraticProgram
 from wbc.solvers import Solver, SolverResult
@@ -280,3 +281,24 @@ def test_after_step_hooks_follow_the_stack(grasp_state: State) -> None:
         controller.step(grasp_state)
         controller.after_step(grasp_state)
         assert (first.calls, second.calls) == expected
+
+
+@pytest.mark.parametrize(
+    ("excess", "ok"), [(0.0, True), (2e-11, True), (CLIP_TOLERANCE, True), (2e-3, False)]
+)
+def test_the_torque_excess_metric_allows_the_rounding_that_clipping_removes(
+    excess: float, ok: bool
+) -> None:
+    """The law's torque over its limit by a solver's rounding (2e-11 N·m seen) is
+    clipped as rounding by the controller, so the metric passes it; an excess above
+    the controller's clip tolerance, which makes the cycle fall back, fails it."""
+    n = 4
+    log = {
+        "tau_ratio": np.full(n, 0.5),
+        "clipped": np.array([0.0, excess, 0.0, 0.0]),
+        "success": np.ones(n, bool),
+        "fallback": np.zeros(n, bool),
+        "tau": np.zeros((n, 2)),
+    }
+    metric = {m.name: m for m in controller_metrics(log)}["torque_limit_excess"]
+    assert metric.ok is ok

@@ -94,6 +94,13 @@ class StepInfo:
     cpu_step: float = 0.0
 
 
+#: Default excess [N·m] of a law's torque over its limit that clipping treats as
+#: rounding (above it the cycle falls back): 1e-3 N·m is far above a QP
+#: solver's feasibility tolerance on the torque rows and far below any torque
+#: that moves an arm.
+CLIP_TOLERANCE = 1e-3
+
+
 class Controller(abc.ABC):
     """Base class of every controller.
 
@@ -122,7 +129,7 @@ class Controller(abc.ABC):
         fallback_stiffness: float = 100.0,
         fallback_decay_time: float = 0.2,
         fallback_blend_time: float = 0.02,
-        clip_tolerance: float = 1e-3,
+        clip_tolerance: float = CLIP_TOLERANCE,
     ) -> None:
         self.robot = robot
         #: The fallback law (:class:`~wbc.fallback.GraspHold`).

@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from .controller import CLIP_TOLERANCE
+
 if TYPE_CHECKING:
     from .log import Log
 
@@ -119,12 +121,17 @@ def within(
     )
 
 
-def controller_metrics(log: Any) -> list[Metric]:
+def controller_metrics(log: Any, clip_tolerance: float | None = None) -> list[Metric]:
     """Health of the controller in any run, from the columns :func:`wbc.scenario.simulate` logs.
 
     Torques against their limits, law failures (the QP's status for the QP
-    controller), fallbacks to the safe torque and non-finite torques.
+    controller), fallbacks to the safe torque and non-finite torques. A law's
+    torque may exceed its limit by the controller's ``clip_tolerance`` [N·m]
+    (default :data:`wbc.controller.CLIP_TOLERANCE`), the rounding of its
+    solver that clipping removes; more is a failure.
     """
+    if clip_tolerance is None:
+        clip_tolerance = CLIP_TOLERANCE
     return [
         at_most(
             "torque_ratio_max",
@@ -136,9 +143,10 @@ def controller_metrics(log: Any) -> list[Metric]:
         at_most(
             "torque_limit_excess",
             float(log["clipped"].max()),
-            0.0,
+            clip_tolerance,
             "N·m",
-            "largest amount a law's torque exceeded a limit (before clipping)",
+            "largest amount a law's torque exceeded a limit before clipping (up to the "
+            "controller's rounding tolerance)",
         ),
         at_least(
             "qp_solved",
