@@ -162,8 +162,10 @@ def _is_below(m: mujoco.MjModel, b: int, root: int) -> bool:
 class PadLoadCompensation:
     """Raw pad F/T readings to the wrenches the pads apply to the object (module docstring).
 
-    Call :meth:`update` once per tick on the tick's state (it differentiates
-    the pads' twists); it returns the wrenches of the grasp contacts.
+    Call :meth:`update` on the tick's state (it differentiates the pads'
+    twists); it returns the wrenches of the grasp contacts. The grip reflex,
+    the force feedback and the monitor all read them: a second call on the
+    same state and tick returns the first call's (read-only) array.
 
     Args:
         robot: The setup; its MJCF fits every pad with an F/T sensor.
@@ -206,6 +208,7 @@ class PadLoadCompensation:
         ).reshape(-1, 25)
         self._grasp: tuple = ()
         self._slots = np.zeros(0, dtype=np.int64)
+        self._last: tuple[object, int, np.ndarray] | None = None  # (state, tick, wrenches)
         self._all_pads = np.arange(len(robot.pads), dtype=np.int64)
         self.reset()
         warm_up()
@@ -216,6 +219,7 @@ class PadLoadCompensation:
         self._t = math.nan
         self._twist = np.zeros((P, 6))
         self._acceleration = np.zeros((P, 6))
+        self._last = None
 
     @property
     def accelerations(self) -> np.ndarray:
@@ -232,10 +236,16 @@ class PadLoadCompensation:
         Raises:
             ConfigurationError: If ``state.pad_wrenches`` is not ``(P, 6)``.
         """
+        last = self._last
+        if last is not None and last[0] is state and last[1] == state.tick:
+            return last[2]
         if state.grasp is not self._grasp:
             self._grasp = state.grasp
             self._slots = np.array([self._index[c.pad.name] for c in state.grasp], dtype=np.int64)
-        return self._compensate(state, state.T_world_contacts, self._slots)
+        out = self._compensate(state, state.T_world_contacts, self._slots)
+        out.flags.writeable = False
+        self._last = (state, state.tick, out)
+        return out
 
     def pads(self, state: State) -> np.ndarray:
         """The wrench each pad applies to what it touches, ``(P, 6)`` [N, N·m].
