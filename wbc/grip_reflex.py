@@ -293,4 +293,7 @@ def reflex_squeeze(
 
 @warms
 def _warm_up() -> None:
-    reflex_squeeze(np.zeros((2, 6)), np.full((2, 2), 0.05), 0.72, 0.2, 2.0)
+    measured = np.zeros((2, 6))
+    reflex_squeeze(measured, np.full((2, 2), 0.05), 0.72, 0.2, 2.0)
+    measured.flags.writeable = False  # as PadLoadCompensation.update hands its wrenches out
+    reflex_squeeze(measured, np.full((2, 2), 0.05), 0.72, 0.2, 2.0)
