@@ -136,42 +136,65 @@ class Push(GraspScenario):
         applicable (:func:`wbc.metrics.not_applicable`), not failed."""
         p, ph = self.params, self.phases
         t = log["t"]
-        pos = log["object_position"]
-        rot = log["object_rotation"]
         metrics = []
         before, during = self._windows(t, ph["force"])
-        if before.any() and during.any():
-            dx = float(np.mean(pos[during, 0]) - np.mean(pos[before, 0]))
-            k = p["push_force"] / dx if dx else np.inf
-        else:
-            k = np.nan
-        if p["stiffen_to"] == 0:
-            what = "push force / steady box displacement (MuJoCo pose)"
-            translational = within(
-                "stiffness_translational", k, p["stiffness_translational"], 0.05, "N/m", what
-            )
-            if p["push_force"] == 0:
-                translational = not_applicable(
-                    translational, "push_force = 0 N: no push", description=what
+        if p["stiffen_to"] == 0:  # a stiffened push has no one commanded stiffness
+            x = log["object_position"][:, 0]
+            windows = before.any() and during.any()
+            dx = float(np.mean(x[during]) - np.mean(x[before])) if windows else np.nan
+            metrics.append(
+                _rendered_stiffness(
+                    "stiffness_translational",
+                    load=p["push_force"],
+                    displacement=dx,
+                    commanded=p["stiffness_translational"],
+                    rel_tol=0.05,
+                    unit="N/m",
+                    what="push force / steady box displacement (MuJoCo pose)",
+                    unloaded="push_force = 0 N: no push",
                 )
-            metrics.append(translational)
+            )
         before, during = self._windows(t, ph["torque"])
+        rot = log["object_rotation"]
         if before.any() and during.any():
             R0 = rot[before][-1]
-            angles = np.array([pin.log3(R0.T @ R)[2] for R in rot[during]])
-            kr = p["push_torque"] / float(np.mean(angles)) if np.mean(angles) else np.inf
+            angle = float(np.mean([pin.log3(R0.T @ R)[2] for R in rot[during]]))
         else:
-            kr = np.nan
-        what = "push torque / steady box rotation (MuJoCo pose)"
-        rotational = within(
-            "stiffness_rotational", kr, p["stiffness_rotational"], 0.10, "N·m/rad", what
-        )
-        if p["push_torque"] == 0:
-            rotational = not_applicable(
-                rotational, "push_torque = 0 N·m: no twist", description=what
+            angle = np.nan
+        metrics.append(
+            _rendered_stiffness(
+                "stiffness_rotational",
+                load=p["push_torque"],
+                displacement=angle,
+                commanded=p["stiffness_rotational"],
+                rel_tol=0.10,
+                unit="N·m/rad",
+                what="push torque / steady box rotation (MuJoCo pose)",
+                unloaded="push_torque = 0 N·m: no twist",
             )
-        metrics.append(rotational)
+        )
         return metrics + self.grasp_metrics(log, t >= self.squeeze_time)
+
+
+def _rendered_stiffness(
+    name: str,
+    *,
+    load: float,
+    displacement: float,
+    commanded: float,
+    rel_tol: float,
+    unit: str,
+    what: str,
+    unloaded: str,
+) -> Metric:
+    """``load / displacement`` within ``rel_tol`` of ``commanded`` (NaN without the
+    windows, inf for no displacement); not applicable, for ``unloaded``, at no load."""
+    if np.isnan(displacement):
+        stiffness = np.nan
+    else:
+        stiffness = load / displacement if displacement else np.inf
+    metric = within(name, stiffness, commanded, rel_tol, unit, what)
+    return not_applicable(metric, unloaded, description=what) if load == 0 else metric
 
 
 SCENARIO = Push
