@@ -565,7 +565,7 @@ class GraspScenario(Scenario):
             pad_offset=world.pad_offsets(state),
             # orientation of each contact frame in its pad's frame, R_padᵀ R_C:
             # the identity at the grasp, then the pad's rotation on the box
-            pad_rotation_offset=relative_rotations(world, state),
+            pad_rotation_offset=world.pad_rotations(state),
             squeeze_setpoint=self.internal.squeeze,
             squeeze_target=self.internal.squeeze_target,
             tank=self.tank.energy,
@@ -672,17 +672,6 @@ class GraspScenario(Scenario):
             ),
             *controller_metrics(log),
         ]
-
-
-def relative_rotations(world: MujocoWorld, state: State) -> np.ndarray:
-    """``R_padᵀ R_C`` of each grasp contact ``(k, 3, 3)``, from MuJoCo's poses.
-
-    ``R_C = R_o R_oc`` is the contact frame, fixed to the box, that
-    coincided with the pad site at the grasp (:meth:`State.set_grasp`).
-    """
-    R_pad, _ = world.pad_frames(state)
-    R_contact, _ = world.contact_frames(state)
-    return np.matmul(R_pad.transpose(0, 2, 1), R_contact)
 
 
 @functools.lru_cache(maxsize=32)

@@ -692,9 +692,7 @@ class PickPlace(GraspScenario):
             world = self._world
             k = [self.robot.pads.index(c.pad) for c in state.grasp]
             offsets[k] = world.pad_offsets(state)
-            R_c, _ = world.contact_frames(state)
-            R_p, _ = world.pad_frames(state)
-            rotations[k] = np.einsum("kji,kjl->kil", R_p, R_c)
+            rotations[k] = world.pad_rotations(state)
         return offsets, rotations
 
     def record(self, t: float, state: State, world: MujocoWorld, controller: Controller) -> dict:

@@ -114,6 +114,21 @@ def test_pad_offsets_are_the_contact_origins_in_the_pad_frames(
     np.testing.assert_allclose(initial, 0.0, atol=1e-12)
 
 
+def test_pad_rotations_are_the_contact_frames_in_the_pad_frames(
+    held: GraspScene, grasp_scene: GraspScene
+) -> None:
+    world, state = held.world, held.state
+    T_object = world.object_pose()
+    rotations = world.pad_rotations(state)
+    assert rotations.shape == (2, 3, 3)
+    for k, contact in enumerate(state.grasp):
+        expected = (world.pad_pose(k).inverse() * T_object * contact.T_object_contact).rotation
+        np.testing.assert_allclose(rotations[k], expected, rtol=0, atol=1e-15)
+    assert np.abs(rotations - np.eye(3)).max() > 1e-9  # the squeezed pads turned a little
+    initial = grasp_scene.world.pad_rotations(grasp_scene.state)
+    np.testing.assert_allclose(initial, np.tile(np.eye(3), (2, 1, 1)), atol=1e-12)
+
+
 def test_frames_are_copies(held: GraspScene) -> None:
     world, state = held.world, held.state
     body = world.model.body(world.robot.object_body).id

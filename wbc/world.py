@@ -333,6 +333,26 @@ class MujocoWorld(World):
         )
         return out
 
+    def pad_rotations(self, state: State) -> np.ndarray:
+        """Orientation of each grasp contact frame in its pad's site frame,
+        ``R_padᵀ R_o R_oc``, ``(k, 3, 3)``, from MuJoCo's poses.
+
+        The identity when the grasp is taken (:meth:`State.set_grasp` puts the
+        contact frames on the pad sites); then the rotation by which the pad
+        turned on the object (:func:`wbc.se3.rotation_angles` gives its angle).
+        """
+        geometry = self._geometry(state.grasp)
+        out = np.empty((len(state.grasp), 3, 3))
+        b = self._object_body
+        pad_rotations(
+            self.data.xmat[b].reshape(3, 3),
+            geometry.rotations,
+            self.data.site_xmat,
+            geometry.site_ids,
+            out,
+        )
+        return out
+
     def contact_wrenches(self, state: State) -> np.ndarray:
         """Wrench each grasping pad applies to the object, from MuJoCo's contacts.
 
@@ -538,6 +558,37 @@ def pad_offsets(
             )
 
 
+@kernel
+def pad_rotations(
+    R_object: np.ndarray,
+    R_oc: np.ndarray,
+    site_xmat: np.ndarray,
+    site_ids: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """``R_padᵀ R_o R_oc`` per grasp contact.
+
+    The measurement of :meth:`wbc.world.MujocoWorld.pad_rotations`.
+
+    Args:
+        R_object: World rotation of the object body ``(3, 3)``.
+        R_oc: Contact frame rotations in the object frame ``(k, 3, 3)``.
+        site_xmat: ``MjData.site_xmat`` ``(nsite, 9)``.
+        site_ids: The pad site of each contact ``(k,)``.
+        out: Written with the rotations ``(k, 3, 3)``.
+    """
+    for k in range(out.shape[0]):
+        s = site_ids[k]
+        R_c = matmul(R_object, R_oc[k])
+        for i in range(3):  # (R_padᵀ R_c)[i, j] = Σ_r R_pad[r, i] R_c[r, j]
+            for j in range(3):
+                out[k, i, j] = (
+                    site_xmat[s, i] * R_c[0, j]
+                    + site_xmat[s, 3 + i] * R_c[1, j]
+                    + site_xmat[s, 6 + i] * R_c[2, j]
+                )
+
+
 @warms
 def _warm_up() -> None:
     # MjData.contact's fields are strided views of one record array (layout "A")
@@ -550,3 +601,5 @@ def _warm_up() -> None:
     )  # fmt: skip
     pad_offsets(np.eye(3), z1[:3], np.zeros((1, 3)), np.zeros((1, 9)), np.zeros((1, 3)),
                 np.zeros(1, dtype=np.int64), np.zeros((1, 3)))  # fmt: skip
+    pad_rotations(np.eye(3), np.eye(3)[None].copy(), np.zeros((1, 9)),
+                  np.zeros(1, dtype=np.int64), np.zeros((1, 3, 3)))  # fmt: skip
