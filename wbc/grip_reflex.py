@@ -239,9 +239,8 @@ class GripReflex:
             self.held = 0.0  # the setpoint covers it: nothing to hold (nor after it falls)
         elif not math.isnan(dt):
             self.held = s_d + (self.held - s_d) * math.exp(-dt / self.decay_time)
-        mu = float(self.friction_safety) * float(self.friction)
         required = reflex_squeeze(
-            w, self._half_sizes, mu, float(self.margin), float(self.contact_force)
+            w, self._half_sizes, self.mu, float(self.margin), float(self.contact_force)
         )
         if required == required:  # nan: out of contact (or no reading): hold and decay
             self.required = required
