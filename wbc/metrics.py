@@ -121,7 +121,7 @@ def within(
     )
 
 
-def controller_metrics(log: Any, clip_tolerance: float | None = None) -> list[Metric]:
+def controller_metrics(log: Any, clip_tolerance: float = CLIP_TOLERANCE) -> list[Metric]:
     """Health of the controller in any run, from the columns :func:`wbc.scenario.simulate` logs.
 
     Torques against their limits, law failures (the QP's status for the QP
@@ -130,8 +130,6 @@ def controller_metrics(log: Any, clip_tolerance: float | None = None) -> list[Me
     (default :data:`wbc.controller.CLIP_TOLERANCE`), the rounding of its
     solver that clipping removes; more is a failure.
     """
-    if clip_tolerance is None:
-        clip_tolerance = CLIP_TOLERANCE
     return [
         at_most(
             "torque_ratio_max",
