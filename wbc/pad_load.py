@@ -208,7 +208,6 @@ class PadLoadCompensation:
         ).reshape(-1, 25)
         self._grasp: tuple = ()
         self._slots = np.zeros(0, dtype=np.int64)
-        self._last: tuple[object, int, np.ndarray] | None = None  # (state, tick, wrenches)
         self._all_pads = np.arange(len(robot.pads), dtype=np.int64)
         self.reset()
         warm_up()
@@ -219,7 +218,7 @@ class PadLoadCompensation:
         self._t = math.nan
         self._twist = np.zeros((P, 6))
         self._acceleration = np.zeros((P, 6))
-        self._last = None
+        self._last: tuple[State, int, np.ndarray] | None = None  # (state, tick, wrenches)
 
     @property
     def accelerations(self) -> np.ndarray:
