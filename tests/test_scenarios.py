@@ -112,9 +112,11 @@ def test_push_renders_the_commanded_stiffness(push: RunResult) -> None:
 def test_tank_keeps_a_non_passive_action_passive(tank: bool) -> None:
     # stiffness raised 10x (the parameter's maximum) while a 20 N push holds the
     # box 20 mm off its target: that would inject about 1.8 J, several times
-    # what the tank holds
+    # what the tank holds; the solve deadline off, as its stiffened QPs take
+    # ProxSuite up to about 1 ms of CPU on a slowed machine (the tank is judged
+    # here, not the machine's speed)
     result = load_scenario("push")(
-        stiffen_to=1e4, push_force=20.0, tank_initial=0.5, tank=tank
+        stiffen_to=1e4, push_force=20.0, tank_initial=0.5, tank=tank, deadline=1.0
     ).run(duration=5.0)
     audit = metric(result, "energy_audit")
     if tank:

@@ -170,6 +170,9 @@ def test_the_tank_still_gates_a_non_passive_stiffening_under_joint_noise(tank: b
         push_force=20.0,
         tank_initial=0.5,
         tank=tank,
+        # its stiffened QPs take ProxSuite up to about 1 ms of CPU on a slowed
+        # machine: the tank is judged here, not the machine's speed
+        deadline=1.0,
     )
     by_name = {m.name: m for m in metrics}
     audit, floor = by_name["energy_audit"], scenario.params["tank_minimum"]
