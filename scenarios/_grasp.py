@@ -72,6 +72,7 @@ from wbc.scenario import Scenario
 from wbc.se3 import rotation_angles
 from wbc.sensing import Measurement, SensorModel
 from wbc.setup import Arm, Box, Table, build_setup
+from wbc.sim_contacts import pairs_of, scale_object_friction
 from wbc.solvers import Solver
 from wbc.state import State
 from wbc.tasks import InternalForce, ObjectImpedance, Posture, Regularization
@@ -228,14 +229,16 @@ class GraspScenario(Scenario):
     def edit_simulation(self, robot: RobotModel) -> None:
         """Apply the simulation-only parameters to the MuJoCo model, after the
         controller's (Pinocchio) model was read from it: the box's mass and
-        friction differ from what the controller knows; the torque limits are
-        scaled for both."""
+        friction differ from what the controller knows, its pads' friction
+        time constant is set; the torque limits are scaled for both."""
         p = self.params
         m = robot.mj_model
         body = m.body(robot.object_body).id
         m.body_mass[body] *= p["sim_mass_scale"]
         m.body_inertia[body] *= p["sim_mass_scale"]
-        m.geom_friction[m.geom("box").id, 0] *= p["sim_friction_scale"]
+        box = m.geom("box").id
+        scale_object_friction(m, box, p["sim_friction_scale"])
+        m.pair_solreffriction[pairs_of(m, box), 0] = p["sim_friction_timeconst"]
         scale = p["torque_limit_scale"]
         if scale != 1.0:
             robot.torque_limit *= scale

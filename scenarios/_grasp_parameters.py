@@ -10,6 +10,7 @@ from __future__ import annotations
 from wbc.estimation import OBJECT_STATES
 from wbc.robots import ROBOTS
 from wbc.scenario import Parameter
+from wbc.sim_contacts import FRICTION_TIMECONST
 
 #: Controllers a box scenario can run (parameter ``controller``): the QP stack,
 #: the constrained operational-space law and the decentralized per-arm impedance.
@@ -247,6 +248,15 @@ COMMON_PARAMETERS = (
         "box friction in the simulation only, times object_friction (controller: nominal)",
         minimum=0.01,
         maximum=3.0,
+    ),
+    Parameter(
+        "sim_friction_timeconst",
+        FRICTION_TIMECONST,
+        "s",
+        "time constant of MuJoCo's pad-box friction (wbc.sim_contacts): longer, the held box "
+        "creeps in proportion to it",
+        minimum=0.002,
+        maximum=0.1,
     ),
     Parameter(
         "torque_limit_scale",

@@ -19,9 +19,15 @@ from wbc.scenario import load_scenario
 from wbc.se3 import rotation_angles
 from wbc.solvers import available_solvers, make_solver
 
-#: lift without the circle (3.8 s): the slip it accumulates (0.12 mm, MuJoCo)
-#: is what a Baumgarte bias would ask the pads to undo.
-SHORT_LIFT = {"circle_radius": 0.0, "circle_time": 0.5, "object_state": "true"}
+#: lift without the circle (3.8 s), with MuJoCo's pad friction as soft as its
+#: normal contact (5 ms): the slip it accumulates (0.12 mm, MuJoCo) is what a
+#: Baumgarte bias would ask the pads to undo.
+SHORT_LIFT = {
+    "circle_radius": 0.0,
+    "circle_time": 0.5,
+    "object_state": "true",
+    "sim_friction_timeconst": 0.005,
+}
 
 
 def tracking(stiffness: float, solver: str) -> float:

@@ -28,7 +28,9 @@ PHASES = ["approach", "guarded", "contact", "squeeze", "lift", "carry", "place",
 def _run(solver: str) -> RunResult:
     if solver not in available_solvers():
         pytest.skip(f"{solver} is not installed")
-    return load_scenario("pick_place")().run(solver=solver)
+    # deadline=1.0: timing belongs to the benchmarks (a loaded machine once
+    # pushed one OSQP solve past the 1 ms period)
+    return load_scenario("pick_place")(deadline=1.0).run(solver=solver)
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ import pinocchio as pin
 from .conversions import CoordinateMap
 from .exceptions import ConfigurationError
 from .pinocchio_from_mujoco import pinocchio_from_mujoco
+from .sim_contacts import FRICTION_TIMECONST, add_pad_object_pairs
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,7 @@ class RobotModel:
         pads: Sequence[str] = ("left", "right"),
         object_body: str | None = "box",
         edit: Callable[[mujoco.MjSpec], None] | None = None,
+        friction_timeconst: float | None = FRICTION_TIMECONST,
     ) -> RobotModel:
         """Build both models from an MJCF file.
 
@@ -108,6 +110,10 @@ class RobotModel:
             edit: Optional function that edits the ``mujoco.MjSpec`` before
                 compilation (object size, mass, friction, ...). Both engines
                 see the edited model.
+            friction_timeconst: Friction time constant [s] of the explicit
+                pad–object contact pairs added to the MuJoCo model after
+                ``edit`` (:func:`wbc.sim_contacts.add_pad_object_pairs`: a held
+                object does not creep); ``None`` keeps the file's contacts.
 
         Raises:
             ConfigurationError: If the file, a pad, the object or a joint is not
@@ -119,6 +125,7 @@ class RobotModel:
         spec = mujoco.MjSpec.from_file(str(path))
         if edit is not None:
             edit(spec)
+        cls._add_pairs(spec, pads, object_body, friction_timeconst)
         try:
             mj_model = spec.compile()
         except ValueError as exc:  # mujoco reports compile errors as ValueError
@@ -140,6 +147,7 @@ class RobotModel:
         *,
         pads: Sequence[str] = ("left", "right"),
         object_body: str | None = "box",
+        friction_timeconst: float | None = FRICTION_TIMECONST,
     ) -> RobotModel:
         """Build both models from one ``mujoco.MjSpec`` (a scene assembled in code).
 
@@ -150,14 +158,17 @@ class RobotModel:
         follow the conventions of :meth:`from_mjcf`.
 
         Args:
-            spec: The scene (compiled here; not modified).
+            spec: The scene, compiled here; its only change is the pad–object
+                contact pairs of ``friction_timeconst``.
             pads: Pad names, as in :meth:`from_mjcf`.
             object_body: Top-level body with a free joint, or ``None``.
+            friction_timeconst: As in :meth:`from_mjcf`.
 
         Raises:
             ConfigurationError: If the spec does not compile, or a body, joint,
                 actuator or pad is not as :meth:`from_mjcf` describes.
         """
+        cls._add_pairs(spec, pads, object_body, friction_timeconst)
         try:
             mj_model = spec.compile()
         except ValueError as exc:  # mujoco reports compile errors as ValueError
@@ -191,6 +202,20 @@ class RobotModel:
             raise ConfigurationError(
                 f"MuJoCo and Pinocchio mass matrices differ by {err:.3g}: {hint}"
             )
+
+    @staticmethod
+    def _add_pairs(
+        spec: mujoco.MjSpec,
+        pads: Sequence[str],
+        object_body: str | None,
+        friction_timeconst: float | None,
+    ) -> None:
+        """The sticking pad–object contact pairs, unless there is no object
+        or ``friction_timeconst`` is ``None``."""
+        if object_body is not None and friction_timeconst is not None:
+            # a pad without its geom is refused after compilation, by _make_pad
+            geoms = [f"{n}_pad" for n in pads if spec.geom(f"{n}_pad") is not None]
+            add_pad_object_pairs(spec, geoms, object_body, friction_timeconst)
 
     @staticmethod
     def _add_free_object(model: pin.Model, mj_model: mujoco.MjModel, body: str) -> None:

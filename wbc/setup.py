@@ -6,7 +6,8 @@ placed at a base pose; :func:`build_setup` assembles ONE ``mujoco.MjSpec``:
 * the scene: floor, light, camera, an optional :class:`Table` and an
   optional free :class:`Box` (the object), MuJoCo options for stiff,
   non-creeping pad contacts (elliptic cones, ``noslip_iterations``, see
-  DESIGN §7);
+  DESIGN §7; the pad–box contacts become explicit pairs with sticking
+  friction in :meth:`~wbc.model.RobotModel.from_spec`, :mod:`wbc.sim_contacts`);
 * each arm's description, loaded by MuJoCo (URDF natively: ``<visual>``
   elements dropped, ``package://`` resolved, collision meshes MuJoCo cannot
   read dropped, static links kept as bodies so the flange frame exists),

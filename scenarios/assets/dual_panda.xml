@@ -33,9 +33,11 @@
       <geom contype="0" conaffinity="0" group="1" rgba="0.9 0.9 0.92 1" />
     </default>
     <!-- Grasp contacts: elliptic cones + noslip (option above) and a stiffer
-         contact (solref time constant 5 ms instead of 20 ms). MuJoCo's soft
-         friction lets a held box creep in proportion to its speed; measured
-         with `wbc run lift`: 1.2 mm total slip at 20 ms, 0.5 mm at 5 ms. -->
+         contact (solref time constant 5 ms instead of 20 ms). MuJoCo's
+         friction lets a held box creep with the square of its speed; measured
+         with `wbc run lift`: 1.2 mm total slip at 20 ms, 0.25 mm at 5 ms.
+         RobotModel.from_mjcf makes each pad-box contact an explicit pair with
+         a 2 ms friction time constant (wbc/sim_contacts.py): 0.06 mm. -->
     <default class="pad">
       <geom type="box" size="0.05 0.05 0.005" contype="2" conaffinity="1" condim="4" friction="0.8 0.02 0.0001" solref="0.005 1" rgba="0.2 0.2 0.2 1" />
     </default>
