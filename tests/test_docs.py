@@ -179,3 +179,26 @@ def test_readme_has_the_benchmark_markers_once() -> None:
     text = _readme()
     assert text.count(wd.START) == 1 and text.count(wd.END) == 1
     assert text.index(wd.START) < text.index(wd.END)
+
+
+def _scenario_bullets() -> dict[str, str]:
+    """The README's scenario list: ``* **NAME**: text`` up to the next bullet."""
+    bullets = re.findall(r"^\* \*\*(\w+)\*\*: (.*?)(?=^\S|^\* |\Z)", _readme(), re.M | re.S)
+    return {name: text for name, text in bullets}
+
+
+def test_every_setting_a_scenario_bullet_suggests_is_accepted() -> None:
+    """A ``--set K=V`` the README offers beside a scenario builds that scenario
+    (its parameters parsed, its pre-run checks passed)."""
+    from wbc.scenario import load_scenario
+
+    bullets = _scenario_bullets()
+    assert {"lift", "push", "pick_place", "reach"} <= set(bullets), sorted(bullets)
+    suggested = [
+        (name, key, value)
+        for name, text in bullets.items()
+        for key, value in re.findall(r"--set (\w+)=(\S+?)`", text)
+    ]
+    assert suggested  # the list does suggest settings
+    for name, key, value in suggested:
+        load_scenario(name)(**{key: value})
