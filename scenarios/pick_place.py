@@ -25,9 +25,10 @@ pre-run reach check follows the same IK along the same plan and refuses what
 it cannot reach (−95° from +45°; −90° from the natural grasp,
 ``start_yaw = 0``). The carry takes 8 s: in 4 s the arms' kinetic energy
 reaches 0.88 J at the middle of the turn and empties the 1 J tank to its
-floor, and MuJoCo's soft contacts let the pads creep 1.43 mm on the box
-(1.01 mm in 6 s, 0.78 mm in 8 s; the squeeze does not change it: 20, 30 and
-40 N all give 1.01 mm in 6 s).
+floor, and the pads creep on the box with the square of the speed
+(:mod:`wbc.sim_contacts`; measured slip 0.35 mm in 4 s, 0.25 mm in 6 s,
+0.19 mm in 8 s; before the sticking pad pairs 1.43, 1.01 and 0.78 mm, the
+slips the comparisons above were measured with).
 
 The arms start with their pads ``approach_distance`` from the box's faces
 (7 cm: from the turned box the right pad cannot back off 8 cm along its
