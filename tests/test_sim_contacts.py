@@ -67,6 +67,16 @@ def test_pairs_follow_the_edited_box_and_keep_a_pair_already_there():
     assert np.array_equal(m.pair_friction[right], [0.5, 0.5, 0.01, 0.0001, 0.0001])
 
 
+def test_geoms_kept_apart_get_no_pair():
+    def edit(spec: mujoco.MjSpec) -> None:
+        spec.add_exclude(bodyname1="box", bodyname2="left_pad_body")
+        spec.geom("right_pad").conaffinity = 0
+        spec.geom("right_pad").contype = 0
+
+    m = RobotModel.from_mjcf(assets.path("dual_panda.xml"), edit=edit).mj_model
+    assert m.npair == 0
+
+
 def test_same_priority_and_different_parameters_are_refused():
     spec = mujoco.MjSpec.from_file(str(assets.path("dual_panda.xml")))
     spec.geom("box").priority = 0

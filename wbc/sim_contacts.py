@@ -79,7 +79,8 @@ def add_pad_object_pairs(
     """Add an explicit contact pair per pad geom and object geom (module docstring).
 
     Pairs the spec already has for two of these geoms are kept as they are,
-    and geoms that MuJoCo's contype/conaffinity filter keeps apart get none.
+    and geoms that MuJoCo's contype/conaffinity filter or an ``<exclude>`` of
+    their bodies keeps apart get none (a pair would bypass both).
 
     Args:
         spec: The scene, modified in place (before compilation).
@@ -111,10 +112,12 @@ def add_pad_object_pairs(
             raise ConfigurationError(f"pad geom {name!r} not found in the scene")
         pads.append(geom)
     existing = {frozenset((p.geomname1, p.geomname2)) for p in spec.pairs}
+    excluded = {frozenset((e.bodyname1, e.bodyname2)) for e in spec.excludes}
     added = []
     for pad in pads:
+        apart = frozenset((pad.parent.name, object_body)) in excluded
         for obj in objects:
-            if not _collide(pad, obj) or frozenset((pad.name, obj.name)) in existing:
+            if apart or not _collide(pad, obj) or frozenset((pad.name, obj.name)) in existing:
                 continue
             source = _parameters(obj, pad)
             slide, spin, roll = (float(f) for f in source.friction)
