@@ -212,10 +212,11 @@ class RobotModel:
     ) -> None:
         """The sticking pad–object contact pairs, unless there is no object
         or ``friction_timeconst`` is ``None``."""
-        if object_body is not None and friction_timeconst is not None:
-            # a pad without its geom is refused after compilation, by _make_pad
-            geoms = [f"{n}_pad" for n in pads if spec.geom(f"{n}_pad") is not None]
-            add_pad_object_pairs(spec, geoms, object_body, friction_timeconst)
+        if object_body is None or friction_timeconst is None or spec.body(object_body) is None:
+            return  # a missing object is refused after compilation, by _add_free_object
+        # a pad without its geom is refused after compilation, by _make_pad
+        geoms = [f"{n}_pad" for n in pads if spec.geom(f"{n}_pad") is not None]
+        add_pad_object_pairs(spec, geoms, object_body, friction_timeconst)
 
     @staticmethod
     def _add_free_object(model: pin.Model, mj_model: mujoco.MjModel, body: str) -> None:
