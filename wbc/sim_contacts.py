@@ -13,19 +13,20 @@ arms) therefore slides at the steady rate
 
     v_t = \frac{\dot J_t \dot q}{b} = \frac{d_{max}\, τ_f}{2}\, \dot J_t \dot q,
 
-which grows with the square of the speed and does not depend on the squeeze,
-``impratio`` or the noslip iterations. In ``wbc run lift`` (box at up to
-0.17 m/s) a pad walked 0.25 mm on the box with ``τ_f`` = 5 ms, the normal
-contact's time constant; a real sticking pad does not walk.
+which grows with the square of the speed and with ``τ_f``, and does not
+depend on the squeeze, ``impratio`` or the noslip iterations. Measured in
+``wbc run lift`` (box at up to 0.17 m/s): the slip rate goes with the square
+of the box's speed, and a pad walks 1.2 mm on the box at ``τ_f`` = 20 ms,
+0.25 mm at 5 ms (the normal contact's time constant) and 0.06 mm at 2 ms. A
+real sticking pad does not walk.
 
 :func:`add_pad_object_pairs` makes each pad–object geom pair an explicit
 ``<pair>`` with the contact MuJoCo would make (condim, friction, solref,
 solimp, margin, gap) and a shorter friction time constant ``solreffriction``
-(:data:`FRICTION_TIMECONST`, 2 ms: MuJoCo's floor of two 1 ms timesteps),
-which cuts that walk to 0.06 mm in ``lift``. The normal direction keeps its
-own ``solref``, so squeeze, centre of pressure and F/T readings keep their
-dynamics. An explicit pair replaces MuJoCo's own contact of those two geoms
-(no contact is counted twice).
+(:data:`FRICTION_TIMECONST`, 2 ms: MuJoCo's floor of two 1 ms timesteps).
+The normal direction keeps its own ``solref``, so squeeze, centre of
+pressure and F/T readings keep their dynamics. An explicit pair replaces
+MuJoCo's own contact of those two geoms (no contact is counted twice).
 
 The pair needs one set of parameters for the two geoms: those of the geom
 of higher ``priority``, or the common ones when both have the same priority;
