@@ -20,6 +20,7 @@ from wbc.model import RobotModel
 from wbc.robots import ROBOTS, example_robot_data
 from wbc.scenario import load_scenario
 from wbc.setup import Arm, Box, PadMount, Table, build_setup
+from wbc.sim_contacts import FRICTION_TIMECONST
 from wbc.tools.cli import main
 from wbc.world import MujocoWorld
 
@@ -93,6 +94,17 @@ def test_pads_sit_at_their_flanges(named: tuple[str, RobotModel]) -> None:
                 d.site_xmat[m.site(pad.site).id].reshape(3, 3),
                 atol=1e-12,
             )
+
+
+def test_each_pad_of_a_built_setup_sticks_to_the_box(named: tuple[str, RobotModel]) -> None:
+    """build_setup's scene gets the sticking pad–box pairs (wbc.sim_contacts)."""
+    _, setup = named
+    m = setup.mj_model
+    box = m.geom("box").id
+    pads = {m.geom(pad.geom).id for pad in setup.pads}
+    assert m.npair == len(pads)
+    assert {int(g) for g in m.pair_geom1} | {int(g) for g in m.pair_geom2} == pads | {box}
+    np.testing.assert_array_equal(m.pair_solreffriction[:, 0], FRICTION_TIMECONST)
 
 
 def test_turned_base_places_the_arm() -> None:
