@@ -536,6 +536,31 @@ class GraspScenario(Scenario):
 
     # ------------------------------------------------------------ logging
 
+    def judged_spring_energy(self, t: float, world: MujocoWorld) -> float:
+        """The controller's springs' energy ``V`` [J] (reference, stiffness) at MuJoCo's
+        joints, the object placed by the pads as the controller places it (the
+        judge's state, updated here): the energy audit's ``V``. The reading the
+        tank books from would judge the controller by its own noise, and
+        MuJoCo's box pose by a spring the controller does not have where the
+        box moves on the pads."""
+        judge = self._judge.state
+        judge.update(*self._judge_reading(world, judge.grasp), t)
+        return self.tank.spring_energy(self._judge)
+
+    def judge_grasp(self, t: float, world: MujocoWorld, pads: list[str] | None = None) -> None:
+        """Make (``pads``: names, ``None`` all) or release (``[]``) the judge's grasp
+        where the controller's is made or released, at MuJoCo's joints now.
+
+        Released first, then read: the object keeps the judge's last estimate
+        (where the pads held it), not one from pads that have moved on."""
+        judge = self._judge.state
+        release = pads is not None and not pads
+        if release:
+            judge.set_grasp([])
+        judge.update(*self._judge_reading(world, judge.grasp), t)
+        if not release:
+            judge.set_grasp(pads)
+
     def _judge_reading(self, world: MujocoWorld, grasp: tuple) -> tuple[np.ndarray, np.ndarray]:
         """``(q, v)`` of the judge's state: MuJoCo's joints, noise-free, and the object
         as the controller's kind of object state gives it from them."""
@@ -554,8 +579,6 @@ class GraspScenario(Scenario):
         R_object, p_object = world.object_frame()
         target_position, target_rotation = self._reference
         wrenches = controller.info.wrenches
-        judge = self._judge.state
-        judge.update(*self._judge_reading(world, judge.grasp), t)
         return dict(
             object_position=p_object,
             object_rotation=R_object,
@@ -572,11 +595,7 @@ class GraspScenario(Scenario):
             squeeze_setpoint=self.internal.squeeze,
             squeeze_target=self.internal.squeeze_target,
             tank=self.tank.energy,
-            # the controller's springs (reference, stiffness) at MuJoCo's joints, the object
-            # placed by the pads as the controller places it: the reading the tank books
-            # from would judge the controller by its own noise, and MuJoCo's box pose by a
-            # spring the controller does not have where the box moves on the pads
-            spring_energy=self.tank.spring_energy(self._judge),
+            spring_energy=self.judged_spring_energy(t, world),
             kinetic_energy=world.kinetic_energy(),
             external=self._external,  # the log copies arrays
         )

@@ -265,6 +265,7 @@ class PickPlace(GraspScenario):
         world.reset(q_start)
         state.set_grasp([])
         state.update(*self.object_state.estimate(world.read()), 0.0)
+        self.judge_grasp(0.0, world, [])  # the energy audit's judge starts free too
         self.formulation = controller.formulation
         self.formulation.support = 1.0  # the box rests on the table
         self.normal_force = next(
@@ -644,6 +645,7 @@ class PickPlace(GraspScenario):
     def _grasp(self, t: float, state: State, wrenches: np.ndarray) -> None:
         """Both pads touch: add the contacts; the squeeze starts from what they push."""
         state.set_grasp()
+        self.judge_grasp(t, self._world)
         self.T_object_grasp = state.T_world_object.copy()  # type: ignore[union-attr]
         self._object_reference(
             self.T_object_grasp.translation, self.T_object_grasp.rotation, None, None
@@ -666,6 +668,7 @@ class PickPlace(GraspScenario):
     def _release(self, t: float, state: State) -> None:
         """Squeeze at zero and weight on the table: remove the contacts, pads take over."""
         state.set_grasp([])
+        self.judge_grasp(t, self._world, [])
         self.formulation.support = 1.0
         self.normal_force.minimum = 0.0
         self.T_hold = [T.copy() for T in state.T_world_pad]
@@ -726,7 +729,7 @@ class PickPlace(GraspScenario):
             squeeze_setpoint=self.internal.squeeze,
             squeeze_target=self.internal.squeeze_target,
             tank=self.tank.energy,
-            spring_energy=self.tank.booked_spring_energy,
+            spring_energy=self.judged_spring_energy(t, world),
             kinetic_energy=world.kinetic_energy(),
             external=self._external,
             phase=self.phase,
