@@ -14,7 +14,7 @@ minimum normal force, torque limits and an energy tank. With the parameter
 ``decentralized_impedance``: one Cartesian impedance per arm), built from the
 same parameters and driven by the same schedule.
 
-Why one file of ~690 lines: it is the one base class every box scenario
+Why one file of ~700 lines: it is the one base class every box scenario
 derives from, and its parts (building the setup, the stack, the monitor, the
 schedule helpers, the log row and the metrics) read and write the same
 parameters and run state; the parameters themselves are in
