@@ -544,7 +544,7 @@ class GraspScenario(Scenario):
         MuJoCo's box pose by a spring the controller does not have where the
         box moves on the pads."""
         judge = self._judge.state
-        judge.update(*self._judge_reading(world, judge.grasp), t)
+        judge.update_poses(*self._judge_reading(world, judge.grasp), t)  # V: poses alone
         return self.tank.spring_energy(self._judge)
 
     def judge_grasp(self, t: float, world: MujocoWorld, pads: list[str] | None = None) -> None:
@@ -573,7 +573,7 @@ class GraspScenario(Scenario):
         """What MuJoCo measured and the controller did this cycle, as it is: the
         metrics derive cone margins, slip and squeeze from it after the run
         (:meth:`measured`), so the control loop pays for no more than the copies
-        and the judge's state (one :meth:`State.update` at MuJoCo's joints and
+        and the judge's poses (:meth:`State.update_poses` at MuJoCo's joints and
         the object estimated from them, on which the controller's springs'
         energy is logged)."""
         R_object, p_object = world.object_frame()

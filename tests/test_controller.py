@@ -17,7 +17,7 @@ import pytest
 
 from wbc.constraints import NormalForceLimits
 from wbc.controller import CLIP_TOLERANCE, Controller, QPController
-from wbc.exceptions import ConfigurationError
+from wbc.exceptions import ConfigurationError, StateError
 from wbc.metrics import controller_metrics
 from wbc.model import RobotModel
 from wbc.qp import QuadraticProgram
@@ -106,6 +106,19 @@ def test_safe_torque_is_clipped_gravity_compensation_minus_damping(moving_state:
     assert tau[2] == -87.0  # clipped
     unclipped = np.abs(tau) < moving_state.robot.torque_limit
     assert unclipped.sum() >= 10
+
+
+def test_step_refuses_a_state_of_poses_only(moving_state: State) -> None:
+    """A state last updated by update_poses has stale dynamics: step raises, it does
+    not compute torques from them."""
+    state = State(moving_state.robot)
+    state.update(moving_state.q, moving_state.v)
+    state.update_poses(moving_state.q, moving_state.v)
+    controller = Law(moving_state.robot, np.zeros(14))
+    with pytest.raises(StateError, match="update_poses"):
+        controller.step(state)
+    state.update(moving_state.q, moving_state.v)
+    check_contract(controller, controller.step(state))
 
 
 def test_failed_solve_falls_back(new_grasp_scene, moving_state: State) -> None:

@@ -89,6 +89,33 @@ def test_state_vectors_are_read_only(grasp_state: State) -> None:
         grasp_state.v[0] = 1.0
 
 
+def test_update_poses_gives_the_poses_of_update(grasp_state: State) -> None:
+    """The poses of update_poses are those of a full update at the same (q, v), to
+    round-off; the dynamic terms stay the last update's."""
+    robot = grasp_state.robot
+    rng = np.random.default_rng(5)
+    q = pin.integrate(robot.model, grasp_state.q, 0.2 * rng.standard_normal(robot.nv))
+    v = rng.standard_normal(robot.nv)
+    full, poses = State(robot), State(robot)
+    full.update(q, v, 0.5)
+    poses.update(grasp_state.q, np.zeros(robot.nv))
+    M_before = poses.M.copy()
+    poses.update_poses(q, v, 0.5)
+    assert poses.poses_only and not full.poses_only
+    assert poses.t == 0.5 and np.array_equal(poses.q, q) and np.array_equal(poses.v, v)
+    np.testing.assert_allclose(
+        poses.T_world_object_homogeneous, full.T_world_object_homogeneous, rtol=0, atol=1e-12
+    )
+    for mine, theirs in zip(poses.T_world_pad, full.T_world_pad, strict=True):
+        np.testing.assert_allclose(mine.homogeneous, theirs.homogeneous, rtol=0, atol=1e-12)
+    assert not np.allclose(poses.T_world_object_homogeneous, grasp_state.T_world_object_homogeneous)
+    np.testing.assert_array_equal(poses.M, M_before)  # not this tick's: documented
+    with pytest.raises(StateError, match=r"q has shape \(20,\)"):
+        poses.update_poses(q[:-1], v)
+    poses.update(q, v, 0.5)
+    assert not poses.poses_only
+
+
 # ---------------------------------------------------------------- object inertia
 
 

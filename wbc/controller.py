@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .constraint import Constraint
-from .exceptions import ConfigurationError, NoSolutionFound, WbcError
+from .exceptions import ConfigurationError, NoSolutionFound, StateError, WbcError
 from .fallback import Episode, GraspHold
 from .formulation import Assembly, Formulation
 from .jit import kernel, warm_up, warms
@@ -206,7 +206,17 @@ class Controller(abc.ABC):
         return self.hold.episode(state, t, tau, wrenches)
 
     def step(self, state: State) -> np.ndarray:
-        """Torques to send: the law's, or the fallback's if the law fails."""
+        """Torques to send: the law's, or the fallback's if the law fails.
+
+        Raises:
+            StateError: If ``state`` was last updated by
+                :meth:`~wbc.state.State.update_poses` (its dynamics are stale).
+        """
+        if state.poses_only:
+            raise StateError(
+                "the state was last updated with update_poses (poses only): "
+                "a controller steps on State.update"
+            )
         t0, c0 = time.perf_counter(), cpu_clock()
         info = self.info = StepInfo(tau=self._no_tau)
         limit = self._torque_limit

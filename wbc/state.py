@@ -18,7 +18,7 @@ from .grasp import adjoint_dual, grasp_matrix
 from .jit import warm_up
 from .linalg import all_finite, cho_factor, cho_solve, cross
 from .model import Pad, RobotModel
-from .terms import closed_chain_inertia, state_terms
+from .terms import closed_chain_inertia, frame_poses, state_terms
 
 # the fixed arguments of wbc.terms.state_terms read off Pinocchio (State._views_of_data)
 _A = np.ndarray
@@ -116,7 +116,10 @@ class State:
         contact_velocity: Relative twists of all contacts, stacked ``(6 k,)``.
         contact_drift: Their ``J̇_c v``, stacked ``(6 k,)``.
         contact_error: Their pose drifts since grasp, stacked ``(6 k,)``.
-        tick: Counter of :meth:`update` calls (keys per-tick caches).
+        tick: Counter of :meth:`update` (and :meth:`update_poses`) calls (keys
+            per-tick caches).
+        poses_only: True after :meth:`update_poses` (only the poses are this
+            tick's), False after :meth:`update`.
         pad_wrenches: The pads' force–torque readings of the tick as the
             sensors give them (:attr:`wbc.sensing.Measurement.wrenches`: per
             pad of ``robot.pads``, sensor frame, raw), ``(P, 6)`` [N, N·m];
@@ -153,6 +156,7 @@ class State:
         self.contact_velocity = self.contact_drift = self.contact_error = np.zeros(0)
         self._cache: dict[str, np.ndarray] = {}
         self.tick = 0  # incremented by every update(), for per-tick caches of tasks
+        self.poses_only = False
         self.pad_wrenches = _NO_PAD_WRENCHES
 
     # ----------------------------------------------------------------- grasp
@@ -203,7 +207,44 @@ class State:
         Raises:
             StateError: If ``q`` or ``v`` has the wrong shape or is not finite.
         """
+        q, v = self._take(q, v, t)
+        self.pad_wrenches = _NO_PAD_WRENCHES if pad_wrenches is None else pad_wrenches
         model, data = self.model, self.data
+        # one pass: M (upper triangle), nle, g, both energies, the joint
+        # Jacobians, and the spatial accelerations at q̈ = 0 (the drift terms)
+        pin.computeAllTerms(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        self.potential_energy = float(data.potential_energy)
+        self._read_terms()
+        self.poses_only = False
+        self._cache = {}
+        self.tick += 1
+
+    def update_poses(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
+        """Only the poses at ``(q, v)``: a few µs, against :meth:`update`'s tens.
+
+        After it, ``q``, ``v``, ``t``, :attr:`T_world_object` and
+        :attr:`T_world_pad` are this tick's (forward kinematics); every other
+        term (``M``, ``h``, ``g``, the Jacobians, twists and contact terms) is
+        still the last :meth:`update`'s, and :attr:`poses_only` is True. It
+        serves what is a function of the configuration alone, such as a
+        spring's :meth:`~wbc.constraints.Spring.potential_energy` evaluated by
+        a judge (:mod:`scenarios._grasp`); a controller refuses to step on such
+        a state (:class:`wbc.controller.Controller`).
+
+        Raises:
+            StateError: As :meth:`update`.
+        """
+        q, _ = self._take(q, v, t)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        views = self._data_views
+        frame_poses(views[4], views[5], views[9], views[10], self._T_object, self._pads[0])
+        self.poses_only = True
+        self._cache = {}
+        self.tick += 1
+
+    def _take(self, q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Check ``q``, ``v``, keep read-only copies of them and ``t``; the arrays as given."""
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if q.shape != self._q_shape:
@@ -218,16 +259,7 @@ class State:
         self.v = v.copy()
         self.v.setflags(write=False)
         self.t = float(t)
-        self.pad_wrenches = _NO_PAD_WRENCHES if pad_wrenches is None else pad_wrenches
-
-        # one pass: M (upper triangle), nle, g, both energies, the joint
-        # Jacobians, and the spatial accelerations at q̈ = 0 (the drift terms)
-        pin.computeAllTerms(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        self.potential_energy = float(data.potential_energy)
-        self._read_terms()
-        self._cache = {}
-        self.tick += 1
+        return q, v
 
     def invalidate(self, t: float) -> None:
         """Mark the state unmeasured at ``t`` [s]: ``q`` and ``v`` become NaN (the
@@ -298,13 +330,16 @@ class State:
         )
 
     def _load_kernel(self) -> None:
-        """Load :func:`~wbc.terms.state_terms` for this robot's number of pads
+        """Load :func:`~wbc.terms.state_terms` (and :func:`~wbc.terms.frame_poses`,
+        of :meth:`update_poses`) for this robot's number of pads
         (a tuple length is part of a kernel's type), on scratch outputs: no
         update pays it."""
         v = np.zeros(self.model.nv)
         v.setflags(write=False)  # as update() passes it
         arguments = (*self._data_views, *self._contact_constants(), *self._new_outputs())
         state_terms(v, *arguments)
+        views, outputs = self._data_views, self._new_outputs()
+        frame_poses(views[4], views[5], views[9], views[10], outputs[3], outputs[4])
 
     def _new_outputs(self) -> tuple[np.ndarray, ...]:
         """Fresh outputs of :func:`~wbc.terms.state_terms`: ``M``, ``h``, ``g``,

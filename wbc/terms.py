@@ -64,6 +64,22 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray, out: np.ndarray) -> None:
 
 
 @kernel
+def frame_poses(
+    pad_rotation: tuple,
+    pad_translation: tuple,
+    object_rotation: np.ndarray,
+    object_translation: np.ndarray,
+    T_object: np.ndarray,
+    T_pads: np.ndarray,
+) -> None:
+    """The object's pose ``(4, 4)`` and each pad's ``(P, 4, 4)`` from views of
+    ``data.oMf`` (the arguments of :func:`state_terms` of the same names)."""
+    homogeneous_into(object_rotation, object_translation, T_object)
+    for k in range(T_pads.shape[0]):
+        homogeneous_into(pad_rotation[k], pad_translation[k], T_pads[k])
+
+
+@kernel
 def state_terms(
     v: np.ndarray,
     M_upper: np.ndarray,
@@ -138,10 +154,11 @@ def state_terms(
         g[i] = gravity[i]
         for j in range(i, n):
             M[i, j] = M[j, i] = M_upper[i, j]
-    homogeneous_into(object_rotation, object_translation, T_object)
+    frame_poses(
+        pad_rotation, pad_translation, object_rotation, object_translation, T_object, T_pads
+    )
     for k in range(T_pads.shape[0]):
         R, p, a = pad_rotation[k], pad_translation[k], joint_acceleration[k]
-        homogeneous_into(R, p, T_pads[k])
         J = J_pads[k]
         for c in range(n):
             if not pad_support[k, c]:
