@@ -149,25 +149,31 @@ def test_dynamics_rows() -> None:
 
 WARM_UP_PROBE = """
 import json, sys
+import wbc.jit
 from wbc.scenario import load_scenario, simulate
 
-scenario = load_scenario("lift")()
-world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+scenario = load_scenario("lift")()  # imports the modules of its tasks and constraints
+wbc.jit.warm_up()
 # every kernel of every wbc module loaded by now
 names = [(m, n) for key, m in list(sys.modules.items()) if key.startswith("wbc") and m
          for n in dir(m) if hasattr(getattr(m, n), "signatures")]
 def signatures():
     return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}
-before = signatures()
+def new(before, after):
+    return {n: after[n] for n in after if after[n] != before[n]}
+warmed = signatures()
+world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+built = signatures()
 simulate(world, state, controller, duration=0.05, on_tick=scenario.on_tick,
          record=scenario.record)
-after = signatures()
-print(json.dumps({n: after[n] for n in after if after[n] != before[n]}))
+print(json.dumps({"setup": new(warmed, built), "cycles": new(built, signatures())}))
 """
 
 
 def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
-    """After construction no cycle loads or compiles a kernel (tens of ms each).
+    """After construction no cycle loads or compiles a kernel (tens of ms each); nor
+    does building the dual-arm lift: the warm-ups give its argument types (so the
+    first run on a machine compiles them on both cores, :func:`wbc.jit.warm_up`).
 
     In a fresh interpreter (in this one, earlier tests have loaded them all).
     """
@@ -178,7 +184,7 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
     out = subprocess.run(
         [sys.executable, "-c", WARM_UP_PROBE], capture_output=True, text=True, check=True
     )
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {"setup": {}, "cycles": {}}
 
 
 def test_clip_torques() -> None:

@@ -378,10 +378,11 @@ def fuse_pads(
 
 @warms
 def _warm_up() -> None:
-    R, p, z = np.eye(3), np.zeros(3), np.zeros(6)
-    for k in (0, 1):
+    # the types of a two-pad robot's call: views of Pinocchio's column-major rotations
+    R, p, z = np.asfortranarray(np.eye(3)), np.zeros(3), np.zeros(6)
+    for k in (0, 2):
         fuse_pads(
-            (R,), (p,), (z,), R[None].copy(), p[None].copy(), np.zeros(k, dtype=np.int64),
-            np.tile(R, (k, 1, 1)), np.zeros((k, 3)), np.array([0.0, 0, 0, 0, 0, 0, 1]),
-            np.zeros(7), np.zeros(6), 0, 0,
+            (R, R), (p, p), (z, z), np.tile(R, (2, 1, 1)), np.zeros((2, 3)),
+            np.zeros(k, dtype=np.int64), np.tile(R, (k, 1, 1)), np.zeros((k, 3)),
+            np.array([0.0, 0, 0, 0, 0, 0, 1]), np.zeros(7), np.zeros(6), 0, 0,
         )  # fmt: skip

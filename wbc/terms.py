@@ -375,3 +375,22 @@ def grasp_contacts(
 def _warm_up() -> None:
     e = np.eye(6)
     closed_chain_inertia(e, e, e.copy())
+    # the types of a two-pad robot's call (wbc.state.State): Eigen's column-major
+    # views of Pinocchio's data, the velocity read-only; another number of pads
+    # compiles when its first State is built
+    nv, P = 8, 2
+    R, p, a = np.asfortranarray(np.eye(3)), np.zeros(3), np.zeros(6)
+    v = np.zeros(nv)
+    v.setflags(write=False)
+    M_upper, J_world = np.asfortranarray(np.eye(nv)), np.asfortranarray(np.zeros((6, nv)))
+    rotations, translations = (R, R), (p, p)
+    T_object, T_pads = np.eye(4), np.zeros((P, 4, 4))
+    state_terms(
+        v, M_upper, np.zeros(nv), np.zeros(nv), J_world, rotations, translations, (a, a),
+        np.zeros((P, 6, 6)), np.ones((P, nv), dtype=np.bool_), R, p, False, 0,
+        np.zeros(0, dtype=np.int64), np.zeros((0, 4, 4)), np.zeros((0, 6, 6)),
+        np.zeros((0, 6, nv)), np.empty((nv, nv)), np.empty(nv), np.empty(nv), T_object,
+        T_pads, np.empty((P, 6, nv)), np.empty((P, 6)), np.empty((P, 6)), np.empty((6, nv)),
+        np.empty((3, 0)), np.empty((0, 4, 4)), np.empty(6),
+    )  # fmt: skip
+    frame_poses(rotations, translations, R, p, T_object, T_pads)
