@@ -163,17 +163,19 @@ def new(before, after):
     return {n: after[n] for n in after if after[n] != before[n]}
 warmed = signatures()
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+monitor = scenario.monitor(world, state, controller)  # fed by the pads' F/T, as in a run
 built = signatures()
 simulate(world, state, controller, duration=0.05, on_tick=scenario.on_tick,
-         record=scenario.record)
+         record=scenario.record, object_state=scenario.object_state, monitor=monitor)
 print(json.dumps({"setup": new(warmed, built), "cycles": new(built, signatures())}))
 """
 
 
 def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
-    """After construction no cycle loads or compiles a kernel (tens of ms each); nor
-    does building the dual-arm lift: the warm-ups give its argument types (so the
-    first run on a machine compiles them on both cores, :func:`wbc.jit.warm_up`).
+    """After construction no cycle loads or compiles a kernel (tens of ms each), the
+    grasp monitor's included; nor does building the dual-arm lift: the warm-ups give
+    its argument types (so the first run on a machine compiles them on both cores,
+    :func:`wbc.jit.warm_up`).
 
     In a fresh interpreter (in this one, earlier tests have loaded them all).
     """

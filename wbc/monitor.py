@@ -703,8 +703,11 @@ def monitor_tick(
 def _warm_up() -> None:
     target = np.eye(4)
     target.flags.writeable = False  # as ObjectImpedance.requested_pose
-    monitor_tick(
-        np.zeros(12), np.zeros((2, 4, 4)), np.zeros((1, 3)), np.eye(4), target, new_books(1.0),
-        np.zeros((2, 6)), np.ones((2, 16, 7)), MonitorSettings().as_array(1e-3),
-        np.zeros((_N, 6)), np.full((2, _MAX_BURST), -np.inf), 0.0, 1.0, False, False, 1.0,
-    )  # fmt: skip
+    measured = np.zeros((2, 6))
+    measured.flags.writeable = False  # as PadLoadCompensation.update hands its wrenches out
+    for wrenches in (np.zeros((2, 6)), measured):  # the QP's, or the pads' F/T readings
+        monitor_tick(
+            np.zeros(12), np.zeros((2, 4, 4)), np.zeros((1, 3)), np.eye(4), target,
+            new_books(1.0), wrenches, np.ones((2, 16, 7)), MonitorSettings().as_array(1e-3),
+            np.zeros((_N, 6)), np.full((2, _MAX_BURST), -np.inf), 0.0, 1.0, False, False, 1.0,
+        )  # fmt: skip
