@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
-from wbc.jit import kernel
+from wbc.jit import kernel, warms
 from wbc.layout import Context
 from wbc.linalg import add_least_squares
 from wbc.model import RobotModel
@@ -273,3 +273,13 @@ def pad_pose(
         spring = stiffness[i] * e[i] + damping[i] * rate
         residual[i] = target_acceleration[i] - spring - world[6 + i]
     add_least_squares(H, g, J, residual, w)
+
+
+@warms
+def _warm_up() -> None:
+    nv, z, e = 7, np.zeros(6), np.ones(6)
+    J, H = np.zeros((6, nv)), np.zeros((nv, nv))
+    pad_pose(
+        np.tile(np.eye(4), (1, 1, 1)), np.zeros((1, 6, nv)), np.zeros((1, 6)), np.zeros((1, 6)),
+        0, np.eye(4), z, z, e, e, e, J, H, np.zeros(nv),
+    )  # fmt: skip

@@ -152,7 +152,7 @@ import json, sys
 import wbc.jit
 from wbc.scenario import load_scenario, simulate
 
-scenario = load_scenario("lift")()  # imports the modules of its tasks and constraints
+scenario = load_scenario(sys.argv[1])()  # imports the modules of its tasks and constraints
 wbc.jit.warm_up()
 # every kernel of every wbc module loaded by now
 names = [(m, n) for key, m in list(sys.modules.items()) if key.startswith("wbc") and m
@@ -171,11 +171,13 @@ print(json.dumps({"setup": new(warmed, built), "cycles": new(built, signatures()
 """
 
 
-def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
+@pytest.mark.parametrize("scenario", ["lift", "reach", "pick_place"])
+def test_warm_up_covers_every_argument_type_of_the_control_cycle(scenario: str) -> None:
     """After construction no cycle loads or compiles a kernel (tens of ms each), the
-    grasp monitor's included; nor does building the dual-arm lift: the warm-ups give
-    its argument types (so the first run on a machine compiles them on both cores,
-    :func:`wbc.jit.warm_up`).
+    grasp monitor's included; nor does building a two-pad setup (lift,
+    pick-and-place): the warm-ups give its argument types (so the first run on a
+    machine compiles them on both cores, :func:`wbc.jit.warm_up`). A one-pad
+    robot's State compiles its terms when it is built (reach).
 
     In a fresh interpreter (in this one, earlier tests have loaded them all).
     """
@@ -184,9 +186,20 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle() -> None:
     import sys
 
     out = subprocess.run(
-        [sys.executable, "-c", WARM_UP_PROBE], capture_output=True, text=True, check=True
+        [sys.executable, "-c", WARM_UP_PROBE, scenario],
+        capture_output=True,
+        text=True,
+        check=True,
     )
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == {"setup": {}, "cycles": {}}
+    compiled = json.loads(out.stdout.strip().splitlines()[-1])
+    assert compiled["cycles"] == {}
+    if scenario == "reach":  # one pad: its State compiles the terms for one (documented)
+        assert {name.rsplit(".", 1)[1] for name in compiled["setup"]} <= {
+            "state_terms",
+            "frame_poses",
+        }
+    else:
+        assert compiled["setup"] == {}
 
 
 def test_clip_torques() -> None:
