@@ -419,7 +419,12 @@ class QPController(Controller):
         self.solver.budget = self.deadline
         result = self.solver.solve(qp)
         t2 = time.perf_counter()
-        used = cpu_clock() - c1 - self.solver.setup_time  # a workspace set up is not the solve
+        # the solve's CPU time, a workspace set up not counted; a thread's CPU time is at
+        # most its wall time, so the clock (a system call, about 1 µs) is read again only
+        # when the wall time leaves an overrun possible
+        used = t2 - t1
+        if used > self.deadline:
+            used = cpu_clock() - c1 - self.solver.setup_time
         self.last_result = result
         info.t_solve = t2 - t1
         info.status, info.iterations = result.status, result.iterations
