@@ -195,3 +195,23 @@ def test_deadline_is_checked(robot) -> None:
     with pytest.raises(ConfigurationError, match="deadline must be > 0 s, got -0.001"):
         QPController(robot, [], deadline=-1e-3)
     assert QPController(robot, [], dt=2e-3).deadline == 2e-3
+
+
+def test_a_solve_past_the_deadline_is_an_overrun_fallback(new_grasp_scene) -> None:
+    """A valid solution that came too late is not sent: the cycle falls back,
+    flagged ``overrun``, with the measured time in its reason."""
+    scene = new_grasp_scene()
+    qp = scene.controller
+    controller = QPController(qp.robot, qp.tasks, qp.constraints, solver=make_solver())
+    controller.reset(scene.state)
+    controller.step(scene.state)
+    assert not controller.info.fallback and not controller.info.overrun
+    controller.deadline = 1e-9  # [s]: any solve takes longer
+    tau = controller.step(scene.state)
+    info = controller.info
+    assert info.fallback and info.overrun
+    assert "deadline overrun" in info.reason or "out_of_time" in info.reason
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= controller.torque_limit)
+    controller.deadline = 1.0  # [s]
+    controller.step(scene.state)
+    assert not controller.info.overrun
