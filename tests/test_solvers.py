@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from wbc.solvers import (
     kkt_residuals,
     make_solver,
 )
+from wbc.solvers.base import OUT_OF_TIME
 from wbc.solvers.shortcut import working_set_solve
 
 pytest.importorskip("proxsuite")  # the reference backend
@@ -573,6 +576,36 @@ def test_shortcut_reports_the_backend_failure_on_bad_data() -> None:
     assert not solver.solve(qp).shortcut  # a failed solve leaves no guess
     with pytest.raises(ConfigurationError, match="H has shape"):
         solver.solve(QuadraticProgram(qp.H[:3], qp.g, qp.A, qp.b, qp.C, qp.l, qp.u))
+
+
+def test_shortcut_hands_its_backend_the_budget_left_or_stops() -> None:
+    """Under a budget the backend gets the budget less the failed guess's time,
+    and is not called when nothing is left (``out_of_time``); a right guess
+    is served under any budget (its work is bounded)."""
+    solver = make_solver("proxsuite")
+    backend = solver.backend
+    budgets: list[float | None] = []
+    solve = backend.solve
+
+    def spy(qp: QuadraticProgram) -> SolverResult:
+        budgets.append(backend.budget)
+        return solve(qp)
+
+    backend.solve = spy  # type: ignore[method-assign]
+    qp = random_qp(160)
+    solver.budget = 0.5  # [s]
+    t0 = time.perf_counter()
+    first = solver.solve(qp)  # no guess yet: the backend solves
+    wall = time.perf_counter() - t0
+    assert not first.shortcut and first.success
+    assert len(budgets) == 1 and 0.5 - wall <= budgets[0] < 0.5
+    solver.budget = 1e-12  # [s]
+    assert solver.solve(qp).shortcut  # the right guess, whatever the budget
+    moved = QuadraticProgram(qp.H, -qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
+    late = solver.solve(moved)  # a wrong guess used up the budget
+    assert late.status == OUT_OF_TIME and not late.success and not late.shortcut
+    assert len(budgets) == 1  # the backend was not called
+    assert np.all(np.isnan(late.x))
 
 
 def test_shortcut_options_are_checked_by_name() -> None:

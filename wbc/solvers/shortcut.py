@@ -26,7 +26,6 @@ from .base import (
     _finite_max_abs,
     _kkt_residuals,
     bound_scale,
-    cpu_clock,
 )
 
 
@@ -65,7 +64,8 @@ class ActiveSetShortcut(Solver):
     ``(n³/6)`` and one of the ``m × m`` Schur complement with ``m ≤ n_eq + n_in``
     held rows, no iteration. Under a time budget
     (:attr:`~wbc.solvers.Solver.budget`) the backend gets what the guess left
-    of it, and is not called at all when nothing is left (status
+    of it (the budget less the guess's wall time, which bounds its CPU time
+    from above), and is not called at all when nothing is left (status
     ``"out_of_time"``).
 
     :func:`~wbc.solvers.make_solver` puts every backend behind this unless
@@ -108,7 +108,6 @@ class ActiveSetShortcut(Solver):
         """Solve ``qp``: the certified guess, else the backend (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
-        c0 = cpu_clock()
         self.setup_time = 0.0
         self.calls += 1
         side, n_in = self._side, qp.C.shape[0]
@@ -137,7 +136,9 @@ class ActiveSetShortcut(Solver):
             )
         budget = self.budget
         if budget is not None:
-            budget -= cpu_clock() - c0
+            # the attempt's wall time, at least its CPU time: the backend never gets more
+            # than the budget left, and the hit path reads no CPU clock (a system call)
+            budget -= time.perf_counter() - t0
             if budget <= 0.0:
                 side.fill(0)
                 x.fill(np.nan)
