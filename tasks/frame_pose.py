@@ -122,11 +122,11 @@ class PadPose(AccelerationTask):
             velocity: ``(ṗ_d, ω_d)`` ``(6,)`` [m/s, rad/s], world frame (default 0).
             acceleration: ``(p̈_d, ω̇_d)`` ``(6,)`` [m/s², rad/s²], world frame (default 0).
         """
-        T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
+        pose, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
         if self._target is None:
-            self._target = T.homogeneous.copy()
+            self._target = pose
         else:
-            self._target[:] = T.homogeneous
+            self._target[:] = pose
         self.target_velocity[:] = twist
         self.target_acceleration[:] = rate
 

@@ -133,13 +133,13 @@ class ObjectImpedance(AccelerationTask):
         With an energy tank the reference in force moves toward it only as far
         as the tank pays, at the next tick (:attr:`reference_rate`).
         """
-        T, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
+        pose, twist, rate = check_pose_reference(T_world_target, velocity, acceleration)
         if self._requested is None:
-            self._requested = T.homogeneous
+            self._requested = pose
             self._requested_view = self._requested.view()
             self._requested_view.flags.writeable = False
         else:
-            self._requested[:] = T.homogeneous
+            self._requested[:] = pose
         self.target_velocity[:] = twist
         self.target_acceleration[:] = rate
         if self._target is None:

@@ -169,10 +169,10 @@ class ObjectReference:
         acceleration: np.ndarray | None = None,
     ) -> None:
         """Set the desired pose, twist ``(6,)`` and twist derivative ``(6,)`` (world frame)."""
-        T, self.target_velocity, self.target_acceleration = check_pose_reference(
+        pose, self.target_velocity, self.target_acceleration = check_pose_reference(
             T_world_target, velocity, acceleration
         )
-        self.requested_target, self.target = T, T.copy()
+        self.requested_target, self.target = pin.SE3(pose), pin.SE3(pose)
 
     def set_stiffness(
         self,
