@@ -73,15 +73,21 @@ class Lift(GraspScenario):
         r = p["circle_radius"]
         cos, sin = math.cos(theta), math.sin(theta)
         # circle through the start point: centre at p0 - (r, 0)
-        pos = self.initial_object.translation + (r * (cos - 1.0), r * sin, z)
+        x0, y0, z0 = self.initial_object.translation.tolist()  # floats: exact
+        pos = np.array((x0 + r * (cos - 1.0), y0 + r * sin, z0 + z))
         vel[0], vel[1] = -r * sin * dtheta, r * cos * dtheta
         acc[0] = -r * (cos * dtheta**2 + sin * ddtheta)
         acc[1] = r * (-sin * dtheta**2 + cos * ddtheta)
         psi = math.radians(p["yaw"])
         vel[5], acc[5] = psi * ds / T, psi * dds / T**2
         c, s_ = math.cos(psi * s), math.sin(psi * s)
-        turn = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+        turn = self._turn  # R_z(ψ s), written in place: the call is once a tick
+        turn[0, 0], turn[0, 1], turn[1, 0], turn[1, 1] = c, -s_, s_, c
         return pos, vel, acc, turn @ self._initial_rotation
+
+    @cached_property
+    def _turn(self) -> np.ndarray:
+        return np.eye(3)
 
     def planned_motion(self, T_world_object: pin.SE3) -> Plan:
         """The reference every 10 ms (:meth:`reference`), for the pre-run checks."""
