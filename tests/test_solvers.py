@@ -400,6 +400,24 @@ def test_available_solvers_lists_persistent_backends_first() -> None:
     assert make_solver().name == "proxsuite"
 
 
+def test_a_direct_backend_is_made_without_importing_qpsolvers() -> None:
+    """``make_solver("proxsuite")`` does not import qpsolvers, which imports every
+    backend it finds (about 0.3 s at each start of ``wbc run``)."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys\n"
+        "from wbc.solvers import make_solver\n"
+        "make_solver('proxsuite')\n"
+        "print('qpsolvers' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert out == "False"
+
+
 @pytest.mark.parametrize("name", PERSISTENT)
 def test_bad_options_are_configuration_errors(name: str) -> None:
     backend(name)  # skip if missing

@@ -13,6 +13,9 @@ from .proxsuite_ import ProxSuiteSolver
 from .qpsolvers_ import QpsolversSolver
 from .shortcut import ActiveSetShortcut
 
+#: The backends wbc drives itself (the others go through qpsolvers).
+DIRECT = ("proxsuite", "osqp", "daqp")
+
 
 def _installed(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
@@ -25,7 +28,7 @@ def available_solvers() -> list[str]:
     Returns:
         Names accepted by :func:`make_solver`.
     """
-    names = [name for name in ("proxsuite", "osqp", "daqp") if _installed(name)]
+    names = [name for name in DIRECT if _installed(name)]
     if _installed("qpsolvers"):
         import qpsolvers
 
@@ -36,8 +39,12 @@ def available_solvers() -> list[str]:
 def check_solver(name: str) -> None:
     """Raise :class:`ConfigurationError` unless ``name`` is in :func:`available_solvers`.
 
-    The message names ``name`` and lists the available backends.
+    The message names ``name`` and lists the available backends. An installed
+    direct backend is accepted without importing qpsolvers, which imports
+    every backend it finds (about 0.3 s at each start).
     """
+    if name in DIRECT and _installed(name):
+        return
     available = available_solvers()
     if name not in available:
         raise ConfigurationError(
