@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fresh_process import output_of
 
 from wbc.log import read_log
 from wbc.tools.cli import main
@@ -418,9 +419,6 @@ def test_an_output_closed_early_ends_quietly() -> None:
 def test_help_loads_no_heavy_module() -> None:
     """``wbc --help`` imports neither NumPy nor MuJoCo, Pinocchio, Numba or SciPy
     (a quarter second or more each): it answers at once."""
-    import subprocess
-    import sys
-
     probe = (
         "import sys, contextlib, io\n"
         "from wbc.tools.cli import main\n"
@@ -432,7 +430,5 @@ def test_help_loads_no_heavy_module() -> None:
         "print(sorted(m for m in ('numpy', 'mujoco', 'pinocchio', 'numba', 'scipy') "
         "if m in sys.modules))\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
-    ).stdout.strip()
+    out = output_of(probe)
     assert out == "[]", out

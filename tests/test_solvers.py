@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from fresh_process import output_of
 
 from wbc.exceptions import ConfigurationError
 from wbc.qp import QuadraticProgram
@@ -403,19 +404,13 @@ def test_available_solvers_lists_persistent_backends_first() -> None:
 def test_a_direct_backend_is_made_without_importing_qpsolvers() -> None:
     """``make_solver("proxsuite")`` does not import qpsolvers, which imports every
     backend it finds (about 0.3 s at each start of ``wbc run``)."""
-    import subprocess
-    import sys
-
     probe = (
         "import sys\n"
         "from wbc.solvers import make_solver\n"
         "make_solver('proxsuite')\n"
         "print('qpsolvers' in sys.modules)\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, check=True
-    ).stdout.strip()
-    assert out == "False"
+    assert output_of(probe) == "False"
 
 
 @pytest.mark.parametrize("name", PERSISTENT)
