@@ -333,6 +333,27 @@ def test_infeasible_problem_is_a_failure_not_an_exception(name: str, make_qp) ->
     assert_close(recovered.x, reference(feasible).x)
 
 
+@pytest.mark.parametrize("name", ALL_BACKENDS)
+@pytest.mark.parametrize(
+    ("block", "cause"),
+    [("H", "H is not finite"), ("g", "g is not finite"), ("l", "a bound l or u is NaN")],
+)
+def test_data_no_backend_can_take_is_refused_and_the_warm_start_kept(
+    name: str, block: str, cause: str
+) -> None:
+    """A NaN entry is refused before the backend (ProxSuite ran 3 million
+    iterations on a NaN g, DAQP called it solved); the next problem solves."""
+    solver = backend(name)
+    qp = random_qp(170)
+    assert_solved(solver.solve(qp))
+    data = {k: getattr(qp, k).copy() for k in ("H", "g", "A", "b", "C", "l", "u")}
+    data[block].flat[0] = np.nan
+    result = solver.solve(QuadraticProgram(**data))
+    assert not result.success and result.status == f"refused: {cause}"
+    assert result.iterations == 0 and np.all(np.isnan(result.x))
+    assert_close(solver.solve(qp).x, reference(qp).x)
+
+
 @pytest.mark.parametrize("name", PERSISTENT)
 def test_iteration_limit_is_reported(name: str) -> None:
     limit = {ITERATION_OPTION[name]: 1}
@@ -456,8 +477,11 @@ def test_osqp_fails_at_once_on_data_osqp_would_refuse(bad: str) -> None:
         blocks["C"][0, 0] = np.inf
     result = solver.solve(QuadraticProgram(**blocks))
     assert result.success is False
-    assert result.status.startswith("error: WbcError: OSQP would refuse this data")
-    assert result.iterations == -1  # OSQP did not run
+    if bad == "crossed_bounds":
+        assert result.status.startswith("error: WbcError: OSQP would refuse this data")
+        assert result.iterations == -1  # OSQP did not run
+    else:  # refused before OSQP, by every backend
+        assert result.status.startswith("refused: ") and result.iterations == 0
     assert_solved(solver.solve(qp))  # the failure does not poison the next solve
 
 

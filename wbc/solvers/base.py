@@ -245,8 +245,11 @@ class Solver(abc.ABC):
 
         Never raises on a numerical failure (NaN data, infeasibility,
         iteration limit, an exception inside the backend); check
-        ``result.success``. Only block shapes are validated here; values are
-        not (call :meth:`QuadraticProgram.check` when assembling the problem).
+        ``result.success``. Data no backend can be given (a NaN or infinite
+        entry, a NaN bound: codes 1 to 6 of :func:`data_fault`) is refused
+        without calling the backend, status ``"refused: <cause>"``: ProxSuite
+        ran 3 million iterations (over 10 s) on a NaN ``g``, and DAQP called
+        it solved.
 
         Raises:
             ConfigurationError: If the block shapes of ``qp`` disagree.
@@ -294,6 +297,24 @@ class Solver(abc.ABC):
             primal_residual=primal,
             dual_residual=dual,
             duality_gap=gap,
+        )
+
+    def _refusal(self, qp: QuadraticProgram, t0: float) -> SolverResult | None:
+        """The failed result of data no backend can be given (see :meth:`solve`), or
+        ``None`` when the data may go to the backend (infeasible bounds may: the
+        backend reports them)."""
+        fault = data_fault(qp.H, qp.g, qp.A, qp.b, qp.C, qp.l, qp.u)
+        if fault == 0 or fault == 7:
+            return None
+        self.setup_time = 0.0
+        return self._result(
+            qp,
+            np.full(qp.n, np.nan),
+            np.zeros(qp.n_eq),
+            np.zeros(qp.n_in),
+            f"refused: {DATA_FAULTS[fault]}",
+            0,
+            time.perf_counter() - t0,
         )
 
     def _failure(self, qp: QuadraticProgram, exc: Exception, t0: float) -> SolverResult:

@@ -100,6 +100,9 @@ class DaqpSolver(Solver):
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
+        refused = self._refusal(qp, t0)
+        if refused is not None:
+            return refused
         n, n_eq, n_in = qp.n, qp.n_eq, qp.n_in
         try:
             if self._model is None or (n, n_eq, n_in) != self._dims:

@@ -244,6 +244,9 @@ class OSQPSolver(Solver):
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
+        refused = self._refusal(qp, t0)
+        if refused is not None:
+            return refused
         c0 = cpu_clock()
         n_eq = qp.n_eq
         setups = self.setups

@@ -227,6 +227,9 @@ class ProxSuiteSolver(Solver):
         """Solve ``qp`` (see :meth:`Solver.solve`)."""
         _check_shapes(qp)
         t0 = time.perf_counter()
+        refused = self._refusal(qp, t0)
+        if refused is not None:
+            return refused
         deadline = None if self.budget is None else cpu_clock() + self.budget
         self.setup_time = 0.0
         try:

@@ -83,6 +83,9 @@ class QpsolversSolver(Solver):
 
         _check_shapes(qp)
         t0 = time.perf_counter()
+        refused = self._refusal(qp, t0)
+        if refused is not None:
+            return refused
         n, n_eq, n_in = qp.n, qp.n_eq, qp.n_in
         initvals = self._x_prev if self.warm_start else None
         if initvals is not None and initvals.shape != (n,):
