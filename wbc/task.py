@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError
 from .layout import Context
-from .linalg import add_least_squares, all_finite, finite
+from .linalg import add_least_squares, finite
 from .se3 import pose_error as pose_error_kernel
 
 
@@ -76,10 +76,6 @@ def check_pose_reference(
     """Validated copies of a pose reference: the pose as a homogeneous matrix
     ``(4, 4)``, the twist ``(6,)`` and its derivative ``(6,)``.
 
-    Called every tick by a scenario that moves its target, so it checks
-    everything in two compiled calls and looks for the culprit only when
-    one fails.
-
     Raises:
         ConfigurationError: If the pose is not a finite ``pinocchio.SE3`` or a
             twist is not finite with shape ``(6,)``; the message names it.
@@ -88,17 +84,16 @@ def check_pose_reference(
         raise ConfigurationError(
             f"target must be a pinocchio.SE3, got {type(T_world_target).__name__}"
         )
-    pose = np.array(T_world_target.homogeneous)  # a C-ordered copy
-    twist = np.zeros(6) if velocity is None else np.array(velocity, dtype=float)
-    rate = np.zeros(6) if acceleration is None else np.array(acceleration, dtype=float)
-    if twist.shape == rate.shape == (6,) and finite(pose.reshape(-1)) and all_finite(twist, rate):
-        return pose, twist, rate
+    pose = np.array(T_world_target.homogeneous)  # the copy the caller keeps
     if not finite(pose.reshape(-1)):
         raise ConfigurationError(f"target pose must be finite, got {T_world_target}")
-    for name, value, arr in (("velocity", velocity, twist), ("acceleration", acceleration, rate)):
+    twists = []
+    for name, value in (("velocity", velocity), ("acceleration", acceleration)):
+        arr = np.zeros(6) if value is None else np.array(value, dtype=float)
         if arr.shape != (6,) or not finite(arr):
             raise ConfigurationError(f"target {name} must be finite with shape (6,), got {value!r}")
-    raise AssertionError("unreachable: a check failed above")
+        twists.append(arr)
+    return pose, twists[0], twists[1]
 
 
 def add_objective(
