@@ -237,8 +237,7 @@ class State:
         """
         q, _ = self._take(q, v, t)
         pin.framesForwardKinematics(self.model, self.data, q)
-        views = self._data_views
-        frame_poses(views[4], views[5], views[9], views[10], self._T_object, self._pads[0])
+        self._frame_poses(self._T_object, self._pads[0])
         self.poses_only = True
         self._cache = {}
         self.tick += 1
@@ -338,8 +337,15 @@ class State:
         v.setflags(write=False)  # as update() passes it
         arguments = (*self._data_views, *self._contact_constants(), *self._new_outputs())
         state_terms(v, *arguments)
-        views, outputs = self._data_views, self._new_outputs()
-        frame_poses(views[4], views[5], views[9], views[10], outputs[3], outputs[4])
+        outputs = self._new_outputs()
+        self._frame_poses(outputs[3], outputs[4])
+
+    def _frame_poses(self, T_object: np.ndarray, T_pads: np.ndarray) -> None:
+        """:func:`~wbc.terms.frame_poses` on the object's and the pads' ``data.oMf``
+        views (items 4, 5, 9 and 10 of :meth:`_views_of_data`) into ``T_object``
+        ``(4, 4)`` and ``T_pads`` ``(P, 4, 4)``."""
+        views = self._data_views
+        frame_poses(views[4], views[5], views[9], views[10], T_object, T_pads)
 
     def _new_outputs(self) -> tuple[np.ndarray, ...]:
         """Fresh outputs of :func:`~wbc.terms.state_terms`: ``M``, ``h``, ``g``,
