@@ -200,6 +200,7 @@ def test_log_columns_keep_their_dtypes_and_copy_arrays() -> None:
             position=position,
             pair=[k, 2 * k],
             mixed=k if k else 0.5,
+            reason="" if k != 1 else "solver: max iterations",
         )
     assert log.n == 3 and log.keys()[0] == "t"
     assert log["t"].dtype == np.float64 and log["t"].shape == (3,)
@@ -211,7 +212,12 @@ def test_log_columns_keep_their_dtypes_and_copy_arrays() -> None:
     assert log["mixed"].dtype == np.float64
     np.testing.assert_array_equal(log["position"][:, 0], [0.0, 1.0, 2.0])  # copies, not views
     assert log["pair"].shape == (3, 2)
-    with pytest.raises(ConfigurationError, match=r"differ from the first row's: \['success'\]"):
+    # a string column is as wide as its longest value, whichever row has it
+    np.testing.assert_array_equal(log["reason"], ["", "solver: max iterations", ""])
+    assert log["reason"].dtype == np.dtype("<U22")
+    with pytest.raises(
+        ConfigurationError, match=r"differ from the first row's: \['reason', 'success'\]"
+    ):
         log.append(t=1.0, iterations=3, energy=1.0, small=1.0, position=position, pair=[], mixed=1)
     assert log.n == 3
     with pytest.raises(KeyError, match="no column 'q'"):

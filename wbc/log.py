@@ -44,8 +44,9 @@ LOOP_UNITS = {
 }
 
 #: Types kept as they are in a list column: immutable scalars that
-#: ``numpy.array`` turns into the same column (``float64``, ``int64``, ``bool``).
-_SCALARS = frozenset({float, int, bool, np.float64, np.int64, np.bool_})
+#: ``numpy.array`` turns into the same column (``float64``, ``int64``, ``bool``,
+#: ``str`` as a fixed-width unicode column as wide as its longest value).
+_SCALARS = frozenset({float, int, bool, str, np.float64, np.int64, np.bool_})
 
 
 class _Block:
@@ -66,8 +67,9 @@ class Log:
     of shape ``(n_rows, ...)``. Every row must give the same keys, and a
     column's values the same shape.
 
-    A column whose first value is a Python or NumPy scalar is a list of the
-    values (immutable, nothing to copy). Any other column is one
+    A column whose first value is a Python or NumPy scalar or a string is a
+    list of the values (immutable, nothing to copy; strings read back as one
+    unicode array as wide as the longest). Any other column is one
     preallocated array, written in place and doubled when full, so a row
     allocates no array: logging in a control loop leaves the heap (and the
     cache) much as it found it. A column takes the dtype of its values
