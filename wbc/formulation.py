@@ -331,11 +331,11 @@ class Formulation:
         if buffers.rows_key != key:
             buffers.set_rows(key, self._row_names(ctx), items)  # zeroed, with views
         for constraint, rows, views in zip(constraints, computed, buffers.views, strict=True):
-            if rows is not None:
+            if rows is None:  # an InequalityConstraint: it writes its own block
+                constraint.compute_into(ctx, *views)
+            else:
                 for view, value in zip(views, rows, strict=True):
                     view[...] = value
-            elif isinstance(constraint, InequalityConstraint):
-                constraint.compute_into(ctx, *views)
 
 
 def _checked_rows(n: int, constraint: Constraint, rows: object) -> tuple[str, str, int]:
