@@ -33,8 +33,8 @@ def metric(result: RunResult, name: str):
 #: (clarabel, the slowest, takes about 30 s for both). Each runs alone
 #: (``shortcut=False``), so it solves every cycle; ``"default"`` is the
 #: controller's default, ProxSuite behind the active-set shortcut. HiGHS is
-#: left out: it takes 20 s for lift alone and fails there as in the replay
-#: tests (tests/test_solver_comparison.py, KNOWN_FAILURES).
+#: left out for time only: lift alone takes it 20 to 30 s (it meets every
+#: metric there; the replay tests check its answers).
 CLOSED_LOOP_SOLVERS = [
     "default", "proxsuite", "osqp", "daqp", "quadprog", "piqp", "proxqp", "clarabel"
 ]  # fmt: skip

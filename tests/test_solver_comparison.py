@@ -72,18 +72,11 @@ OPTIONS: dict[str, dict] = {
     "highs": {"qp_regularization_value": 1e-12},
 }
 
-#: Backends that fail a bound with every option tried, and why.
-KNOWN_FAILURES: dict[str, str] = {
-    # Tried without effect: presolve="off", solver="qpasm", primal/dual feasibility
-    # tolerances 1e-10, small_matrix_value=1e-12, user_objective_scale, simplex
-    # scaling strategies, qp_regularization_value from 0 to 1e-5.
-    "highs": (
-        "HiGHS 1.16 ends some QPs with 'Solve error' (its own KKT check: 'QP solver claims "
-        "optimality, but with primal infeasibilities', equality residuals up to ~6e-5), "
-        "whatever the options (cf. ERGO-Code/HiGHS#2973); the torques of the QPs it "
-        "solves agree"
-    ),
-}
+#: Backends that fail a bound with every option tried, and why: each is an
+#: expected failure (``xfail``) of the replay test. None with the tested
+#: versions: HiGHS was one on earlier recordings (its own KKT check rejected
+#: some of its solutions); highspy 1.16.1 solves all of today's within the bounds.
+KNOWN_FAILURES: dict[str, str] = {}
 
 
 @dataclass(frozen=True)
