@@ -90,6 +90,13 @@ class Request:
         binding_time: Plan time [s] where ``needed`` binds.
         torque_ratio: Largest static ``|τ| / τ_max`` along the plan (NaN: not
             checked, ``preflight=false``).
+        q0: The initial configuration ``(nq,)`` the plan starts from
+            (:meth:`~_grasp.GraspScenario.initial_configuration`).
+        plan: The plan judged (:meth:`~_grasp.GraspScenario.planned_motion` from ``q0``).
+        postures: The reach check's IK along ``plan`` (:func:`follow_plan`):
+            ``(sample index, q (nq,))`` pairs; empty when the check did not run
+            (``preflight=false``). A scenario whose posture follows the plan
+            reads them here rather than solving the same IK again.
     """
 
     needed: float
@@ -97,6 +104,9 @@ class Request:
     auto: bool
     binding_time: float
     torque_ratio: float
+    q0: np.ndarray
+    plan: Plan
+    postures: tuple[tuple[int, np.ndarray], ...] = ()
 
     def line(self) -> str:
         """One line for the run header."""
@@ -166,15 +176,17 @@ def check_request(scenario: GraspScenario) -> Request:
         p["squeeze"] = squeeze
     squeeze = float(p["squeeze"])
     if not p["preflight"]:  # run it anyway (a fault injected on purpose)
-        return Request(needed, squeeze, auto, when, float("nan"))
+        return Request(needed, squeeze, auto, when, float("nan"), q0, plan)
     if squeeze < limit:
         raise ConfigurationError(
             f"squeeze = {squeeze:.3g} N cannot hold the box: with mass {p['object_mass']:.3g} kg "
             f"and friction {p['object_friction']:.3g} the plan needs at least {limit:.3g} N "
             f"per pad at t = {limit_when:.3g} s, even with the full friction cone"
         )
-    ratio = _check_torques_and_reach(scenario, robot, q0, T_object_pad, plan, G, wrenches, squeeze)
-    return Request(needed, squeeze, auto, when, ratio)
+    ratio, postures = _check_torques_and_reach(
+        scenario, robot, q0, T_object_pad, plan, G, wrenches, squeeze
+    )
+    return Request(needed, squeeze, auto, when, ratio, q0, plan, postures)
 
 
 def follow_plan(
@@ -223,9 +235,9 @@ def _check_torques_and_reach(
     G: np.ndarray,
     wrenches: np.ndarray,
     squeeze: float,
-) -> float:
-    """IK and static torques on samples of ``plan`` every :data:`REACH_STEP`; the
-    largest ``|τ| / τ_max``.
+) -> tuple[float, tuple[tuple[int, np.ndarray], ...]]:
+    """IK and static torques on samples of ``plan`` every :data:`REACH_STEP`: the
+    largest ``|τ| / τ_max``, and the IK's ``(sample index, q)`` pairs.
 
     The IK follows the plan, each sample warm-started from the last, as the
     arms move: a solution on another branch of the IK does not count (the
@@ -249,7 +261,9 @@ def _check_torques_and_reach(
     lam0[:, :, 2] += squeeze
     frames = [pad.frame_id for pad in pads]
     worst = 0.0
+    postures = []
     for k, q in follow_plan(scenario, robot, q0, T_object_pad, plan):
+        postures.append((k, q))
         t = plan.t[k]
         tau = static_torques(robot, q, frames, lam0[k])
         ratio = np.abs(tau) / limit
@@ -263,4 +277,4 @@ def _check_torques_and_reach(
                 f"({scenario.request_text()}), over {TORQUE_MARGIN:g} x its "
                 f"{limit[j]:.3g} N·m limit"
             )
-    return worst
+    return worst, tuple(postures)

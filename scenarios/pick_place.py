@@ -21,8 +21,8 @@ follows the plan while the box is held (measured: with the posture held as
 before, the tank empties, 5 cycles fall back and the place misses by 111 mm
 and 48°; with the approach alone, slip 0.90 mm; with both 0.78 mm, every
 joint 0.18 rad or more inside its limits). The
-pre-run reach check follows the same IK along the same plan and refuses what
-it cannot reach (−95° from +45°; −90° from the natural grasp,
+pre-run reach check solves that IK along the plan (once: the postures are
+its solutions) and refuses what it cannot reach (−95° from +45°; −90° from the natural grasp,
 ``start_yaw = 0``). The carry takes 8 s: in 4 s the arms' kinetic energy
 reaches 0.88 J at the middle of the turn and empties the 1 J tank to its
 floor, and the pads creep on the box with the square of the speed
@@ -308,25 +308,32 @@ class PickPlace(GraspScenario):
         self._grasp_rotations = np.tile(np.eye(3), (len(robot.pads), 1, 1))
         self._fromto = np.zeros(6)
         self._world = world
-        self._plan_postures(robot, q_grasp)
+        self._plan_postures(robot)
         self._posture_start = state.q_actuated.copy()
         return world, state, controller
 
-    def _plan_postures(self, robot: RobotModel, q_grasp: np.ndarray) -> None:
+    def _plan_postures(self, robot: RobotModel) -> None:
         """The arms' postures along the nominal plan (:func:`_requests.follow_plan`,
         elbows pushed off the joint limits): the approach brings the elbows to
         the plan's grasp posture and, while the box is held, the posture task
         follows the plan's change since the grasp, so the self-motion that keeps
-        the wrists within their limits is planned, not left to the null space."""
-        model, data = robot.model, robot.model.createData()
-        pin.framesForwardKinematics(model, data, q_grasp)
-        T_object = data.oMf[robot.object_frame_id].copy()
-        T_object_pad = [T_object.actInv(data.oMf[pad.frame_id]) for pad in robot.pads]
-        plan = self.planned_motion(T_object)
-        samples: list[tuple[int, np.ndarray]] = []
-        # preflight=false runs an unreachable plan anyway: its postures stop where the IK did
-        with contextlib.suppress(ConfigurationError):
-            samples.extend(follow_plan(self, robot, q_grasp, T_object_pad, plan))
+        the wrists within their limits is planned, not left to the null space.
+
+        They are the reach check's IK along the plan it judged
+        (:attr:`_requests.Request.postures`), solved once; with
+        ``preflight=false`` (no check) the same IK runs here."""
+        request = self.request
+        q_grasp, plan = request.q0, request.plan
+        samples = list(request.postures)
+        if not samples:
+            model, data = robot.model, robot.model.createData()
+            pin.framesForwardKinematics(model, data, q_grasp)
+            T_object = data.oMf[robot.object_frame_id]
+            T_object_pad = [T_object.actInv(data.oMf[pad.frame_id]) for pad in robot.pads]
+            # preflight=false runs an unreachable plan anyway: its postures stop where
+            # the IK did
+            with contextlib.suppress(ConfigurationError):
+                samples.extend(follow_plan(self, robot, q_grasp, T_object_pad, plan))
         samples = samples or [(0, q_grasp)]
         self._posture_times = plan.t[[k for k, _ in samples]]
         self._postures = np.array([q[robot.actuated_q] for _, q in samples])

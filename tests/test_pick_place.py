@@ -14,6 +14,7 @@ does not jump at the contact switches, the box is released and the pads end
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -110,3 +111,30 @@ def test_the_qp_grows_and_shrinks_with_the_contacts(proxsuite_run: RunResult) ->
 
 def test_pick_place_with_osqp() -> None:
     _check(_run("osqp"))
+
+
+def test_the_posture_plan_is_the_reach_checks_ik_solved_once(monkeypatch) -> None:
+    """setup takes the arms' postures along the plan from the reach check's IK
+    (one IK along the plan per run, not two); with ``preflight=false`` (no
+    check) setup solves the same IK itself, to the same postures."""
+    cls = load_scenario("pick_place")
+    requests = sys.modules["_requests"]
+    original = requests.follow_plan
+    calls = []
+
+    def counted(*args):
+        calls.append(args[-1])
+        yield from original(*args)
+
+    monkeypatch.setattr(requests, "follow_plan", counted)
+    monkeypatch.setattr(sys.modules[cls.__module__], "follow_plan", counted)
+    checked = cls(deadline=1.0)
+    checked.setup(solver="proxsuite", seed=0)
+    assert len(calls) == 1
+    assert calls[0] is checked.request.plan
+    unchecked = cls(deadline=1.0, preflight=False)
+    assert unchecked.request.postures == ()
+    unchecked.setup(solver="proxsuite", seed=0)
+    assert len(calls) == 2
+    np.testing.assert_array_equal(checked._posture_times, unchecked._posture_times)
+    np.testing.assert_array_equal(checked._postures, unchecked._postures)
