@@ -3,9 +3,8 @@
 ``example-robot-data`` (PyPI, ≈ 130 MB, ``pip install 'wbc[robots]'``)
 ships URDFs with meshes under its share folder. Each :class:`Robot` here
 names one: the file, the flange link the pads are welded to and how far in
-front of the flange the pad surface sits. :func:`resolve` turns an
-:class:`~wbc.setup.Arm` (a name or a file path) into the file, the flange
-and the pads.
+front of the flange the pad surface sits; :mod:`wbc.setup` reads it when an
+:class:`~wbc.setup.Arm` names a robot instead of a file.
 """
 
 from __future__ import annotations
@@ -13,14 +12,10 @@ from __future__ import annotations
 import importlib.metadata
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .exceptions import ConfigurationError
-
-if TYPE_CHECKING:
-    from .setup import Arm, PadMount
 
 
 @dataclass(frozen=True)
@@ -118,33 +113,3 @@ def robot_path(name: str) -> Path:
     if name not in ROBOTS:
         raise ConfigurationError(f"unknown robot {name!r}; robots are {sorted(ROBOTS)}")
     return example_robot_data() / ROBOTS[name].file
-
-
-def resolve(arm: Arm) -> tuple[Path, str, tuple[PadMount, ...]]:
-    """File, flange and pads of ``arm``: the registry's for a name, the arm's own else.
-
-    Raises:
-        ConfigurationError: If the description is neither a registered name
-            nor a file, or a file comes without its flange.
-    """
-    from .setup import PadMount
-
-    text = str(arm.description)
-    registered = ROBOTS.get(text)
-    if registered is not None:
-        path, offset = robot_path(text), registered.pad_offset
-        flange = arm.flange or registered.flange
-    else:
-        path, offset = Path(text), 0.05
-        if not path.is_file():
-            raise ConfigurationError(
-                f"robot {text!r} is neither a file nor a registered robot {sorted(ROBOTS)}"
-            )
-        if arm.flange is None:
-            raise ConfigurationError(f"arm {text!r}: give the flange body (Arm(flange=...))")
-        flange = arm.flange
-    if arm.pads is not None:
-        pads = tuple(arm.pads)
-    else:
-        pads = (PadMount(arm.prefix.rstrip("_") or "pad", position=(0.0, 0.0, offset)),)
-    return path, flange, pads

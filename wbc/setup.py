@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigurationError
 from .model import RobotModel
+from .robots import ROBOTS, robot_path
 
 #: Mesh formats MuJoCo reads (others, e.g. COLLADA ``.dae``, are dropped).
 _MESH_FORMATS = (".stl", ".obj", ".msh")
@@ -423,11 +424,37 @@ def _add_pad(spec: mujoco.MjSpec, flange: mujoco.MjsBody, pad: PadMount) -> None
         )
 
 
+def _resolve_arm(arm: Arm) -> tuple[Path, str, tuple[PadMount, ...]]:
+    """File, flange and pads of ``arm``: the registry's for a name, the arm's own else.
+
+    Raises:
+        ConfigurationError: If the description is neither a registered name
+            nor a file, or a file comes without its flange.
+    """
+    text = str(arm.description)
+    registered = ROBOTS.get(text)
+    if registered is not None:
+        path, offset = robot_path(text), registered.pad_offset
+        flange = arm.flange or registered.flange
+    else:
+        path, offset = Path(text), 0.05
+        if not path.is_file():
+            raise ConfigurationError(
+                f"robot {text!r} is neither a file nor a registered robot {sorted(ROBOTS)}"
+            )
+        if arm.flange is None:
+            raise ConfigurationError(f"arm {text!r}: give the flange body (Arm(flange=...))")
+        flange = arm.flange
+    if arm.pads is not None:
+        pads = tuple(arm.pads)
+    else:
+        pads = (PadMount(arm.prefix.rstrip("_") or "pad", position=(0.0, 0.0, offset)),)
+    return path, flange, pads
+
+
 def _add_arm(spec: mujoco.MjSpec, arm: Arm) -> tuple[list[str], dict[str, float]]:
     """Attach ``arm`` to the scene; its pad names and joints' velocity limits."""
-    from .robots import resolve  # the registry names robots by their descriptions
-
-    path, flange_name, pads = resolve(arm)
+    path, flange_name, pads = _resolve_arm(arm)
     child, velocity = _load_description(path, [Path(d) for d in arm.package_dirs])
     flange = child.body(flange_name)
     if flange is None:
