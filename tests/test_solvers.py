@@ -413,6 +413,18 @@ def test_unknown_solver_name_lists_available_ones() -> None:
         assert name in str(info.value)
 
 
+def test_a_qpsolvers_backend_made_directly_refuses_a_name_qpsolvers_lacks() -> None:
+    """``QpsolversSolver`` names qpsolvers' own installed backends (``make_solver``
+    lists every name it accepts, the direct backends first)."""
+    qpsolvers = pytest.importorskip("qpsolvers")
+    from wbc.solvers.qpsolvers_ import QpsolversSolver
+
+    with pytest.raises(ConfigurationError, match="'no_such_solver' is not an installed") as info:
+        QpsolversSolver("no_such_solver")
+    for name in qpsolvers.available_solvers:
+        assert name in str(info.value)
+
+
 def test_available_solvers_lists_persistent_backends_first() -> None:
     names = available_solvers()
     assert names[:2] == ["proxsuite", "osqp"] or names[:1] == ["proxsuite"]

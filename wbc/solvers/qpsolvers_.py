@@ -46,10 +46,9 @@ class QpsolversSolver(Solver):
         import qpsolvers
 
         if name not in qpsolvers.available_solvers:
-            from .factory import available_solvers  # (the factory imports this module)
-
             raise ConfigurationError(
-                f"Unknown QP solver {name!r}; available: {', '.join(available_solvers())}"
+                f"{name!r} is not an installed qpsolvers backend; installed: "
+                f"{', '.join(sorted(qpsolvers.available_solvers)) or 'none'}"
             )
         self._qpsolvers = qpsolvers
         self.name = name
