@@ -3,6 +3,12 @@
 ``scenarios/`` is not a package; its folder goes on ``sys.path`` so that the
 tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 ``GraspScenario.setup``).
+
+Closed-loop tests that judge the physics build their box scenarios with
+``deadline=1.0`` [s]: the solve's 1 ms CPU budget is the one input of a closed
+loop that depends on the machine (a stall of the host counts as the thread's
+CPU time), and timing belongs to the benchmarks. The deadline itself is tested
+with budgets of its own (``test_fallback``, ``test_controller``).
 """
 
 from __future__ import annotations
@@ -81,7 +87,7 @@ class GraspScene:
 
 
 def make_grasp_scene() -> GraspScene:
-    scenario = load_scenario("lift")()
+    scenario = load_scenario("lift")(deadline=1.0)  # physics, not timing (above)
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)
     scenario.internal.set_squeeze(scenario.params["squeeze"])
     controller.reset(state)

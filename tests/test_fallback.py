@@ -20,7 +20,10 @@ from wbc.scenario import load_scenario, simulate
 from wbc.solvers import make_solver
 
 START = 2.0  # [s] the fault, 0.2 s into the hold
-SHORT = dict(lift_time=0.5, circle_radius=0.0, circle_time=0.5)
+#: the shortened lift, without the solve deadline: these tests count the fallback
+#: cycles the faults cause, and a slow machine must not add its own (the deadline
+#: has tests of its own below)
+SHORT = dict(lift_time=0.5, circle_radius=0.0, circle_time=0.5, deadline=1.0)
 
 
 def run_lift(fault: str, length: float, duration: float, **params):

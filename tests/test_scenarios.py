@@ -42,7 +42,7 @@ CLOSED_LOOP_SOLVERS = [
 
 def closed_loop(scenario: str, solver: str) -> RunResult:
     if solver == "default":
-        return load_scenario(scenario)().run()
+        return load_scenario(scenario)(deadline=1.0).run()
     if solver not in available_solvers():
         pytest.skip(f"QP backend {solver!r} is not installed")
     backend = make_solver(solver, shortcut=False)

@@ -31,7 +31,9 @@ def run_noisy(
     """Run scenario ``name`` closed loop with the world's sensor model adding
     ``sigma_q`` [rad] and ``sigma_v`` [rad/s] to every joint reading from t = 0
     (seed 0); its log and metrics."""
-    scenario = load_scenario(name)(joint_noise_q=sigma_q, joint_noise_v=sigma_v, **params)
+    scenario = load_scenario(name)(
+        joint_noise_q=sigma_q, joint_noise_v=sigma_v, **{"deadline": 1.0, **params}
+    )
     result = scenario.run(solver="proxsuite", duration=duration, seed=0)
     return scenario, result.log, result.metrics
 
