@@ -23,7 +23,7 @@ the mass, the friction and the planned accelerations, linear and angular.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -92,6 +92,8 @@ class Request:
             checked, ``preflight=false``).
         q0: The initial configuration ``(nq,)`` the plan starts from
             (:meth:`~_grasp.GraspScenario.initial_configuration`).
+        T_object_pad: Each pad's contact frame in the box frame at ``q0``
+            (the IK's targets along ``plan``, :func:`follow_plan`).
         plan: The plan judged (:meth:`~_grasp.GraspScenario.planned_motion` from ``q0``).
         postures: The reach check's IK along ``plan`` (:func:`follow_plan`):
             ``(sample index, q (nq,))`` pairs; empty when the check did not run
@@ -105,6 +107,7 @@ class Request:
     binding_time: float
     torque_ratio: float
     q0: np.ndarray
+    T_object_pad: tuple[pin.SE3, ...]
     plan: Plan
     postures: tuple[tuple[int, np.ndarray], ...] = ()
 
@@ -139,7 +142,7 @@ def check_request(scenario: GraspScenario) -> Request:
     scenario.initial_object = T_object
     scenario._initial_rotation = T_object.rotation.copy()
     pads = robot.pads
-    T_object_pad = [T_object.actInv(data.oMf[pad.frame_id]) for pad in pads]
+    T_object_pad = tuple(T_object.actInv(data.oMf[pad.frame_id]) for pad in pads)
     plan = scenario.planned_motion(T_object)
     inertia = model.inertias[model.frames[robot.object_frame_id].parentJoint]
     samples = zip(plan.rotation, plan.twist, plan.acceleration, plan.external, strict=True)
@@ -176,7 +179,7 @@ def check_request(scenario: GraspScenario) -> Request:
         p["squeeze"] = squeeze
     squeeze = float(p["squeeze"])
     if not p["preflight"]:  # run it anyway (a fault injected on purpose)
-        return Request(needed, squeeze, auto, when, float("nan"), q0, plan)
+        return Request(needed, squeeze, auto, when, float("nan"), q0, T_object_pad, plan)
     if squeeze < limit:
         raise ConfigurationError(
             f"squeeze = {squeeze:.3g} N cannot hold the box: with mass {p['object_mass']:.3g} kg "
@@ -186,14 +189,14 @@ def check_request(scenario: GraspScenario) -> Request:
     ratio, postures = _check_torques_and_reach(
         scenario, robot, q0, T_object_pad, plan, G, wrenches, squeeze
     )
-    return Request(needed, squeeze, auto, when, ratio, q0, plan, postures)
+    return Request(needed, squeeze, auto, when, ratio, q0, T_object_pad, plan, postures)
 
 
 def follow_plan(
     scenario: GraspScenario,
     robot: RobotModel,
     q0: np.ndarray,
-    T_object_pad: list[pin.SE3],
+    T_object_pad: Sequence[pin.SE3],
     plan: Plan,
 ) -> Iterator[tuple[int, np.ndarray]]:
     """The IK along ``plan`` every :data:`REACH_STEP` (and at its last sample),
@@ -230,7 +233,7 @@ def _check_torques_and_reach(
     scenario: GraspScenario,
     robot: RobotModel,
     q0: np.ndarray,
-    T_object_pad: list[pin.SE3],
+    T_object_pad: Sequence[pin.SE3],
     plan: Plan,
     G: np.ndarray,
     wrenches: np.ndarray,

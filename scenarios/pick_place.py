@@ -22,8 +22,8 @@ before, the tank empties, 5 cycles fall back and the place misses by 111 mm
 and 48°; with the approach alone, slip 0.90 mm; with both 0.78 mm, every
 joint 0.18 rad or more inside its limits). The
 pre-run reach check solves that IK along the plan (once: the postures are
-its solutions) and refuses what it cannot reach (−95° from +45°; −90° from the natural grasp,
-``start_yaw = 0``). The carry takes 8 s: in 4 s the arms' kinetic energy
+its solutions) and refuses what it cannot reach (−95° from +45°; −90° from
+the natural grasp, ``start_yaw = 0``). The carry takes 8 s: in 4 s the arms' kinetic energy
 reaches 0.88 J at the middle of the turn and empties the 1 J tank to its
 floor, and the pads creep on the box with the square of the speed
 (:mod:`wbc.sim_contacts`; measured slip 0.35 mm in 4 s, 0.25 mm in 6 s,
@@ -326,14 +326,10 @@ class PickPlace(GraspScenario):
         q_grasp, plan = request.q0, request.plan
         samples = list(request.postures)
         if not samples:
-            model, data = robot.model, robot.model.createData()
-            pin.framesForwardKinematics(model, data, q_grasp)
-            T_object = data.oMf[robot.object_frame_id]
-            T_object_pad = [T_object.actInv(data.oMf[pad.frame_id]) for pad in robot.pads]
             # preflight=false runs an unreachable plan anyway: its postures stop where
             # the IK did
             with contextlib.suppress(ConfigurationError):
-                samples.extend(follow_plan(self, robot, q_grasp, T_object_pad, plan))
+                samples.extend(follow_plan(self, robot, q_grasp, request.T_object_pad, plan))
         samples = samples or [(0, q_grasp)]
         self._posture_times = plan.t[[k for k, _ in samples]]
         self._postures = np.array([q[robot.actuated_q] for _, q in samples])
