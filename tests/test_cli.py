@@ -26,6 +26,31 @@ def test_list_shows_scenarios_parameters_and_units(capsys: pytest.CaptureFixture
     assert "proxsuite" in out and "osqp" in out
 
 
+def _listed_solvers(out: str) -> list[str]:
+    line = next(line for line in out.splitlines() if line.startswith("solvers: "))
+    return line.removeprefix("solvers: ").split(" (")[0].split(", ")
+
+
+def test_list_names_the_solvers_make_solver_accepts(capsys: pytest.CaptureFixture[str]) -> None:
+    """qpsolvers' backends come from a second process (wbc.tools.cli): the same names,
+    in the same order, as ``available_solvers`` finds in this one."""
+    from wbc.solvers import available_solvers
+
+    assert main(["list"]) == 0
+    assert _listed_solvers(capsys.readouterr().out) == available_solvers()
+
+
+def test_list_lists_the_solvers_itself_when_its_second_process_fails(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from wbc.solvers import available_solvers
+
+    for executable in (sys.executable + "-no-such-python", "false"):  # not started; fails
+        monkeypatch.setattr(sys, "executable", executable)
+        assert main(["list"]) == 0
+        assert _listed_solvers(capsys.readouterr().out) == available_solvers()
+
+
 def _wbc(*argv: str) -> subprocess.CompletedProcess[str]:
     """``python -m wbc ARGV`` in a fresh interpreter."""
     return subprocess.run(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+from collections.abc import Sequence
 from typing import Any
 
 from ..exceptions import ConfigurationError
@@ -21,18 +22,24 @@ def _installed(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
 
-def available_solvers() -> list[str]:
+def available_solvers(qpsolvers_backends: Sequence[str] | None = None) -> list[str]:
     """Installed backend names: ``"proxsuite"``, ``"osqp"`` and ``"daqp"`` (direct) first,
     then qpsolvers' others.
+
+    Args:
+        qpsolvers_backends: ``qpsolvers.available_solvers`` as read elsewhere
+            (``wbc list`` reads it in a second process); ``None``: import
+            qpsolvers here, if it is installed.
 
     Returns:
         Names accepted by :func:`make_solver`.
     """
     names = [name for name in DIRECT if _installed(name)]
-    if _installed("qpsolvers"):
+    if qpsolvers_backends is None and _installed("qpsolvers"):
         import qpsolvers
 
-        names += [s for s in sorted(qpsolvers.available_solvers) if s not in names]
+        qpsolvers_backends = qpsolvers.available_solvers
+    names += [s for s in sorted(qpsolvers_backends or ()) if s not in names]
     return names
 
 

@@ -31,8 +31,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import signal
+import subprocess
 import sys
 import threading
 import traceback
@@ -67,8 +69,8 @@ if TYPE_CHECKING:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
+    solvers = _available_solvers_later()  # overlaps the scenarios' imports
     from ..scenario import available_scenarios, load_scenario
-    from ..solvers import available_solvers
 
     names = available_scenarios()
     if not names:
@@ -83,12 +85,55 @@ def _cmd_list(args: argparse.Namespace) -> int:
         print()
     print(
         "solvers:",
-        ", ".join(available_solvers()),
+        ", ".join(solvers()),
         "(wbc run puts each behind the active-set shortcut unless --no-shortcut)",
     )
     print()
     _list_robots()
     return 0
+
+
+def _available_solvers_later() -> Callable[[], list[str]]:
+    """:func:`wbc.solvers.available_solvers`, with qpsolvers' backends read by a
+    second Python process started now; returns the function that waits for it.
+
+    qpsolvers imports every backend it finds (about 0.3 s): ``wbc list`` imports
+    its scenarios meanwhile. The second process searches this one's
+    ``sys.path``; if it fails, the listing imports qpsolvers here instead (and
+    so raises any error here).
+    """
+    import importlib.util
+
+    child = None
+    if importlib.util.find_spec("qpsolvers") is not None:
+        code = (
+            "import json, sys; sys.path[:] = json.loads(sys.argv[1]); import qpsolvers; "
+            "print(json.dumps(sorted(qpsolvers.available_solvers)))"
+        )
+        with contextlib.suppress(OSError):  # no interpreter to start: list them here
+            child = subprocess.Popen(
+                [sys.executable, "-c", code, json.dumps(sys.path)],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
+
+    def wait() -> list[str]:
+        from ..solvers import available_solvers
+
+        if child is None:
+            return available_solvers()
+        try:
+            out, _ = child.communicate(timeout=60)
+            names = json.loads(out) if child.returncode == 0 else None
+        except (subprocess.TimeoutExpired, ValueError):
+            child.kill()
+            names = None
+        if not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
+            return available_solvers()
+        return available_solvers(names)
+
+    return wait
 
 
 def _list_robots() -> None:
