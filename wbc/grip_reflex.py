@@ -82,7 +82,7 @@ import math
 import numpy as np
 
 from .exceptions import check_interval
-from .jit import kernel, warms
+from .jit import kernel, read_only, warms
 from .pad_load import PadLoadCompensation
 from .state import State
 
@@ -229,7 +229,7 @@ class GripReflex:
             ).reshape(-1, 2)
         # a tick without F/T readings (a loop that passes none): no new s*, as out of contact
         w = self.compensation.update(state) if state.pad_wrenches.shape[0] else _NO_READING
-        self.measured = w
+        w = self.measured = read_only(w)  # the one kind the warm-up compiles
         dt = state.t - self._t
         if not math.isnan(self._t) and not dt > 0.0:
             return  # the same tick again
@@ -292,7 +292,5 @@ def reflex_squeeze(
 
 @warms
 def _warm_up() -> None:
-    measured = np.zeros((2, 6))
-    reflex_squeeze(measured, np.full((2, 2), 0.05), 0.72, 0.2, 2.0)
-    measured.flags.writeable = False  # as PadLoadCompensation.update hands its wrenches out
+    measured = read_only(np.zeros((2, 6)))  # as GripReflex.update hands them over
     reflex_squeeze(measured, np.full((2, 2), 0.05), 0.72, 0.2, 2.0)

@@ -54,6 +54,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from numba import njit
 from numba.core import caching
 
@@ -123,6 +124,22 @@ caching.CacheImpl._locator_classes[:0] = [_UserProvided, _InTree, _UserWide]
 
 #: The decorator of every kernel: compiled once per machine, cached beside its module.
 kernel = njit(cache=True, fastmath={"reassoc", "contract"})
+
+
+def read_only(array: np.ndarray) -> np.ndarray:
+    """``array`` itself if it is read-only, else a read-only view of it.
+
+    Whether an array may be written is part of its Numba type, so a kernel
+    called with both kinds compiles twice (over a second for the monitor's).
+    A caller that may receive either kind hands its kernel this one, and its
+    module's warm-up compiles that kind alone.
+    """
+    if not array.flags.writeable:
+        return array
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
 
 #: Warm-ups registered by the modules that define kernels, in import order.
 _warm_ups: list[Callable[[], None]] = []

@@ -66,7 +66,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from .exceptions import ConfigurationError
-from .jit import kernel, warms
+from .jit import kernel, read_only, warms
 from .tank import new_books
 from .wrench_cone import contact_wrench_cone, inner_friction_coefficient
 
@@ -315,7 +315,7 @@ class GraspMonitor:
         self._pairs = np.zeros((0, 3))  # pad a, pad b, their distance at the grasp [m]
         self._cone = np.zeros((0, 16, 7))  # per contact: cone rows, f_z column zeroed; -U[:, f_z]
         self._mu = 0.0  # friction the cone assumes (0: no cone check)
-        self._no_wrenches = np.zeros((0, 6))
+        self._no_wrenches = read_only(np.zeros((0, 6)))
         self._no_target = np.zeros((0, 4))  # no target: read-only, as requested_pose
         self._no_target.flags.writeable = False
         self._no_books = new_books(np.inf)  # no tank: never at its floor
@@ -403,8 +403,8 @@ class GraspMonitor:
                 f"measured pad wrenches have shape {wrenches.shape}, expected "
                 f"({len(self._grasp)}, 6) (one row per grasp contact)"  # type: ignore[arg-type]
             )
-        else:
-            wrenches = np.ascontiguousarray(wrenches, dtype=np.float64)
+        else:  # read-only, the one kind the warm-up compiles
+            wrenches = read_only(np.ascontiguousarray(wrenches, dtype=np.float64))
         changed = monitor_tick(
             state.contact_error,  # type: ignore[attr-defined]
             state.pad_arrays[0],  # type: ignore[attr-defined]
@@ -703,11 +703,9 @@ def monitor_tick(
 def _warm_up() -> None:
     target = np.eye(4)
     target.flags.writeable = False  # as ObjectImpedance.requested_pose
-    measured = np.zeros((2, 6))
-    measured.flags.writeable = False  # as PadLoadCompensation.update hands its wrenches out
-    for wrenches in (np.zeros((2, 6)), measured):  # the QP's, or the pads' F/T readings
-        monitor_tick(
-            np.zeros(12), np.zeros((2, 4, 4)), np.zeros((1, 3)), np.eye(4), target,
-            new_books(1.0), wrenches, np.ones((2, 16, 7)), MonitorSettings().as_array(1e-3),
-            np.zeros((_N, 6)), np.full((2, _MAX_BURST), -np.inf), 0.0, 1.0, False, False, 1.0,
-        )  # fmt: skip
+    wrenches = read_only(np.zeros((2, 6)))  # as GraspMonitor.update hands them over
+    monitor_tick(
+        np.zeros(12), np.zeros((2, 4, 4)), np.zeros((1, 3)), np.eye(4), target,
+        new_books(1.0), wrenches, np.ones((2, 16, 7)), MonitorSettings().as_array(1e-3),
+        np.zeros((_N, 6)), np.full((2, _MAX_BURST), -np.inf), 0.0, 1.0, False, False, 1.0,
+    )  # fmt: skip
