@@ -343,36 +343,50 @@ def pad_wrenches(
             if dt != 0.0:  # dt < 0: the first call, which only records the twists
                 twist[i, c] = lin
                 twist[i, 3 + c] = ang
-    R = np.empty((3, 3))
-    inertia_local = np.empty((3, 3))
+    # element by element, no array expressions: each one costs Numba a tenth of a
+    # second or so of compile time on a fresh machine
+    R, inertia_local, R_s = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    load, p_s, force = np.empty(3), np.empty(3), np.empty(3)
+    moment, lever = np.empty(3), np.empty(3)
     for k in range(out.shape[0]):
         i = slots[k]
         cst = constants[i]
         for a in range(3):
             for b in range(3):
                 R[a, b] = T_pad[i, a, b]
+        for a in range(3):
+            for b in range(3):
                 inertia_local[a, b] = cst[4 + 3 * a + b]
-        p = T_pad[i, :3, 3]
+        inertia = R @ inertia_local @ R.T  # BLAS: the round-off the metrics were taken with
         omega = twist[i, 3:]
-        dp = acceleration[i, :3]
         domega = acceleration[i, 3:]
         r = _rotate(R, cst[1:4])
-        inertia = R @ inertia_local @ R.T
-        a_com = dp + _cross(domega, r) + _cross(omega, _cross(omega, r))
-        load = cst[0] * (a_com - gravity)
-        R_s = np.empty((3, 3))
+        tangential = _cross(domega, r)
+        centripetal = _cross(omega, _cross(omega, r))
+        for c in range(3):  # m (a_com − g)
+            a_com = acceleration[i, c] + tangential[c] + centripetal[c]
+            load[c] = cst[0] * (a_com - gravity[c])
         for a in range(3):
             for b in range(3):
                 R_s[a, b] = R[a, 0] * cst[13 + b] + R[a, 1] * cst[16 + b] + R[a, 2] * cst[19 + b]
-        p_s = p + _rotate(R, cst[22:25])
-        force = _rotate(R_s, raw[i, :3]) - load
-        moment = _rotate(R_s, raw[i, 3:]) - _rotate(inertia, domega)
-        moment -= _cross(omega, _rotate(inertia, omega))
-        moment -= _cross(p + r - p_s, load)
-        arm = np.empty(3)
+        origin = _rotate(R, cst[22:25])
+        f_s = _rotate(R_s, raw[i, :3])
+        m_s = _rotate(R_s, raw[i, 3:])
+        spin = _rotate(inertia, domega)
+        gyro = _cross(omega, _rotate(inertia, omega))
         for c in range(3):
-            arm[c] = p_s[c] - T_contact[k, c, 3]
-        moment += _cross(arm, force)
+            p_s[c] = T_pad[i, c, 3] + origin[c]
+            force[c] = f_s[c] - load[c]
+            moment[c] = m_s[c] - spin[c] - gyro[c]
+        for c in range(3):
+            lever[c] = T_pad[i, c, 3] + r[c] - p_s[c]
+        torque = _cross(lever, load)
+        for c in range(3):
+            moment[c] -= torque[c]
+            lever[c] = p_s[c] - T_contact[k, c, 3]
+        torque = _cross(lever, force)
+        for c in range(3):
+            moment[c] += torque[c]
         for c in range(3):  # R_cᵀ (force, moment)
             out[k, c] = 0.0
             out[k, 3 + c] = 0.0
