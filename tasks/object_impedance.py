@@ -345,12 +345,28 @@ def impedance_terms(
                 s -= L[i, k] * Li[k, c]
             Li[i, c] = s / L[i, i]
     K_tilde = matmul(matmul(Li, K), Li.T)
-    omega2 = symmetric_eigen_from(0.5 * (K_tilde + K_tilde.T), basis)
+    # element by element, no array expressions (each costs a tenth of a second or so
+    # of compile time on a fresh machine)
+    S = np.empty((n, n))  # K̃ symmetrised
+    for i in range(n):
+        for j in range(n):
+            S[i, j] = 0.5 * (K_tilde[i, j] + K_tilde[j, i])
+    omega2 = symmetric_eigen_from(S, basis)
     LW = matmul(L, basis)
-    scale = 2.0 * zeta * np.sqrt(np.maximum(omega2, 0.0))
-    D = matmul(LW * scale, LW.T)
-    D = 0.5 * (D + D.T)
-    wrench = matvec(K, e) + matvec(D, e_dot)
+    LW_scaled = np.empty((n, n))  # L W diag(2 ζ ω)
+    for j in range(n):
+        scale = 2.0 * zeta * np.sqrt(max(omega2[j], 0.0))
+        for i in range(n):
+            LW_scaled[i, j] = LW[i, j] * scale
+    D_raw = matmul(LW_scaled, LW.T)
+    D = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            D[i, j] = 0.5 * (D_raw[i, j] + D_raw[j, i])
+    wrench = matvec(K, e)
+    damping = matvec(D, e_dot)
+    for i in range(n):
+        wrench[i] += damping[i]
     return D, matvec(Li.T, matvec(Li, wrench))
 
 
@@ -455,7 +471,9 @@ def object_impedance(
             for i in range(6):
                 for j in range(6):
                     K[i, j] = 0.5 * (K_new[i, j] + K_new[j, i])
-    e_dot = v_object - rate * target_velocity
+    e_dot = np.empty(6)
+    for i in range(6):
+        e_dot[i] = v_object[i] - rate * target_velocity[i]
     D_new, acceleration = impedance_terms(K, Lambda, zeta, e, e_dot, basis)
     copy_matrix(D_new, D)
     vx, vy, vz = v_object[0], v_object[1], v_object[2]
