@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio
-from wbc.jit import kernel, warms
+from wbc.jit import kernel, used
 from wbc.layout import Context
 from wbc.linalg import add_least_squares
 from wbc.model import RobotModel
@@ -87,6 +87,7 @@ class PadPose(AccelerationTask):
         if not isinstance(pad, str) or not pad:
             raise ConfigurationError(f"pad must be a non-empty pad name, got {pad!r}")
         super().__init__(weight=weight, name=f"pad_pose_{pad}")
+        used(_warm_up)  # its kernel, for this process's warm-ups (wbc.jit)
         if np.ndim(self.weight) and np.shape(self.weight) != (6,):
             raise ConfigurationError(
                 f"weight must be a scalar or shape (6,), got shape {np.shape(self.weight)}"
@@ -275,7 +276,6 @@ def pad_pose(
     add_least_squares(H, g, J, residual, w)
 
 
-@warms
 def _warm_up() -> None:
     nv, z, e = 7, np.zeros(6), np.ones(6)
     J, H = np.zeros((6, nv)), np.zeros((nv, nv))

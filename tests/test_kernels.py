@@ -161,13 +161,16 @@ def signatures():
     return {f"{m.__name__}.{n}": [str(s) for s in getattr(m, n).signatures] for m, n in names}
 def new(before, after):
     return {n: after[n] for n in after if after[n] != before[n]}
-warmed = signatures()
+warmed, registered = signatures(), list(wbc.jit._warm_ups)
 world, state, controller = scenario.setup(solver="proxsuite", seed=0)
 monitor = scenario.monitor(world, state, controller)  # fed by the pads' F/T, as in a run
 built = signatures()
 simulate(world, state, controller, duration=0.05, on_tick=scenario.on_tick,
          record=scenario.record, object_state=scenario.object_state, monitor=monitor)
-print(json.dumps({"setup": new(warmed, built), "cycles": new(built, signatures())}))
+# the modules whose warm-ups the setup's objects registered (wbc.jit.used)
+joined = sorted({f.__module__ for f in wbc.jit._warm_ups if f not in registered})
+print(json.dumps({"setup": new(warmed, built), "cycles": new(built, signatures()),
+                  "joined": joined}))
 """
 
 
@@ -176,18 +179,20 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle(scenario: str) 
     """After construction no cycle loads or compiles a kernel (tens of ms each), the
     grasp monitor's included; nor does building a two-pad setup (lift,
     pick-and-place): the warm-ups give its argument types (so the first run on a
-    machine compiles them on both cores, :func:`wbc.jit.warm_up`). A one-pad
+    machine compiles them on both cores, :func:`wbc.jit.warm_up`), but for the
+    kernels of objects that only some stacks have (pick-and-place's frame pose
+    tasks), which their constructors load (:func:`wbc.jit.used`). A one-pad
     robot's State compiles its terms when it is built (reach).
 
-    In a fresh interpreter (in this one, earlier tests have loaded them all).
+    In a fresh interpreter (in this one, earlier tests have loaded them all), run
+    twice: on an empty cache the first run compiles what the setup loads, and
+    with it the kernels those call, which then show new signatures too.
     """
     import json
     import subprocess
     import sys
 
-    # reach twice: on an empty cache the first run compiles the one-pad terms, and with
-    # them their callees, which then show new signatures too; the second loads them
-    for _ in range(2 if scenario == "reach" else 1):
+    for _ in range(2):
         out = subprocess.run(
             [sys.executable, "-c", WARM_UP_PROBE, scenario],
             capture_output=True,
@@ -196,13 +201,16 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle(scenario: str) 
         )
     compiled = json.loads(out.stdout.strip().splitlines()[-1])
     assert compiled["cycles"] == {}
+    loaded = {name.rsplit(".", 1)[0] for name in compiled["setup"]}
     if scenario == "reach":  # one pad: its State compiles the terms for one (documented)
-        assert {name.rsplit(".", 1)[1] for name in compiled["setup"]} <= {
-            "state_terms",
-            "frame_poses",
-        }
+        kernels = {name.rsplit(".", 1)[1] for name in compiled["setup"]}
+        assert kernels - {"state_terms", "frame_poses", "pad_pose"} == set()
+        assert loaded <= {"wbc.state", "wbc.terms", *compiled["joined"]}
+    elif scenario == "lift":
+        assert compiled == {"setup": {}, "cycles": {}, "joined": []}
     else:
-        assert compiled["setup"] == {}
+        assert compiled["joined"] == ["wbc.tasks.frame_pose"]
+        assert loaded <= set(compiled["joined"])
 
 
 def test_clip_torques() -> None:

@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
-from .jit import kernel, warms
+from .jit import kernel, used
 
 
 class BodyDistances:
@@ -40,6 +40,7 @@ class BodyDistances:
     """
 
     def __init__(self, robot, pairs: Sequence[tuple[str, str]]) -> None:
+        used(_warm_up)  # its kernel, for this process's warm-ups (wbc.jit)
         m = robot.mj_model
         self.model, self.data = m, mujoco.MjData(m)
         self.coordinates = robot.coordinates
@@ -159,7 +160,6 @@ def candidates(
     return count
 
 
-@warms
 def _warm_up() -> None:
     index = np.zeros(1, dtype=np.int64)
     candidates(np.zeros((2, 3)), index, index + 1, np.zeros(1), 1.0, index.copy())

@@ -36,8 +36,11 @@ module that defines kernels registers a warm-up (:func:`warms`) that calls
 them with the argument types of the control cycle; :func:`warm_up` runs
 those of every imported module once, and the state, the controller and the
 world call it when they are built, so that no control cycle pays the load (tens of ms a kernel) or
-the compilation. When that takes long (the first run on a machine) it says
-so on stderr, module by module.
+the compilation. The kernels that only some objects call (an OSQP solver, a
+frame pose task, a collision model) are warmed up when such an object is
+built (:func:`used`), so a run that has none does not compile them. When
+that takes long (the first run on a machine) it says so on stderr, module by
+module.
 """
 
 from __future__ import annotations
@@ -155,6 +158,22 @@ def warms(function: Callable[[], None]) -> Callable[[], None]:
     return function
 
 
+def used(function: Callable[[], None]) -> None:
+    """Register the warm-up ``function`` of kernels that only some objects call
+    (an OSQP solver, a frame pose task, a collision model) for :func:`warm_up`.
+
+    Those objects' constructors call it (their modules register no
+    :func:`warms`), so that a run compiles (on a fresh machine) or loads
+    only the kernels it calls. If a warm-up already ran in this process,
+    ``function`` runs now: no control cycle is the first to call its kernels.
+    """
+    if function in _warm_ups:
+        return
+    _warm_ups.append(function)
+    if _done:
+        warm_up()
+
+
 #: Seconds of CPU each module's warm-up takes to compile, measured here on an
 #: empty cache (the others take well under a second): the first run hands the
 #: heaviest to a second process, so both cores compile (:func:`warm_up`).
@@ -190,14 +209,11 @@ def _split(pending: list[Callable[[], None]]) -> tuple[list, list]:
     return here, there
 
 
-def run_module_warm_ups(modules: list[str]) -> None:
-    """Import ``modules`` and run their warm-ups (the second process of :func:`warm_up`)."""
-    for name in modules:
-        importlib.import_module(name)
-    for function in list(_warm_ups):
-        if function.__module__ in modules:
-            function()
-            _done.add(function)
+def run_warm_ups(names: list[str]) -> None:
+    """Run the warm-ups named ``module:function`` (the second process of :func:`warm_up`)."""
+    for name in names:
+        module, function = name.split(":")
+        getattr(importlib.import_module(module), function)()
 
 
 def warm_up() -> None:
@@ -231,9 +247,9 @@ def warm_up() -> None:
     first = not stamp.exists()
     if first and (os.cpu_count() or 1) >= 2 and len(pending) > 2:
         here, there = _split(pending)
-        modules = sorted({f.__module__ for f in there})
+        names = [f"{f.__module__}:{f.__qualname__}" for f in there]
         helper = subprocess.Popen(
-            [sys.executable, "-c", f"import wbc.jit; wbc.jit.run_module_warm_ups({modules!r})"],
+            [sys.executable, "-c", f"import wbc.jit; wbc.jit.run_warm_ups({names!r})"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )

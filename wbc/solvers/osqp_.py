@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError, WbcError
-from ..jit import kernel, warm_up, warms
+from ..jit import kernel, used, warm_up
 from ..qp import QuadraticProgram
 from .base import (
     OUT_OF_TIME,
@@ -150,6 +150,7 @@ class OSQPSolver(Solver):
         #: How many times the OSQP workspace was set up: the first solve, a
         #: change of ``(n, n_eq, n_in)``, or a nonzero outside the stored pattern.
         self.setups = 0
+        used(_warm_up)  # its kernel, for this process's warm-ups
         warm_up()  # no control cycle loads a compiled kernel
 
     @staticmethod
@@ -381,7 +382,6 @@ def sparse_values(
     return REFUSED if refused else WRITTEN
 
 
-@warms
 def _warm_up() -> None:
     """This module's kernels with the cycle's argument types (:func:`wbc.jit.warm_up`)."""
     z1, z2, e = np.zeros(6), np.zeros((6, 6)), np.eye(6)
