@@ -178,12 +178,18 @@ def used(function: Callable[[], None]) -> None:
 #: empty cache (the others take well under a second): the first run hands the
 #: heaviest to a second process, so both cores compile (:func:`warm_up`).
 COMPILE_COST = {
-    "wbc.tasks.object_impedance": 7.0,
-    "wbc.linalg": 2.5,
-    "wbc.solvers.shortcut": 1.6,
-    "wbc.world": 1.3,
-    "wbc.terms": 1.1,
-    "wbc.solvers.base": 1.1,
+    "wbc.tasks.object_impedance": 10.5,  # with the SE(3) and linear algebra it calls
+    "wbc.terms": 6.3,
+    "wbc.pad_load": 2.9,
+    "wbc.linalg": 2.9,
+    "wbc.solvers.base": 2.3,
+    "wbc.solvers.shortcut": 2.1,
+    "wbc.world": 2.1,
+    "wbc.estimation": 1.7,
+    "wbc.se3": 1.5,
+    "wbc.monitor": 1.4,
+    "wbc.constraints.energy_tank": 1.1,
+    "wbc.conversions": 1.0,
 }
 
 
