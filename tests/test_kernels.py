@@ -213,6 +213,20 @@ def test_warm_up_covers_every_argument_type_of_the_control_cycle(scenario: str) 
         assert loaded <= set(compiled["joined"])
 
 
+def test_the_osqp_kernel_is_warmed_up_by_an_osqp_solver_alone() -> None:
+    """``sparse_values`` is not compiled or loaded by a warm-up of a stack without
+    OSQP; an :class:`~wbc.solvers.OSQPSolver` built after that warm-up loads it at
+    once (:func:`wbc.jit.used`), before its first solve. In a fresh interpreter."""
+    from fresh_process import output_of
+
+    out = output_of(
+        "import wbc.jit, wbc.solvers.osqp_ as o; wbc.jit.warm_up(); "
+        "before = len(o.sparse_values.signatures); o.OSQPSolver(); "
+        "print(before, len(o.sparse_values.signatures))"
+    )
+    assert out.splitlines()[-1] == "0 1"
+
+
 def test_clip_torques() -> None:
     limit = np.array([1.0, 2.0, 3.0])
     out = np.empty(3)
