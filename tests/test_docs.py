@@ -3,23 +3,19 @@ benchmark page and the README's table."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from benchmark_scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _write_docs_module():
-    spec = importlib.util.spec_from_file_location("write_docs", ROOT / "benchmarks/write_docs.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("write_docs")
 
 
 def test_table_is_replaced_between_the_markers_only() -> None:

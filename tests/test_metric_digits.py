@@ -2,24 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import sys
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from benchmark_scripts import load_script
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location(
-        "metric_digits", ROOT / "benchmarks/metric_digits.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("metric_digits")
 
 
 def test_a_value_counts_as_unchanged_when_it_is_near_any_value_the_base_gave() -> None:
