@@ -87,8 +87,7 @@ from .pad_load import PadLoadCompensation
 from .state import State
 
 #: :attr:`GripReflex.measured` of a tick without F/T readings
-_NO_READING = np.zeros((0, 6))
-_NO_READING.flags.writeable = False
+_NO_READING = read_only(np.zeros((0, 6)))
 
 
 def required_normal_forces(

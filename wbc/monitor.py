@@ -316,8 +316,7 @@ class GraspMonitor:
         self._cone = np.zeros((0, 16, 7))  # per contact: cone rows, f_z column zeroed; -U[:, f_z]
         self._mu = 0.0  # friction the cone assumes (0: no cone check)
         self._no_wrenches = read_only(np.zeros((0, 6)))
-        self._no_target = np.zeros((0, 4))  # no target: read-only, as requested_pose
-        self._no_target.flags.writeable = False
+        self._no_target = read_only(np.zeros((0, 4)))  # no target: as requested_pose
         self._no_books = new_books(np.inf)  # no tank: never at its floor
         self._reasons: dict[int, str] = {}
 
@@ -701,8 +700,7 @@ def monitor_tick(
 
 @warms
 def _warm_up() -> None:
-    target = np.eye(4)
-    target.flags.writeable = False  # as ObjectImpedance.requested_pose
+    target = read_only(np.eye(4))  # as ObjectImpedance.requested_pose
     wrenches = read_only(np.zeros((2, 6)))  # as GraspMonitor.update hands them over
     monitor_tick(
         np.zeros(12), np.zeros((2, 4, 4)), np.zeros((1, 3)), np.eye(4), target,
