@@ -347,15 +347,13 @@ def pad_wrenches(
     # second or so of compile time on a fresh machine
     R, inertia_local, R_s = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     load, p_s, force = np.empty(3), np.empty(3), np.empty(3)
-    moment, lever = np.empty(3), np.empty(3)
+    moment, lever, arm = np.empty(3), np.empty(3), np.empty(3)
     for k in range(out.shape[0]):
         i = slots[k]
         cst = constants[i]
         for a in range(3):
             for b in range(3):
                 R[a, b] = T_pad[i, a, b]
-        for a in range(3):
-            for b in range(3):
                 inertia_local[a, b] = cst[4 + 3 * a + b]
         inertia = R @ inertia_local @ R.T  # BLAS: the round-off the metrics were taken with
         omega = twist[i, 3:]
@@ -378,13 +376,12 @@ def pad_wrenches(
             p_s[c] = T_pad[i, c, 3] + origin[c]
             force[c] = f_s[c] - load[c]
             moment[c] = m_s[c] - spin[c] - gyro[c]
-        for c in range(3):
             lever[c] = T_pad[i, c, 3] + r[c] - p_s[c]
         torque = _cross(lever, load)
         for c in range(3):
             moment[c] -= torque[c]
-            lever[c] = p_s[c] - T_contact[k, c, 3]
-        torque = _cross(lever, force)
+            arm[c] = p_s[c] - T_contact[k, c, 3]
+        torque = _cross(arm, force)
         for c in range(3):
             moment[c] += torque[c]
         for c in range(3):  # R_cᵀ (force, moment)
