@@ -90,12 +90,12 @@ def compare(
     rows = []
     for name in base[0]:
         seen = [run[name] for run in base]
+        finite = [b for b in seen if not math.isnan(b)]
         worst, ok = 0.0, True
         for run in change:
             value = run.get(name, math.nan)
             if not any(close(value, b, tolerance) for b in seen):
                 ok = False
-            finite = [b for b in seen if not math.isnan(b)]
             if finite and not math.isnan(value):
                 distances = [abs(value - b) / (max(abs(value), abs(b)) or 1.0) for b in finite]
                 worst = max(worst, min(distances))
