@@ -126,8 +126,11 @@ def _available_solvers_later() -> Callable[[], list[str]]:
         try:
             out, _ = child.communicate(timeout=60)
             names = json.loads(out) if child.returncode == 0 else None
-        except (subprocess.TimeoutExpired, ValueError):
+        except subprocess.TimeoutExpired:
             child.kill()
+            child.communicate()  # reaped, not left a zombie
+            names = None
+        except ValueError:  # not JSON
             names = None
         if not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
             return available_solvers()
