@@ -6,13 +6,16 @@ side cannot tell: with the default deadline the solves are time-sliced (a
 slice's iteration cap comes from measured CPU time, :mod:`wbc.solvers.base`),
 and even with ``deadline=1`` (no slicing) lift's ``squeeze_error_max`` takes
 one of a few values from run to run (seen: three, 7.5e-9 relative apart, on
-the same code), most likely NumPy's and BLAS's alignment-dependent SIMD
-reductions. So this script runs each case ``--repeat`` times with both
-interpreters, ``deadline=1`` where the scenario has one, and calls a metric
-unchanged when every value the change gave is within ``--tolerance`` of a
-value the base gave. A metric that the base's runs gave one value and the
-change's another may still be that spread: the line says how many distinct
-outcomes each side had, and more ``--repeat`` tells.
+the same code): ProxSuite's AVX2 and AVX-512 builds sum in an order that
+follows where the heap put their work arrays, and the closed loop carries a
+last-bit difference of one solve into every later tick
+(``benchmarks/reproducibility.py`` shows it per build). So this script runs
+each case ``--repeat`` times with both interpreters, ``deadline=1`` where the
+scenario has one, and calls a metric unchanged when every value the change
+gave is within ``--tolerance`` of a value the base gave. A metric that the
+base's runs gave one value and the change's another may still be that
+spread: the line says how many distinct outcomes each side had, and more
+``--repeat`` tells.
 
     python benchmarks/metric_digits.py --base /path/to/base-venv/bin/python
     python benchmarks/metric_digits.py --base ../base/.venv/bin/python --repeat 1 --case lift

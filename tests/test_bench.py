@@ -84,9 +84,10 @@ def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
     """The ``settings_every_tick`` row assigns the stack's stiffness, damping ratio
     and squeeze their own values every tick: a plain attribute write, so the
     torques are those of the untouched loop up to round-off (1e-12 of their
-    scale: ProxSuite's Eigen reductions follow the alignment of the arrays they
-    are handed, so two runs of one process can differ in a last bit, 1.7e-18
-    N·m seen, which the closed loop carries without amplifying)."""
+    scale: the SIMD builds of ProxSuite sum in an order that follows where the
+    heap put their work arrays, so two runs of one process can differ in a last
+    bit, 1.7e-18 N·m seen, which the closed loop carries without amplifying;
+    ``benchmarks/reproducibility.py`` shows it)."""
     from wbc.scenario import load_scenario, simulate
     from wbc.tools.cliffs import _assign_settings
 

@@ -146,10 +146,11 @@ def _run(duration: float = 0.3, *, seed: int = 0, ideal_world: bool = False, **p
 def _same_run(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
     """The same columns, equal up to round-off: 1e-9 of each float column's scale.
 
-    Not bit for bit: ProxSuite's Eigen reductions sum in an order that follows
-    the alignment of the arrays it is handed, so two runs of one process can
-    differ in the last bit of a solve (5.6e-17 N·m seen), which the closed loop
-    then carries (it does not amplify it over these 0.3 s)."""
+    Not bit for bit: the SIMD builds of ProxSuite sum in an order that follows
+    where the heap put their work arrays, so two runs of one process can differ
+    in the last bit of a solve (5.6e-17 N·m seen), which the closed loop then
+    carries (it does not amplify it over these 0.3 s;
+    ``benchmarks/reproducibility.py`` shows it)."""
 
     def same(x: np.ndarray, y: np.ndarray) -> bool:
         if x.shape != y.shape:
