@@ -25,6 +25,11 @@ picture if its time was reached, and the JSON summary with ``"interrupted":
 true``, ``"ok": false`` and the metrics of the partial log (or, where the
 scenario cannot compute them on it, ``"metrics_error"``). A second Ctrl-C
 stops the writing; a file is then there whole or not at all.
+
+Why one file of ~650 lines: the commands share these exit statuses, the
+one-line error printer and the output paths checked before a run, and a
+fifth of it is the parser and its help texts; each command's work is in its
+own module of :mod:`wbc.tools` or the core.
 """
 
 from __future__ import annotations
