@@ -101,16 +101,24 @@ def main() -> None:
     if args.child:
         print(json.dumps(run_in_this_process(args.scenario, args.runs, args.duration)))
         return
+    from wbc.exceptions import ConfigurationError
+    from wbc.scenario import load_scenario
+
+    try:
+        load_scenario(args.scenario)
+    except ConfigurationError as exc:
+        parser.error(str(exc))
 
     import proxsuite
-    from proxsuite import instructionset
 
     source = Path(proxsuite.__file__).resolve().parent
-    runnable = {
-        "proxsuite_pywrap_avx512": instructionset.has_AVX512F(),
-        "proxsuite_pywrap_avx2": instructionset.has_AVX2(),
-        "proxsuite_pywrap": True,
-    }
+    try:  # x86 wheels only; elsewhere ProxSuite has the generic build alone
+        from proxsuite import instructionset
+
+        wide = (instructionset.has_AVX512F(), instructionset.has_AVX2())
+    except ImportError:
+        wide = (False, False)
+    runnable = dict(zip(BUILDS, (*wide, True), strict=True))
     present = {path.name.split(".")[0] for path in source.iterdir()}
     print(
         f"{args.scenario}, {args.runs} runs after a first one, {args.duration:g} s each, "
