@@ -15,10 +15,13 @@ scenario has one, and calls a metric unchanged when every value the change
 gave is within ``--tolerance`` of a value the base gave. A metric that the
 base's runs gave one value and the change's another may still be that
 spread: the line says how many distinct outcomes each side had, and more
-``--repeat`` tells.
+``--repeat`` tells. With ``--generic-proxsuite`` both sides run ProxSuite's
+generic build, whose runs are the same bit for bit, so one run per side
+gives the verdict.
 
     python benchmarks/metric_digits.py --base /path/to/base-venv/bin/python
     python benchmarks/metric_digits.py --base ../base/.venv/bin/python --repeat 1 --case lift
+    python benchmarks/metric_digits.py --base ../base/.venv/bin/python --generic-proxsuite
 
 The base is any interpreter with the base's ``wbc`` installed (editable, in a
 venv of its own: ``wbc.tasks`` and ``wbc.constraints`` come from the
@@ -31,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -58,8 +62,10 @@ def metric_values(report: dict) -> dict[str, float]:
     return {name: float(metric["value"]) for name, metric in report["metrics"].items()}
 
 
-def run_case(python: str, arguments: list[str], path: Path) -> dict[str, float]:
-    """One run of ``python -m wbc ARGUMENTS --json PATH``, its metric values.
+def run_case(
+    python: str, arguments: list[str], path: Path, env: dict[str, str] | None = None
+) -> dict[str, float]:
+    """One run of ``python -m wbc ARGUMENTS --json PATH`` (in ``env``), its metric values.
 
     Raises:
         RuntimeError: If the run wrote no report (its exit status is 1 when a
@@ -71,11 +77,32 @@ def run_case(python: str, arguments: list[str], path: Path) -> dict[str, float]:
         capture_output=True,
         text=True,
         cwd=path.parent,
+        env=env,
     )
     if not path.exists():
         tail = (done.stderr or done.stdout).strip().splitlines()[-1:] or ["no output"]
         raise RuntimeError(f"{python} -m wbc {' '.join(arguments)} failed: {tail[0]}")
     return metric_values(json.loads(path.read_text()))
+
+
+def generic_proxsuite_env(python: str, folder: Path) -> dict[str, str]:
+    """The environment in which ``python`` loads ProxSuite's generic build: a copy of
+    its own ``proxsuite`` package without the AVX builds, first on ``PYTHONPATH``
+    (``benchmarks/reproducibility.py``)."""
+    from reproducibility import package_with_only  # the script beside this one
+
+    where = "import importlib.util; print(importlib.util.find_spec('proxsuite').origin)"
+    found = subprocess.run(
+        [python, "-c", where],
+        capture_output=True,
+        text=True,
+    )
+    if found.returncode:
+        raise RuntimeError(f"{python} cannot find proxsuite: {found.stderr.strip()[-200:]}")
+    source = Path(found.stdout.strip()).parent
+    path = package_with_only(source, "proxsuite_pywrap", folder)
+    paths = [str(path), *filter(None, [os.environ.get("PYTHONPATH")])]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths))
 
 
 def close(a: float, b: float, tolerance: float) -> bool:
@@ -119,6 +146,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--tolerance", type=float, default=1e-9, help="relative tolerance (default 1e-9)"
     )
+    parser.add_argument(
+        "--generic-proxsuite",
+        action="store_true",
+        help="run both sides with ProxSuite's generic build (runs reproducible bit for bit)",
+    )
     args = parser.parse_args(argv)
     for side in (args.base, args.python):
         if not Path(side).is_file():
@@ -130,11 +162,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     failed = 0
     with tempfile.TemporaryDirectory(prefix="metric-digits-") as folder:
         path = Path(folder) / "report.json"
+        env: dict[str, dict[str, str] | None] = {"base": None, "change": None}
+        if args.generic_proxsuite:
+            for side, python in (("base", args.base), ("change", args.python)):
+                env[side] = generic_proxsuite_env(python, Path(folder) / side)
         for case in args.case:
             runs: dict[str, list[dict[str, float]]] = {"base": [], "change": []}
             for _ in range(args.repeat):  # alternating, so a drifting machine hits both
-                runs["base"].append(run_case(args.base, CASES[case], path))
-                runs["change"].append(run_case(args.python, CASES[case], path))
+                runs["base"].append(run_case(args.base, CASES[case], path, env["base"]))
+                runs["change"].append(run_case(args.python, CASES[case], path, env["change"]))
             rows = compare(runs["base"], runs["change"], args.tolerance)
             bad = [row for row in rows if not row[2]]
             failed += len(bad)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import subprocess
 import sys
+from pathlib import Path
 
 import pytest
-from benchmark_scripts import load_script
+from benchmark_scripts import BENCHMARKS, load_script
 
 
 def _module():
@@ -42,3 +44,14 @@ def test_a_missing_interpreter_is_refused_before_any_run(
         md.main(["--base", "/no/such/python", "--python", sys.executable])
     assert info.value.code == 2
     assert "no Python interpreter at '/no/such/python'" in capsys.readouterr().err
+
+
+def test_generic_proxsuite_env_makes_an_interpreter_load_the_generic_build(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("proxsuite")
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # the script's sibling, reproducibility.py
+    env = _module().generic_proxsuite_env(sys.executable, tmp_path)
+    code = "import proxsuite; print(proxsuite._submodule.__name__)"
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.stdout.strip() == "proxsuite.proxsuite_pywrap", done.stderr
