@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -89,7 +88,7 @@ def generic_proxsuite_env(python: str, folder: Path) -> dict[str, str]:
     """The environment in which ``python`` loads ProxSuite's generic build: a copy of
     its own ``proxsuite`` package without the AVX builds, first on ``PYTHONPATH``
     (``benchmarks/reproducibility.py``)."""
-    from reproducibility import package_with_only  # the script beside this one
+    from reproducibility import environment_with_only  # the script beside this one
 
     where = "import importlib.util; print(importlib.util.find_spec('proxsuite').origin)"
     found = subprocess.run(
@@ -99,10 +98,7 @@ def generic_proxsuite_env(python: str, folder: Path) -> dict[str, str]:
     )
     if found.returncode:
         raise RuntimeError(f"{python} cannot find proxsuite: {found.stderr.strip()[-200:]}")
-    source = Path(found.stdout.strip()).parent
-    path = package_with_only(source, "proxsuite_pywrap", folder)
-    paths = [str(path), *filter(None, [os.environ.get("PYTHONPATH")])]
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths))
+    return environment_with_only(Path(found.stdout.strip()).parent, "proxsuite_pywrap", folder)
 
 
 def close(a: float, b: float, tolerance: float) -> bool:

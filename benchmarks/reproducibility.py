@@ -54,17 +54,18 @@ def first_difference(reference: np.ndarray, other: np.ndarray) -> tuple[int | No
     return int(ticks[0]), float(np.max(np.abs(reference - other)))
 
 
-def package_with_only(source: Path, build: str, destination: Path) -> Path:
-    """A copy of the ``proxsuite`` package folder ``source`` in ``destination`` without
-    the builds wider than ``build``; the folder to put first on ``PYTHONPATH``."""
+def environment_with_only(source: Path, build: str, destination: Path) -> dict[str, str]:
+    """This process's environment, in which Python loads ProxSuite's ``build``: a copy of
+    the ``proxsuite`` package folder ``source`` in ``destination``, without the builds
+    wider than ``build``, first on ``PYTHONPATH``."""
     wider = BUILDS[: BUILDS.index(build)]
-    target = destination / "proxsuite"
     shutil.copytree(
         source,
-        target,
+        destination / "proxsuite",
         ignore=lambda _, names: [n for n in names if n.split(".")[0] in wider],
     )
-    return destination
+    paths = [str(destination), *filter(None, [os.environ.get("PYTHONPATH")])]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths))
 
 
 def run_in_this_process(scenario: str, runs: int, duration: float) -> dict:
@@ -130,9 +131,7 @@ def main() -> None:
             print(f"{build:<26}{'(not in this wheel or not on this CPU)':>44}")
             continue
         with tempfile.TemporaryDirectory() as folder:
-            path = package_with_only(source, build, Path(folder))
-            paths = [str(path), *filter(None, [os.environ.get("PYTHONPATH")])]
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join(paths))
+            env = environment_with_only(source, build, Path(folder))
             child = subprocess.run(
                 [sys.executable, __file__, "--child", "--scenario", args.scenario,
                  "--runs", str(args.runs), "--duration", str(args.duration)],

@@ -1,7 +1,8 @@
-"""``benchmarks/reproducibility.py``: its comparison of runs and its ProxSuite package copy."""
+"""``benchmarks/reproducibility.py``: its comparison of runs, the environment of one build."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +34,9 @@ def test_the_package_copy_holds_the_build_asked_for_and_no_wider_one(tmp_path: P
     for name in ("__init__.py", "instructionset" + so, *(b + so for b in rp.BUILDS)):
         (source / name).write_text("")
     for build in rp.BUILDS:
-        folder = rp.package_with_only(source, build, tmp_path / build)
+        env = rp.environment_with_only(source, build, tmp_path / build)
+        folder = Path(env["PYTHONPATH"].split(os.pathsep)[0])
+        assert folder == tmp_path / build
         kept = {p.name.split(".")[0] for p in (folder / "proxsuite").iterdir()}
         wider = set(rp.BUILDS[: rp.BUILDS.index(build)])
         assert build in kept and "__init__" in kept and "instructionset" in kept
