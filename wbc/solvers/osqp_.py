@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError, WbcError
-from ..jit import kernel, used, warm_up
+from ..jit import kernel, used
 from ..qp import QuadraticProgram
 from .base import (
     OUT_OF_TIME,
@@ -150,8 +150,8 @@ class OSQPSolver(Solver):
         #: How many times the OSQP workspace was set up: the first solve, a
         #: change of ``(n, n_eq, n_in)``, or a nonzero outside the stored pattern.
         self.setups = 0
-        used(_warm_up)  # its kernel, for this process's warm-ups
-        warm_up()  # no control cycle loads a compiled kernel
+        # its kernel: loaded now, after Solver.__init__ ran the other warm-ups
+        used(_warm_up)
 
     @staticmethod
     def _status_name(member: str) -> str:
