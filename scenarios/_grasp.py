@@ -64,6 +64,7 @@ from wbc.metrics import (
     energy_audit,
     masked_max,
     masked_min,
+    windowed,
 )
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor, MonitorSettings
@@ -634,8 +635,10 @@ class GraspScenario(Scenario):
 
     # ------------------------------------------------------------ metrics
 
-    def grasp_metrics(self, log: Log, hold: np.ndarray) -> list[Metric]:
-        """Metrics every box scenario shares (``hold``: mask of the holding cycles)."""
+    def grasp_metrics(self, log: Log, hold: np.ndarray, holding: str) -> list[Metric]:
+        """Metrics every box scenario shares (``hold``: mask of the holding cycles,
+        which ``holding`` names; a run with none has its holding metrics not
+        applicable, :func:`wbc.metrics.windowed`)."""
         measured = self.measured(log)
         # against what the squeeze row asked for: the setpoint, or the grip reflex's raise
         asked = log["squeeze_target"] if "squeeze_target" in log else log["squeeze_setpoint"]
@@ -648,30 +651,42 @@ class GraspScenario(Scenario):
                 "mm",
                 "largest tangential hand-box displacement since grasp (MuJoCo poses)",
             ),
-            at_most(
-                "rotation_slip_max",
-                1e3 * masked_max(measured["rotation_slip"].max(axis=1), hold),
-                5.0,
-                "mrad",
-                "largest hand-box rotation since grasp, any axis, while holding (MuJoCo "
-                "poses): what the pads turned on the box and kept; their rocking while the "
-                "box still rests on the table and the squeeze ramps up is not counted",
+            windowed(
+                at_most(
+                    "rotation_slip_max",
+                    1e3 * masked_max(measured["rotation_slip"].max(axis=1), hold),
+                    5.0,
+                    "mrad",
+                    "largest hand-box rotation since grasp, any axis, while holding (MuJoCo "
+                    "poses): what the pads turned on the box and kept; their rocking while the "
+                    "box still rests on the table and the squeeze ramps up is not counted",
+                ),
+                hold,
+                holding,
             ),
-            at_least(
-                "cone_margin_min",
-                masked_min(measured["cone_margin"].min(axis=1), hold),
-                0.2,
-                "-",
-                "smallest contact wrench cone margin while holding (MuJoCo contact forces, "
-                "true friction, full pad)",
+            windowed(
+                at_least(
+                    "cone_margin_min",
+                    masked_min(measured["cone_margin"].min(axis=1), hold),
+                    0.2,
+                    "-",
+                    "smallest contact wrench cone margin while holding (MuJoCo contact forces, "
+                    "true friction, full pad)",
+                ),
+                hold,
+                holding,
             ),
-            at_most(
-                "squeeze_error_max",
-                100.0 * masked_max(squeeze_error, hold),
-                10.0,
-                "%",
-                "largest squeeze error while holding (MuJoCo normal forces), against the "
-                "squeeze asked for (the setpoint, or the grip reflex's target)",
+            windowed(
+                at_most(
+                    "squeeze_error_max",
+                    100.0 * masked_max(squeeze_error, hold),
+                    10.0,
+                    "%",
+                    "largest squeeze error while holding (MuJoCo normal forces), against the "
+                    "squeeze asked for (the setpoint, or the grip reflex's target)",
+                ),
+                hold,
+                holding,
             ),
             at_least(
                 "tank_min",

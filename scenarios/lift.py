@@ -14,7 +14,7 @@ import pinocchio as pin
 from _grasp import GraspScenario
 from _requests import Plan
 from wbc.log import Log
-from wbc.metrics import Metric, at_most, masked_max
+from wbc.metrics import Metric, at_most, masked_max, windowed
 from wbc.scenario import Parameter
 from wbc.state import State
 from wbc.trajectory import min_jerk
@@ -111,25 +111,37 @@ class Lift(GraspScenario):
     def metrics(self, log: Log) -> list[Metric]:
         t = log["t"]
         ph = self.phases
-        hold = t >= ph["lift"] + self.params["lift_time"]
+        lifted = ph["lift"] + self.params["lift_time"]
+        hold = t >= lifted
+        after_lift = f"the hold after the lift (t >= {lifted:g} s)"
         height_error = np.abs(log["object_position"][:, 2] - log["target_position"][:, 2])
         tracking = np.linalg.norm(log["object_position"] - log["target_position"], axis=1)
         return [
-            at_most(
-                "height_error_max",
-                1e3 * masked_max(height_error, hold),
-                2.0,
-                "mm",
-                "largest |z_box - z_target| after the lift (MuJoCo box pose)",
+            windowed(
+                at_most(
+                    "height_error_max",
+                    1e3 * masked_max(height_error, hold),
+                    2.0,
+                    "mm",
+                    "largest |z_box - z_target| after the lift (MuJoCo box pose)",
+                ),
+                hold,
+                after_lift,
             ),
-            at_most(
-                "tracking_error_max",
-                1e3 * masked_max(tracking, hold),
-                5.0,
-                "mm",
-                "largest box position error after the lift, circle included (MuJoCo)",
+            windowed(
+                at_most(
+                    "tracking_error_max",
+                    1e3 * masked_max(tracking, hold),
+                    5.0,
+                    "mm",
+                    "largest box position error after the lift, circle included (MuJoCo)",
+                ),
+                hold,
+                after_lift,
             ),
-            *self.grasp_metrics(log, t >= self.squeeze_time),
+            *self.grasp_metrics(
+                log, t >= self.squeeze_time, f"the hold (t >= {self.squeeze_time:g} s)"
+            ),
         ]
 
 

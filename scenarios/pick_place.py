@@ -98,7 +98,7 @@ from wbc.controller import Controller
 from wbc.exceptions import ConfigurationError
 from wbc.ik import solve_pad_poses
 from wbc.log import Log
-from wbc.metrics import Metric, at_least, at_most, masked_max
+from wbc.metrics import Metric, at_least, at_most, masked_max, windowed
 from wbc.model import RobotModel
 from wbc.monitor import GraspMonitor
 from wbc.scenario import Parameter
@@ -843,13 +843,17 @@ class PickPlace(GraspScenario):
                 "largest pad normal force from the approach to the end of the squeeze ramp "
                 "(MuJoCo contacts), against 1.5 x the squeeze setpoint",
             ),
-            at_most(
-                "touchdown_force_peak",
-                masked_max(log["table_force"], placing),
-                2.0 * weight,
-                "N",
-                "largest table force on the box while placing and releasing (MuJoCo), against "
-                "twice the box's weight",
+            windowed(
+                at_most(
+                    "touchdown_force_peak",
+                    masked_max(log["table_force"], placing),
+                    2.0 * weight,
+                    "N",
+                    "largest table force on the box while placing and releasing (MuJoCo), "
+                    "against twice the box's weight",
+                ),
+                placing,
+                "the place and release phases",
             ),
             at_most(
                 "switch_torque_jump",
@@ -874,7 +878,7 @@ class PickPlace(GraspScenario):
                 "mm",
                 "distance of the nearest pad to the box at the end (MuJoCo geoms)",
             ),
-            *self.grasp_metrics(log, hold),
+            *self.grasp_metrics(log, hold, "the hold (grasped, from the lift to the carry)"),
         ]
 
 

@@ -16,7 +16,7 @@ import pinocchio as pin
 from _grasp import GraspScenario
 from _requests import Plan
 from wbc.log import Log
-from wbc.metrics import Metric, not_applicable, within
+from wbc.metrics import Metric, not_applicable, windowed, within
 from wbc.monitor import MonitorSettings
 from wbc.scenario import Parameter
 from wbc.state import State
@@ -133,7 +133,8 @@ class Push(GraspScenario):
         """Rendered stiffnesses (applied load over steady displacement), then the
         grasp metrics. A stiffness whose load is 0 (``push_force=0``,
         ``push_torque=0``) renders no displacement to divide by: it is not
-        applicable (:func:`wbc.metrics.not_applicable`), not failed."""
+        applicable (:func:`wbc.metrics.not_applicable`), not failed; so is one
+        whose steady windows the run does not reach (:func:`wbc.metrics.windowed`)."""
         p, ph = self.params, self.phases
         t = log["t"]
         metrics = []
@@ -143,15 +144,19 @@ class Push(GraspScenario):
             windows = before.any() and during.any()
             dx = float(np.mean(x[during]) - np.mean(x[before])) if windows else np.nan
             metrics.append(
-                _rendered_stiffness(
-                    "stiffness_translational",
-                    load=p["push_force"],
-                    displacement=dx,
-                    commanded=p["stiffness_translational"],
-                    rel_tol=0.05,
-                    unit="N/m",
-                    what="push force / steady box displacement (MuJoCo pose)",
-                    unloaded="push_force = 0 N: no push",
+                windowed(
+                    _rendered_stiffness(
+                        "stiffness_translational",
+                        load=p["push_force"],
+                        displacement=dx,
+                        commanded=p["stiffness_translational"],
+                        rel_tol=0.05,
+                        unit="N/m",
+                        what="push force / steady box displacement (MuJoCo pose)",
+                        unloaded="push_force = 0 N: no push",
+                    ),
+                    windows,
+                    self._window_names(ph["force"], "push"),
                 )
             )
         before, during = self._windows(t, ph["torque"])
@@ -162,18 +167,31 @@ class Push(GraspScenario):
         else:
             angle = np.nan
         metrics.append(
-            _rendered_stiffness(
-                "stiffness_rotational",
-                load=p["push_torque"],
-                displacement=angle,
-                commanded=p["stiffness_rotational"],
-                rel_tol=0.10,
-                unit="N·m/rad",
-                what="push torque / steady box rotation (MuJoCo pose)",
-                unloaded="push_torque = 0 N·m: no twist",
+            windowed(
+                _rendered_stiffness(
+                    "stiffness_rotational",
+                    load=p["push_torque"],
+                    displacement=angle,
+                    commanded=p["stiffness_rotational"],
+                    rel_tol=0.10,
+                    unit="N·m/rad",
+                    what="push torque / steady box rotation (MuJoCo pose)",
+                    unloaded="push_torque = 0 N·m: no twist",
+                ),
+                before.any() and during.any(),
+                self._window_names(ph["torque"], "twist"),
             )
         )
-        return metrics + self.grasp_metrics(log, t >= self.squeeze_time)
+        holding = f"the hold (t >= {self.squeeze_time:g} s)"
+        return metrics + self.grasp_metrics(log, t >= self.squeeze_time, holding)
+
+    def _window_names(self, start: float, load: str) -> str:
+        """The steady windows of :meth:`_windows` for a load starting at ``start`` [s]."""
+        w, T = self.steady_window, self.params["push_time"]
+        return (
+            f"one of the steady windows of the {load} "
+            f"({start - w:g} to {start:g} s, {start + T - w:g} to {start + T:g} s)"
+        )
 
 
 def _rendered_stiffness(

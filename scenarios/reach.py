@@ -17,7 +17,7 @@ from wbc.constraints import TorqueLimits
 from wbc.controller import Controller, QPController
 from wbc.estimation import ObjectEstimator
 from wbc.log import Log
-from wbc.metrics import Metric, at_most, controller_metrics, masked_max
+from wbc.metrics import Metric, at_most, controller_metrics, masked_max, windowed
 from wbc.model import RobotModel
 from wbc.scenario import Parameter, Scenario
 from wbc.solvers import Solver
@@ -85,12 +85,16 @@ class Reach(Scenario):
         error = np.linalg.norm(log["pad_position"] - log["target_position"], axis=1)
         settled = log["t"] >= self.settle_time
         return [
-            at_most(
-                "tracking_error_max",
-                1e3 * masked_max(error, settled),
-                1.0,
-                "mm",
-                "largest pad position error after the first second (MuJoCo site pose)",
+            windowed(
+                at_most(
+                    "tracking_error_max",
+                    1e3 * masked_max(error, settled),
+                    1.0,
+                    "mm",
+                    "largest pad position error after the first second (MuJoCo site pose)",
+                ),
+                settled,
+                f"the settled part (t >= {self.settle_time:g} s)",
             ),
             *controller_metrics(log),
         ]

@@ -70,21 +70,64 @@ def test_version_is_the_installed_package_version() -> None:
     assert (done.returncode, done.stdout) == (0, f"wbc {metadata.version('wbc')}\n")
 
 
+_STRICT = """
+from dataclasses import replace
+
+from lift import Lift
+
+
+class Strict(Lift):
+    name = "strict"
+
+    def metrics(self, log):  # no slip at all: any measured slip fails
+        return [replace(m, bound=0.0) if m.name == "slip_max" else m for m in super().metrics(log)]
+
+
+SCENARIO = Strict
+"""
+
+
 def test_run_writes_json_and_fails_on_a_failed_metric(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # 0.3 s is too short to reach the hold phase: the hold metrics are NaN and fail
+    script = tmp_path / "strict.py"
+    script.write_text(_STRICT)
     path = tmp_path / "m.json"
-    code = main(["run", "lift", "--duration", "0.3", "--json", str(path)])
+    code = main(["run", str(script), "--duration", "0.1", "--json", str(path)])
     assert code == 1
     summary = json.loads(path.read_text())
-    assert summary["scenario"] == "lift" and summary["solver"] == "proxsuite"
+    assert summary["scenario"] == "strict" and summary["solver"] == "proxsuite"
     assert summary["shortcut"] is True
     slip = summary["metrics"]["slip_max"]
     assert set(slip) >= {"value", "bound", "ok", "unit"}
-    assert slip["ok"] is True
-    assert summary["metrics"]["height_error_max"]["ok"] is False
+    assert slip["value"] > 0.0 and slip["ok"] is False
+    assert summary["metrics"]["torque_ratio_max"]["ok"] is True
     assert "metrics within bounds" in capsys.readouterr().out
+
+
+def test_a_run_that_ends_before_a_metric_window_marks_it_not_applicable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 0.3 s ends before the hold (from 0.5 s) and the lift (to 2 s): those metrics
+    # were not measured, so they neither pass nor fail the run
+    path = tmp_path / "m.json"
+    assert main(["run", "lift", "--duration", "0.3", "--json", str(path)]) == 0
+    metrics = json.loads(path.read_text())["metrics"]
+    unmeasured = {name for name, m in metrics.items() if not m["applicable"]}
+    assert unmeasured == {
+        "height_error_max",
+        "tracking_error_max",
+        "rotation_slip_max",
+        "cone_margin_min",
+        "squeeze_error_max",
+    }
+    assert metrics["cone_margin_min"]["reason"] == "the run has no cycle in the hold (t >= 0.5 s)"
+    assert metrics["height_error_max"]["reason"].endswith("after the lift (t >= 2 s)")
+    assert all(metrics[name]["value"] is None for name in unmeasured)
+    assert metrics["slip_max"]["ok"] is True and metrics["slip_max"]["value"] > 0.0
+    out = capsys.readouterr().out
+    assert "n/a (the run has no cycle in the hold (t >= 0.5 s))" in out
+    assert "8/8 metrics within bounds (5 not applicable" in out
 
 
 def test_no_shortcut_lets_the_backend_solve_every_cycle(

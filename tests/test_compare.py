@@ -32,7 +32,10 @@ def test_every_box_controller_runs_the_same_schedule(lift_report: dict) -> None:
         assert c["energy"] == pytest.approx(run["metrics"]["energy_audit"]["value"])
         assert c["tau_viol"] == 0 and c["tau_excess"] == 0.0
         assert 0 < c["cycle_us"] < 1e5
-        assert run["total"] == len(run["metrics"]) and not run["error"]
+        assert not run["error"]
+        # 0.6 s ends before the hold after the lift (from 2 s): those two are not measured
+        assert run["not_applicable"] == ["height_error_max", "tracking_error_max"]
+        assert run["total"] == len(run["metrics"]) - 2
     # the QP's cones hold the pads during the squeeze ramp; the analytic laws ask
     # for 4.9 N of friction per pad before the squeeze can carry it and slip
     assert runs["qp"]["columns"]["slip"] < 0.1

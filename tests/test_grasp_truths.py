@@ -14,7 +14,7 @@ import json
 import numpy as np
 import pytest
 
-from wbc.metrics import at_most, format_table, not_applicable
+from wbc.metrics import at_most, format_table, masked_max, not_applicable, windowed
 from wbc.scenario import load_scenario
 from wbc.se3 import rotation_angles
 from wbc.solvers import available_solvers, make_solver
@@ -85,6 +85,25 @@ def test_a_failed_metric_still_fails_beside_a_not_applicable_one() -> None:
     assert "0/1 metrics within bounds (1 not applicable: y)" in format_table([failed, skipped])
     with pytest.raises(ValueError, match="'y': a not applicable metric needs a reason"):
         not_applicable(skipped, "")
+
+
+def test_a_windowed_metric_is_judged_only_by_a_run_that_reaches_its_window() -> None:
+    t = np.arange(0.0, 1.0, 0.1)
+    error = np.where(t >= 0.5, 3.0, 0.0)  # misses its bound of 1, in the window only
+    for end, verdict in ((1.0, "failed"), (0.5, "n/a")):
+        window = t[t < end] >= 0.5
+        metric = windowed(
+            at_most("e", masked_max(error[t < end], window), 1.0, "mm", "e"),
+            window,
+            "the hold (t >= 0.5 s)",
+        )
+        if verdict == "failed":  # a failure in the window still fails the run
+            assert metric.failed and metric.value == 3.0
+        else:
+            assert not metric.applicable and not metric.failed
+            assert metric.reason == "the run has no cycle in the hold (t >= 0.5 s)"
+    skipped = not_applicable(at_most("k", np.nan, 1.0, "-", "k"), "no load")
+    assert windowed(skipped, np.zeros(3, bool), "the push") is skipped  # keeps its reason
 
 
 def test_rotation_angles_match_the_log_map() -> None:

@@ -96,6 +96,26 @@ def not_applicable(metric: Metric, reason: str, *, description: str | None = Non
     )
 
 
+def windowed(metric: Metric, window: np.ndarray | bool, what: str) -> Metric:
+    """``metric``, or not applicable if the run has no cycle in its ``window``.
+
+    A metric taken over a part of a run (the hold, a push's steady windows)
+    is not measured by a run that ends, or faults, before that part (say
+    ``wbc run lift --duration 0.3``): it says so, instead of failing on the
+    NaN of an empty selection. A metric already not applicable is returned as
+    it is.
+
+    Args:
+        metric: The metric, its value taken over ``window``.
+        window: Mask of the cycles it is taken over ``(N,)``, or whether the
+            run has them.
+        what: That part of the run, for the reason (``"the hold (t >= 0.5 s)"``).
+    """
+    if not metric.applicable or np.any(window):
+        return metric
+    return not_applicable(metric, f"the run has no cycle in {what}")
+
+
 def at_most(name: str, value: float, bound: float, unit: str, description: str) -> Metric:
     """A metric that passes when ``value <= bound``."""
     return Metric(name, float(value), float(bound), "<=", unit, description)
