@@ -19,12 +19,7 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
-from wbc.grip_reflex import (
-    GripReflex,
-    reflex_squeeze,
-    required_normal_forces,
-    required_squeeze,
-)
+from wbc.grip_reflex import GripReflex, reflex_squeeze
 from wbc.scenario import load_scenario
 from wbc.tools.faults import FAULTS, SCHEDULES, SLIP_BOUND, run_fault
 
@@ -40,26 +35,27 @@ def _wrench(fx: float = 0.0, fy: float = 0.0, fz: float = 30.0, mz: float = 0.0)
 # ---------------------------------------------------------------- the law
 
 
+def _needed(wrench: np.ndarray, half_size: tuple[float, float] = PAD) -> float:
+    """``F`` [N] of one pad: with one pad, ``s* = F`` (``f̄_z − f_z`` cancels)."""
+    return reflex_squeeze(wrench[None], np.array([half_size]), MU_S, MARGIN, 0.0)
+
+
 def test_needed_normal_force_keeps_the_tangential_load_inside_the_margin() -> None:
-    sizes = np.array([PAD, PAD])
-    w = np.array([_wrench(fx=20.0, fy=-15.0), _wrench(fy=4.9)])
-    F = required_normal_forces(w, sizes, MU_S, MARGIN)
+    need = _needed(_wrench(fx=20.0, fy=-15.0))
     # ‖f_t‖ = 25 N: at F the ratio is exactly (1 − m) μ_s
-    assert F[0] == pytest.approx(25.0 / (MU_S * (1 - MARGIN)))
-    assert 25.0 / F[0] == pytest.approx((1 - MARGIN) * MU_S)
+    assert need == pytest.approx(25.0 / (MU_S * (1 - MARGIN)))
+    assert 25.0 / need == pytest.approx((1 - MARGIN) * MU_S)
     # a light load needs less than the wrench has: the pad is fine as it is
-    assert F[1] < w[1, 2]
+    light = _wrench(fy=4.9)
+    assert _needed(light) < light[2]
 
 
 def test_torsion_shares_the_pads_friction() -> None:
     X, Y = PAD
-    sizes = np.array([PAD])
-    twist = _wrench(mz=0.5)
-    twist_only = required_normal_forces(twist[None], sizes, MU_S, MARGIN)[0]
+    twist_only = _needed(_wrench(mz=0.5))
     assert twist_only == pytest.approx(0.5 / (MU_S * (X + Y) * (1 - MARGIN)))
     # with a tangential force as well, the torsion row needs more than either alone
-    both = _wrench(fx=5.0, mz=0.5)
-    F_both = required_normal_forces(both[None], sizes, MU_S, MARGIN)[0]
+    F_both = _needed(_wrench(fx=5.0, mz=0.5))
     friction_only = 5.0 / (MU_S * (1 - MARGIN))
     assert F_both == pytest.approx((0.5 + Y * 5.0) / (MU_S * (X + Y) * (1 - MARGIN)))
     assert F_both > max(twist_only, friction_only)
@@ -69,12 +65,22 @@ def test_squeeze_gives_the_most_loaded_pad_its_normal_force() -> None:
     sizes = np.array([PAD, PAD])
     # pad 0 carries 24 N tangential at 30 N (ratio 0.8: sliding), pad 1 its weight share
     w = np.array([_wrench(fx=24.0, fz=30.0), _wrench(fy=4.9, fz=28.0)])
-    s = required_squeeze(w, sizes, MU_S, MARGIN)
+    s = reflex_squeeze(w, sizes, MU_S, MARGIN, 0.0)
     F0 = 24.0 / (MU_S * (1 - MARGIN))
     assert s == pytest.approx(29.0 + (F0 - 30.0))  # mean f_z + the largest deficit
     # each pad raised by s − mean f_z meets its need
     raised = w[:, 2] + (s - w[:, 2].mean())
-    assert np.all(raised >= required_normal_forces(w, sizes, MU_S, MARGIN) - 1e-9)
+    assert all(raised[i] >= _needed(w[i]) - 1e-9 for i in range(2))
+
+
+def _squeeze_in_numpy(wrenches: np.ndarray, half_sizes: np.ndarray) -> float:
+    """The module doc's ``s*``, written with NumPy's array operations."""
+    X, Y = half_sizes[:, 0], half_sizes[:, 1]
+    fx, fy, fz = np.abs(wrenches[:, 0]), np.abs(wrenches[:, 1]), wrenches[:, 2]
+    friction = np.hypot(fx, fy) / MU_S
+    torsion = (np.abs(wrenches[:, 5]) + Y * fx + X * fy) / (MU_S * (X + Y))
+    need = np.maximum(friction, torsion) / (1.0 - MARGIN)
+    return float(fz.mean() + np.max(need - fz))
 
 
 def test_the_compiled_tick_is_the_law() -> None:
@@ -83,7 +89,7 @@ def test_the_compiled_tick_is_the_law() -> None:
     for _ in range(100):
         w = rng.normal(scale=(10, 10, 5, 0.3, 0.3, 0.3), size=(2, 6))
         w[:, 2] += 30.0
-        expected = required_squeeze(w, sizes, MU_S, MARGIN)
+        expected = _squeeze_in_numpy(w, sizes)
         assert reflex_squeeze(w, sizes, MU_S, MARGIN, 2.0) == pytest.approx(expected, rel=1e-12)
     w[1, 2] = 1.0  # a pad below the contact force: no value
     assert math.isnan(reflex_squeeze(w, sizes, MU_S, MARGIN, 2.0))

@@ -90,46 +90,6 @@ from .state import State
 _NO_READING = read_only(np.zeros((0, 6)))
 
 
-def required_normal_forces(
-    wrenches: np.ndarray,
-    half_sizes: np.ndarray,
-    mu: float,
-    margin: float,
-) -> np.ndarray:
-    r"""The normal force ``F_i`` [N] each pad needs for its measured wrench (module doc).
-
-    Args:
-        wrenches: Measured wrenches the pads apply ``(k, 6)`` [N, N·m], contact frames.
-        half_sizes: Pad half-sizes ``(k, 2)`` ``(X, Y)`` [m].
-        mu: Friction coefficient ``μ_s`` of the circular cone, > 0 [-].
-        margin: Margin ``m`` ∈ [0, 1) kept [-].
-
-    Returns:
-        ``F`` ``(k,)`` [N], ≥ 0.
-    """
-    w = np.asarray(wrenches, dtype=float)
-    sizes = np.asarray(half_sizes, dtype=float)
-    X, Y = sizes[:, 0], sizes[:, 1]
-    fx, fy = np.abs(w[:, 0]), np.abs(w[:, 1])
-    friction = np.hypot(fx, fy) / mu
-    torsion = (np.abs(w[:, 5]) + Y * fx + X * fy) / (mu * (X + Y))
-    return np.maximum(friction, torsion) / (1.0 - margin)
-
-
-def required_squeeze(
-    wrenches: np.ndarray,
-    half_sizes: np.ndarray,
-    mu: float,
-    margin: float,
-) -> float:
-    r"""``s* = f̄_z + max_i (F_i − f_z,i)`` [N]: the squeeze that gives every pad its
-    :func:`required_normal_forces` (module doc). Arguments as there; ``k ≥ 1``."""
-    w = np.asarray(wrenches, dtype=float)
-    fz = w[:, 2]
-    need = required_normal_forces(w, half_sizes, mu, margin)
-    return float(fz.mean() + np.max(need - fz))
-
-
 class GripReflex:
     """Peak-hold squeeze target from the pads' measured wrenches (module docstring).
 
@@ -265,9 +225,22 @@ def reflex_squeeze(
     margin: float,
     contact_force: float,
 ) -> float:
-    """:func:`required_squeeze` of one tick, or ``nan`` when there is no pad, a
-    wrench is not finite or a pad's ``f_z`` is below ``contact_force`` [N]
-    (out of contact: :class:`GripReflex` takes no new ``s*``)."""
+    r"""The squeeze ``s* = f̄_z + max_i (F_i − f_z,i)`` [N] that gives every pad the
+    normal force ``F_i`` its measured wrench needs (module doc); with one pad,
+    ``F_1`` itself.
+
+    Args:
+        wrenches: Measured wrenches the pads apply ``(k, 6)`` [N, N·m], contact frames.
+        half_sizes: Pad half-sizes ``(k, 2)`` ``(X, Y)`` [m].
+        mu: Friction coefficient ``μ_s`` of the circular cone, > 0 [-].
+        margin: Margin ``m`` ∈ [0, 1) kept [-].
+        contact_force: Normal force [N] below which a pad is out of contact.
+
+    Returns:
+        ``s*``, or ``nan`` when there is no pad, a wrench is not finite or a
+        pad's ``f_z`` is below ``contact_force`` (out of contact:
+        :class:`GripReflex` takes no new ``s*``).
+    """
     k = wrenches.shape[0]
     if k == 0:
         return np.nan
