@@ -78,11 +78,16 @@ def test_the_limit_push_keeps_the_pads_on_target_and_the_joints_off_their_limits
 @pytest.mark.parametrize(
     ("settings", "match"),
     [
-        ({"limit_gain": -1.0}, "limit_gain = -1.0 must be finite and >= 0"),
-        ({"limit_influence": 0.0}, "limit_influence = 0.0 rad must be > 0"),
+        ({"limit_gain": -1.0}, r"limit_gain = -1.0 is outside \[0, inf\)"),
+        ({"limit_influence": 0.0}, r"limit_influence = 0.0 rad is outside \(0, inf\) rad"),
+        ({"posture_weight": np.nan}, r"posture_weight = nan is outside \[0, inf\)"),
+        ({"damping": -1e-6}, r"damping = -1e-06 is outside \[0, inf\)"),
+        ({"max_iterations": 0}, r"max_iterations = 0 is outside \[1, inf\)"),
+        ({"max_iterations": 2.5}, "max_iterations = 2.5 must be an integer >= 1"),
+        ({"tolerance": 1e-3}, r"tolerance = 0.001 is outside \(0, 1e-06\]"),
     ],
 )
-def test_bad_limit_settings_are_refused_by_name(
+def test_bad_settings_are_refused_by_name(
     lifted: tuple[RobotModel, np.ndarray, dict[str, pin.SE3]], settings: dict, match: str
 ) -> None:
     robot, q0, targets = lifted

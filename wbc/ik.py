@@ -7,8 +7,11 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, check_interval
 from .model import RobotModel
+
+#: Stacked pose error [m, rad] below which the targets count as reached.
+_REACHED = 1e-6
 
 
 def solve_pad_poses(
@@ -54,13 +57,19 @@ def solve_pad_poses(
 
     Raises:
         ConfigurationError: If a pad is unknown, the targets are not reached
-            to 1e-6 (out of reach or beyond the joint limits), or ``limit_gain``
-            or ``limit_influence`` is out of range.
+            to 1e-6 (out of reach or beyond the joint limits), or a keyword
+            argument is out of its range: ``posture_weight``, ``damping`` and
+            ``limit_gain`` ≥ 0, ``max_iterations`` an integer ≥ 1,
+            ``tolerance`` in (0, 1e-6], ``limit_influence`` > 0.
     """
-    if not (np.isfinite(limit_gain) and limit_gain >= 0.0):
-        raise ConfigurationError(f"limit_gain = {limit_gain!r} must be finite and >= 0")
-    if not (np.isfinite(limit_influence) and limit_influence > 0.0):
-        raise ConfigurationError(f"limit_influence = {limit_influence!r} rad must be > 0")
+    posture_weight = check_interval("posture_weight", posture_weight, 0.0, np.inf, "", "[)")
+    damping = check_interval("damping", damping, 0.0, np.inf, "", "[)")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
+        raise ConfigurationError(f"max_iterations = {max_iterations!r} must be an integer >= 1")
+    check_interval("max_iterations", max_iterations, 1, np.inf, "", "[)")
+    tolerance = check_interval("tolerance", tolerance, 0.0, _REACHED, "", "(]")
+    limit_gain = check_interval("limit_gain", limit_gain, 0.0, np.inf, "", "[)")
+    limit_influence = check_interval("limit_influence", limit_influence, 0.0, np.inf, "rad", "()")
     model = robot.model
     data = model.createData()
     pads = [robot.pad(name) for name in targets]
@@ -98,7 +107,7 @@ def solve_pad_poses(
         rhs = J.T @ e + posture_weight * min(1.0, err_norm) * (q_ref[joints_q] - q[joints_q])
         dq = np.linalg.solve(H, rhs) + push
         q[joints_q] = np.clip(q[joints_q] + dq, lower, upper)
-    if err_norm > 1e-6:
+    if err_norm > _REACHED:
         raise ConfigurationError(
             f"IK did not reach the pad targets {list(targets)}: residual {err_norm:.3g} "
             "(out of reach or beyond the joint limits)"
