@@ -456,8 +456,7 @@ class GraspScenario(Scenario):
         state.update(*self.object_state.estimate(world.read()), 0.0)
         state.set_grasp()
         controller = self.build_stack(robot, solver=solver)
-        self.initial_object = state.T_world_object.copy()  # type: ignore[union-attr]
-        self._initial_rotation = self.initial_object.rotation.copy()
+        self.set_initial_object(state.T_world_object)  # type: ignore[arg-type]
         self.set_reference(self.initial_object.translation)
         self._cone_margins = ConeMargins(
             contact_wrench_cone(
@@ -511,6 +510,14 @@ class GraspScenario(Scenario):
         )
 
     # ------------------------------------------------------------ schedule helpers
+
+    def set_initial_object(self, T_world_object: pin.SE3) -> None:
+        """Make the box pose ``T_world_object`` the origin of the schedule: a copy as
+        :attr:`initial_object`, and its rotation as the one :meth:`set_reference`
+        keeps when given none (:meth:`setup` calls it with the perceived pose,
+        the pre-run checks with the planned one)."""
+        self.initial_object = T_world_object.copy()
+        self._initial_rotation = self.initial_object.rotation.copy()
 
     def set_reference(
         self,

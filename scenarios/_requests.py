@@ -139,8 +139,7 @@ def check_request(scenario: GraspScenario) -> Request:
     pin.framesForwardKinematics(model, data, q0)
     T_object = data.oMf[robot.object_frame_id].copy()
     # the schedule's origin until setup() reads it from the world (the same pose)
-    scenario.initial_object = T_object
-    scenario._initial_rotation = T_object.rotation.copy()
+    scenario.set_initial_object(T_object)
     pads = robot.pads
     T_object_pad = tuple(T_object.actInv(data.oMf[pad.frame_id]) for pad in pads)
     plan = scenario.planned_motion(T_object)
