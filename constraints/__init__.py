@@ -2,7 +2,7 @@
 
 from .collision_avoidance import CollisionAvoidance
 from .contact_wrench_cone import ContactWrenchCone
-from .energy_tank import EnergyTank
+from .energy_tank import EnergyTank, Spring
 from .joint_limits import JointLimits
 from .normal_force import NormalForceLimits
 from .torque_limits import TorqueLimits
@@ -13,5 +13,6 @@ __all__ = [
     "EnergyTank",
     "JointLimits",
     "NormalForceLimits",
+    "Spring",
     "TorqueLimits",
 ]

@@ -437,8 +437,10 @@ def object_impedance(
     ``ν̇_des − J̇_o v`` is written into ``r`` ``(6,)``, and into ``terms``
     ``(4,)``: the reference rate, whether ``K`` has reached ``K_target``
     (1 or 0), the spring energy ``½ eᵀKe`` and the spring power ``eᵀKė``,
-    with the ``K``, ``e`` and ``ė`` of the tick (the energy tank's kernel
-    reads the last two, :func:`tank_tick`).
+    with the ``K``, ``e`` and ``ė`` of the tick (the task's
+    :meth:`~ObjectImpedance.potential_energy` and :meth:`~ObjectImpedance.power`
+    return the last two in the same tick: what the energy tank books, through
+    the :class:`~wbc.constraints.Spring` protocol).
     """
     rate = 1.0
     pose_error(T_object, target, e)
