@@ -207,9 +207,7 @@ class OSQPSolver(Solver):
     def _set_caps(self, max_iter: int, time_limit: float) -> None:
         """``max_iter`` and ``time_limit`` [s] of the next solve, written only when changed."""
         if self._caps != (max_iter, time_limit):
-            settings = self._solver.settings
-            settings.max_iter, settings.time_limit = max_iter, time_limit
-            self._solver._solver.update_settings(settings)  # the extension's, ~3 µs
+            self._solver.update_settings(max_iter=max_iter, time_limit=time_limit)
             self._caps = (max_iter, time_limit)
 
     def _run(self, deadline: float | None) -> tuple[Any, str | None, np.ndarray, np.ndarray]:
