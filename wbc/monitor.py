@@ -133,11 +133,11 @@ class MonitorSettings:
     overrun_error_time: float = 0.05  # [s] in a row
     clear_time: float = 0.05  # [s] absent before a raised condition clears
 
-    def __setattr__(self, name: str, value: object) -> None:
-        # count the assignments: the monitor re-checks and re-lays its settings
-        # array when the count changed, and pays nothing per cycle otherwise
-        object.__setattr__(self, name, value)
-        object.__setattr__(self, "_version", getattr(self, "_version", 0) + 1)
+    def values(self) -> tuple:
+        """The settings' values, in field order: the monitor compares them each
+        cycle (under a µs) and re-checks and re-lays its kernel's array when
+        one changed."""
+        return tuple(self.__dict__.values())
 
     def check(self) -> None:
         """Raise :class:`ConfigurationError` naming a setting that is not finite and > 0
@@ -307,7 +307,7 @@ class GraspMonitor:
         self.events: list[Event] = []
         self._settings = self.settings.as_array(self.dt)
         self._settings_of = self.settings
-        self._settings_version: int = self.settings._version  # type: ignore[attr-defined]
+        self._settings_values = self.settings.values()
         self._memory = np.zeros((_N, 6))
         self._bursts = np.full((2, _MAX_BURST), -np.inf)  # last fallback / overrun times [s]
         self._grasp: tuple | None = None  # the grasp the arrays below were built for
@@ -378,11 +378,12 @@ class GraspMonitor:
         if state.grasp is not self._grasp:  # type: ignore[attr-defined]
             self._rebuild(state)
         s = self.settings
-        if s is not self._settings_of or s._version != self._settings_version:  # type: ignore[attr-defined]
+        values = s.values()
+        if s is not self._settings_of or values != self._settings_values:
             s.check()  # a setting changed: re-check, re-lay
             self._settings = s.as_array(self.dt)
             self._settings[_S_MU] = self._mu
-            self._settings_of, self._settings_version = s, s._version  # type: ignore[attr-defined]
+            self._settings_of, self._settings_values = s, values
         impedance = self.impedance
         target, rate = self._no_target, 1.0
         if impedance is not None:
