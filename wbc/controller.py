@@ -36,9 +36,6 @@ _NO_QDD = np.zeros(0)
 _NO_WRENCHES = np.zeros((0, 6))
 _NO_QDD.flags.writeable = _NO_WRENCHES.flags.writeable = False
 
-#: The base constraint's ``after_step``, which does nothing (a task may have none).
-_NO_HOOK = Constraint.after_step
-
 
 @dataclass(slots=True)
 class StepInfo:
@@ -369,8 +366,6 @@ class QPController(Controller):
         self.last_assembly: Assembly | None = None
         self.last_result: SolverResult | None = None
         self._torque_limit = self.stack_torque_limit()
-        # (ids of the stack's items, those with an after_step hook)
-        self._hooks: tuple[tuple[int, ...], list] = ((), [])
         warm_up()  # no control cycle loads a compiled kernel
 
     @property
@@ -457,16 +452,15 @@ class QPController(Controller):
         return ctx.torques(x)
 
     def after_step(self, state: State) -> None:
+        """Every task's and constraint's ``after_step``, in the stack's order."""
         if self.last_assembly is None:
             return
         ctx = self.formulation.context(state, self.dt)
-        items = (*self.tasks, *self.constraints)
-        key = tuple(map(id, items))  # the stack's items, by identity (they are alive)
-        if self._hooks[0] != key:
-            hooks = [i for i in items if getattr(type(i), "after_step", _NO_HOOK) is not _NO_HOOK]
-            self._hooks = (key, hooks)
-        for item in self._hooks[1]:
-            item.after_step(ctx, self.info)
+        info = self.info
+        for task in self.tasks:
+            task.after_step(ctx, info)
+        for constraint in self.constraints:
+            constraint.after_step(ctx, info)
 
 
 # ---------------------------------------------------------------- kernels

@@ -152,6 +152,11 @@ class Task(abc.ABC):
     def reset(self, ctx: Context) -> None:  # noqa: B027 - optional hook
         """Called once when the controller starts (e.g. to latch a reference)."""
 
+    def after_step(self, ctx: Context, info: object) -> None:  # noqa: B027 - optional hook
+        """Called after each step, on the state measured after it, with the step's
+        :class:`~wbc.controller.StepInfo` (e.g. the internal-force task's grip
+        reflex reads the pads' F/T there)."""
+
 
 class AccelerationTask(Task):
     """A task written as ``J q̈ + J̇v = a_des``."""
