@@ -19,6 +19,13 @@ spread: the line says how many distinct outcomes each side had, and more
 generic build, whose runs are the same bit for bit, so one run per side
 gives the verdict.
 
+A run that compiles its kernels is not one of those: its last digits differ
+from those of later runs that load the kernels from Numba's cache (seen
+here: lift's ``squeeze_error_max`` 5.8e-9 relative apart, the generic build
+on both). Right after a kernel module changed, a side's first run of a case
+compiles; so each side runs each case once more before the compared runs,
+and that run is not compared (``--no-warm-up`` compares it too).
+
     python benchmarks/metric_digits.py --base /path/to/base-venv/bin/python
     python benchmarks/metric_digits.py --base ../base/.venv/bin/python --repeat 1 --case lift
     python benchmarks/metric_digits.py --base ../base/.venv/bin/python --generic-proxsuite
@@ -143,6 +150,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--tolerance", type=float, default=1e-9, help="relative tolerance (default 1e-9)"
     )
     parser.add_argument(
+        "--no-warm-up",
+        action="store_true",
+        help="compare every run, also each side's first of a case (it may compile kernels)",
+    )
+    parser.add_argument(
         "--generic-proxsuite",
         action="store_true",
         help="run both sides with ProxSuite's generic build (runs reproducible bit for bit)",
@@ -163,6 +175,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             for side, python in (("base", args.base), ("change", args.python)):
                 env[side] = generic_proxsuite_env(python, Path(folder) / side)
         for case in args.case:
+            if not args.no_warm_up:  # a first run that may compile: not compared
+                run_case(args.base, CASES[case], path, env["base"])
+                run_case(args.python, CASES[case], path, env["change"])
             runs: dict[str, list[dict[str, float]]] = {"base": [], "change": []}
             for _ in range(args.repeat):  # alternating, so a drifting machine hits both
                 runs["base"].append(run_case(args.base, CASES[case], path, env["base"]))
