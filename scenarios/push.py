@@ -124,10 +124,17 @@ class Push(GraspScenario):
         settings.rotation_tolerance += p["push_torque"] / p["stiffness_rotational"]
         return settings
 
-    def _windows(self, t: np.ndarray, start: float) -> tuple[np.ndarray, np.ndarray]:
-        """Masks of the steady window before a push and at the end of it."""
+    def _windows(
+        self, t: np.ndarray, start: float
+    ) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+        """Masks of the steady window before a load starting at ``start`` [s] and at
+        the end of it (``None`` for both if the run misses either), and their times
+        for a reason."""
         w, T = self.steady_window, self.params["push_time"]
-        return (t >= start - w) & (t < start), (t >= start + T - w) & (t < start + T)
+        before = (t >= start - w) & (t < start)
+        during = (t >= start + T - w) & (t < start + T)
+        times = f"{start - w:g} to {start:g} s, {start + T - w:g} to {start + T:g} s"
+        return (before, during, times) if before.any() and during.any() else (None, None, times)
 
     def metrics(self, log: Log) -> list[Metric]:
         """Rendered stiffnesses (applied load over steady displacement), then the
@@ -138,81 +145,72 @@ class Push(GraspScenario):
         p, ph = self.params, self.phases
         t = log["t"]
         metrics = []
-        before, during = self._windows(t, ph["force"])
         if p["stiffen_to"] == 0:  # a stiffened push has no one commanded stiffness
+            before, during, times = self._windows(t, ph["force"])
             x = log["object_position"][:, 0]
-            windows = before.any() and during.any()
-            dx = float(np.mean(x[during]) - np.mean(x[before])) if windows else np.nan
+            dx = None if before is None else float(np.mean(x[during]) - np.mean(x[before]))
             metrics.append(
-                windowed(
-                    _rendered_stiffness(
-                        "stiffness_translational",
-                        load=p["push_force"],
-                        displacement=dx,
-                        commanded=p["stiffness_translational"],
-                        rel_tol=0.05,
-                        unit="N/m",
-                        what="push force / steady box displacement (MuJoCo pose)",
-                        unloaded="push_force = 0 N: no push",
-                    ),
-                    windows,
-                    self._window_names(ph["force"], "push"),
+                _rendered_stiffness(
+                    "stiffness_translational",
+                    load=p["push_force"],
+                    displacement=dx,
+                    commanded=p["stiffness_translational"],
+                    rel_tol=0.05,
+                    unit="N/m",
+                    what="push force / steady box displacement (MuJoCo pose)",
+                    unloaded="push_force = 0 N: no push",
+                    window=f"one of the steady windows of the push ({times})",
                 )
             )
-        before, during = self._windows(t, ph["torque"])
+        before, during, times = self._windows(t, ph["torque"])
         rot = log["object_rotation"]
-        if before.any() and during.any():
+        angle = None
+        if before is not None:
             R0 = rot[before][-1]
             angle = float(np.mean([pin.log3(R0.T @ R)[2] for R in rot[during]]))
-        else:
-            angle = np.nan
         metrics.append(
-            windowed(
-                _rendered_stiffness(
-                    "stiffness_rotational",
-                    load=p["push_torque"],
-                    displacement=angle,
-                    commanded=p["stiffness_rotational"],
-                    rel_tol=0.10,
-                    unit="N·m/rad",
-                    what="push torque / steady box rotation (MuJoCo pose)",
-                    unloaded="push_torque = 0 N·m: no twist",
-                ),
-                before.any() and during.any(),
-                self._window_names(ph["torque"], "twist"),
+            _rendered_stiffness(
+                "stiffness_rotational",
+                load=p["push_torque"],
+                displacement=angle,
+                commanded=p["stiffness_rotational"],
+                rel_tol=0.10,
+                unit="N·m/rad",
+                what="push torque / steady box rotation (MuJoCo pose)",
+                unloaded="push_torque = 0 N·m: no twist",
+                window=f"one of the steady windows of the twist ({times})",
             )
         )
         holding = f"the hold (t >= {self.squeeze_time:g} s)"
         return metrics + self.grasp_metrics(log, t >= self.squeeze_time, holding)
-
-    def _window_names(self, start: float, load: str) -> str:
-        """The steady windows of :meth:`_windows` for a load starting at ``start`` [s]."""
-        w, T = self.steady_window, self.params["push_time"]
-        return (
-            f"one of the steady windows of the {load} "
-            f"({start - w:g} to {start:g} s, {start + T - w:g} to {start + T:g} s)"
-        )
 
 
 def _rendered_stiffness(
     name: str,
     *,
     load: float,
-    displacement: float,
+    displacement: float | None,
     commanded: float,
     rel_tol: float,
     unit: str,
     what: str,
     unloaded: str,
+    window: str,
 ) -> Metric:
-    """``load / displacement`` within ``rel_tol`` of ``commanded`` (NaN without the
-    windows, inf for no displacement); not applicable, for ``unloaded``, at no load."""
-    if np.isnan(displacement):
+    """``load / displacement`` within ``rel_tol`` of ``commanded`` (inf for no
+    displacement); not applicable, for ``unloaded``, at no load, and for the
+    ``window`` the run has no cycle in when there is no ``displacement``
+    (``None``, :func:`wbc.metrics.windowed`)."""
+    if displacement is None:
         stiffness = np.nan
+    elif displacement:
+        stiffness = load / displacement
     else:
-        stiffness = load / displacement if displacement else np.inf
+        stiffness = np.inf
     metric = within(name, stiffness, commanded, rel_tol, unit, what)
-    return not_applicable(metric, unloaded, description=what) if load == 0 else metric
+    if load == 0:
+        return not_applicable(metric, unloaded, description=what)
+    return windowed(metric, displacement is not None, window)
 
 
 SCENARIO = Push
