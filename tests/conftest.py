@@ -4,15 +4,18 @@
 tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 ``GraspScenario.setup``).
 
-Closed-loop tests that judge the physics build their box scenarios with
-``deadline=1.0`` [s]: the solve's 1 ms CPU budget is the one input of a closed
-loop that depends on the machine (a stall of the host counts as the thread's
-CPU time), and timing belongs to the benchmarks. The deadline itself is tested
-with budgets of its own (``test_fallback``, ``test_controller``).
+Every :class:`~wbc.controller.QPController` the tests build without a
+``deadline`` gets :data:`TEST_DEADLINE` instead of its control period: the
+solve's 1 ms CPU budget is the one input of a closed loop that depends on the
+machine (a loaded host stretches a thread's CPU time; a CI run once failed on
+two overruns of a 0.2 ms solve), and timing belongs to the benchmarks. Tests of
+the deadline give budgets of their own, or are marked ``solve_deadline`` to
+keep the default.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -47,6 +50,27 @@ from wbc.model import RobotModel  # noqa: E402
 from wbc.scenario import load_scenario  # noqa: E402
 from wbc.state import State  # noqa: E402
 from wbc.world import MujocoWorld  # noqa: E402
+
+#: [s] the solve budget of the tests' controllers (above): no solve here comes near it
+TEST_DEADLINE = 1.0
+_default_deadline_init = QPController.__init__
+
+
+@functools.wraps(_default_deadline_init)
+def _init_with_test_deadline(self, *args, deadline=None, **kwargs):  # noqa: ANN001, ANN002, ANN003
+    _default_deadline_init(
+        self, *args, deadline=TEST_DEADLINE if deadline is None else deadline, **kwargs
+    )
+
+
+QPController.__init__ = _init_with_test_deadline  # session-wide: module fixtures too
+
+
+@pytest.fixture(autouse=True)
+def _solve_deadline(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The library's default deadline (the control period) in tests marked ``solve_deadline``."""
+    if request.node.get_closest_marker("solve_deadline") is not None:
+        monkeypatch.setattr(QPController, "__init__", _default_deadline_init)
 
 
 @pytest.fixture(scope="session")
@@ -87,7 +111,7 @@ class GraspScene:
 
 
 def make_grasp_scene() -> GraspScene:
-    scenario = load_scenario("lift")(deadline=1.0)  # physics, not timing (above)
+    scenario = load_scenario("lift")()
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)
     scenario.internal.set_squeeze(scenario.params["squeeze"])
     controller.reset(state)

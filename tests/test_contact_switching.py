@@ -38,10 +38,7 @@ def _run(*, add: bool, handover: bool) -> tuple[Log, int]:
     The contrast run (no handover) runs without the grip reflex: it puts the box's
     weight on the pads at once at zero squeeze, which the reflex answers a tick
     later with a squeeze step of its own (1.8 N·m measured), not the switch's."""
-    # deadline=1.0: the solves as the squeeze reaches 0 (every cone row at its apex)
-    # take ProxSuite about 20 iterations, past a 1 ms budget on a slowed machine;
-    # the fallback that answers a late solve is timing, which the benchmarks judge
-    scenario = load_scenario("lift")(tank=False, grip_reflex=handover, deadline=1.0)
+    scenario = load_scenario("lift")(tank=False, grip_reflex=handover)
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)
     formulation = controller.formulation
     for constraint in controller.constraints:

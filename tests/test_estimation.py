@@ -130,10 +130,7 @@ def test_the_estimate_follows_mujoco_within_what_the_pads_slip() -> None:
     pose and twist match MuJoCo's within the pads' slip on the box (pose) and slip rate
     (twist), both measured exactly by a State built on MuJoCo's ground truth; the
     estimate is what the pads' MuJoCo poses say, to the engines' agreement."""
-    # deadline=1.0: the estimate is judged here, not the machine's load (a CI run
-    # once had two fallback cycles; the solve deadline is the only input of this
-    # closed loop that depends on the machine)
-    scenario = load_scenario("lift")(deadline=1.0)
+    scenario = load_scenario("lift")()
     rows: list[tuple[float, ...]] = []
     truth: list[State] = []
     record = scenario.record

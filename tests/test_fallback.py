@@ -20,10 +20,9 @@ from wbc.scenario import load_scenario, simulate
 from wbc.solvers import make_solver
 
 START = 2.0  # [s] the fault, 0.2 s into the hold
-#: the shortened lift, without the solve deadline: these tests count the fallback
-#: cycles the faults cause, and a slow machine must not add its own (the deadline
-#: has tests of its own below)
-SHORT = dict(lift_time=0.5, circle_radius=0.0, circle_time=0.5, deadline=1.0)
+#: the shortened lift (these tests count the fallback cycles the faults cause; with
+#: the tests' solve deadline, conftest, a slow machine adds none of its own)
+SHORT = dict(lift_time=0.5, circle_radius=0.0, circle_time=0.5)
 
 
 def run_lift(fault: str, length: float, duration: float, **params):
@@ -194,10 +193,19 @@ def test_non_finite_qp_data_is_refused_before_the_solver(
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= controller.torque_limit)
 
 
+@pytest.mark.solve_deadline
 def test_deadline_is_checked(robot) -> None:
     with pytest.raises(ConfigurationError, match="deadline must be > 0 s, got -0.001"):
         QPController(robot, [], deadline=-1e-3)
     assert QPController(robot, [], dt=2e-3).deadline == 2e-3
+
+
+@pytest.mark.solve_deadline
+def test_a_scenario_gives_its_solves_the_control_period_by_default() -> None:
+    _, _, controller = load_scenario("lift")(control_rate=500.0).setup(solver="proxsuite", seed=0)
+    assert controller.dt == controller.deadline == 2e-3  # [s]
+    _, _, controller = load_scenario("lift")(deadline=5e-4).setup(solver="proxsuite", seed=0)
+    assert controller.deadline == 5e-4  # [s]
 
 
 def test_a_solve_past_the_deadline_is_an_overrun_fallback(new_grasp_scene) -> None:

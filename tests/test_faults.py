@@ -71,9 +71,7 @@ def test_no_kernel_is_compiled_or_loaded_inside_the_loop_when_a_fault_strikes(
 
     fault = next(f for f in FAULTS if f.name == name)
     schedule = SCHEDULES["lift"]
-    scenario = load_scenario("lift")(
-        **{"deadline": 1.0, **schedule["overrides"], **fault.overrides}
-    )
+    scenario = load_scenario("lift")(**{**schedule["overrides"], **fault.overrides})
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)
     if fault.world is not None:
         world = fault.world(world, 0.05)

@@ -236,7 +236,7 @@ def test_force_feedback_needs_the_qp() -> None:
 
 def _push(stiffness: float, feedback: bool, **sensing: float) -> tuple[RunResult, object]:
     scenario = load_scenario("push")(
-        **PUSH, stiffness_translational=stiffness, force_feedback=feedback, deadline=1.0, **sensing
+        **PUSH, stiffness_translational=stiffness, force_feedback=feedback, **sensing
     )
     return scenario.run(), scenario
 

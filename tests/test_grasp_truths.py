@@ -33,7 +33,7 @@ SHORT_LIFT = {
 def tracking(stiffness: float, solver: str) -> float:
     if solver not in available_solvers():
         pytest.skip(f"QP backend {solver!r} is not installed")
-    scenario = load_scenario("lift")(contact_stiffness=stiffness, deadline=1.0, **SHORT_LIFT)
+    scenario = load_scenario("lift")(contact_stiffness=stiffness, **SHORT_LIFT)
     result = scenario.run(solver=make_solver(solver))
     assert result.ok, [m.name for m in result.metrics if m.failed]
     slip = next(m for m in result.metrics if m.name == "slip_max").value
@@ -57,9 +57,7 @@ def test_a_baumgarte_bias_on_sticking_pads_moves_the_box_off_target() -> None:
 def test_push_without_load_marks_its_stiffnesses_not_applicable(tmp_path) -> None:
     """push_force = push_torque = 0: no displacement to divide by. The rendered
     stiffnesses are not applicable (not 100 % errors); the grasp is still judged."""
-    result = load_scenario("push")(
-        push_force=0.0, push_torque=0.0, push_time=0.5, deadline=1.0
-    ).run()
+    result = load_scenario("push")(push_force=0.0, push_torque=0.0, push_time=0.5).run()
     table = format_table(result.metrics)
     for name, reason in (
         ("stiffness_translational", "push_force = 0 N: no push"),

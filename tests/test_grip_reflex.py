@@ -202,7 +202,7 @@ def test_a_setting_changed_later_is_checked() -> None:
 
 def test_scenario_parameter_builds_the_reflex_into_the_squeeze_task() -> None:
     Lift = load_scenario("lift")
-    on, off = Lift(deadline=1.0), Lift(grip_reflex=False, deadline=1.0)
+    on, off = Lift(), Lift(grip_reflex=False)
     for scenario in (on, off):
         scenario.setup(solver="proxsuite", seed=0)
     assert isinstance(on.reflex, GripReflex) and on.internal.reflex is on.reflex
@@ -237,7 +237,7 @@ def test_nominal_lift_squeezes_the_setpoint_while_holding() -> None:
     setpoint while the box is lifted and held (it only speeds up the ramp while the
     pads already carry the resting box's weight)."""
     Lift = load_scenario("lift")
-    scenario = Lift(**{"deadline": 1.0, **SCHEDULES["lift"]["overrides"]})
+    scenario = Lift(**SCHEDULES["lift"]["overrides"])
     result = scenario.run(duration=SCHEDULES["lift"]["duration"])
     log = result.log
     holding = log["t"] >= scenario.squeeze_time

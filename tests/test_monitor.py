@@ -22,7 +22,7 @@ from wbc.tools.cli import main
 
 
 def _run(name: str, duration: float | None = None, **overrides: object) -> RunResult:
-    return load_scenario(name)(**{"deadline": 1.0, **overrides}).run(duration=duration)
+    return load_scenario(name)(**overrides).run(duration=duration)
 
 
 def _first(values: np.ndarray, t: np.ndarray, bound: float) -> float:

@@ -29,9 +29,7 @@ PHASES = ["approach", "guarded", "contact", "squeeze", "lift", "carry", "place",
 def _run(solver: str) -> RunResult:
     if solver not in available_solvers():
         pytest.skip(f"{solver} is not installed")
-    # deadline=1.0: timing belongs to the benchmarks (a loaded machine once
-    # pushed one OSQP solve past the 1 ms period)
-    return load_scenario("pick_place")(deadline=1.0).run(solver=solver)
+    return load_scenario("pick_place")().run(solver=solver)
 
 
 @pytest.fixture(scope="module")
@@ -128,11 +126,11 @@ def test_the_posture_plan_is_the_reach_checks_ik_solved_once(monkeypatch) -> Non
 
     monkeypatch.setattr(requests, "follow_plan", counted)
     monkeypatch.setattr(sys.modules[cls.__module__], "follow_plan", counted)
-    checked = cls(deadline=1.0)
+    checked = cls()
     checked.setup(solver="proxsuite", seed=0)
     assert len(calls) == 1
     assert calls[0] is checked.request.plan
-    unchecked = cls(deadline=1.0, preflight=False)
+    unchecked = cls(preflight=False)
     assert unchecked.request.postures == ()
     unchecked.setup(solver="proxsuite", seed=0)
     assert len(calls) == 2

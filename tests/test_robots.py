@@ -262,9 +262,8 @@ def failing(result) -> list[str]:
 def test_scenarios_pass_with_the_arms(scenario: str, name: str) -> None:
     """Every metric of lift and push (MuJoCo-measured) with two of each arm, on
     the default schedules (a faster circle or shorter pushes are not settled
-    enough for the tank floor and the rendered rotational stiffness). A 1 s
-    solve deadline: the physics is judged here, not the machine's load."""
-    result = load_scenario(scenario)(robot=name, deadline=1.0).run()
+    enough for the tank floor and the rendered rotational stiffness)."""
+    result = load_scenario(scenario)(robot=name).run()
     assert not failing(result), failing(result)
     assert len(result.metrics) >= 12
 
@@ -279,5 +278,5 @@ def test_own_robot_example_lifts_with_a_turned_and_offset_base() -> None:
     spec.loader.exec_module(module)
     arms = module.MixedLift().arms()
     assert str(arms[1].description).endswith(".urdf") and arms[1].base_pose.translation[2] > 0
-    result = module.MixedLift(deadline=1.0).run()
+    result = module.MixedLift().run()
     assert not failing(result), failing(result)

@@ -42,11 +42,11 @@ CLOSED_LOOP_SOLVERS = [
 
 def closed_loop(scenario: str, solver: str) -> RunResult:
     if solver == "default":
-        return load_scenario(scenario)(deadline=1.0).run()
+        return load_scenario(scenario)().run()
     if solver not in available_solvers():
         pytest.skip(f"QP backend {solver!r} is not installed")
     backend = make_solver(solver, shortcut=False)
-    return load_scenario(scenario)(deadline=1.0).run(solver=backend)
+    return load_scenario(scenario)().run(solver=backend)
 
 
 @pytest.fixture(scope="module", params=CLOSED_LOOP_SOLVERS)
@@ -112,11 +112,9 @@ def test_push_renders_the_commanded_stiffness(push: RunResult) -> None:
 def test_tank_keeps_a_non_passive_action_passive(tank: bool) -> None:
     # stiffness raised 10x (the parameter's maximum) while a 20 N push holds the
     # box 20 mm off its target: that would inject about 1.8 J, several times
-    # what the tank holds; the solve deadline off, as its stiffened QPs take
-    # ProxSuite up to about 1 ms of CPU on a slowed machine (the tank is judged
-    # here, not the machine's speed)
+    # what the tank holds
     result = load_scenario("push")(
-        stiffen_to=1e4, push_force=20.0, tank_initial=0.5, tank=tank, deadline=1.0
+        stiffen_to=1e4, push_force=20.0, tank_initial=0.5, tank=tank
     ).run(duration=5.0)
     audit = metric(result, "energy_audit")
     if tank:

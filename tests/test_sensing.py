@@ -138,9 +138,7 @@ def _run(duration: float = 0.3, *, seed: int = 0, ideal_world: bool = False, **p
                 world.sensors = None  # no sensor model at all
             return world, state, controller
 
-    # deadline=1.0: runs are compared for equality, and a slow cycle on one of them
-    # must not make it fall back (conftest: physics tests run without the deadline)
-    return Lift(**{"deadline": 1.0, **params}).run(duration=duration, seed=seed).log
+    return Lift(**params).run(duration=duration, seed=seed).log
 
 
 def _same_run(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:

@@ -114,7 +114,7 @@ def test_scaling_the_box_friction_scales_its_pairs():
 
 
 def _lift(**overrides) -> dict[str, float]:
-    result = load_scenario("lift")(**{"deadline": 1.0, **overrides}).run()
+    result = load_scenario("lift")(**overrides).run()
     return {m.name: m.value for m in result.metrics}
 
 

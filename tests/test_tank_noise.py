@@ -31,9 +31,7 @@ def run_noisy(
     """Run scenario ``name`` closed loop with the world's sensor model adding
     ``sigma_q`` [rad] and ``sigma_v`` [rad/s] to every joint reading from t = 0
     (seed 0); its log and metrics."""
-    scenario = load_scenario(name)(
-        joint_noise_q=sigma_q, joint_noise_v=sigma_v, **{"deadline": 1.0, **params}
-    )
+    scenario = load_scenario(name)(joint_noise_q=sigma_q, joint_noise_v=sigma_v, **params)
     result = scenario.run(solver="proxsuite", duration=duration, seed=0)
     return scenario, result.log, result.metrics
 
@@ -172,9 +170,6 @@ def test_the_tank_still_gates_a_non_passive_stiffening_under_joint_noise(tank: b
         push_force=20.0,
         tank_initial=0.5,
         tank=tank,
-        # its stiffened QPs take ProxSuite up to about 1 ms of CPU on a slowed
-        # machine: the tank is judged here, not the machine's speed
-        deadline=1.0,
     )
     by_name = {m.name: m for m in metrics}
     audit, floor = by_name["energy_audit"], scenario.params["tank_minimum"]
