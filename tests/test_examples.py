@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import re
+import runpy
 import subprocess
 import sys
 from pathlib import Path
@@ -20,14 +23,12 @@ def test_readme_quickstart_is_the_example_file() -> None:
 
 
 def _box_rise(example: str) -> tuple[float, str]:
-    """The rise [m] that ``examples/<example>`` prints, and all it prints."""
-    out = subprocess.run(
-        [sys.executable, f"examples/{example}"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
+    """The rise [m] that ``examples/<example>`` prints, and all it prints. Run in this
+    process, as a script: its controllers get the tests' solve deadline (conftest)."""
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        runpy.run_path(str(ROOT / "examples" / example), run_name="__main__")
+    out = printed.getvalue()
     rise = float(re.search(r"box rose (-?[\d.]+) m", out).group(1))  # type: ignore[union-attr]
     return rise, out
 
