@@ -5,7 +5,7 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 ``GraspScenario.setup``).
 
 Every :class:`~wbc.controller.QPController` the tests build without a
-``deadline`` gets :data:`TEST_DEADLINE` instead of its control period: the
+``deadline`` gets none (``math.inf``) instead of its control period: the
 solve's 1 ms CPU budget is the one input of a closed loop that depends on the
 machine (a loaded host stretches a thread's CPU time; a CI run once failed on
 two overruns of a 0.2 ms solve), and timing belongs to the benchmarks. Tests of
@@ -16,6 +16,7 @@ keep the default.
 from __future__ import annotations
 
 import functools
+import math
 import os
 from pathlib import Path
 
@@ -51,15 +52,13 @@ from wbc.scenario import load_scenario  # noqa: E402
 from wbc.state import State  # noqa: E402
 from wbc.world import MujocoWorld  # noqa: E402
 
-#: [s] the solve budget of the tests' controllers (above): no solve here comes near it
-TEST_DEADLINE = 1.0
 _default_deadline_init = QPController.__init__
 
 
 @functools.wraps(_default_deadline_init)
 def _init_with_test_deadline(self, *args, deadline=None, **kwargs):  # noqa: ANN001, ANN002, ANN003
     _default_deadline_init(
-        self, *args, deadline=TEST_DEADLINE if deadline is None else deadline, **kwargs
+        self, *args, deadline=math.inf if deadline is None else deadline, **kwargs
     )
 
 

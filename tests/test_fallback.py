@@ -8,6 +8,8 @@ the fault's start; the box's error is against its target (MuJoCo pose).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -195,8 +197,12 @@ def test_non_finite_qp_data_is_refused_before_the_solver(
 
 @pytest.mark.solve_deadline
 def test_deadline_is_checked(robot) -> None:
-    with pytest.raises(ConfigurationError, match="deadline must be > 0 s, got -0.001"):
+    with pytest.raises(
+        ConfigurationError, match=r"deadline must be > 0 s \(inf: none\), got -0.001"
+    ):
         QPController(robot, [], deadline=-1e-3)
+    with pytest.raises(ConfigurationError, match="got nan"):
+        QPController(robot, [], deadline=math.nan)
     assert QPController(robot, [], dt=2e-3).deadline == 2e-3
 
 
@@ -223,6 +229,6 @@ def test_a_solve_past_the_deadline_is_an_overrun_fallback(new_grasp_scene) -> No
     assert info.fallback and info.overrun
     assert "deadline overrun" in info.reason or "out_of_time" in info.reason
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= controller.torque_limit)
-    controller.deadline = 1.0  # [s]
+    controller.deadline = math.inf  # no deadline: the solver gets no budget
     controller.step(scene.state)
-    assert not controller.info.overrun
+    assert not controller.info.overrun and controller.solver.budget is None

@@ -13,6 +13,7 @@ the grasp-keeping fallback of :mod:`wbc.fallback` and says so in
 from __future__ import annotations
 
 import abc
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -314,6 +315,9 @@ class QPController(Controller):
             robot it would come too late). Measured as the thread's CPU time
             (:data:`wbc.solvers.base.cpu_clock`), so that the other processes of
             a shared machine do not count (the wall time is logged as ``t_step``).
+            ``math.inf``: no deadline, for runs judged on their physics alone
+            (the solver then runs to its own iteration caps, the same however
+            loaded the machine).
         formulation: QP formulation (default :class:`~wbc.formulation.Formulation`).
         solver_options: Options passed to :func:`~wbc.solvers.make_solver`.
         **fallback: ``fallback_damping``, ``fallback_stiffness``,
@@ -353,8 +357,8 @@ class QPController(Controller):
         if not np.isfinite(dt) or dt <= 0:
             raise ConfigurationError(f"dt must be > 0, got {dt!r}")
         deadline = dt if deadline is None else deadline
-        if not (np.isfinite(deadline) and deadline > 0):
-            raise ConfigurationError(f"deadline must be > 0 s, got {deadline!r}")
+        if not deadline > 0:  # NaN too
+            raise ConfigurationError(f"deadline must be > 0 s (inf: none), got {deadline!r}")
         self.deadline = float(deadline)
         self.tasks = list(tasks)
         self.constraints = list(constraints)
@@ -411,7 +415,7 @@ class QPController(Controller):
         if fault:
             raise WbcError(f"QP data refused before the solve: {DATA_FAULTS[fault]}")
         c1 = cpu_clock()
-        self.solver.budget = self.deadline
+        self.solver.budget = self.deadline if self.deadline != math.inf else None
         result = self.solver.solve(qp)
         t2 = time.perf_counter()
         # the solve's CPU time, a workspace set up not counted; a thread's CPU time is at
