@@ -1,11 +1,12 @@
-"""Gain validation shared by the tasks and the baselines (``wbc.gains``)."""
+"""Gain and count validation shared by the tasks, the baselines and the settings
+(``wbc.gains``, :func:`wbc.exceptions.check_count`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from wbc.exceptions import ConfigurationError
+from wbc.exceptions import ConfigurationError, check_count
 from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
 
 
@@ -58,3 +59,17 @@ def test_check_rate_rejects_non_positive(value: object) -> None:
 
 def test_check_rate_accepts_inf() -> None:
     assert check_rate(np.inf, "rate") == np.inf
+
+
+@pytest.mark.parametrize("value", [3, np.int64(3), 3.0, np.float64(3.0)])
+def test_a_count_is_any_whole_number_and_comes_back_an_int(value: object) -> None:
+    count = check_count("cycles", value, 1)
+    assert count == 3 and type(count) is int
+
+
+@pytest.mark.parametrize("value", [0, 2.5, True, np.nan, np.inf, "3", None])
+def test_a_count_that_is_not_a_whole_number_at_least_low_is_refused(value: object) -> None:
+    with pytest.raises(
+        ConfigurationError, match=rf"^n = {value!r} must be an integer >= 1 \(cycles\)$"
+    ):
+        check_count("n", value, 1, "cycles")

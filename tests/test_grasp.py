@@ -149,13 +149,13 @@ def test_minimum_squeeze() -> None:
 
 
 def test_validation_messages() -> None:
-    with pytest.raises(ConfigurationError, match="mass=0"):
+    with pytest.raises(ConfigurationError, match=r"mass = 0 is outside \(0, inf\)"):
         minimum_squeeze(0, 0.5)
-    with pytest.raises(ConfigurationError, match="mu=-0.5"):
+    with pytest.raises(ConfigurationError, match="mu = -0.5 is outside"):
         minimum_squeeze(1.0, -0.5)
-    with pytest.raises(ConfigurationError, match="gravity=0.0"):
+    with pytest.raises(ConfigurationError, match="gravity = 0.0 is outside"):
         minimum_squeeze(1.0, 0.5, gravity=0.0)
-    with pytest.raises(ConfigurationError, match="n_contacts=0"):
+    with pytest.raises(ConfigurationError, match="n_contacts = 0 must be an integer >= 1"):
         minimum_squeeze(1.0, 0.5, n_contacts=0)
     with pytest.raises(ConfigurationError, match=r"R is not a rotation"):
         adjoint_dual(2 * np.eye(3), np.zeros(3))

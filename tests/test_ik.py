@@ -82,7 +82,7 @@ def test_the_limit_push_keeps_the_pads_on_target_and_the_joints_off_their_limits
         ({"limit_influence": 0.0}, r"limit_influence = 0.0 rad is outside \(0, inf\) rad"),
         ({"posture_weight": np.nan}, r"posture_weight = nan is outside \[0, inf\)"),
         ({"damping": -1e-6}, r"damping = -1e-06 is outside \[0, inf\)"),
-        ({"max_iterations": 0}, r"max_iterations = 0 is outside \[1, inf\)"),
+        ({"max_iterations": 0}, "max_iterations = 0 must be an integer >= 1"),
         ({"max_iterations": 2.5}, "max_iterations = 2.5 must be an integer >= 1"),
         ({"tolerance": 1e-3}, r"tolerance = 0.001 is outside \(0, 1e-06\]"),
     ],

@@ -256,11 +256,11 @@ def test_square_pyramid_needs_the_cos_factor() -> None:
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        ((0.0, X, Y), "mu=0.0"),
-        ((-0.5, X, Y), "mu=-0.5"),
-        ((math.nan, X, Y), "mu=nan"),
-        ((MU, 0.0, Y), "half_length=0.0"),
-        ((MU, X, -1.0), "half_width=-1.0"),
+        ((0.0, X, Y), "mu = 0.0 is outside"),
+        ((-0.5, X, Y), "mu = -0.5 is outside"),
+        ((math.nan, X, Y), "mu = nan is outside"),
+        ((MU, 0.0, Y), "half_length = 0.0 is outside"),
+        ((MU, X, -1.0), "half_width = -1.0 is outside"),
     ],
 )
 def test_cone_validation(args: tuple[float, float, float], match: str) -> None:
@@ -271,17 +271,17 @@ def test_cone_validation(args: tuple[float, float, float], match: str) -> None:
 
 
 def test_other_validation() -> None:
-    with pytest.raises(ConfigurationError, match="mu=0"):
+    with pytest.raises(ConfigurationError, match=r"mu = 0 is outside \(0, inf\)"):
         friction_pyramid(0)
-    with pytest.raises(ConfigurationError, match="mu=-1"):
+    with pytest.raises(ConfigurationError, match="mu = -1 is outside"):
         inner_friction_coefficient(-1)
-    with pytest.raises(ConfigurationError, match="n_facets=2"):
+    with pytest.raises(ConfigurationError, match="n_facets = 2 must be an integer >= 3"):
         inner_friction_coefficient(0.5, n_facets=2)
-    with pytest.raises(ConfigurationError, match="n_facets=4.5"):
+    with pytest.raises(ConfigurationError, match="n_facets = 4.5 must be an integer >= 3"):
         inner_friction_coefficient(0.5, n_facets=4.5)  # type: ignore[arg-type]
-    with pytest.raises(ConfigurationError, match="safety=0.0"):
+    with pytest.raises(ConfigurationError, match=r"safety = 0.0 is outside \(0, 1\]"):
         inner_friction_coefficient(0.5, safety=0.0)
-    with pytest.raises(ConfigurationError, match="safety=1.5"):
+    with pytest.raises(ConfigurationError, match="safety = 1.5 is outside"):
         inner_friction_coefficient(0.5, safety=1.5)
     U = contact_wrench_cone(MU, X, Y)
     with pytest.raises(ConfigurationError, match=r"shape \(6,\), got shape \(5,\)"):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, check_count
 
 
 class ContactDetector:
@@ -41,11 +41,10 @@ class ContactDetector:
                 f"contact thresholds need 0 <= release < threshold, got release = {release!r} N, "
                 f"threshold = {threshold!r} N"
             )
-        if int(cycles) != cycles or cycles < 1:
-            raise ConfigurationError(f"cycles = {cycles!r} must be an integer >= 1")
+        cycles = check_count("cycles", cycles, 1)
         self.threshold = float(threshold)
         self.release = float(release)
-        self.cycles = int(cycles)
+        self.cycles = cycles
         self.touching = np.zeros(int(n_pads), dtype=bool)
         self._count = np.zeros(int(n_pads), dtype=np.int64)
 

@@ -7,6 +7,7 @@ caller can catch them all at once. Messages name the offending value.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 
@@ -73,3 +74,23 @@ def check_interval(
             f"{brackets[0]}{low:g}, {high:g}{brackets[1]}{u}"
         )
     return v
+
+
+def check_count(name: str, value: Any, low: int, unit: str = "", *, prefix: str = "") -> int:
+    """``value`` as an int if it is a whole number ``>= low``: an int, a NumPy
+    integer or a float without a fraction (``2.0``, as a parsed setting gives),
+    never a bool.
+
+    Raises:
+        ConfigurationError: ``"{prefix}{name} = {value!r} must be an integer >=
+            {low} ({unit})"`` (without the unit when ``unit`` is empty).
+    """
+    whole = (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and float(value).is_integer()  # False for inf and NaN
+    )
+    if not (whole and value >= low):
+        u = f" ({unit})" if unit else ""
+        raise ConfigurationError(f"{prefix}{name} = {value!r} must be an integer >= {low}{u}")
+    return int(value)

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, check_count, check_interval
 from .wrench_cone import FZ
 
 _ROTATION_ATOL = 1e-6
@@ -283,13 +283,8 @@ def minimum_squeeze(mass: float, mu: float, *, gravity: float = 9.81, n_contacts
     Raises:
         ConfigurationError: If a value is out of range.
     """
-    for name, value in (("mass", mass), ("mu", mu), ("gravity", gravity)):
-        if not math.isfinite(float(value)) or float(value) <= 0.0:
-            raise ConfigurationError(
-                f"{name} must be a finite positive number, got {name}={value!r}"
-            )
-    if isinstance(n_contacts, bool) or int(n_contacts) != n_contacts or n_contacts < 1:
-        raise ConfigurationError(
-            f"n_contacts must be an integer >= 1, got n_contacts={n_contacts!r}"
-        )
-    return float(mass) * float(gravity) / (int(n_contacts) * float(mu))
+    mass, mu, gravity = (
+        check_interval(name, value, 0.0, math.inf, brackets="()")
+        for name, value in (("mass", mass), ("mu", mu), ("gravity", gravity))
+    )
+    return mass * gravity / (check_count("n_contacts", n_contacts, 1) * mu)

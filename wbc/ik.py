@@ -7,7 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigurationError, check_interval
+from .exceptions import ConfigurationError, check_count, check_interval
 from .model import RobotModel
 
 #: Stacked pose error [m, rad] below which the targets count as reached.
@@ -64,9 +64,7 @@ def solve_pad_poses(
     """
     posture_weight = check_interval("posture_weight", posture_weight, 0.0, np.inf, "", "[)")
     damping = check_interval("damping", damping, 0.0, np.inf, "", "[)")
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
-        raise ConfigurationError(f"max_iterations = {max_iterations!r} must be an integer >= 1")
-    check_interval("max_iterations", max_iterations, 1, np.inf, "", "[)")
+    max_iterations = check_count("max_iterations", max_iterations, 1)
     tolerance = check_interval("tolerance", tolerance, 0.0, _REACHED, "", "(]")
     limit_gain = check_interval("limit_gain", limit_gain, 0.0, np.inf, "", "[)")
     limit_influence = check_interval("limit_influence", limit_influence, 0.0, np.inf, "rad", "()")

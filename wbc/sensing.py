@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, check_count
 
 #: Lever [m] turning the force noise of an F/T sensor into its moment noise
 #: (standard deviation ``MOMENT_NOISE_ARM * ft_noise`` [N·m]).
@@ -95,12 +95,11 @@ class SensorModel:
         for name, value in values.items():
             if not (np.isfinite(value) and value >= 0.0):
                 raise ConfigurationError(f"{name} = {value!r} must be finite and >= 0")
-        if isinstance(delay, bool) or int(delay) != delay or delay < 0:
-            raise ConfigurationError(f"delay = {delay!r} must be an integer >= 0 (cycles)")
+        delay = check_count("delay", delay, 0, "cycles")
         self.joint_noise_q = float(joint_noise_q)  # [rad]
         self.joint_noise_v = float(joint_noise_v)  # [rad/s]
         self.ft_noise = float(ft_noise)  # [N]
-        self.delay = int(delay)  # [cycles]
+        self.delay = delay  # [cycles]
         self.encoder_resolution = float(encoder_resolution)  # [rad]
         self.seed = int(seed)
         self.reset()

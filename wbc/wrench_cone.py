@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .exceptions import ConfigurationError
+from .exceptions import ConfigurationError, check_count, check_interval
 from .jit import kernel, warms
 
 FX, FY, FZ, MX, MY, MZ = range(6)
@@ -34,10 +34,7 @@ FX, FY, FZ, MX, MY, MZ = range(6)
 
 
 def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ConfigurationError(f"{name} must be a finite positive number, got {name}={value!r}")
-    return value
+    return check_interval(name, value, 0.0, math.inf, brackets="()")
 
 
 def _check_wrench(wrench: np.ndarray) -> np.ndarray:
@@ -235,12 +232,9 @@ def inner_friction_coefficient(mu: float, *, n_facets: int = 4, safety: float = 
         ConfigurationError: If ``mu``, ``n_facets`` or ``safety`` is out of range.
     """
     mu = _check_positive("mu", mu)
-    if isinstance(n_facets, bool) or int(n_facets) != n_facets or n_facets < 3:
-        raise ConfigurationError(f"n_facets must be an integer >= 3, got n_facets={n_facets!r}")
-    safety = float(safety)
-    if not (0.0 < safety <= 1.0):
-        raise ConfigurationError(f"safety must be in (0, 1], got safety={safety!r}")
-    return safety * mu * math.cos(math.pi / int(n_facets))
+    n_facets = check_count("n_facets", n_facets, 3)
+    safety = check_interval("safety", safety, 0.0, 1.0, brackets="(]")
+    return safety * mu * math.cos(math.pi / n_facets)
 
 
 def cone_margins(U: np.ndarray, wrenches: np.ndarray) -> np.ndarray:
