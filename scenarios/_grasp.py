@@ -138,8 +138,9 @@ class GraspScenario(Scenario):
         "kinetic_energy": "J",
         "external": "N, N·m (world)",
     }
-    #: Phases in which the grasp is "holding" (metrics windows), set by subclasses.
-    hold_start: float = 0.5
+    #: [s] end of the squeeze ramp the run starts with; the pads hold the box from
+    #: then on (:meth:`holding`; a scenario that grasps later has its own phases)
+    squeeze_time: float = 0.5
     #: Null-space push of the reach check's IK away from the joint limits
     #: (``limit_gain`` of :func:`wbc.ik.solve_pad_poses`); 0: none. A scenario
     #: whose posture follows that IK sets it (:mod:`pick_place`).
@@ -641,6 +642,10 @@ class GraspScenario(Scenario):
         }
 
     # ------------------------------------------------------------ metrics
+
+    def holding(self, log: Log) -> tuple[np.ndarray, str]:
+        """From the end of the squeeze ramp (see :meth:`Scenario.holding`)."""
+        return log["t"] >= self.squeeze_time, f"the hold (t >= {self.squeeze_time:g} s)"
 
     def grasp_metrics(self, log: Log, hold: np.ndarray, holding: str) -> list[Metric]:
         """Metrics every box scenario shares (``hold``: mask of the holding cycles,

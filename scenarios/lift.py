@@ -40,7 +40,6 @@ class Lift(GraspScenario):
             maximum=180.0,
         ),
     )
-    squeeze_time = 0.5
     settle_time = 0.3
     hold_time = 1.0
 
@@ -139,9 +138,7 @@ class Lift(GraspScenario):
                 hold,
                 after_lift,
             ),
-            *self.grasp_metrics(
-                log, t >= self.squeeze_time, f"the hold (t >= {self.squeeze_time:g} s)"
-            ),
+            *self.grasp_metrics(log, *self.holding(log)),
         ]
 
 

@@ -808,6 +808,12 @@ class PickPlace(GraspScenario):
                 worst = (float(jumps[i]), float(allowance))
         return worst
 
+    def holding(self, log: Log) -> tuple[np.ndarray, str]:
+        """While grasped, from the lift to the end of the carry."""
+        phase, held = log["phase"], log["held"].astype(bool)
+        hold = held & (phase >= PHASES.index("lift")) & (phase <= PHASES.index("carry"))
+        return hold, "the hold (grasped, from the lift to the carry)"
+
     def metrics(self, log: Log) -> list[Metric]:
         p = self.params
         phase, held = log["phase"], log["held"].astype(bool)
@@ -816,7 +822,6 @@ class PickPlace(GraspScenario):
         angle_error = float(np.linalg.norm(pin.log3(self.target.rotation.T @ R_end)))
         making = phase <= PHASES.index("squeeze")
         placing = (phase >= PHASES.index("place")) & (phase <= PHASES.index("release"))
-        hold = held & (phase >= PHASES.index("lift")) & (phase <= PHASES.index("carry"))
         at_switch, beside = self._switch_jumps(log)
         weight = p["object_mass"] * 9.81
         released = not held[-1] and float(log["pad_force_true"][-1].max()) == 0.0
@@ -878,7 +883,7 @@ class PickPlace(GraspScenario):
                 "mm",
                 "distance of the nearest pad to the box at the end (MuJoCo geoms)",
             ),
-            *self.grasp_metrics(log, hold, "the hold (grasped, from the lift to the carry)"),
+            *self.grasp_metrics(log, *self.holding(log)),
         ]
 
 

@@ -55,7 +55,6 @@ class Push(GraspScenario):
             maximum=1e4,
         ),
     )
-    squeeze_time = 0.5
     lift_time = 1.0
     settle_time = 0.5
     release_time = 1.0
@@ -181,8 +180,7 @@ class Push(GraspScenario):
                 window=f"one of the steady windows of the twist ({times})",
             )
         )
-        holding = f"the hold (t >= {self.squeeze_time:g} s)"
-        return metrics + self.grasp_metrics(log, t >= self.squeeze_time, holding)
+        return metrics + self.grasp_metrics(log, *self.holding(log))
 
 
 def _rendered_stiffness(

@@ -250,6 +250,12 @@ class Scenario(abc.ABC):
         """Columns computed from the finished log, added to it: ``{name: (values, unit)}``."""
         return {}
 
+    def holding(self, log: Log) -> tuple[np.ndarray, str]:
+        """The cycles of ``log`` in which the scenario holds its object, a mask
+        ``(T,)``, and the words that name them in a metric's window (its grasp
+        metrics and ``wbc compare``'s columns); by default the whole run."""
+        return np.ones(log.n, dtype=bool), "the run"
+
     def monitor(
         self, world: MujocoWorld, state: State, controller: Controller
     ) -> GraspMonitor | None:

@@ -152,7 +152,7 @@ def run_controller(
     metrics = scenario.metrics(log)
     values = {m.name: m.value for m in metrics}
     columns: dict[str, float] = {m.name: m.value for m in metrics if m.name not in COMMON}
-    hold = log["t"] >= float(getattr(scenario, "squeeze_time", getattr(scenario, "hold_start", 0)))
+    hold, _ = scenario.holding(log)
     clipped = log["clipped"]
     columns.update(
         slip=values.get("slip_max", np.nan),
