@@ -147,6 +147,7 @@ class ObjectImpedance(AccelerationTask):
         elif self.energy_gate is None:
             self._target[:] = self._requested
         self._error_key = None
+        self._computed = (None, -1)  # a new request: this tick's law runs (again)
 
     def set_stiffness(
         self,
@@ -156,6 +157,7 @@ class ObjectImpedance(AccelerationTask):
         """Request a new stiffness; it is reached at :attr:`stiffness_rate`, gated by the tank."""
         spatial_stiffness(translational, rotational, out=self.K_target)
         self._terms[1] = 0.0  # not reached: the next tick compares and ramps
+        self._computed = (None, -1)
 
     def reset(self, ctx: Context) -> None:
         if self._target is None:
@@ -237,6 +239,11 @@ class ObjectImpedance(AccelerationTask):
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """Advance the reference and the stiffness, then add the cost to ``H``, ``g``.
 
+        The law runs once a tick: asked again at the same (state, tick), by
+        :meth:`desired_acceleration` before the assembly or by the controller's
+        priming solve and first step, it adds the cost it computed (a
+        :meth:`set_target` or :meth:`set_stiffness` in between makes it run again).
+
         One kernel call (:func:`wbc.tasks.object_impedance.object_impedance`), on the
         closed-chain inertia of the tick (:attr:`wbc.state.State.object_inertia`):
 
@@ -253,9 +260,12 @@ class ObjectImpedance(AccelerationTask):
         tick); the reference rate, the stiffness flag, the spring energy and
         its power (read by :meth:`potential_energy` and :meth:`power` in the same tick).
         """
+        state = ctx.state
+        if self._computed == (state, state.tick):
+            add_least_squares(H, g, state.J_object, self._acceleration, self._row_weights(6))
+            return
         if self._target is None:
             self.reset(ctx)
-        state = ctx.state
         assert self._target is not None and self._requested is not None
         _check_object(state)
         gate = self.energy_gate

@@ -129,7 +129,8 @@ def _cost(ctx) -> tuple[np.ndarray, np.ndarray]:
 def test_energy_gate_holds_or_releases_stiffness_and_target(
     grasp_state: State, grant: float
 ) -> None:
-    ctx = context(grasp_state)
+    state = moved_state(grasp_state, np.zeros(20))  # a state of our own, to tick it
+    ctx = context(state)
     task = ObjectImpedance(1000.0, 30.0)
     start = offset(grasp_state.T_world_object, (0.0, 0.0, 0.01), (0.0, 0.0, 0.0))
     task.set_target(start)
@@ -163,6 +164,10 @@ def test_energy_gate_holds_or_releases_stiffness_and_target(
     e_held = pose_error(grasp_state.T_world_object, task.target)
     gate.level += 10.0
     gate.new_tick()
+    task.add_to(ctx, *_cost(ctx))  # the same tick again: the law ran, nothing moves
+    assert task.reference_rate == pytest.approx(grant, abs=1e-12)
+    state.update(grasp_state.q, np.zeros(20))  # the next tick, at the same pose
+    ctx = context(state)
     task.add_to(ctx, *_cost(ctx))  # one tick of the task
     assert task.reference_rate == 1.0 and task.target.isApprox(new_target, 1e-12)
     dV_rest = 0.5 * (e_new @ K0 @ e_new - e_held @ K0 @ e_held)
@@ -178,6 +183,34 @@ def test_energy_gate_must_be_an_energy_gate(grasp_state: State) -> None:
     task.energy_gate = lambda energy: 1.0  # type: ignore[assignment]
     with pytest.raises(ConfigurationError, match="EnergyGate"):
         task.desired_acceleration(context(grasp_state))
+
+
+def test_the_law_runs_once_a_tick_whoever_asks_first(grasp_state: State) -> None:
+    """``desired_acceleration`` before the assembly, then ``add_to`` at the same
+    tick: one stiffness step, and the cost of ``add_to`` alone. A ``set_target``
+    in between is a new request, for which the law runs again."""
+    ctx = context(grasp_state)
+
+    def ramping() -> ObjectImpedance:
+        task = ObjectImpedance(1000.0, 30.0, stiffness_rate=1e4)  # [N/m/s]: 10 N/m a tick
+        task.reset(ctx)
+        task.set_stiffness(2000.0)
+        return task
+
+    alone, asked = ramping(), ramping()
+    H, g = _cost(ctx)
+    alone.add_to(ctx, H, g)
+    acceleration = asked.desired_acceleration(ctx).copy()
+    H_asked, g_asked = _cost(ctx)
+    asked.add_to(ctx, H_asked, g_asked)
+    np.testing.assert_allclose(np.diag(asked.K), [1010.0] * 3 + [30.0] * 3, rtol=1e-15)
+    np.testing.assert_array_equal(acceleration, alone.desired_acceleration(ctx))
+    scale = np.abs(H).max()
+    np.testing.assert_allclose(H_asked, H, rtol=1e-12, atol=1e-12 * scale)
+    np.testing.assert_allclose(g_asked, g, rtol=1e-12, atol=1e-12 * np.abs(g).max())
+    asked.set_target(asked.requested_target)
+    asked.add_to(ctx, *_cost(ctx))
+    np.testing.assert_allclose(np.diag(asked.K), [1020.0] * 3 + [30.0] * 3, rtol=1e-15)
 
 
 def test_stiffness_rate_limits_the_change(grasp_state: State) -> None:
