@@ -397,7 +397,8 @@ class GraspScenario(Scenario):
             ],
             solver=solver,
             dt=1.0 / p["control_rate"],
-            deadline=p["deadline"] or None,  # 0: the control period
+            # 0: the control period (the controller's default); none: no deadline
+            deadline=math.inf if p["deadline"] == "none" else (p["deadline"] or None),
             formulation=Formulation(contact_stiffness=p["contact_stiffness"]),
         )
 

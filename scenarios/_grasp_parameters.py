@@ -142,9 +142,11 @@ COMMON_PARAMETERS = (
         "deadline",
         0.0,
         "s",
-        "CPU time budget of one QP solve, past which the cycle falls back; 0: the control period",
+        "CPU time budget of one QP solve, past which the cycle falls back; 0: the control "
+        "period; none: no budget (the solve runs to its iteration caps, alike on any machine)",
         minimum=0.0,
         maximum=1.0,
+        keywords=("none",),
     ),
     Parameter(
         "object_state",

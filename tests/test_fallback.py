@@ -212,6 +212,12 @@ def test_a_scenario_gives_its_solves_the_control_period_by_default() -> None:
     assert controller.dt == controller.deadline == 2e-3  # [s]
     _, _, controller = load_scenario("lift")(deadline=5e-4).setup(solver="proxsuite", seed=0)
     assert controller.deadline == 5e-4  # [s]
+    # --set deadline=none: no deadline, the solver gets no budget
+    Lift = load_scenario("lift")
+    _, _, controller = Lift(deadline="none").setup(solver="proxsuite", seed=0)
+    assert controller.deadline == math.inf
+    with pytest.raises(ConfigurationError, match=r"deadline = 2 s is outside \[0, 1\] s or none"):
+        Lift(deadline=2.0)
 
 
 def test_a_solve_past_the_deadline_is_an_overrun_fallback(new_grasp_scene) -> None:
