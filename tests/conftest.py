@@ -7,10 +7,10 @@ tests build exactly the scene the scenarios run (``_grasp.ASSET``,
 Every :class:`~wbc.controller.QPController` the tests build without a
 ``deadline`` gets none (``math.inf``) instead of its control period: the
 solve's 1 ms CPU budget is the one input of a closed loop that depends on the
-machine (a loaded host stretches a thread's CPU time; a CI run once failed on
-two overruns of a 0.2 ms solve), and timing belongs to the benchmarks. Tests of
-the deadline give budgets of their own, or are marked ``solve_deadline`` to
-keep the default.
+machine (a loaded host stretches a thread's CPU time: a CI run once failed on
+two overruns by a solve that takes 0.2 ms here), and timing belongs to the
+benchmarks. Tests of the deadline give budgets of their own, or are marked
+``solve_deadline`` to keep the default.
 """
 
 from __future__ import annotations
