@@ -142,9 +142,13 @@ class Task(abc.ABC):
     def add_to(self, ctx: Context, H: np.ndarray, g: np.ndarray) -> None:
         """Add this tick's objective to the cost, ``H += AᵀWA``, ``g −= AᵀWb``.
 
-        Called once per tick by the formulation instead of :meth:`compute`
-        (so a task's per-tick side effects happen once). Overrides must add
-        the same sum as the default.
+        Called by the formulation instead of :meth:`compute` at every
+        assembly: once a tick, and a second time at the first tick, by the
+        controller's priming solve (:meth:`~wbc.controller.QPController.reset`).
+        A task that advances its own state (a ramp, a gated reference) does so
+        in :meth:`after_step`, or once per ``(state, state.tick)``, as
+        :class:`~wbc.tasks.ObjectImpedance` does. Overrides must add the same
+        sum as the default.
         """
         A, b, w = self.compute(ctx)
         add_objective(H, g, A, b, w, self.name)
