@@ -9,7 +9,7 @@ Two levels, as in mink: :class:`Task` only yields an :class:`Objective`;
 acceleration, ``A = J S_qdd``, ``b = a_des − J̇v``.
 
 The formulation adds each task to the QP's cost with :meth:`Task.add_to`,
-``H += AᵀWA`` and ``g −= AᵀWb`` in place, once per tick. The default goes
+``H += AᵀWA`` and ``g −= AᵀWb`` in place, at every assembly. The default goes
 through :meth:`Task.compute`, so a new task only has to write ``compute``
 (NumPy; it costs only itself). A built-in task with structure (a block of
 ``x`` only, rows that are fixed while the grasp lasts) writes ``add_to`` as
