@@ -4,20 +4,20 @@ Issue 17 asks that a speed change leave the metrics of ``lift``, ``push``,
 ``reach`` and ``wbc compare`` unchanged to 1e-9 relative. A single run per
 side cannot tell: with the default deadline the solves are time-sliced (a
 slice's iteration cap comes from measured CPU time, :mod:`wbc.solvers.base`),
-and even with ``deadline=1`` (no slicing) lift's ``squeeze_error_max`` takes
-one of a few values from run to run (seen: three, 7.5e-9 relative apart, on
-the same code): ProxSuite's AVX2 and AVX-512 builds sum in an order that
-follows where the heap put their work arrays, and the closed loop carries a
-last-bit difference of one solve into every later tick
+and even with ``deadline=1`` (a budget no solve comes near) lift's
+``squeeze_error_max`` takes one of a few values from run to run (seen: three,
+7.5e-9 relative apart, on the same code): ProxSuite's AVX2 and AVX-512 builds
+sum in an order that follows where the heap put their work arrays, and the
+closed loop carries a last-bit difference of one solve into every later tick
 (``benchmarks/reproducibility.py`` shows it per build). So this script runs
 each case ``--repeat`` times with both interpreters, ``deadline=1`` where the
-scenario has one, and calls a metric unchanged when every value the change
-gave is within ``--tolerance`` of a value the base gave. A metric that the
-base's runs gave one value and the change's another may still be that
-spread: the line says how many distinct outcomes each side had, and more
-``--repeat`` tells. With ``--generic-proxsuite`` both sides run ProxSuite's
-generic build, whose runs are the same bit for bit, so one run per side
-gives the verdict.
+scenario has one (not ``deadline=none``, which bases before ``ef210cd``
+refuse), and calls a metric unchanged when every value the change gave is
+within ``--tolerance`` of a value the base gave. A metric that the base's
+runs gave one value and the change's another may still be that spread: the
+line says how many distinct outcomes each side had, and more ``--repeat``
+tells. With ``--generic-proxsuite`` both sides run ProxSuite's generic build,
+whose runs are the same bit for bit, so one run per side gives the verdict.
 
 A run that compiles its kernels is not one of those: its last digits differ
 from those of later runs that load the kernels from Numba's cache (seen

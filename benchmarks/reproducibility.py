@@ -15,9 +15,10 @@ differ), since the sums run on ProxSuite's copies.
 This script shows it. For each build this machine can run, it starts a
 process that loads only that build (a copy of the ``proxsuite`` package
 without the wider ones, first on ``PYTHONPATH``), runs the scenario
-``--runs + 1`` times there with ``deadline=1`` (no time-sliced solves, whose
-iteration caps come from measured CPU time), moving the heap between runs,
-and compares each run's torques with the first run's, bit for bit::
+``--runs + 1`` times there with ``deadline="none"`` (no solve budget: the
+iteration caps of time-sliced solves come from measured CPU time), moving
+the heap between runs, and compares each run's torques with the first run's,
+bit for bit::
 
     python benchmarks/reproducibility.py [--scenario lift] [--runs 6] [--duration 1.0]
 
@@ -77,7 +78,7 @@ def run_in_this_process(scenario: str, runs: int, duration: float) -> dict:
     sizes = np.random.default_rng()  # unseeded: each run meets the heap in another state
 
     def torques() -> np.ndarray:
-        sc = load_scenario(scenario)(deadline=1.0)
+        sc = load_scenario(scenario)(deadline="none")
         world, state, controller = sc.setup(solver="proxsuite", seed=0)
         heap = [np.empty(n) for n in sizes.integers(1, 64, sizes.integers(1, 32))]  # noqa: F841
         log = simulate(
@@ -123,7 +124,7 @@ def main() -> None:
     present = {path.name.split(".")[0] for path in source.iterdir()}
     print(
         f"{args.scenario}, {args.runs} runs after a first one, {args.duration:g} s each, "
-        "deadline=1; torques compared bit for bit with the first run's"
+        "deadline=none; torques compared bit for bit with the first run's"
     )
     print(f"{'ProxSuite build':<26}{'runs that differ':>18}{'first tick':>12}{'max |dtau|':>14}")
     for build in BUILDS:
