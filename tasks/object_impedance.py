@@ -478,11 +478,16 @@ def object_impedance(
                 for j in range(6):
                     dK[i, j] = min(max(K_target[i, j] - K[i, j], -stiffness_step), stiffness_step)
             if gated:
-                dK *= gate_energy(books, 0.5 * quadratic_form(dK, e, e))
-            K_new = K + dK
+                share = gate_energy(books, 0.5 * quadratic_form(dK, e, e))
+                for i in range(6):
+                    for j in range(6):
+                        dK[i, j] *= share
             for i in range(6):
                 for j in range(6):
-                    K[i, j] = 0.5 * (K_new[i, j] + K_new[j, i])
+                    dK[i, j] += K[i, j]  # K + dK
+            for i in range(6):
+                for j in range(6):
+                    K[i, j] = 0.5 * (dK[i, j] + dK[j, i])
     e_dot = np.empty(6)
     for i in range(6):
         e_dot[i] = v_object[i] - rate * target_velocity[i]

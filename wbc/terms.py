@@ -53,7 +53,10 @@ def closed_chain_inertia(M: np.ndarray, J: np.ndarray, out: np.ndarray) -> None:
         for j in range(i):
             G[j, i] = G[i, j]
     L_oo = gram_cholesky(G)[m - 6 :, m - 6 :].copy()
-    W = forward_solve(L_oo, np.eye(6))  # L_oo⁻¹
+    identity = np.zeros((6, 6))
+    for i in range(6):
+        identity[i, i] = 1.0
+    W = forward_solve(L_oo, identity)  # L_oo⁻¹
     for i in range(6):  # Wᵀ W, exactly symmetric
         for j in range(i + 1):
             acc = 0.0
