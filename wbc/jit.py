@@ -184,7 +184,7 @@ COMPILE_COST = {
     "wbc.linalg": 2.9,
     "wbc.solvers.base": 2.3,
     "wbc.solvers.shortcut": 2.1,
-    "wbc.world": 2.1,
+    "wbc.contact_readout": 2.1,
     "wbc.estimation": 1.7,
     "wbc.se3": 1.5,
     "wbc.monitor": 1.4,
