@@ -25,7 +25,8 @@ import numpy as np
 import pinocchio as pin
 from numba.core.registry import CPUDispatcher
 
-from wbc.scenario import load_scenario, simulate
+from wbc.loop import simulate
+from wbc.scenario import load_scenario
 
 Timings = collections.defaultdict[str, list[float]]
 

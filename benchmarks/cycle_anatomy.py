@@ -29,7 +29,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from wbc.scenario import load_scenario, simulate
+from wbc.loop import simulate
+from wbc.scenario import load_scenario
 from wbc.solvers import available_solvers, make_solver
 
 SWEEP = np.zeros(4_000_000)  # 32 MB

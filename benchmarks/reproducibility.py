@@ -73,7 +73,8 @@ def run_in_this_process(scenario: str, runs: int, duration: float) -> dict:
     """The child's part: ``runs + 1`` runs here, each compared with the first."""
     import proxsuite
 
-    from wbc.scenario import load_scenario, simulate
+    from wbc.loop import simulate
+    from wbc.scenario import load_scenario
 
     sizes = np.random.default_rng()  # unseeded: each run meets the heap in another state
 

@@ -13,8 +13,8 @@ from wbc.constraint import Constraint
 from wbc.constraints import JointLimits, TorqueLimits
 from wbc.controller import QPController
 from wbc.estimation import make_object_state
+from wbc.loop import simulate
 from wbc.model import RobotModel
-from wbc.scenario import simulate
 from wbc.state import State
 from wbc.task import Task
 from wbc.tasks import Posture, Regularization

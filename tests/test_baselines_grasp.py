@@ -20,8 +20,9 @@ from conftest import GraspScene
 from wbc.baselines import ConstrainedOSC, DecentralizedImpedance, constrained_dynamics
 from wbc.exceptions import ConfigurationError
 from wbc.grasp import internal_wrench_basis
+from wbc.loop import simulate
 from wbc.metrics import Metric
-from wbc.scenario import load_scenario, simulate
+from wbc.scenario import load_scenario
 from wbc.state import State
 from wbc.wrench_cone import inner_friction_coefficient
 

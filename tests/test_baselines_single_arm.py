@@ -3,7 +3,7 @@
 Scenes: ``scenarios/assets/panda.xml`` (free arm) and
 ``scenarios/assets/panda_table.xml`` (the same arm above a table whose contact
 stiffness is measured here). Each system test runs the closed loop in MuJoCo
-(:func:`wbc.scenario.simulate`) and checks the law's defining behaviour:
+(:func:`wbc.loop.simulate`) and checks the law's defining behaviour:
 
 * joint PD: the steady error is ``K_P⁻¹ Δg`` (zero with exact gravity);
 * damping design: each mode of ``M(q_d)`` and ``K_P`` overshoots by
@@ -38,8 +38,8 @@ from wbc.controller import Controller
 from wbc.damping import modal_frequencies
 from wbc.exceptions import ConfigurationError
 from wbc.log import Log
+from wbc.loop import simulate
 from wbc.model import RobotModel
-from wbc.scenario import simulate
 from wbc.state import State
 from wbc.world import MujocoWorld
 

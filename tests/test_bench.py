@@ -88,7 +88,8 @@ def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
     heap put their work arrays, so two runs of one process can differ in a last
     bit, 1.7e-18 N·m seen, which the closed loop carries without amplifying;
     ``benchmarks/reproducibility.py`` shows it)."""
-    from wbc.scenario import load_scenario, simulate
+    from wbc.loop import simulate
+    from wbc.scenario import load_scenario
     from wbc.tools.cliffs import _assign_settings
 
     logs = []
@@ -120,7 +121,8 @@ def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
 def test_the_loop_time_is_every_tick_but_mujocos_step() -> None:
     """``simulate`` times each tick's loop but MuJoCo's step: it holds the controller's
     cycle, ``on_tick`` and ``record``, and the bench reports its median."""
-    from wbc.scenario import load_scenario, simulate
+    from wbc.loop import simulate
+    from wbc.scenario import load_scenario
 
     scenario = load_scenario("lift")()
     world, state, controller = scenario.setup(solver="proxsuite", seed=0)

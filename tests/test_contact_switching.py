@@ -24,7 +24,8 @@ import pytest
 
 from wbc.constraints import NormalForceLimits
 from wbc.log import Log
-from wbc.scenario import load_scenario, simulate
+from wbc.loop import simulate
+from wbc.scenario import load_scenario
 
 SWITCH = 0.1  # [s] time of the switch
 RAMP = 0.3  # [s] handover

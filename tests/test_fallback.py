@@ -17,8 +17,9 @@ from wbc.constraints import TorqueLimits
 from wbc.controller import QPController
 from wbc.exceptions import ConfigurationError
 from wbc.faults import GarbageSolution, NaNState, SolverOutage
+from wbc.loop import simulate
 from wbc.qp import QuadraticProgram
-from wbc.scenario import load_scenario, simulate
+from wbc.scenario import load_scenario
 from wbc.solvers import make_solver
 
 START = 2.0  # [s] the fault, 0.2 s into the hold

@@ -66,7 +66,8 @@ def test_no_kernel_is_compiled_or_loaded_inside_the_loop_when_a_fault_strikes(
     cycle). Numba's dispatcher is asked to compile nothing after the setup."""
     import numba.core.dispatcher as dispatcher
 
-    from wbc.scenario import load_scenario, simulate
+    from wbc.loop import simulate
+    from wbc.scenario import load_scenario
     from wbc.tools.faults import SCHEDULES
 
     fault = next(f for f in FAULTS if f.name == name)

@@ -13,8 +13,8 @@ from wbc.controller import QPController
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
 from wbc.layout import Context
+from wbc.loop import simulate
 from wbc.model import RobotModel
-from wbc.scenario import simulate
 from wbc.state import State
 from wbc.tasks import PadPose, Posture, Regularization
 from wbc.world import MujocoWorld

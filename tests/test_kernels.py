@@ -150,7 +150,8 @@ def test_dynamics_rows() -> None:
 WARM_UP_PROBE = """
 import json, sys
 import wbc.jit
-from wbc.scenario import load_scenario, simulate
+from wbc.loop import simulate
+from wbc.scenario import load_scenario
 
 scenario = load_scenario(sys.argv[1])()  # imports the modules of its tasks and constraints
 wbc.jit.warm_up()

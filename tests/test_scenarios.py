@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError
-from wbc.scenario import RunResult, frozen_garbage, load_scenario, simulate
+from wbc.loop import frozen_garbage, simulate
+from wbc.scenario import RunResult, load_scenario
 from wbc.solvers import available_solvers, make_solver
 
 

@@ -45,8 +45,9 @@ import numpy as np
 import pytest
 
 from wbc.controller import Controller, QPController
+from wbc.loop import simulate
 from wbc.qp import QuadraticProgram
-from wbc.scenario import load_scenario, simulate
+from wbc.scenario import load_scenario
 from wbc.solvers import SolverResult, available_solvers, kkt_residuals, make_solver
 from wbc.state import State
 from wbc.world import MujocoWorld

@@ -18,8 +18,9 @@ from wbc.constraints import EnergyTank
 from wbc.controller import StepInfo
 from wbc.formulation import Formulation
 from wbc.log import Log
+from wbc.loop import simulate
 from wbc.metrics import Metric
-from wbc.scenario import Scenario, load_scenario, simulate
+from wbc.scenario import Scenario, load_scenario
 from wbc.state import State
 
 DT = 1e-3  # [s], the scenarios' control period and MuJoCo timestep

@@ -36,7 +36,7 @@ _EXPORTS = {
     "Pad": "model",
     "RobotModel": "model",
     "QuadraticProgram": "qp",
-    "simulate": "scenario",
+    "simulate": "loop",
     "SolverResult": "solvers",
     "available_solvers": "solvers",
     "make_solver": "solvers",

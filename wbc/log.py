@@ -14,7 +14,7 @@ from .io import atomic_write, write_bytes
 
 #: Rows an array column has room for before it first doubles.
 _INITIAL_CAPACITY = 1024
-#: Units of the columns the closed loop (:func:`wbc.scenario.simulate`) writes.
+#: Units of the columns the closed loop (:func:`wbc.loop.simulate`) writes.
 LOOP_UNITS = {
     "t": "s",
     "tau": "N·m",

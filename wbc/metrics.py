@@ -142,7 +142,7 @@ def within(
 
 
 def controller_metrics(log: Any, clip_tolerance: float = CLIP_TOLERANCE) -> list[Metric]:
-    """Health of the controller in any run, from the columns :func:`wbc.scenario.simulate` logs.
+    """Health of the controller in any run, from the columns :func:`wbc.loop.simulate` logs.
 
     Torques against their limits, law failures (the QP's status for the QP
     controller), fallbacks to the safe torque and non-finite torques. A law's

@@ -274,7 +274,7 @@ class GraspMonitor:
         sensor: Called with the state each cycle, returns the measured pad
             wrenches ``(k, 6)`` [N, N·m] in the grasp contact frames (F/T
             sensors), or ``None`` where none is fitted; used by the loop
-            (:func:`wbc.scenario.simulate`) when the caller passes no wrenches.
+            (:func:`wbc.loop.simulate`) when the caller passes no wrenches.
         on_event: Called with each event as it is raised (e.g. to print it).
 
     Attributes:

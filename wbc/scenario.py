@@ -8,13 +8,10 @@ subclass and exposes it as ``SCENARIO``. ``wbc run NAME`` finds it in the
 from __future__ import annotations
 
 import abc
-import contextlib
-import gc
 import importlib.util
 import os
 import sys
-import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -22,10 +19,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .controller import Controller
-from .estimation import ObjectEstimator, ObjectState
-from .exceptions import ConfigurationError, StateError
-from .linalg import largest_ratio
+from .estimation import ObjectState
+from .exceptions import ConfigurationError
 from .log import LOOP_UNITS, Log
+from .loop import simulate
 from .metrics import Metric
 from .monitor import Event, GraspMonitor
 from .solvers import Solver
@@ -208,7 +205,7 @@ class Scenario(abc.ABC):
     #: Units of the columns :meth:`record` writes.
     units: ClassVar[dict[str, str]] = {}
     #: How the loop gets the object's state from the measurement; set by
-    #: :meth:`setup` (``None``: the pads' estimate, :func:`simulate`'s default).
+    #: :meth:`setup` (``None``: the pads' estimate, :func:`wbc.loop.simulate`'s default).
     object_state: ObjectState | None = None
 
     def __init__(self, **overrides: Any) -> None:
@@ -337,208 +334,6 @@ def check_duration(duration: float) -> float:
     if not np.isfinite(value) or value <= 0:
         raise ConfigurationError(f"duration must be > 0, got {value!r}")
     return value
-
-
-@contextlib.contextmanager
-def frozen_garbage() -> Iterator[None]:
-    """Collect garbage, then keep the collector off everything that exists, for a loop.
-
-    A collection of the oldest generation walks every object built so far
-    (models, world, controller, their arrays' owners) and can stall one
-    control cycle for over a millisecond. Inside this block the objects that
-    existed on entry are frozen (``gc.freeze``): the loop's few collections
-    only look at what the loop itself made. They are unfrozen on exit, also
-    on an exception. If objects are frozen already (the application manages
-    ``gc.freeze`` itself), the block changes nothing.
-    """
-    if gc.get_freeze_count():
-        yield
-        return
-    gc.collect()
-    gc.freeze()
-    try:
-        yield
-    finally:
-        gc.unfreeze()
-
-
-class RunInterrupted(KeyboardInterrupt):
-    """Ctrl-C during :func:`simulate`, with what the run computed so far.
-
-    A :class:`KeyboardInterrupt`: a caller that does not look for it stops
-    as on any Ctrl-C. One that does can keep the partial run.
-
-    Attributes:
-        log: The cycles run so far, whole rows (``log.wall_time`` set).
-        sim_time: Simulated time those cycles cover [s].
-    """
-
-    def __init__(self, log: Log, sim_time: float) -> None:
-        super().__init__(f"interrupted after {log.n} cycles ({sim_time:.4g} s)")
-        self.log = log
-        self.sim_time = sim_time
-
-
-def simulate(
-    world: MujocoWorld,
-    state: State,
-    controller: Controller,
-    *,
-    duration: float,
-    on_tick: Callable[[float, State, MujocoWorld], None] | None = None,
-    record: Callable[[float, State, MujocoWorld, Controller], dict] | None = None,
-    progress: Callable[[float], None] | None = None,
-    observer: Callable[[float, MujocoWorld], None] | None = None,
-    object_state: ObjectState | None = None,
-    monitor: GraspMonitor | None = None,
-) -> Log:
-    """Closed loop: read, estimate, update the state, step the controller, write, advance.
-
-    The state is built from what the world measures (``world.read()``) by
-    ``object_state`` (default: an :class:`~wbc.estimation.ObjectEstimator`
-    holding the object where ``state`` has it now, placed by the pads once
-    grasped); the measurement's pad F/T readings go to ``state.pad_wrenches``.
-
-    Ctrl-C stops the loop with :class:`RunInterrupted`, which holds the log of
-    the cycles run so far.
-
-    Logs per cycle: time, torques (``tau_ratio`` against the controller's
-    :attr:`~wbc.controller.Controller.torque_limit`), fallback flag, its
-    reason, the blend weight back to the law and the deadline overrun flag,
-    solver status, iterations (and whether the active-set shortcut served the
-    solve), KKT residuals, and the time spent in the model terms
-    (``t_model``: read and estimation, :meth:`State.update`), the
-    controller's ``after_step`` hooks (``t_after``: ``reset`` on the first
-    cycle), QP assembly, solve and the whole controller step (``t_step``; its
-    thread CPU time ``cpu_step``), ``on_tick`` (``t_tick``) and ``record``
-    (``t_record``, when given), plus what ``record`` returns. The loop runs
-    in :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s]
-    and ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s]
-    (read, terms, controller, ``on_tick``, ``record`` and the log row).
-
-    With a ``monitor`` (:class:`~wbc.monitor.GraspMonitor`), each cycle ends
-    with its :meth:`~wbc.monitor.GraspMonitor.update` on the cycle's state and
-    step info, and the pad wrenches of its ``sensor`` where it has one
-    (``t_monitor`` [s] is logged); ``log.events`` is its list of events.
-    """
-    log = Log()
-    if object_state is None:
-        object_state = ObjectEstimator(state.robot, state.T_world_object)
-    if monitor is not None:
-        log.events = monitor.events
-    wall0 = time.perf_counter()
-    try:
-        _loop(
-            log, world, state, controller, duration, on_tick, record, progress, observer,
-            object_state, monitor,
-        )  # fmt: skip
-    except KeyboardInterrupt:
-        log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
-        log.loop_time = log.loop_time[: log.n]  # type: ignore[attr-defined]
-        raise RunInterrupted(log, log.n * world.control_dt) from None
-    return log
-
-
-#: Consecutive cycles a measurement may be invalid (NaN, inf) before the run ends:
-#: each such cycle falls back and holds the grasp (0.1 s at 1 kHz).
-INVALID_READINGS = 100
-
-
-def _loop(
-    log: Log,
-    world: MujocoWorld,
-    state: State,
-    controller: Controller,
-    duration: float,
-    on_tick: Callable[[float, State, MujocoWorld], None] | None,
-    record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
-    progress: Callable[[float], None] | None,
-    observer: Callable[[float, MujocoWorld], None] | None,
-    object_state: ObjectState,
-    monitor: GraspMonitor | None,
-) -> None:
-    """The loop of :func:`simulate`, one row of ``log`` per cycle."""
-    n = int(round(duration / world.control_dt))
-    limit = controller.torque_limit
-    # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
-    loop_time = log.loop_time = np.zeros(n)  # type: ignore[attr-defined]
-    invalid = 0  # consecutive cycles whose measurement was not a valid state
-    with frozen_garbage():
-        wall0 = time.perf_counter()
-        for k in range(n):
-            t = world.time
-            t0 = time.perf_counter()
-            try:
-                measurement = world.read()
-                q, v = object_state.estimate(measurement, state.grasp)
-                state.update(q, v, t, pad_wrenches=measurement.wrenches)
-                invalid = 0
-            except StateError as exc:
-                # a reading that cannot be a state: this cycle falls back; one that
-                # stays so for INVALID_READINGS cycles ends the run
-                invalid += 1
-                if k == 0 or invalid > INVALID_READINGS:
-                    since = t - (invalid - 1) * world.control_dt
-                    raise StateError(
-                        f"the measurement stayed invalid for {invalid} cycles from "
-                        f"t = {since:.4f} s: {exc}"
-                    ) from exc
-                state.invalidate(t)
-            t_model = time.perf_counter() - t0
-            if k == 0:
-                controller.reset(state)
-            elif not invalid:  # the hooks book what the step did: from a measured state
-                controller.after_step(state)
-            t1 = time.perf_counter()
-            t_after = t1 - t0 - t_model
-            if on_tick is not None:
-                on_tick(t, state, world)
-            t_tick = time.perf_counter() - t1
-            tau = controller.step(state)
-            world.write(tau)
-            info = controller.info
-            row = dict(
-                t=t,
-                q=state.q,  # what the controller worked from (the log copies arrays)
-                v=state.v,
-                tau=tau,
-                tau_ratio=largest_ratio(tau, limit),
-                fallback=info.fallback,
-                reason=info.reason,
-                blend=info.blend,
-                overrun=info.overrun,
-                success=info.success,
-                iterations=info.iterations,
-                shortcut=info.shortcut,
-                primal_residual=info.primal_residual,
-                dual_residual=info.dual_residual,
-                duality_gap=info.duality_gap,
-                clipped=info.clipped,
-                t_model=t_model,
-                t_after=t_after,
-                t_assembly=info.t_assembly,
-                t_solve=info.t_solve,
-                t_step=info.t_step,
-                cpu_step=info.cpu_step,
-                t_tick=t_tick,
-            )
-            if record is not None:
-                t2 = time.perf_counter()
-                row.update(record(t, state, world, controller))
-                row["t_record"] = time.perf_counter() - t2
-            if monitor is not None:
-                t3 = time.perf_counter()
-                sensor = monitor.sensor
-                monitor.update(t, state, info, None if sensor is None else sensor(state))
-                row["t_monitor"] = time.perf_counter() - t3
-            log.append(**row)
-            loop_time[k] = time.perf_counter() - t0
-            world.advance()
-            if observer is not None:
-                observer(world.time, world)
-            if progress is not None and k % 500 == 0:
-                progress(t)
-    log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
 
 
 # ---------------------------------------------------------------- discovery

@@ -33,7 +33,7 @@ _PYRAMIDAL = int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
 
 
 class World(abc.ABC):
-    """What the control loop (:func:`wbc.scenario.simulate`) talks to: a robot or a simulation.
+    """What the control loop (:func:`wbc.loop.simulate`) talks to: a robot or a simulation.
 
     A robot's driver implements three methods, called in this order once per
     control cycle:

@@ -5,7 +5,7 @@ Each is a sibling of :class:`wbc.controller.QPController` behind the same
 (:class:`wbc.state.State`), joint torques out, with the same safety contract
 (:meth:`~wbc.controller.Controller.step`: finite, within the torque limits,
 safe fallback) and therefore the same log and metrics in
-:func:`wbc.scenario.simulate`. They read every rigid-body term from the
+:func:`wbc.loop.simulate`. They read every rigid-body term from the
 state and solve no QP, so they show what the whole-body QP adds.
 """
 

@@ -53,7 +53,8 @@ import numpy as np
 from ..controller import Controller
 from ..exceptions import ConfigurationError
 from ..log import Log
-from ..scenario import check_duration, load_scenario, simulate
+from ..loop import simulate
+from ..scenario import check_duration, load_scenario
 from ..solvers import check_solver
 from ..state import State
 from .cliffs import bench_cliffs, cliff_targets
@@ -108,7 +109,7 @@ def bench_scenario(
     ``solver`` is a label: :data:`DEFAULT_SOLVER` or a backend name (alone).
 
     Same loop as :meth:`wbc.scenario.Scenario.run` (``setup``, then
-    :func:`~wbc.scenario.simulate` with the scenario's ``on_tick`` and
+    :func:`~wbc.loop.simulate` with the scenario's ``on_tick`` and
     ``record``); the metrics are not computed. ``overrides`` are scenario
     parameters (e.g. ``{"cone_model": "friction_pyramid"}``).
     """

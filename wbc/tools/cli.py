@@ -69,7 +69,8 @@ exit status:
 """
 
 if TYPE_CHECKING:
-    from ..scenario import RunInterrupted, RunResult, Scenario
+    from ..loop import RunInterrupted
+    from ..scenario import RunResult, Scenario
     from ..world import MujocoWorld
 
 
@@ -222,8 +223,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ConfigurationError("--snapshot-at needs --snapshot PATH.png (where to write it)")
 
     from ..log import write_json
+    from ..loop import RunInterrupted
     from ..metrics import format_table
-    from ..scenario import RunInterrupted, check_duration, load_scenario, parse_overrides
+    from ..scenario import check_duration, load_scenario, parse_overrides
     from ..solvers import make_solver
 
     cls = load_scenario(args.scenario)

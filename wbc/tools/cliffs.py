@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from ..controller import Controller
-from ..scenario import load_scenario, simulate
+from ..loop import simulate
+from ..scenario import load_scenario
 from ..state import State
 from ..task import Objective, Task
 from .timing import DEFAULT_SOLVER, column, make_bench_solver, make_target, time_stats

@@ -44,8 +44,9 @@ import numpy as np
 from ..exceptions import ConfigurationError
 from ..grasp import internal_wrench_basis
 from ..log import Log
+from ..loop import simulate
 from ..metrics import Metric
-from ..scenario import Scenario, check_duration, load_scenario, simulate
+from ..scenario import Scenario, check_duration, load_scenario
 
 #: Metrics shown in their own columns (the rest of a scenario's metrics come first).
 COMMON = (

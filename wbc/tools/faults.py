@@ -224,7 +224,8 @@ def run_fault(scenario_name: str, fault: Fault, *, solver: str = "proxsuite") ->
     Raises:
         ConfigurationError: If the scenario has no schedule here.
     """
-    from ..scenario import load_scenario, simulate
+    from ..loop import simulate
+    from ..scenario import load_scenario
 
     _check_scenario(scenario_name)
     schedule = SCHEDULES[scenario_name]

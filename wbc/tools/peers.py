@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigurationError
-from ..scenario import load_scenario, simulate
+from ..loop import simulate
+from ..scenario import load_scenario
 from .timing import (
     DEFAULT_SOLVER,
     Progress,
