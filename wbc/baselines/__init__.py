@@ -29,15 +29,10 @@ from .stiffness import StiffnessControl
 
 # --- dual-arm grasp, force control, 1-DoF interaction (seeds 000-003)
 from .admittance import Admittance, second_order_response
-from .constrained_osc import (
-    ConstrainedOSC,
-    GraspLaw,
-    ObjectReference,
-    SqueezeSetpoint,
-    constrained_dynamics,
-)
+from .constrained_osc import ConstrainedOSC, constrained_dynamics
 from .decentralized import DecentralizedImpedance, PadSprings
 from .force import ContactForceSensor, ExplicitForce, ForceIntegrator, Sensor, terminal_velocity
+from .grasp_law import GraspLaw, ObjectReference, SqueezeSetpoint
 from .hybrid import HybridForcePosition
 from .interaction_1dof import (
     PDPosition,

@@ -53,11 +53,7 @@ from wbc.se3 import pose_error_pullback
 from wbc.state import State
 from wbc.task import pose_error
 
-from .constrained_osc import (
-    EnergyBooks,
-    GraspLaw,
-    ObjectReference,
-)
+from .grasp_law import EnergyBooks, GraspLaw, ObjectReference
 
 _GRAVITY = 9.81  # [m/s²]
 
@@ -185,8 +181,8 @@ class DecentralizedImpedance(GraspLaw):
         fallback_damping: See :class:`~wbc.controller.Controller`.
 
     Attributes:
-        impedance: Object reference and stiffness (:class:`ObjectReference`).
-        internal: Squeeze setpoint (:class:`SqueezeSetpoint`).
+        impedance: Object reference and stiffness (:class:`wbc.baselines.ObjectReference`).
+        internal: Squeeze setpoint (:class:`wbc.baselines.SqueezeSetpoint`).
         spring: The pad springs (:class:`PadSprings`), for a tank's books.
     """
 
