@@ -2,11 +2,11 @@
 write the torques, log the cycle (:func:`simulate`).
 
 The loop a scenario runs (:meth:`wbc.scenario.Scenario.run`), and the one a
-user's own script can run on any :class:`~wbc.world.World`-like simulation:
-one log row per control cycle, the per-part timings the benchmarks read, the
-monitor fed each cycle, an invalid reading held by the controller's fallback
-for up to :data:`INVALID_READINGS` cycles, and Ctrl-C kept as a partial run
-(:class:`RunInterrupted`).
+user's own script runs as ``wbc.simulate`` on a
+:class:`~wbc.world.MujocoWorld`: one log row per control cycle, the per-part
+timings the benchmarks read, the monitor fed each cycle, an invalid reading
+held by the controller's fallback for up to :data:`INVALID_READINGS` cycles,
+and Ctrl-C kept as a partial run (:class:`RunInterrupted`).
 """
 
 from __future__ import annotations
