@@ -45,6 +45,7 @@ import numpy as np
 
 from .exceptions import ConfigurationError
 from .jit import kernel, warm_up, warms
+from .linalg import matmul
 from .model import RobotModel
 from .state import State
 
@@ -355,7 +356,7 @@ def pad_wrenches(
             for b in range(3):
                 R[a, b] = T_pad[i, a, b]
                 inertia_local[a, b] = cst[4 + 3 * a + b]
-        inertia = _congruence(R, inertia_local)
+        inertia = matmul(matmul(R, inertia_local), R.T)  # R I Rᵀ
         omega = twist[i, 3:]
         domega = acceleration[i, 3:]
         r = _rotate(R, cst[1:4])
@@ -390,23 +391,6 @@ def pad_wrenches(
             for a in range(3):
                 out[k, c] += T_contact[k, a, c] * force[a]
                 out[k, 3 + c] += T_contact[k, a, c] * moment[a]
-
-
-@kernel
-def _congruence(R: np.ndarray, A: np.ndarray) -> np.ndarray:
-    """``R A Rᵀ`` of 3 × 3 matrices, summed in BLAS's order: ``(R A)`` first, then
-    each entry of ``(R A) Rᵀ`` over its inner index in ascending order."""
-    RA = np.zeros((3, 3))
-    for i in range(3):
-        for p in range(3):
-            for j in range(3):
-                RA[i, j] += R[i, p] * A[p, j]
-    out = np.zeros((3, 3))
-    for i in range(3):
-        for p in range(3):
-            for j in range(3):
-                out[i, j] += RA[i, p] * R[j, p]
-    return out
 
 
 @kernel
