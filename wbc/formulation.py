@@ -37,6 +37,7 @@ import numpy as np
 
 from .constraint import Constraint, Equality, Inequality, InequalityConstraint
 from .exceptions import ConfigurationError, check_interval
+from .gains import check_gain
 from .jit import kernel, warms
 from .layout import Context, Layout
 from .qp import QuadraticProgram
@@ -127,16 +128,10 @@ class Formulation:
         regularization: float = 1e-8,
         support: float = 0.0,
     ) -> None:
-        for name, value in (
-            ("contact_stiffness", contact_stiffness),
-            ("contact_damping", contact_damping),
-        ):
-            if not np.isfinite(value) or value < 0:
-                raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
+        self.contact_stiffness = check_gain("contact_stiffness", contact_stiffness)
+        self.contact_damping = check_gain("contact_damping", contact_damping)
         if not np.isfinite(regularization) or regularization <= 0:
             raise ConfigurationError(f"regularization must be > 0, got {regularization!r}")
-        self.contact_stiffness = float(contact_stiffness)
-        self.contact_damping = float(contact_damping)
         self.contact_damping_filter = check_interval(
             "contact_damping_filter", contact_damping_filter, 0.0, 1.0, "s"
         )

@@ -76,6 +76,17 @@ def check_damping_ratio(value: float | None, name: str = "damping_ratio") -> flo
     return float(value)
 
 
+def check_gain(name: str, value: float) -> float:
+    """A scalar gain (a stiffness, a damping, a force limit) as a float, finite and ``≥ 0``.
+
+    Raises:
+        ConfigurationError: If it is not (the message names it and its value).
+    """
+    if not np.isfinite(value) or value < 0:
+        raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
+    return float(value)
+
+
 def check_rate(value: float, name: str) -> float:
     """A rate limit as a float: ``> 0``, ``inf`` for none.
 

@@ -89,12 +89,13 @@ import numpy as np
 
 from wbc.damping import damping_from_ratio_fast
 from wbc.exceptions import ConfigurationError
+from wbc.gains import check_gain
 from wbc.grasp import internal_wrench_basis
 from wbc.linalg import spd_inverse, spd_solve
 from wbc.model import RobotModel
 from wbc.state import State
 
-from .grasp_law import EnergyBooks, GraspLaw, check_gain
+from .grasp_law import EnergyBooks, GraspLaw
 
 
 def _posture_acceleration(

@@ -58,7 +58,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from wbc.exceptions import ConfigurationError
-from wbc.gains import check_vector, gain_matrix
+from wbc.gains import check_gain, check_vector, gain_matrix
 from wbc.linalg import cross
 from wbc.model import RobotModel
 from wbc.state import State
@@ -163,8 +163,7 @@ class ForceIntegrator:
             ("integral_limit", integral_limit),
             ("contact_threshold", contact_threshold),
         ):
-            if not np.isfinite(value) or value < 0:
-                raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
+            check_gain(name, value)
         self.anti_windup = bool(anti_windup)
         self.integral_limit = float(integral_limit)
         self.contact_threshold = float(contact_threshold)

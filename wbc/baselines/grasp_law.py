@@ -21,7 +21,7 @@ import pinocchio as pin
 from wbc.controller import Controller
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
-from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
+from wbc.gains import check_damping_ratio, check_gain, check_rate, spatial_stiffness
 from wbc.layout import Context
 from wbc.model import RobotModel
 from wbc.se3 import pose_error_pullback
@@ -187,12 +187,6 @@ def _check_books(tank: EnergyBooks | None) -> EnergyBooks | None:
             "pass an EnergyTank(..., enabled=False), which only keeps the books"
         )
     return tank
-
-
-def check_gain(name: str, value: float) -> float:
-    if not np.isfinite(value) or value < 0:
-        raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
-    return float(value)
 
 
 class GraspLaw(Controller):

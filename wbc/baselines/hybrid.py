@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
 from wbc.exceptions import ConfigurationError
-from wbc.gains import check_damping_ratio, gain_matrix
+from wbc.gains import check_damping_ratio, check_gain, gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
 
@@ -124,8 +124,7 @@ class HybridForcePosition(PadController):
         )
         self.sensor, self.dt = check_sensed(sensor, dt)
         for name, value in (("force", force), ("force_gain", force_gain), ("damping", damping)):
-            if not np.isfinite(value) or value < 0:
-                raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
+            check_gain(name, value)
         check_damping_ratio(damping_ratio)
         self.normal = _unit(np.array([0.0, 0.0, -1.0]) if normal is None else normal, "normal")
         self.force = float(force)
