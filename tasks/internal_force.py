@@ -28,12 +28,11 @@ squeeze the pads' measured load needs, decaying back to ``s_d``
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.exceptions import ConfigurationError
+from wbc.gains import check_gain
 from wbc.grasp import internal_wrench_basis
 from wbc.jit import kernel, warms
 from wbc.layout import Context
@@ -104,9 +103,7 @@ class InternalForce(Task):
 
     def set_squeeze(self, squeeze: float) -> None:
         """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
-        if not math.isfinite(squeeze) or squeeze < 0:
-            raise ConfigurationError(f"squeeze must be finite and >= 0, got {squeeze!r}")
-        self.squeeze = float(squeeze)
+        self.squeeze = check_gain("squeeze", squeeze)
 
     def _grasp_rows(self, ctx: Context) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """Rows ``[ŝᵀ; E_rᵀ]``, squeeze scale ``ŝᵀn``, weights, and ``RᵀWR`` of this grasp."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import overload
 
 import numpy as np
@@ -82,7 +83,7 @@ def check_gain(name: str, value: float) -> float:
     Raises:
         ConfigurationError: If it is not (the message names it and its value).
     """
-    if not np.isfinite(value) or value < 0:
+    if not math.isfinite(value) or value < 0:  # math: a setter may run every tick
         raise ConfigurationError(f"{name} must be finite and >= 0, got {value!r}")
     return float(value)
 

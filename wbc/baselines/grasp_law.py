@@ -169,9 +169,7 @@ class SqueezeSetpoint:
 
     def set_squeeze(self, squeeze: float) -> None:
         """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
-        if not np.isfinite(squeeze) or squeeze < 0:
-            raise ConfigurationError(f"squeeze must be finite and >= 0, got {squeeze!r}")
-        self.squeeze = float(squeeze)
+        self.squeeze = check_gain("squeeze", squeeze)
 
     @property
     def squeeze_target(self) -> float:

@@ -48,7 +48,6 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from wbc.damping import damping_from_ratio
-from wbc.exceptions import ConfigurationError
 from wbc.gains import check_damping_ratio, check_gain, gain_matrix
 from wbc.model import RobotModel
 from wbc.state import State
@@ -145,9 +144,7 @@ class HybridForcePosition(PadController):
 
     def set_force(self, force: float) -> None:
         """Change the pressing force ``F_d`` [N] (``≥ 0``)."""
-        if not np.isfinite(force) or force < 0:
-            raise ConfigurationError(f"force must be finite and >= 0, got {force!r}")
-        self.force = float(force)
+        self.force = check_gain("force", force)
 
     def reset(self, state: State) -> None:
         super().reset(state)
