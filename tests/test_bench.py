@@ -107,6 +107,40 @@ def test_settings_assigned_every_tick_change_nothing_but_the_time() -> None:
     np.testing.assert_allclose(logs[0]["tau"], logs[1]["tau"], rtol=0.0, atol=1e-12 * scale)
 
 
+def test_interleaved_loops_each_run_as_it_would_alone() -> None:
+    """``simulate_interleaved`` (the cliff rows' runner) only changes when each tick
+    runs: two ``lift`` loops advanced in turn each log the torques ``simulate``
+    gives one alone, up to the round-off of the settings test above."""
+    from wbc.loop import simulate, simulate_interleaved
+    from wbc.scenario import load_scenario
+
+    def loop() -> dict:
+        scenario = load_scenario("lift")()
+        world, state, controller = scenario.setup(solver="proxsuite", seed=0)
+        return dict(world=world, state=state, controller=controller, on_tick=scenario.on_tick)
+
+    alone = simulate(**loop(), duration=0.2)
+    logs = simulate_interleaved([loop(), loop()], duration=0.2)
+    scale = np.abs(alone["tau"]).max()
+    for log in logs:
+        assert log.n == alone.n
+        np.testing.assert_allclose(log["tau"], alone["tau"], rtol=0.0, atol=1e-12 * scale)
+        assert log.wall_time > 0.0
+
+
+def test_interleaved_loops_must_exist_and_share_a_control_period() -> None:
+    from types import SimpleNamespace
+
+    from wbc.exceptions import ConfigurationError
+    from wbc.loop import simulate_interleaved
+
+    with pytest.raises(ConfigurationError, match="at least one loop"):
+        simulate_interleaved([], duration=0.1)
+    worlds = [dict(world=SimpleNamespace(control_dt=dt)) for dt in (0.001, 0.002)]
+    with pytest.raises(ConfigurationError, match=r"control periods differ: \[0.001, 0.002\]"):
+        simulate_interleaved(worlds, duration=0.1)
+
+
 def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
     from wbc.tools.cliffs import bench_cliffs
 

@@ -14,13 +14,14 @@ from __future__ import annotations
 import contextlib
 import gc
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 
 from .controller import Controller
 from .estimation import ObjectEstimator, ObjectState
-from .exceptions import StateError
+from .exceptions import ConfigurationError, StateError
 from .linalg import largest_ratio
 from .log import Log
 from .monitor import GraspMonitor
@@ -110,22 +111,89 @@ def simulate(
     step info, and the pad wrenches of its ``sensor`` where it has one
     (``t_monitor`` [s] is logged); ``log.events`` is its list of events.
     """
+    log, ticks = _start(
+        world, state, controller, duration, on_tick, record, progress, observer,
+        object_state, monitor,
+    )  # fmt: skip
+    wall0 = time.perf_counter()  # (the loop's start, once the garbage is frozen)
+    try:
+        with frozen_garbage():
+            wall0 = time.perf_counter()
+            for _ in ticks:
+                pass
+    except KeyboardInterrupt:
+        log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
+        loop_time = getattr(log, "loop_time", np.zeros(0))  # none before the first tick
+        log.loop_time = loop_time[: log.n]  # type: ignore[attr-defined]
+        raise RunInterrupted(log, log.n * world.control_dt) from None
+    log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
+    return log
+
+
+def simulate_interleaved(loops: Sequence[dict[str, Any]], *, duration: float) -> list[Log]:
+    """Several closed loops advanced one tick each in turn, for timings compared on
+    a drifting machine.
+
+    Each entry of ``loops`` holds :func:`simulate`'s arguments but ``duration``
+    (``world``, ``state``, ``controller`` and optionally ``on_tick``,
+    ``record``, ``object_state``, ``monitor``); each loop gets its own log, as
+    :func:`simulate` would give it. Tick ``k`` of every loop runs before tick
+    ``k + 1`` of any, and the loops take turns going first (a rotation per
+    tick), so a machine that slows down, or a loop that leaves the cache to the
+    next one, weighs on each loop's timings alike. The worlds must share the
+    control period. ``log.wall_time`` is the wall time of the whole run.
+
+    Raises:
+        ConfigurationError: If ``loops`` is empty or the control periods differ.
+    """
+    if not loops:
+        raise ConfigurationError("simulate_interleaved needs at least one loop")
+    periods = sorted({float(spec["world"].control_dt) for spec in loops})
+    if len(periods) > 1:
+        raise ConfigurationError(f"the loops' control periods differ: {periods} s")
+    logs, runs = [], []
+    for spec in loops:
+        log, ticks = _start(
+            spec["world"], spec["state"], spec["controller"], duration, spec.get("on_tick"),
+            spec.get("record"), None, None, spec.get("object_state"), spec.get("monitor"),
+        )  # fmt: skip
+        logs.append(log)
+        runs.append(ticks)
+    with frozen_garbage():
+        wall0 = time.perf_counter()
+        for k in range(int(round(duration / periods[0]))):
+            first = k % len(runs)
+            for run in runs[first:] + runs[:first]:
+                next(run)
+        wall = time.perf_counter() - wall0
+    for log in logs:
+        log.wall_time = wall  # type: ignore[attr-defined]
+    return logs
+
+
+def _start(
+    world: MujocoWorld,
+    state: State,
+    controller: Controller,
+    duration: float,
+    on_tick: Callable[[float, State, MujocoWorld], None] | None,
+    record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
+    progress: Callable[[float], None] | None,
+    observer: Callable[[float, MujocoWorld], None] | None,
+    object_state: ObjectState | None,
+    monitor: GraspMonitor | None,
+) -> tuple[Log, Iterator[None]]:
+    """A loop's empty log and its ticks (:func:`_ticks`), with :func:`simulate`'s defaults."""
     log = Log()
     if object_state is None:
         object_state = ObjectEstimator(state.robot, state.T_world_object)
     if monitor is not None:
         log.events = monitor.events
-    wall0 = time.perf_counter()
-    try:
-        _loop(
-            log, world, state, controller, duration, on_tick, record, progress, observer,
-            object_state, monitor,
-        )  # fmt: skip
-    except KeyboardInterrupt:
-        log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
-        log.loop_time = log.loop_time[: log.n]  # type: ignore[attr-defined]
-        raise RunInterrupted(log, log.n * world.control_dt) from None
-    return log
+    ticks = _ticks(
+        log, world, state, controller, duration, on_tick, record, progress, observer,
+        object_state, monitor,
+    )  # fmt: skip
+    return log, ticks
 
 
 #: Consecutive cycles a measurement may be invalid (NaN, inf) before the run ends:
@@ -133,7 +201,7 @@ def simulate(
 INVALID_READINGS = 100
 
 
-def _loop(
+def _ticks(
     log: Log,
     world: MujocoWorld,
     state: State,
@@ -145,86 +213,85 @@ def _loop(
     observer: Callable[[float, MujocoWorld], None] | None,
     object_state: ObjectState,
     monitor: GraspMonitor | None,
-) -> None:
-    """The loop of :func:`simulate`, one row of ``log`` per cycle."""
+) -> Iterator[None]:
+    """The ticks of :func:`simulate`, one row of ``log`` each: a generator that
+    yields after each tick's row, before the next one's reading."""
     n = int(round(duration / world.control_dt))
     limit = controller.torque_limit
     # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
     loop_time = log.loop_time = np.zeros(n)  # type: ignore[attr-defined]
     invalid = 0  # consecutive cycles whose measurement was not a valid state
-    with frozen_garbage():
-        wall0 = time.perf_counter()
-        for k in range(n):
-            t = world.time
-            t0 = time.perf_counter()
-            try:
-                measurement = world.read()
-                q, v = object_state.estimate(measurement, state.grasp)
-                state.update(q, v, t, pad_wrenches=measurement.wrenches)
-                invalid = 0
-            except StateError as exc:
-                # a reading that cannot be a state: this cycle falls back; one that
-                # stays so for INVALID_READINGS cycles ends the run
-                invalid += 1
-                if k == 0 or invalid > INVALID_READINGS:
-                    since = t - (invalid - 1) * world.control_dt
-                    raise StateError(
-                        f"the measurement stayed invalid for {invalid} cycles from "
-                        f"t = {since:.4f} s: {exc}"
-                    ) from exc
-                state.invalidate(t)
-            t_model = time.perf_counter() - t0
-            if k == 0:
-                controller.reset(state)
-            elif not invalid:  # the hooks book what the step did: from a measured state
-                controller.after_step(state)
-            t1 = time.perf_counter()
-            t_after = t1 - t0 - t_model
-            if on_tick is not None:
-                on_tick(t, state, world)
-            t_tick = time.perf_counter() - t1
-            tau = controller.step(state)
-            world.write(tau)
-            info = controller.info
-            row = dict(
-                t=t,
-                q=state.q,  # what the controller worked from (the log copies arrays)
-                v=state.v,
-                tau=tau,
-                tau_ratio=largest_ratio(tau, limit),
-                fallback=info.fallback,
-                reason=info.reason,
-                blend=info.blend,
-                overrun=info.overrun,
-                success=info.success,
-                iterations=info.iterations,
-                shortcut=info.shortcut,
-                primal_residual=info.primal_residual,
-                dual_residual=info.dual_residual,
-                duality_gap=info.duality_gap,
-                clipped=info.clipped,
-                t_model=t_model,
-                t_after=t_after,
-                t_assembly=info.t_assembly,
-                t_solve=info.t_solve,
-                t_step=info.t_step,
-                cpu_step=info.cpu_step,
-                t_tick=t_tick,
-            )
-            if record is not None:
-                t2 = time.perf_counter()
-                row.update(record(t, state, world, controller))
-                row["t_record"] = time.perf_counter() - t2
-            if monitor is not None:
-                t3 = time.perf_counter()
-                sensor = monitor.sensor
-                monitor.update(t, state, info, None if sensor is None else sensor(state))
-                row["t_monitor"] = time.perf_counter() - t3
-            log.append(**row)
-            loop_time[k] = time.perf_counter() - t0
-            world.advance()
-            if observer is not None:
-                observer(world.time, world)
-            if progress is not None and k % 500 == 0:
-                progress(t)
-    log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
+    for k in range(n):
+        t = world.time
+        t0 = time.perf_counter()
+        try:
+            measurement = world.read()
+            q, v = object_state.estimate(measurement, state.grasp)
+            state.update(q, v, t, pad_wrenches=measurement.wrenches)
+            invalid = 0
+        except StateError as exc:
+            # a reading that cannot be a state: this cycle falls back; one that
+            # stays so for INVALID_READINGS cycles ends the run
+            invalid += 1
+            if k == 0 or invalid > INVALID_READINGS:
+                since = t - (invalid - 1) * world.control_dt
+                raise StateError(
+                    f"the measurement stayed invalid for {invalid} cycles from "
+                    f"t = {since:.4f} s: {exc}"
+                ) from exc
+            state.invalidate(t)
+        t_model = time.perf_counter() - t0
+        if k == 0:
+            controller.reset(state)
+        elif not invalid:  # the hooks book what the step did: from a measured state
+            controller.after_step(state)
+        t1 = time.perf_counter()
+        t_after = t1 - t0 - t_model
+        if on_tick is not None:
+            on_tick(t, state, world)
+        t_tick = time.perf_counter() - t1
+        tau = controller.step(state)
+        world.write(tau)
+        info = controller.info
+        row = dict(
+            t=t,
+            q=state.q,  # what the controller worked from (the log copies arrays)
+            v=state.v,
+            tau=tau,
+            tau_ratio=largest_ratio(tau, limit),
+            fallback=info.fallback,
+            reason=info.reason,
+            blend=info.blend,
+            overrun=info.overrun,
+            success=info.success,
+            iterations=info.iterations,
+            shortcut=info.shortcut,
+            primal_residual=info.primal_residual,
+            dual_residual=info.dual_residual,
+            duality_gap=info.duality_gap,
+            clipped=info.clipped,
+            t_model=t_model,
+            t_after=t_after,
+            t_assembly=info.t_assembly,
+            t_solve=info.t_solve,
+            t_step=info.t_step,
+            cpu_step=info.cpu_step,
+            t_tick=t_tick,
+        )
+        if record is not None:
+            t2 = time.perf_counter()
+            row.update(record(t, state, world, controller))
+            row["t_record"] = time.perf_counter() - t2
+        if monitor is not None:
+            t3 = time.perf_counter()
+            sensor = monitor.sensor
+            monitor.update(t, state, info, None if sensor is None else sensor(state))
+            row["t_monitor"] = time.perf_counter() - t3
+        log.append(**row)
+        loop_time[k] = time.perf_counter() - t0
+        world.advance()
+        if observer is not None:
+            observer(world.time, world)
+        if progress is not None and k % 500 == 0:
+            progress(t)
+        yield

@@ -2,9 +2,10 @@
 
 Two ways a user changes the ``lift`` stack: one more task written in NumPy
 (``python_task``) and the settings assigned every tick
-(``settings_every_tick``). Each is timed against the plain stack, the kinds
-alternating over rounds so that a drifting machine slows each alike; a
-ratio of 1 means the change costs only its own arithmetic.
+(``settings_every_tick``). Each is timed against the plain stack, the three
+loops advancing one tick each in turn (:func:`wbc.loop.simulate_interleaved`)
+so that a drifting machine slows each alike; a ratio of 1 means the change
+costs only its own arithmetic.
 """
 
 from __future__ import annotations
@@ -15,16 +16,13 @@ from typing import Any
 import numpy as np
 
 from ..controller import Controller
-from ..loop import simulate
+from ..loop import simulate_interleaved
 from ..scenario import load_scenario
 from ..state import State
 from ..task import Objective, Task
 from .timing import DEFAULT_SOLVER, column, make_bench_solver, make_target, time_stats
 
 TARGET_CLIFF_RATIO = 1.2
-
-#: Rounds of the cliff rows (:func:`bench_cliffs`), each kind once per round.
-CLIFF_ROUNDS = 3
 
 
 class _NumPyTask(Task):
@@ -57,6 +55,24 @@ def _assign_settings(controller: Controller) -> None:
             task.squeeze = float(task.squeeze)
 
 
+def _setup(kind: str, seed: int) -> dict[str, Any]:
+    """The ``lift`` loop of one cliff row: :func:`~wbc.loop.simulate_interleaved`'s entry."""
+    scenario = load_scenario("lift")()
+    world, state, controller = scenario.setup(solver=make_bench_solver(DEFAULT_SOLVER), seed=seed)
+    on_tick = scenario.on_tick
+    if kind == "python_task":
+        controller.tasks.append(_NumPyTask())  # type: ignore[attr-defined]
+    elif kind == "settings_every_tick":
+
+        def on_tick(t: float, state: State, world: Any) -> None:
+            scenario.on_tick(t, state, world)
+            _assign_settings(controller)
+
+    return dict(
+        world=world, state=state, controller=controller, on_tick=on_tick, record=scenario.record
+    )
+
+
 def bench_cliffs(*, duration: float, seed: int = 0) -> dict[str, Any]:
     """The cycle of ``lift`` with the default solver, plain and in the two ways a
     user changes it: one more task written in NumPy (``python_task``) and the
@@ -66,37 +82,16 @@ def bench_cliffs(*, duration: float, seed: int = 0) -> dict[str, Any]:
     task's own cost (its ``add_to`` timed alone on the run's last tick) added
     to the plain cycle: ``1.0`` means a change costs only its own arithmetic.
     """
-
-    def run(kind: str, seconds: float) -> tuple[np.ndarray, Controller, State]:
-        scenario = load_scenario("lift")()
-        world, state, controller = scenario.setup(
-            solver=make_bench_solver(DEFAULT_SOLVER), seed=seed
-        )
-        on_tick = scenario.on_tick
-        if kind == "python_task":
-            controller.tasks.append(_NumPyTask())  # type: ignore[attr-defined]
-        elif kind == "settings_every_tick":
-
-            def on_tick(t: float, state: State, world: Any) -> None:
-                scenario.on_tick(t, state, world)
-                _assign_settings(controller)
-
-        log = simulate(
-            world, state, controller, duration=seconds, on_tick=on_tick, record=scenario.record
-        )
-        cycle = log["t_model"] + column(log, "t_after") + log["t_step"]
-        return cycle[1:], controller, state
-
     kinds = ("plain", "python_task", "settings_every_tick")
-    cycles: dict[str, list[np.ndarray]] = {kind: [] for kind in kinds}
-    rounds = CLIFF_ROUNDS  # the kinds alternate, so a drifting machine slows each alike
-    for _ in range(rounds):
-        for kind in kinds:
-            cycle, controller, state = run(kind, duration / rounds)
-            cycles[kind].append(cycle)
-            if kind == "python_task":
-                with_task = (controller, state)
-    controller, state = with_task
+    loops = [_setup(kind, seed) for kind in kinds]
+    # the three advance tick by tick in turn: a drifting machine slows each alike
+    logs = simulate_interleaved(loops, duration=duration)
+    cycles = {
+        kind: (log["t_model"] + column(log, "t_after") + log["t_step"])[1:]
+        for kind, log in zip(kinds, logs, strict=True)
+    }
+    with_task = loops[kinds.index("python_task")]
+    controller, state = with_task["controller"], with_task["state"]
     ctx = controller.formulation.context(state, controller.dt)  # type: ignore[attr-defined]
     task = controller.tasks[-1]  # type: ignore[attr-defined]
     H, g = np.zeros((ctx.layout.n, ctx.layout.n)), np.zeros(ctx.layout.n)
@@ -108,7 +103,7 @@ def bench_cliffs(*, duration: float, seed: int = 0) -> dict[str, Any]:
     own_us = float(1e6 * np.median(own))
     out: dict[str, Any] = {}
     for kind in kinds:
-        stats = time_stats(np.concatenate(cycles[kind]))
+        stats = time_stats(cycles[kind])
         out[kind] = {"cycle_median_us": stats["median"], "cycle_p99_us": stats["p99"]}
     base = out["plain"]["cycle_median_us"]
     out["python_task"]["own_cost_us"] = own_us
