@@ -87,6 +87,8 @@ class InternalForce(Task):
 
     @squeeze.setter
     def squeeze(self, value: float) -> None:
+        """Refused unless finite and ``≥ 0`` (a schedule may write it every tick)."""
+        value = check_gain("squeeze", value)
         self._squeeze[0] = value
         self._squeeze_target[0] = value
 
@@ -102,8 +104,9 @@ class InternalForce(Task):
         self._squeeze_target[0] = s_d if self.reflex is None else self.reflex.target(s_d)
 
     def set_squeeze(self, squeeze: float) -> None:
-        """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
-        self.squeeze = check_gain("squeeze", squeeze)
+        """Change the setpoint ``s_d`` [N] (must be finite and >= 0), as
+        ``task.squeeze = squeeze`` does."""
+        self.squeeze = squeeze
 
     def _grasp_rows(self, ctx: Context) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
         """Rows ``[ŝᵀ; E_rᵀ]``, squeeze scale ``ŝᵀn``, weights, and ``RᵀWR`` of this grasp."""

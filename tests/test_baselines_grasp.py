@@ -119,6 +119,10 @@ def test_baselines_reject_bad_configuration(grasp_scene: GraspScene) -> None:
         ConstrainedOSC(robot, friction_coefficient=0.0)
     with pytest.raises(ConfigurationError, match="squeeze must be finite and >= 0"):
         DecentralizedImpedance(robot).set_squeeze(-1.0)
+    law = DecentralizedImpedance(robot, squeeze=5.0)
+    with pytest.raises(ConfigurationError, match="squeeze must be finite and >= 0, got nan"):
+        law.internal.squeeze = float("nan")  # the attribute: the same check
+    assert law.internal.squeeze == 5.0
 
     class Tank:
         enabled = True

@@ -326,7 +326,9 @@ def test_internal_force_rejects_bad_squeeze(squeeze: float) -> None:
     task = InternalForce(10.0)
     with pytest.raises(ConfigurationError, match="squeeze must be finite and >= 0"):
         task.set_squeeze(squeeze)
-    assert task.squeeze == 10.0
+    with pytest.raises(ConfigurationError, match="squeeze must be finite and >= 0"):
+        task.squeeze = squeeze  # the attribute a schedule writes: the same check
+    assert task.squeeze == 10.0 and task.squeeze_target == 10.0
 
 
 # ---------------------------------------------------------------- regularization

@@ -164,12 +164,21 @@ class SqueezeSetpoint:
     name = "internal_force"
 
     def __init__(self, squeeze: float = 0.0) -> None:
-        self.squeeze = 0.0
-        self.set_squeeze(squeeze)
+        self.squeeze = squeeze
+
+    @property
+    def squeeze(self) -> float:
+        """The setpoint ``s_d`` [N]; refused unless finite and ``≥ 0``."""
+        return self._squeeze
+
+    @squeeze.setter
+    def squeeze(self, value: float) -> None:
+        self._squeeze = check_gain("squeeze", value)
 
     def set_squeeze(self, squeeze: float) -> None:
-        """Change the setpoint ``s_d`` [N] (must be finite and >= 0)."""
-        self.squeeze = check_gain("squeeze", squeeze)
+        """Change the setpoint ``s_d`` [N] (must be finite and >= 0), as
+        ``law.squeeze = squeeze`` does."""
+        self.squeeze = squeeze
 
     @property
     def squeeze_target(self) -> float:
