@@ -53,6 +53,8 @@ PARTS = (
     ("step", "step"),
     ("cycle", "cycle"),
 )
+#: Parts of the whole loop's mean time as ``wbc bench --json`` names them (they add up).
+LOOP_PARTS = ("cycle", "on_tick", "record", "log_row", "mj_step", "other")
 
 
 # ------------------------------------------------------------------ running
@@ -411,7 +413,7 @@ def benchmarks_page(
                 f"{r['duration']:g}",
                 _num(r["real_time_factor"], 2),
                 _num(r["loop_us"], 0),
-                " / ".join(_num(parts[k], 0) for k in ("cycle", "on_tick", "record", "other")),
+                " / ".join(_num(parts[k], 0) for k in LOOP_PARTS),
             ]
         )
     for scenario, rt in bench.get("real_time", {}).items():
@@ -432,7 +434,7 @@ def benchmarks_page(
             "simulated [s]",
             "real time [x]",
             "loop [µs]",
-            "cycle / on_tick / record / other [µs, means]",
+            " / ".join(LOOP_PARTS) + " [µs, means]",
         ],
         rows,
         left=2,
@@ -440,7 +442,8 @@ def benchmarks_page(
     )
     out += [
         "",
-        "`other` is MuJoCo's step, the log and the loop itself.",
+        "`log_row` is the log's append, `mj_step` MuJoCo's step, and `other` the loop "
+        "itself (writing the torques, the monitor).",
     ]
     if bench["scaling"]:
         out += ["", f"## Scaling ({bench['scaling'][0]['solver']}, medians [µs])", ""]

@@ -56,7 +56,7 @@ def test_tail_is_the_slowest_cycles_split_into_parts() -> None:
     # the mean time of a loop, 100 µs: the parts timed, and "other"
     parts = summary["loop_parts_us"]
     assert parts["cycle"] == pytest.approx((991 * 67.0 + 10 * 268.0) / n)  # all cycles
-    assert parts["on_tick"] == parts["record"] == 0.0
+    assert parts["on_tick"] == parts["record"] == parts["log_row"] == parts["mj_step"] == 0.0
     assert sum(parts.values()) == pytest.approx(100.0)
 
 
@@ -154,7 +154,8 @@ def test_cliff_rows_report_both_changes_against_the_plain_cycle() -> None:
 
 def test_the_loop_time_is_every_tick_but_mujocos_step() -> None:
     """``simulate`` times each tick's loop but MuJoCo's step: it holds the controller's
-    cycle, ``on_tick`` and ``record``, and the bench reports its median."""
+    cycle, ``on_tick``, ``record`` and the log row, and the bench reports its
+    median; the log row and MuJoCo's step are timed on their own too."""
     from wbc.loop import simulate
     from wbc.scenario import load_scenario
 
@@ -164,9 +165,14 @@ def test_the_loop_time_is_every_tick_but_mujocos_step() -> None:
         world, state, controller, duration=0.05, on_tick=scenario.on_tick, record=scenario.record
     )
     parts = log["t_model"] + log["t_after"] + log["t_step"] + log["t_tick"] + log["t_record"]
-    assert log.loop_time.shape == (log.n,)
-    assert np.all(log.loop_time >= parts)
+    assert log.loop_time.shape == log.row_time.shape == log.step_time.shape == (log.n,)
+    assert np.all(log.loop_time >= parts + log.row_time)
+    assert np.all(log.step_time > 0.0) and np.all(log.row_time > 0.0)
     summary = summarize_log(log, duration=0.05)
+    loop = summary["loop_parts_us"]  # disjoint parts of the wall time per tick
+    assert loop["log_row"] == pytest.approx(1e6 * log.row_time.mean())
+    assert loop["mj_step"] == pytest.approx(1e6 * log.step_time.mean())
+    assert loop["other"] >= 0.0
     assert summary["loop_except_step_us"]["median"] == pytest.approx(
         1e6 * np.median(log.loop_time[1:])
     )

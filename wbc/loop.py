@@ -102,9 +102,11 @@ def simulate(
     cycle), QP assembly, solve and the whole controller step (``t_step``; its
     thread CPU time ``cpu_step``), ``on_tick`` (``t_tick``) and ``record``
     (``t_record``, when given), plus what ``record`` returns. The loop runs
-    in :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s]
-    and ``log.loop_time`` ``(n,)`` each tick's loop but MuJoCo's step [s]
-    (read, terms, controller, ``on_tick``, ``record`` and the log row).
+    in :func:`frozen_garbage`. ``log.wall_time`` is the loop's wall time [s];
+    ``log.loop_time`` ``(n,)`` is each tick's loop but MuJoCo's step [s]
+    (read, terms, controller, ``on_tick``, ``record`` and the log row),
+    ``log.row_time`` ``(n,)`` its log row's :meth:`Log.append` [s] and
+    ``log.step_time`` ``(n,)`` MuJoCo's step after it [s].
 
     With a ``monitor`` (:class:`~wbc.monitor.GraspMonitor`), each cycle ends
     with its :meth:`~wbc.monitor.GraspMonitor.update` on the cycle's state and
@@ -123,8 +125,8 @@ def simulate(
                 pass
     except KeyboardInterrupt:
         log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
-        loop_time = getattr(log, "loop_time", np.zeros(0))  # none before the first tick
-        log.loop_time = loop_time[: log.n]  # type: ignore[attr-defined]
+        for name in ("loop_time", "row_time", "step_time"):  # none before the first tick
+            setattr(log, name, getattr(log, name, np.zeros(0))[: log.n])
         raise RunInterrupted(log, log.n * world.control_dt) from None
     log.wall_time = time.perf_counter() - wall0  # type: ignore[attr-defined]
     return log
@@ -220,6 +222,8 @@ def _ticks(
     limit = controller.torque_limit
     # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
     loop_time = log.loop_time = np.zeros(n)  # type: ignore[attr-defined]
+    row_time = log.row_time = np.zeros(n)  # type: ignore[attr-defined]  # the log row [s]
+    step_time = log.step_time = np.zeros(n)  # type: ignore[attr-defined]  # MuJoCo's step [s]
     invalid = 0  # consecutive cycles whose measurement was not a valid state
     for k in range(n):
         t = world.time
@@ -287,9 +291,12 @@ def _ticks(
             sensor = monitor.sensor
             monitor.update(t, state, info, None if sensor is None else sensor(state))
             row["t_monitor"] = time.perf_counter() - t3
+        t4 = time.perf_counter()
         log.append(**row)
-        loop_time[k] = time.perf_counter() - t0
+        t5 = time.perf_counter()
+        row_time[k], loop_time[k] = t5 - t4, t5 - t0
         world.advance()
+        step_time[k] = time.perf_counter() - t5
         if observer is not None:
             observer(world.time, world)
         if progress is not None and k % 500 == 0:

@@ -14,8 +14,8 @@ columns of the log are split into
 * **step** ``t_step``, and **cycle** ``t_model + t_after + t_step``, the
   whole controller cycle (the scenario's ``on_tick`` and ``record``, the log
   and MuJoCo are not in it; they are in the real-time factor, whose line
-  splits the loop's mean time into the cycle, ``on_tick``, ``record`` and
-  ``other``: the log, MuJoCo's step and the loop itself).
+  splits the loop's mean time into the cycle, ``on_tick``, ``record``, the
+  log row, MuJoCo's step and ``other``: the loop itself).
 
 **Solvers.** The label ``"default"`` is the controller's default solver,
 ProxSuite behind :class:`~wbc.solvers.ActiveSetShortcut` (what the targets

@@ -106,11 +106,14 @@ def summarize_log(log: Log, *, duration: float) -> dict[str, Any]:
     shortcut = column(log, "shortcut", dtype=bool)
     wall = float(getattr(log, "wall_time", np.nan))
     # the whole loop per cycle, in means (they add up): the controller cycle, the
-    # scenario's hooks, and the rest (the log, MuJoCo's step, the loop itself)
+    # scenario's hooks, the log row, MuJoCo's step, and the rest (the loop itself,
+    # the monitor, writing the torques)
     loop = {
         "cycle": cols["cycle"],
         "on_tick": column(log, "t_tick"),
         "record": column(log, "t_record"),
+        "log_row": getattr(log, "row_time", np.zeros(log.n)),
+        "mj_step": getattr(log, "step_time", np.zeros(log.n)),
     }
     loop_us = {k: float(1e6 * np.mean(v)) if log.n else float("nan") for k, v in loop.items()}
     loop_us["other"] = (1e6 * wall / log.n if log.n else float("nan")) - sum(loop_us.values())
