@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import subprocess
 import sys
 import tempfile
@@ -33,11 +32,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from wbc.io import write_bytes
+from markdown_page import cell, replace_between_markers, sig, table, write_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-START = "<!-- bench:start -->"
-END = "<!-- bench:end -->"
 SCRIPT = "python benchmarks/write_docs.py"
 #: Solvers of the full tables, in this order; those not installed are left out.
 SOLVERS = ("default", "proxsuite", "osqp", "daqp")
@@ -115,33 +112,6 @@ def measure(args: argparse.Namespace) -> tuple[dict[str, Any], list[dict[str, An
 # ------------------------------------------------------------------ formatting
 
 
-def _num(value: Any, digits: int = 1) -> str:
-    """A number for a table cell: fixed digits, ``-`` for missing or non-finite."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return f"{value:.{digits}f}"
-
-
-def _sig(value: Any) -> str:
-    """A number with three significant digits, ``-`` for missing or non-finite."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    return f"{value:.3g}"
-
-
-def table(
-    head: Sequence[str], rows: Sequence[Sequence[str]], *, left: int = 1, text_last: bool = False
-) -> list[str]:
-    """A Markdown table; the first ``left`` columns (and the last, if ``text_last``) are
-    left-aligned, the numbers between them right-aligned."""
-    align = ["---"] * left + ["---:"] * (len(head) - left)
-    if text_last:
-        align[-1] = "---"
-    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(align) + " |"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return lines
-
-
 def machine_line(bench: dict[str, Any]) -> str:
     """Platform, CPUs, Python and the thread variables of the bench's machine."""
     m = bench["machine"]
@@ -179,9 +149,9 @@ def readme_table(bench: dict[str, Any]) -> str:
             rows.append([
                 label,
                 f"{scenario}, QP {qp.get('n')}/{qp.get('n_eq')}/{qp.get('n_in')}",
-                f"{_num(cycle['median'])} µs",
-                f"{_num(cycle['p99'])} µs",
-                f"{_num(r['compute_all_terms_us'], 2)} µs",
+                f"{cell(cycle['median'])} µs",
+                f"{cell(cycle['p99'])} µs",
+                f"{cell(r['compute_all_terms_us'], 2)} µs",
             ])  # fmt: skip
     peer = bench.get("peer")
     if peer:
@@ -191,9 +161,9 @@ def readme_table(bench: dict[str, Any]) -> str:
             rows.append([
                 f"{label}, same run",
                 f"lift, QP {qp.get('n')}/{qp.get('n_eq')}/{qp.get('n_in')}",
-                f"{_num(c['median'])} µs",
-                f"{_num(c['p99'])} µs",
-                f"{_num(peer['compute_all_terms_us'][side], 2)} µs",
+                f"{cell(c['median'])} µs",
+                f"{cell(c['p99'])} µs",
+                f"{cell(peer['compute_all_terms_us'][side], 2)} µs",
             ])  # fmt: skip
     loop = (bench.get("loop") or {}).get("median_us")
     cfg = bench["config"]
@@ -213,8 +183,8 @@ def readme_table(bench: dict[str, Any]) -> str:
     if loop is not None:
         lines.append(
             f"The whole loop a user runs, but MuJoCo's step (references, controller, log "
-            f"row): median {_num(loop)} µs per tick; a 10 s lift ran at "
-            f"{_num(bench.get('real_time_factor'), 2)}× real time."
+            f"row): median {cell(loop)} µs per tick; a 10 s lift ran at "
+            f"{cell(bench.get('real_time_factor'), 2)}× real time."
         )
     peer_arg = f" --peer {peer['name']}" if peer else ""
     lines += [
@@ -272,14 +242,14 @@ def _compare_section(report: dict[str, Any]) -> list[str]:
         rows.append(
             [
                 run["controller"],
-                *(_sig(c.get(n)) for n in extra),
-                _sig(c["slip"]),
-                _sig(c["cone"]),
-                _sig(c["squeeze"]),
-                _sig(c["internal"]),
-                f"{int(c['tau_viol'])} / {_sig(c['tau_excess'])}",
-                _sig(c["energy"]),
-                _num(c["cycle_us"], 0),
+                *(sig(c.get(n)) for n in extra),
+                sig(c["slip"]),
+                sig(c["cone"]),
+                sig(c["squeeze"]),
+                sig(c["internal"]),
+                f"{int(c['tau_viol'])} / {sig(c['tau_excess'])}",
+                sig(c["energy"]),
+                cell(c["cycle_us"], 0),
                 f"{run['passed']}/{run['total']}",
             ]
         )
@@ -329,7 +299,7 @@ def benchmarks_page(
         "",
     ]
     rows = [
-        [r["scenario"], r["solver"], *(_num(r["time_us"][k]["median"]) for k, _ in PARTS)]
+        [r["scenario"], r["solver"], *(cell(r["time_us"][k]["median"]) for k, _ in PARTS)]
         for r in bench["runs"]
     ]
     out += table(["scenario", "solver", *(t for _, t in PARTS)], rows, left=2)
@@ -341,9 +311,9 @@ def benchmarks_page(
             [
                 r["scenario"],
                 r["solver"],
-                *(_num(c[k]) for k in ("median", "p90", "p99", "max", "first")),
-                _num(r["compute_all_terms_us"], 2),
-                _num(r["cycle_over_compute_all_terms"]),
+                *(cell(c[k]) for k in ("median", "p90", "p99", "max", "first")),
+                cell(r["compute_all_terms_us"], 2),
+                cell(r["cycle_over_compute_all_terms"]),
             ]
         )
     out += table(
@@ -378,12 +348,12 @@ def benchmarks_page(
                 r["scenario"],
                 r["solver"],
                 f"{r['iterations']['median']:.0f} / {r['iterations']['max']}",
-                _num(100 * r["solved_share"]),
+                cell(100 * r["solved_share"]),
                 str(r["fallback_cycles"]),
-                _num(100 * r["shortcut_share"]),
+                cell(100 * r["shortcut_share"]),
                 f"{res['primal']:.1e} / {res['dual']:.1e}",
                 " / ".join(
-                    _num(tail[k], 0) for k in ("model", "after", "assembly", "solve", "rest")
+                    cell(tail[k], 0) for k in ("model", "after", "assembly", "solve", "rest")
                 ),
             ]
         )
@@ -411,9 +381,9 @@ def benchmarks_page(
                 r["scenario"],
                 r["solver"],
                 f"{r['duration']:g}",
-                _num(r["real_time_factor"], 2),
-                _num(r["loop_us"], 0),
-                " / ".join(_num(parts[k], 0) for k in LOOP_PARTS),
+                cell(r["real_time_factor"], 2),
+                cell(r["loop_us"], 0),
+                " / ".join(cell(parts[k], 0) for k in LOOP_PARTS),
             ]
         )
     for scenario, rt in bench.get("real_time", {}).items():
@@ -422,9 +392,9 @@ def benchmarks_page(
                 scenario,
                 "default",
                 f"{rt['duration']:g}",
-                _num(rt["real_time_factor"], 2),
+                cell(rt["real_time_factor"], 2),
                 "",
-                f"cycle p99 {_num(rt['cycle_p99_us'])} µs",
+                f"cycle p99 {cell(rt['cycle_p99_us'])} µs",
             ]
         )
     out += table(
@@ -451,8 +421,8 @@ def benchmarks_page(
             [
                 row["label"],
                 *(str("-" if row[k] is None else row[k]) for k in ("nv", "n", "n_eq", "n_in")),
-                *(_num(row[f"{k}_us"]) for k in ("cycle", "assembly", "solve", "model")),
-                _num(row["compute_all_terms_us"], 2),
+                *(cell(row[f"{k}_us"]) for k in ("cycle", "assembly", "solve", "model")),
+                cell(row["compute_all_terms_us"], 2),
             ]
             for row in bench["scaling"]
         ]
@@ -479,8 +449,8 @@ def benchmarks_page(
             rows.append(
                 [
                     t["name"],
-                    f"{_sig(t['measured'])} {t['unit']}",
-                    f"{sign} {_sig(t['bound'])} {t['unit']}",
+                    f"{sig(t['measured'])} {t['unit']}",
+                    f"{sign} {sig(t['bound'])} {t['unit']}",
                     "pass" if t["ok"] else "miss",
                     t["note"],
                 ]
@@ -500,32 +470,6 @@ def benchmarks_page(
         for report in compares:
             out += ["", *_compare_section(report)]
     return "\n".join(out) + "\n"
-
-
-# ------------------------------------------------------------------ writing
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`wbc.io.write_bytes`),
-    making its folder first."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes(path, text.encode("utf-8"))
-
-
-def replace_between_markers(text: str, block: str, start: str = START, end: str = END) -> str:
-    """``text`` with what lies between ``start`` and ``end`` (default: the
-    benchmark table's markers) replaced by ``block``.
-
-    Raises:
-        ValueError: When the markers are missing, repeated or out of order.
-    """
-    if text.count(start) != 1 or text.count(end) != 1:
-        raise ValueError(f"expected one {start} and one {end}")
-    head, rest = text.split(start)
-    if end not in rest:
-        raise ValueError(f"{end} comes before {start}")
-    _, tail = rest.split(end)
-    return f"{head}{start}\n{block}\n{end}{tail}"
 
 
 # ------------------------------------------------------------------ main

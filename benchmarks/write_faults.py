@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from write_docs import replace_between_markers, write_atomic
+from markdown_page import replace_between_markers, write_atomic
 
 from wbc.tools.faults import FAULTS, FaultRow, fault_matrix, format_faults
 

@@ -14,34 +14,31 @@ from benchmark_scripts import load_script
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _write_docs_module():
-    return load_script("write_docs")
+#: The README table's markers (``benchmarks/markdown_page.py``).
+md = load_script("markdown_page")
 
 
 def test_table_is_replaced_between_the_markers_only() -> None:
-    wd = _write_docs_module()
-    text = f"intro\n{wd.START}\nold table\n{wd.END}\nafter\n"
-    assert wd.replace_between_markers(text, "new") == f"intro\n{wd.START}\nnew\n{wd.END}\nafter\n"
+    text = f"intro\n{md.START}\nold table\n{md.END}\nafter\n"
+    assert md.replace_between_markers(text, "new") == f"intro\n{md.START}\nnew\n{md.END}\nafter\n"
     with pytest.raises(ValueError, match="expected one"):
-        wd.replace_between_markers("no markers", "new")
+        md.replace_between_markers("no markers", "new")
     with pytest.raises(ValueError, match="comes before"):
-        wd.replace_between_markers(f"{wd.END}\n{wd.START}\n", "new")
+        md.replace_between_markers(f"{md.END}\n{md.START}\n", "new")
 
 
 def test_write_atomic_leaves_no_temporary_file(tmp_path: Path) -> None:
-    wd = _write_docs_module()
     target = tmp_path / "sub" / "page.md"
-    wd.write_atomic(target, "one\n")
-    wd.write_atomic(target, "two\n")
+    md.write_atomic(target, "one\n")
+    md.write_atomic(target, "two\n")
     assert target.read_text() == "two\n"
     assert [p.name for p in target.parent.iterdir()] == ["page.md"]
 
 
 def test_write_docs_writes_the_page_and_the_readme_table(tmp_path: Path) -> None:
     """A tiny run (0.05 s per run, lift only) writes every table; timings are not judged."""
-    wd = _write_docs_module()
     readme = tmp_path / "README.md"
-    readme.write_text(f"# wbc\n\n{wd.START}\nstale table\n{wd.END}\n\n## Limitations\n")
+    readme.write_text(f"# wbc\n\n{md.START}\nstale table\n{md.END}\n\n## Limitations\n")
     out = subprocess.run(
         [
             sys.executable,
@@ -74,8 +71,8 @@ def test_write_docs_writes_the_page_and_the_readme_table(tmp_path: Path) -> None
     text = readme.read_text()
     assert "stale table" not in text
     assert head in text and "docs/benchmarks.md" in text
-    assert text.startswith(f"# wbc\n\n{wd.START}\n")
-    assert text.endswith(f"{wd.END}\n\n## Limitations\n")
+    assert text.startswith(f"# wbc\n\n{md.START}\n")
+    assert text.endswith(f"{md.END}\n\n## Limitations\n")
 
     page = (tmp_path / "docs" / "benchmarks.md").read_text()
     for heading in (
@@ -171,10 +168,9 @@ def test_readme_main_job_command_sets_up_and_runs_lift() -> None:
 
 
 def test_readme_has_the_benchmark_markers_once() -> None:
-    wd = _write_docs_module()
     text = _readme()
-    assert text.count(wd.START) == 1 and text.count(wd.END) == 1
-    assert text.index(wd.START) < text.index(wd.END)
+    assert text.count(md.START) == 1 and text.count(md.END) == 1
+    assert text.index(md.START) < text.index(md.END)
 
 
 def _scenario_bullets() -> dict[str, str]:
