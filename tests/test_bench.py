@@ -136,7 +136,17 @@ def test_interleaved_loops_must_exist_and_share_a_control_period() -> None:
 
     with pytest.raises(ConfigurationError, match="at least one loop"):
         simulate_interleaved([], duration=0.1)
-    worlds = [dict(world=SimpleNamespace(control_dt=dt)) for dt in (0.001, 0.002)]
+    with pytest.raises(
+        ConfigurationError,
+        match=r"loop 0 has the keys \['controller', 'on_tik', 'state', 'world'\]",
+    ):
+        simulate_interleaved([dict(world=0, state=0, controller=0, on_tik=0)], duration=0.1)
+    with pytest.raises(ConfigurationError, match=r"it needs \['controller', 'state', 'world'\]"):
+        simulate_interleaved([dict(world=0, state=0)], duration=0.1)
+    worlds = [
+        dict(world=SimpleNamespace(control_dt=dt), state=None, controller=None)
+        for dt in (0.001, 0.002)
+    ]
     with pytest.raises(ConfigurationError, match=r"control periods differ: \[0.001, 0.002\]"):
         simulate_interleaved(worlds, duration=0.1)
 

@@ -132,6 +132,11 @@ def simulate(
     return log
 
 
+#: The keys of a loop of :func:`simulate_interleaved`: those it needs, those it may have.
+_REQUIRED = frozenset({"world", "state", "controller"})
+_OPTIONAL = frozenset({"on_tick", "record", "object_state", "monitor"})
+
+
 def simulate_interleaved(loops: Sequence[dict[str, Any]], *, duration: float) -> list[Log]:
     """Several closed loops advanced one tick each in turn, for timings compared on
     a drifting machine.
@@ -146,10 +151,18 @@ def simulate_interleaved(loops: Sequence[dict[str, Any]], *, duration: float) ->
     control period. ``log.wall_time`` is the wall time of the whole run.
 
     Raises:
-        ConfigurationError: If ``loops`` is empty or the control periods differ.
+        ConfigurationError: If ``loops`` is empty, a loop lacks a key or has
+            one :func:`simulate` does not take here, or the control periods differ.
     """
     if not loops:
         raise ConfigurationError("simulate_interleaved needs at least one loop")
+    for i, spec in enumerate(loops):
+        keys = set(spec)
+        if not keys >= _REQUIRED or keys - _REQUIRED - _OPTIONAL:
+            raise ConfigurationError(
+                f"loop {i} has the keys {sorted(keys)}; it needs {sorted(_REQUIRED)} "
+                f"and may have {sorted(_OPTIONAL)}"
+            )
     periods = sorted({float(spec["world"].control_dt) for spec in loops})
     if len(periods) > 1:
         raise ConfigurationError(f"the loops' control periods differ: {periods} s")
