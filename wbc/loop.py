@@ -113,8 +113,9 @@ def simulate(
     step info, and the pad wrenches of its ``sensor`` where it has one
     (``t_monitor`` [s] is logged); ``log.events`` is its list of events.
     """
-    log, ticks = _start(
-        world, state, controller, duration, on_tick, record, progress, observer,
+    log = Log()
+    ticks = _ticks(
+        log, world, state, controller, duration, on_tick, record, progress, observer,
         object_state, monitor,
     )  # fmt: skip
     wall0 = time.perf_counter()  # (the loop's start, once the garbage is frozen)
@@ -166,49 +167,35 @@ def simulate_interleaved(loops: Sequence[dict[str, Any]], *, duration: float) ->
     periods = sorted({float(spec["world"].control_dt) for spec in loops})
     if len(periods) > 1:
         raise ConfigurationError(f"the loops' control periods differ: {periods} s")
-    logs, runs = [], []
-    for spec in loops:
-        log, ticks = _start(
-            spec["world"], spec["state"], spec["controller"], duration, spec.get("on_tick"),
-            spec.get("record"), None, None, spec.get("object_state"), spec.get("monitor"),
+    logs = [Log() for _ in loops]
+    runs = [
+        _ticks(
+            log,
+            spec["world"],
+            spec["state"],
+            spec["controller"],
+            duration,
+            spec.get("on_tick"),
+            spec.get("record"),
+            None,
+            None,
+            spec.get("object_state"),
+            spec.get("monitor"),
         )  # fmt: skip
-        logs.append(log)
-        runs.append(ticks)
+        for log, spec in zip(logs, loops, strict=True)
+    ]
     with frozen_garbage():
         wall0 = time.perf_counter()
         for k in range(int(round(duration / periods[0]))):
             first = k % len(runs)
             for run in runs[first:] + runs[:first]:
                 next(run)
+        for run in runs:  # each past its last tick
+            next(run, None)
         wall = time.perf_counter() - wall0
     for log in logs:
         log.wall_time = wall  # type: ignore[attr-defined]
     return logs
-
-
-def _start(
-    world: MujocoWorld,
-    state: State,
-    controller: Controller,
-    duration: float,
-    on_tick: Callable[[float, State, MujocoWorld], None] | None,
-    record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
-    progress: Callable[[float], None] | None,
-    observer: Callable[[float, MujocoWorld], None] | None,
-    object_state: ObjectState | None,
-    monitor: GraspMonitor | None,
-) -> tuple[Log, Iterator[None]]:
-    """A loop's empty log and its ticks (:func:`_ticks`), with :func:`simulate`'s defaults."""
-    log = Log()
-    if object_state is None:
-        object_state = ObjectEstimator(state.robot, state.T_world_object)
-    if monitor is not None:
-        log.events = monitor.events
-    ticks = _ticks(
-        log, world, state, controller, duration, on_tick, record, progress, observer,
-        object_state, monitor,
-    )  # fmt: skip
-    return log, ticks
 
 
 #: Consecutive cycles a measurement may be invalid (NaN, inf) before the run ends:
@@ -226,11 +213,15 @@ def _ticks(
     record: Callable[[float, State, MujocoWorld, Controller], dict] | None,
     progress: Callable[[float], None] | None,
     observer: Callable[[float, MujocoWorld], None] | None,
-    object_state: ObjectState,
+    object_state: ObjectState | None,
     monitor: GraspMonitor | None,
 ) -> Iterator[None]:
-    """The ticks of :func:`simulate`, one row of ``log`` each: a generator that
-    yields after each tick's row, before the next one's reading."""
+    """The ticks of :func:`simulate` (its defaults), one row of ``log`` each: a
+    generator that yields after each tick's row, before the next one's reading."""
+    if object_state is None:
+        object_state = ObjectEstimator(state.robot, state.T_world_object)
+    if monitor is not None:
+        log.events = monitor.events
     n = int(round(duration / world.control_dt))
     limit = controller.torque_limit
     # every tick's loop but MuJoCo's step [s]: read, terms, controller, hooks, log row
