@@ -81,17 +81,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "faults.md")
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
-    text = args.readme.read_text(encoding="utf-8")
-    replace_between_markers(text, "", START, END)  # markers checked before the runs
+    try:  # the markers, checked before minutes of runs
+        replace_between_markers(args.readme.read_text(encoding="utf-8"), "", START, END)
+    except ValueError as exc:
+        print(f"write_faults: {args.readme}: {exc}", file=sys.stderr)
+        return 2
     results = {}
     for name in SCENARIOS:
         print(f"wbc faults {name} ...", file=sys.stderr)
         results[name] = fault_matrix(name, jobs=args.jobs)
     write_atomic(args.out, page(results))
-    write_atomic(args.readme, replace_between_markers(text, readme_table(results), START, END))
-    print(readme_table(results))
+    block = readme_table(results)
+    # read again: the README may have been edited during the runs
+    text = args.readme.read_text(encoding="utf-8")
+    write_atomic(args.readme, replace_between_markers(text, block, START, END))
+    print(block)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

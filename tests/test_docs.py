@@ -107,6 +107,64 @@ def test_write_docs_refuses_a_readme_without_markers(tmp_path: Path) -> None:
     assert readme.read_text() == "# no markers\n"
 
 
+def _fault_rows(ok: list[bool]) -> list:
+    from wbc.tools.faults import FAULTS, FaultRow
+
+    return [
+        FaultRow(
+            fault.name,
+            "",
+            True,
+            True,
+            0.1 * i,
+            0.2 * i,
+            good,
+            good,
+            good,
+            [],
+            step_max=1.0 + i,
+            step_cpu_max=0.5 + i,
+        )  # fmt: skip
+        for i, (fault, good) in enumerate(zip(FAULTS, ok, strict=True))
+    ]
+
+
+def test_write_faults_tables_have_a_row_per_fault_and_mark_the_failures() -> None:
+    from wbc.tools.faults import FAULTS
+
+    wf = load_script("write_faults")
+    ok = [True] * len(FAULTS)
+    ok[1] = False
+    results = {"lift": _fault_rows(ok), "push": _fault_rows([True] * len(FAULTS))}
+    table = wf.readme_table(results).splitlines()
+    rows = [line for line in table[2:] if line.startswith("| ")]
+    assert [row.split(" | ")[0][2:] for row in rows] == [f.name for f in FAULTS]
+    assert rows[1].count("**no**") == 1 and "**no**" not in rows[0]
+    assert (
+        f"Rows ok: lift {len(FAULTS) - 1}/{len(FAULTS)}, push {len(FAULTS)}/{len(FAULTS)}"
+        in (table[-1])
+    )
+    page = wf.page(results)
+    worst = len(FAULTS) - 1  # the rows' longest steps: 1 + i and 0.5 + i ms
+    assert f"{0.5 + worst:.2f} ms of CPU time, {1.0 + worst:.2f} ms of wall time" in page
+    assert "\n## lift\n" in page and "\n## push\n" in page
+
+
+def test_write_faults_refuses_a_readme_without_markers(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text("# no markers\n")
+    run = subprocess.run(
+        [sys.executable, "benchmarks/write_faults.py", "--readme", str(readme)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert "write_faults: " in run.stderr and "expected one <!-- faults:start -->" in run.stderr
+    assert "Traceback" not in run.stderr
+    assert readme.read_text() == "# no markers\n"
+
+
 # ------------------------------------------------------------------ the README
 
 README_MAX_BYTES = 12_000
