@@ -74,3 +74,24 @@ def test_a_failing_peer_reports_its_stderr(run, tmp_path):
     venvs = _fake_venv(tmp_path, "placo", "print('no placo here', file=sys.stderr); sys.exit(3)")
     with pytest.raises(run.PeerError, match=r"(?s)PlaCo peer failed \(exit 3\).*no placo here"):
         run.run_peer("placo", venvs=venvs)
+
+
+def test_json_path_is_checked_before_a_run_and_written_whole(run, tmp_path, capsys):
+    """``--json`` names a file in an existing folder (checked when the arguments are
+    parsed, before the peer runs), and the report is written whole or not at all."""
+    for bad, why in ((tmp_path / "no" / "r.json", "does not exist"), (tmp_path, "is a folder")):
+        with pytest.raises(SystemExit) as exit_info:
+            run.main(["tsid", "--venvs", str(tmp_path), "--json", str(bad)])
+        assert exit_info.value.code == 2
+        assert why in capsys.readouterr().err
+    target = tmp_path / "r.json"
+    run.write_json(target, {"cycle_us": [1.0, 2.0]})
+    assert target.read_text() == '{\n "cycle_us": [\n  1.0,\n  2.0\n ]\n}'
+    plain = tmp_path / "plain"
+    plain.write_text("")  # the mode a new file gets here
+    assert target.stat().st_mode & 0o7777 == plain.stat().st_mode & 0o7777
+    plain.unlink()
+    with pytest.raises(TypeError):
+        run.write_json(target, {"bad": object()})  # not JSON: the old file stays
+    assert '"cycle_us"' in target.read_text()
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary file left

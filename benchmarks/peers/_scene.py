@@ -18,7 +18,6 @@ itself lifts 15 cm) over ``--lift-time`` (1.5 s) and held.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -28,6 +27,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from run import output_path, write_json  # the launcher beside this file: standard library only
 
 REPO = Path(__file__).resolve().parents[2]
 ASSET = REPO / "scenarios" / "assets" / "dual_panda.xml"
@@ -62,7 +62,7 @@ def min_jerk(s: float) -> tuple[float, float, float]:
 
 def parser(description: str, contacts: tuple[str, ...]) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=description)
-    p.add_argument("--json", metavar="PATH", help="write the result as JSON here")
+    p.add_argument("--json", metavar="PATH", type=output_path, help="write the result as JSON here")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--cycles", type=int, help="number of control cycles (1 kHz)")
     g.add_argument(
@@ -259,4 +259,4 @@ def finish(result: dict, path: str | None) -> None:
         file=sys.stderr,
     )
     if path:
-        Path(path).write_text(json.dumps(result, indent=1))
+        write_json(path, result)

@@ -46,6 +46,44 @@ PEERS: dict[str, tuple[str, str, tuple[str, ...]]] = {
 }
 
 
+def output_path(text: str) -> Path:
+    """``--json``'s path, checked before any run: its folder exists and it is not one.
+
+    Raises:
+        argparse.ArgumentTypeError: Naming the path and what is wrong with it.
+    """
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, expected a file path")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: the folder {str(path.parent)!r} does not exist"
+        )
+    return path
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> None:
+    """``data`` as JSON into ``path``, whole or not at all: a temporary file beside it,
+    then :func:`os.replace`, with the mode of the file it replaces or ``0o666 &
+    ~umask`` (as :func:`wbc.io.atomic_write`, which the peers' venvs do not have)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            json.dump(data, file, indent=1)
+        try:
+            mode = os.stat(path).st_mode & 0o7777
+        except FileNotFoundError:
+            mask = os.umask(0)
+            os.umask(mask)
+            mode = 0o666 & ~mask
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
 class PeerError(RuntimeError):
     """A peer could not be run (not built, failed, or gave no result)."""
 
@@ -216,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--contact")
     p.add_argument("--venvs", help=f"folder of the venvs (default {DEFAULT_VENVS})")
     p.add_argument("--rounds", type=int, default=1, help="runs of the peer (default 1)")
-    p.add_argument("--json", help="write the report(s) here")
+    p.add_argument("--json", type=output_path, help="write the report(s) here")
     args = p.parse_args(argv)
     reports = []
     try:
@@ -234,9 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        Path(args.json).write_text(
-            json.dumps(reports[0] if len(reports) == 1 else reports, indent=1)
-        )
+        write_json(args.json, reports[0] if len(reports) == 1 else reports)
     return 0
 
 
