@@ -531,10 +531,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     readme_text = None
     if not args.no_readme:  # check the markers before minutes of runs
-        readme_text = args.readme.read_text(encoding="utf-8")
         try:
+            readme_text = args.readme.read_text(encoding="utf-8")
             replace_between_markers(readme_text, "")
-        except ValueError as exc:
+        except (OSError, ValueError) as exc:  # missing, unreadable, or no markers
             print(f"write_docs: {args.readme}: {exc}", file=sys.stderr)
             return 2
     bench, compares, commands = measure(args)

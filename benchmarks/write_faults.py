@@ -83,7 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:  # the markers, checked before minutes of runs
         replace_between_markers(args.readme.read_text(encoding="utf-8"), "", START, END)
-    except ValueError as exc:
+    except (OSError, ValueError) as exc:  # missing, unreadable, or no markers
         print(f"write_faults: {args.readme}: {exc}", file=sys.stderr)
         return 2
     results = {}

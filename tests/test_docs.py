@@ -165,6 +165,20 @@ def test_write_faults_refuses_a_readme_without_markers(tmp_path: Path) -> None:
     assert readme.read_text() == "# no markers\n"
 
 
+@pytest.mark.parametrize("script", ["write_docs", "write_faults"])
+def test_page_writers_refuse_a_missing_readme_in_one_line(tmp_path: Path, script: str) -> None:
+    missing = tmp_path / "README.md"
+    run = subprocess.run(
+        [sys.executable, f"benchmarks/{script}.py", "--readme", str(missing)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert run.stderr.startswith(f"{script}: {missing}: ") and "No such file" in run.stderr
+    assert "Traceback" not in run.stderr and not missing.exists()
+
+
 # ------------------------------------------------------------------ the README
 
 README_MAX_BYTES = 12_000
