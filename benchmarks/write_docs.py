@@ -265,6 +265,40 @@ def _compare_section(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _cliffs_section(cliffs: dict[str, Any]) -> list[str]:
+    """The cliff rows of ``wbc bench`` (none if the bench skipped them)."""
+    if not cliffs:
+        return []
+    stacks = (
+        ("plain", "lift"),
+        ("python_task", "lift + one task in NumPy"),
+        ("settings_every_tick", "lift, stiffness, damping ratio and squeeze assigned every tick"),
+    )
+    rows = [
+        [
+            label,
+            cell(cliffs[key]["cycle_median_us"]),
+            cell(cliffs[key]["cycle_p99_us"]),
+            cell(cliffs[key].get("ratio"), 2) if key != "plain" else "",
+        ]
+        for key, label in stacks
+        if key in cliffs
+    ]
+    own = cliffs.get("python_task", {}).get("own_cost_us")
+    return [
+        "",
+        "## Cliffs (default solver)",
+        "",
+        "What a user's change costs the cycle. The three loops advance one tick each in "
+        "turn (`wbc.loop.simulate_interleaved`), so a drifting machine slows each alike. "
+        "The ratio is the changed cycle's median over the plain one's, plus the NumPy "
+        f"task's own cost ({cell(own)} µs, its `add_to` timed alone) for that row: 1.00 "
+        "means a change costs only its own arithmetic.",
+        "",
+        *table(["stack", "cycle median [µs]", "cycle p99 [µs]", "ratio"], rows),
+    ]
+
+
 def benchmarks_page(
     bench: dict[str, Any], compares: Sequence[dict[str, Any]], commands: Sequence[str]
 ) -> str:
@@ -441,6 +475,7 @@ def benchmarks_page(
             ],
             rows,
         )
+    out += _cliffs_section(bench.get("cliffs") or {})
     if bench["targets"]:
         out += ["", "## Targets (informational)", ""]
         rows = []

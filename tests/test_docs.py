@@ -83,12 +83,19 @@ def test_write_docs_writes_the_page_and_the_readme_table(tmp_path: Path) -> None
         "## Cycle time distribution",
         "## Real-time factor",
         "## Scaling",
+        "## Cliffs (default solver)",
         "## Targets (informational)",
         "## Controllers side by side (`wbc compare`)",
         "### lift",
     ):
         assert heading in page, heading
-    for row in ("| lift | default |", "| lift | osqp |", "| qp |", "| constrained_osc |"):
+    for row in (
+        "| lift | default |",
+        "| lift | osqp |",
+        "| qp |",
+        "| constrained_osc |",
+        "| lift + one task in NumPy | ",
+    ):
         assert row in page, row
     assert [p.name for p in (tmp_path / "docs").iterdir()] == ["benchmarks.md"]
 
