@@ -291,9 +291,9 @@ def _cliffs_section(cliffs: dict[str, Any]) -> list[str]:
         "",
         "What a user's change costs the cycle. The three loops advance one tick each in "
         "turn (`wbc.loop.simulate_interleaved`), so a drifting machine slows each alike. "
-        "The ratio is the changed cycle's median over the plain one's, plus the NumPy "
-        f"task's own cost ({cell(own)} µs, its `add_to` timed alone) for that row: 1.00 "
-        "means a change costs only its own arithmetic.",
+        "The ratio is the changed cycle's median over the plain one's; for the NumPy "
+        f"row the task's own cost ({cell(own)} µs, its `add_to` timed alone) is first "
+        "added to the plain cycle. 1.00 means a change costs only its own arithmetic.",
         "",
         *table(["stack", "cycle median [µs]", "cycle p99 [µs]", "ratio"], rows),
     ]
