@@ -100,38 +100,24 @@ def test_write_docs_writes_the_page_and_the_readme_table(tmp_path: Path) -> None
     assert [p.name for p in (tmp_path / "docs").iterdir()] == ["benchmarks.md"]
 
 
-def test_write_docs_refuses_a_readme_without_markers(tmp_path: Path) -> None:
-    readme = tmp_path / "README.md"
-    readme.write_text("# no markers\n")
-    run = subprocess.run(
-        [sys.executable, "benchmarks/write_docs.py", "--readme", str(readme)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert run.returncode == 2
-    assert "expected one <!-- bench:start -->" in run.stderr
-    assert readme.read_text() == "# no markers\n"
-
-
 def _fault_rows(ok: list[bool]) -> list:
     from wbc.tools.faults import FAULTS, FaultRow
 
     return [
         FaultRow(
-            fault.name,
-            "",
-            True,
-            True,
-            0.1 * i,
-            0.2 * i,
-            good,
-            good,
-            good,
-            [],
+            fault=fault.name,
+            description="",
+            finite=True,
+            within_limits=True,
+            slip_max=0.1 * i,
+            height_error_max=0.2 * i,
+            recovered=good,
+            reported=good,
+            ok=good,
+            events=[],
             step_max=1.0 + i,
             step_cpu_max=0.5 + i,
-        )  # fmt: skip
+        )
         for i, (fault, good) in enumerate(zip(FAULTS, ok, strict=True))
     ]
 
@@ -157,17 +143,27 @@ def test_write_faults_tables_have_a_row_per_fault_and_mark_the_failures() -> Non
     assert "\n## lift\n" in page and "\n## push\n" in page
 
 
-def test_write_faults_refuses_a_readme_without_markers(tmp_path: Path) -> None:
-    readme = tmp_path / "README.md"
-    readme.write_text("# no markers\n")
-    run = subprocess.run(
-        [sys.executable, "benchmarks/write_faults.py", "--readme", str(readme)],
+def _run_page_writer(script: str, readme: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, f"benchmarks/{script}.py", "--readme", str(readme)],
         cwd=ROOT,
         capture_output=True,
         text=True,
     )
+
+
+@pytest.mark.parametrize(
+    ("script", "marker"), [("write_docs", "bench:start"), ("write_faults", "faults:start")]
+)
+def test_page_writers_refuse_a_readme_without_markers(
+    tmp_path: Path, script: str, marker: str
+) -> None:
+    """Checked before minutes of runs: a one-line error, exit status 2, the README as it was."""
+    readme = tmp_path / "README.md"
+    readme.write_text("# no markers\n")
+    run = _run_page_writer(script, readme)
     assert run.returncode == 2
-    assert "write_faults: " in run.stderr and "expected one <!-- faults:start -->" in run.stderr
+    assert run.stderr.startswith(f"{script}: {readme}: expected one <!-- {marker} -->")
     assert "Traceback" not in run.stderr
     assert readme.read_text() == "# no markers\n"
 
@@ -175,12 +171,7 @@ def test_write_faults_refuses_a_readme_without_markers(tmp_path: Path) -> None:
 @pytest.mark.parametrize("script", ["write_docs", "write_faults"])
 def test_page_writers_refuse_a_missing_readme_in_one_line(tmp_path: Path, script: str) -> None:
     missing = tmp_path / "README.md"
-    run = subprocess.run(
-        [sys.executable, f"benchmarks/{script}.py", "--readme", str(missing)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
+    run = _run_page_writer(script, missing)
     assert run.returncode == 2
     assert run.stderr.startswith(f"{script}: {missing}: ") and "No such file" in run.stderr
     assert "Traceback" not in run.stderr and not missing.exists()
