@@ -118,7 +118,7 @@ def simulate(
         log, world, state, controller, duration, on_tick, record, progress, observer,
         object_state, monitor,
     )  # fmt: skip
-    wall0 = time.perf_counter()  # (the loop's start, once the garbage is frozen)
+    wall0 = time.perf_counter()  # set again below, once the garbage is frozen
     try:
         with frozen_garbage():
             wall0 = time.perf_counter()
@@ -181,7 +181,7 @@ def simulate_interleaved(loops: Sequence[dict[str, Any]], *, duration: float) ->
             None,
             spec.get("object_state"),
             spec.get("monitor"),
-        )  # fmt: skip
+        )
         for log, spec in zip(logs, loops, strict=True)
     ]
     with frozen_garbage():
