@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import ConfigurationError, check_count
-from wbc.gains import check_damping_ratio, check_rate, spatial_stiffness
+from wbc.gains import check_damping_ratio, check_period, check_rate, spatial_stiffness
 
 
 def test_spatial_stiffness_is_block_diagonal() -> None:
@@ -59,6 +59,16 @@ def test_check_rate_rejects_non_positive(value: object) -> None:
 
 def test_check_rate_accepts_inf() -> None:
     assert check_rate(np.inf, "rate") == np.inf
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-3, np.nan, np.inf])
+def test_check_period_refuses_a_period_that_is_not_finite_and_positive(dt: float) -> None:
+    with pytest.raises(ConfigurationError, match=rf"^dt must be > 0, got {dt!r}$"):
+        check_period(dt)
+
+
+def test_check_period_gives_a_float() -> None:
+    assert check_period(np.float64(1e-3)) == 1e-3 and type(check_period(1)) is float
 
 
 @pytest.mark.parametrize("value", [3, np.int64(3), 3.0, np.float64(3.0)])

@@ -24,6 +24,7 @@ from .constraint import Constraint
 from .exceptions import ConfigurationError, NoSolutionFound, StateError, WbcError
 from .fallback import Episode, GraspHold
 from .formulation import Assembly, Formulation
+from .gains import check_period
 from .jit import kernel, warm_up, warms
 from .linalg import all_finite
 from .model import RobotModel
@@ -354,8 +355,7 @@ class QPController(Controller):
         **fallback: float,
     ) -> None:
         super().__init__(robot, **fallback)
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+        check_period(dt)
         deadline = dt if deadline is None else deadline
         if not deadline > 0:  # NaN too
             raise ConfigurationError(f"deadline must be > 0 s (inf: none), got {deadline!r}")

@@ -88,6 +88,17 @@ def check_gain(name: str, value: float) -> float:
     return float(value)
 
 
+def check_period(dt: float) -> float:
+    """A control period ``dt`` [s] as a float: finite and ``> 0``.
+
+    Raises:
+        ConfigurationError: If it is not (the message gives its value).
+    """
+    if not np.isfinite(dt) or dt <= 0:
+        raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+    return float(dt)
+
+
 def check_rate(value: float, name: str) -> float:
     """A rate limit as a float: ``> 0``, ``inf`` for none.
 

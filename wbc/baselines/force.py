@@ -58,7 +58,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from wbc.exceptions import ConfigurationError
-from wbc.gains import check_gain, check_vector, gain_matrix
+from wbc.gains import check_gain, check_period, check_vector, gain_matrix
 from wbc.linalg import cross
 from wbc.model import RobotModel
 from wbc.state import State
@@ -193,9 +193,7 @@ def check_sensed(sensor: Sensor, dt: float) -> tuple[Sensor, float]:
     """The sensor and control period of a force-sensing law, checked."""
     if not callable(sensor):
         raise ConfigurationError(f"sensor must be callable, got {sensor!r}")
-    if not np.isfinite(dt) or dt <= 0:
-        raise ConfigurationError(f"dt must be > 0, got {dt!r}")
-    return sensor, float(dt)
+    return sensor, check_period(dt)
 
 
 def _unit(value: ArrayLike, name: str) -> np.ndarray:

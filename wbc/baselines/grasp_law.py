@@ -21,7 +21,13 @@ import pinocchio as pin
 from wbc.controller import Controller
 from wbc.exceptions import ConfigurationError
 from wbc.formulation import Formulation
-from wbc.gains import check_damping_ratio, check_gain, check_rate, spatial_stiffness
+from wbc.gains import (
+    check_damping_ratio,
+    check_gain,
+    check_period,
+    check_rate,
+    spatial_stiffness,
+)
 from wbc.layout import Context
 from wbc.model import RobotModel
 from wbc.se3 import pose_error_pullback
@@ -242,8 +248,7 @@ class GraspLaw(Controller):
             raise ConfigurationError(
                 f"{type(self).__name__} needs at least {self.min_pads} pads, got {len(robot.pads)}"
             )
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+        check_period(dt)
         self.impedance = ObjectReference(
             translational_stiffness, rotational_stiffness, damping_ratio=damping_ratio
         )

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from wbc.controller import Controller
 from wbc.exceptions import ConfigurationError
-from wbc.gains import check_vector
+from wbc.gains import check_period, check_vector
 from wbc.model import RobotModel
 from wbc.state import State
 
@@ -53,8 +53,7 @@ def _gains(value: ArrayLike, n: int, name: str) -> np.ndarray:
 class _JointLaw(Controller):
     def __init__(self, robot: RobotModel, *, reference: ArrayLike | None, dt: float) -> None:
         super().__init__(robot)
-        if not np.isfinite(dt) or dt <= 0:
-            raise ConfigurationError(f"dt must be > 0, got {dt!r}")
+        check_period(dt)
         self.dt = float(dt)
         self.reference = (
             None if reference is None else check_vector(reference, robot.na, "reference")
