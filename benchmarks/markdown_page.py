@@ -9,6 +9,7 @@ atomic write (:func:`wbc.io.write_bytes`): what ``write_docs.py`` and
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -68,3 +69,25 @@ def replace_between_markers(text: str, block: str, start: str = START, end: str 
         raise ValueError(f"{end} comes before {start}")
     _, tail = rest.split(end)
     return f"{head}{start}\n{block}\n{end}{tail}"
+
+
+def markers_ready(path: Path, script: str, start: str = START, end: str = END) -> bool:
+    """Whether ``path`` can be read and has the block's markers, checked before a
+    script's minutes of runs; if not, one line on stderr names the script, the
+    file and why (missing, unreadable, or markers missing or out of order)."""
+    try:
+        replace_between_markers(path.read_text(encoding="utf-8"), "", start, end)
+    except (OSError, ValueError) as exc:
+        print(f"{script}: {path}: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
+def rewrite_between_markers(path: Path, block: str, start: str = START, end: str = END) -> None:
+    """Replace the block between the markers of ``path`` by ``block``, atomically.
+
+    The file is read again here, not when the runs began: an edit made during
+    them (another page writer's table, say) is kept.
+    """
+    text = path.read_text(encoding="utf-8")
+    write_atomic(path, replace_between_markers(text, block, start, end))

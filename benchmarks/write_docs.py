@@ -32,7 +32,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from markdown_page import cell, replace_between_markers, sig, table, write_atomic
+from markdown_page import cell, markers_ready, rewrite_between_markers, sig, table, write_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = "python benchmarks/write_docs.py"
@@ -564,24 +564,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    readme_text = None
-    if not args.no_readme:  # check the markers before minutes of runs
-        try:
-            readme_text = args.readme.read_text(encoding="utf-8")
-            replace_between_markers(readme_text, "")
-        except (OSError, ValueError) as exc:  # missing, unreadable, or no markers
-            print(f"write_docs: {args.readme}: {exc}", file=sys.stderr)
-            return 2
+    if not args.no_readme and not markers_ready(args.readme, "write_docs"):
+        return 2
     bench, compares, commands = measure(args)
     page = args.out_dir / "benchmarks.md"
     write_atomic(page, benchmarks_page(bench, compares, commands))
     print(f"wrote {page}", file=sys.stderr)
     block = readme_table(bench)
     print(block)
-    if readme_text is not None:
-        # read again: the README may have been edited during the runs
-        text = args.readme.read_text(encoding="utf-8")
-        write_atomic(args.readme, replace_between_markers(text, block))
+    if not args.no_readme:
+        rewrite_between_markers(args.readme, block)
         print(f"rewrote the table in {args.readme}", file=sys.stderr)
     return 0
 

@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from markdown_page import replace_between_markers, write_atomic
+from markdown_page import markers_ready, rewrite_between_markers, write_atomic
 
 from wbc.tools.faults import FAULTS, FaultRow, fault_matrix, format_faults
 
@@ -81,10 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "faults.md")
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args(argv)
-    try:  # the markers, checked before minutes of runs
-        replace_between_markers(args.readme.read_text(encoding="utf-8"), "", START, END)
-    except (OSError, ValueError) as exc:  # missing, unreadable, or no markers
-        print(f"write_faults: {args.readme}: {exc}", file=sys.stderr)
+    if not markers_ready(args.readme, "write_faults", START, END):
         return 2
     results = {}
     for name in SCENARIOS:
@@ -92,9 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         results[name] = fault_matrix(name, jobs=args.jobs)
     write_atomic(args.out, page(results))
     block = readme_table(results)
-    # read again: the README may have been edited during the runs
-    text = args.readme.read_text(encoding="utf-8")
-    write_atomic(args.readme, replace_between_markers(text, block, START, END))
+    rewrite_between_markers(args.readme, block, START, END)
     print(block)
     return 0
 
